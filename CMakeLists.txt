@@ -1,0 +1,49 @@
+cmake_minimum_required(VERSION 3.18)
+project(slflc VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+
+option(SLFLC_BUILD_PYTHON "Build the nanobind extension" ${SKBUILD})
+option(SLFLC_BUILD_TESTS "Build the GoogleTest suite" OFF)
+option(SLFLC_BUILD_BENCH "Build the C++ benchmarks" OFF)
+
+# The control core: header-only, standard library only.
+add_library(slflc_core INTERFACE)
+add_library(slflc::core ALIAS slflc_core)
+target_include_directories(slflc_core INTERFACE
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/cpp/include>)
+
+# Plants, disturbances, sensors and closed loops.
+add_library(slflc_sim INTERFACE)
+add_library(slflc::sim ALIAS slflc_sim)
+target_include_directories(slflc_sim INTERFACE
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/cpp/sim/include>)
+target_link_libraries(slflc_sim INTERFACE slflc_core)
+
+if(SLFLC_BUILD_PYTHON)
+  find_package(Python 3.9 REQUIRED COMPONENTS Interpreter Development.Module)
+  find_package(nanobind CONFIG REQUIRED)
+  nanobind_add_module(_core NB_STATIC cpp/python/bindings.cpp)
+  target_link_libraries(_core PRIVATE slflc_sim)
+  install(TARGETS _core LIBRARY DESTINATION slflc)
+endif()
+
+if(SLFLC_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  file(GLOB SLFLC_TEST_SOURCES CONFIGURE_DEPENDS cpp/tests/*_test.cpp)
+  add_executable(slflc_tests ${SLFLC_TEST_SOURCES})
+  target_compile_options(slflc_tests PRIVATE -Wall -Wextra -Wpedantic -Werror)
+  target_link_libraries(slflc_tests PRIVATE slflc_sim GTest::gtest GTest::gtest_main)
+  include(GoogleTest)
+  gtest_discover_tests(slflc_tests)
+endif()
+
+if(SLFLC_BUILD_BENCH)
+  add_executable(slflc_bench bench/axis_bench.cpp)
+  target_link_libraries(slflc_bench PRIVATE slflc_sim)
+endif()

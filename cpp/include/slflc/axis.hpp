@@ -1,0 +1,252 @@
+// What every single-axis position controller shares: the plain structs in and out, configuration
+// checks that name the failing field, input validation, the acceleration estimate and saturation.
+//
+// An axis controls one second-order channel x1' = x2, x2' = v + d, where v is the "virtual
+// control" (a desired acceleration) that the caller turns into a plant input through its
+// feedback-linearising map beta (eq. 5). NaN means "unset" for optional settings.
+#pragma once
+
+#include <cmath>
+#include <cstdarg>
+#include <cstdint>
+#include <cstdio>
+#include <limits>
+
+#include "slflc/laws.hpp"
+
+namespace slflc {
+
+inline constexpr double unset = std::numeric_limits<double>::quiet_NaN();
+
+inline bool is_set(double value) noexcept { return !std::isnan(value); }
+
+// A measurement of the channel. acceleration is optional (NaN = not measured): when it is unset
+// the controller estimates x2' by a filtered finite difference of velocity.
+struct AxisMeasurement {
+    double position = 0.0;
+    double velocity = 0.0;
+    double acceleration = unset;
+};
+
+// The reference r1, r2 = r1', and r2' (the feed-forward of eq. 4).
+struct AxisReference {
+    double position = 0.0;
+    double velocity = 0.0;
+    double acceleration = 0.0;
+};
+
+enum class StepStatus : std::uint8_t {
+    ok = 0,
+    rejected_measurement,  // NaN or Inf in the measurement
+    rejected_reference,    // NaN or Inf in the reference
+    rejected_dt,           // dt not finite or not positive
+};
+
+inline const char* to_string(StepStatus status) noexcept {
+    switch (status) {
+        case StepStatus::ok: return "ok";
+        case StepStatus::rejected_measurement: return "rejected_measurement";
+        case StepStatus::rejected_reference: return "rejected_reference";
+        case StepStatus::rejected_dt: return "rejected_dt";
+    }
+    return "unknown";
+}
+
+// One step's result. On a rejected step the controller holds its last valid command and its
+// internal state is untouched; `command` is always finite.
+struct AxisOutput {
+    double command = 0.0;      // virtual control v = u_b + u_f, inside [command_min, command_max]
+    double feedback = 0.0;     // u_b before saturation
+    double feedforward = 0.0;  // u_f
+    double e1 = 0.0;
+    double e2 = 0.0;
+    double e2_dot = 0.0;  // the estimate used this step
+    bool saturated = false;
+    StepStatus status = StepStatus::ok;
+};
+
+// Result of checking a configuration, without exceptions or allocation.
+struct ConfigCheck {
+    bool ok = true;
+    char field[48] = {};
+    char message[224] = {};
+
+    explicit operator bool() const noexcept { return ok; }
+};
+
+inline ConfigCheck config_error(const char* field, const char* format, ...) noexcept {
+    ConfigCheck check;
+    check.ok = false;
+    std::snprintf(check.field, sizeof check.field, "%s", field);
+    char detail[176];
+    va_list args;
+    va_start(args, format);
+    std::vsnprintf(detail, sizeof detail, format, args);
+    va_end(args);
+    std::snprintf(check.message, sizeof check.message, "%s: %s", field, detail);
+    return check;
+}
+
+inline ConfigCheck require_positive(const char* field, double value) noexcept {
+    if (std::isfinite(value) && value > 0.0) return {};
+    return config_error(field, "must be a finite number > 0 (got %g)", value);
+}
+
+inline ConfigCheck require_nonnegative(const char* field, double value) noexcept {
+    if (std::isfinite(value) && value >= 0.0) return {};
+    return config_error(field, "must be a finite number >= 0 (got %g)", value);
+}
+
+inline ConfigCheck require_finite(const char* field, double value) noexcept {
+    if (std::isfinite(value)) return {};
+    return config_error(field, "must be a finite number (got %g)", value);
+}
+
+// An optional bound pair: each either NaN (unset) or finite, and min < max when both are set.
+inline ConfigCheck require_bounds(const char* min_field, double min, const char* max_field,
+                                  double max) noexcept {
+    if (is_set(min) && !std::isfinite(min))
+        return config_error(min_field, "must be finite or unset (NaN) (got %g)", min);
+    if (is_set(max) && !std::isfinite(max))
+        return config_error(max_field, "must be finite or unset (NaN) (got %g)", max);
+    if (is_set(min) && is_set(max) && !(min < max))
+        return config_error(max_field, "must be greater than %s = %g (got %g)", min_field, min, max);
+    return {};
+}
+
+// Clamp to optional bounds; NaN bounds are ignored.
+inline double clamp_to(double value, double min, double max) noexcept {
+    if (is_set(min) && value < min) value = min;
+    if (is_set(max) && value > max) value = max;
+    return value;
+}
+
+// Settings every axis has: the command limits and the acceleration estimator.
+struct AxisLimits {
+    double command_min = unset;  // lower bound on v = u_b + u_f
+    double command_max = unset;  // upper bound on v
+    // Time constant (s) of the first-order low-pass applied to the finite difference of the
+    // measured velocity when no acceleration is measured; 0 = raw backward difference.
+    double acceleration_filter_tau = 0.0;
+};
+
+inline ConfigCheck check_limits(const AxisLimits& limits) noexcept {
+    if (auto c = require_bounds("command_min", limits.command_min, "command_max",
+                                limits.command_max);
+        !c)
+        return c;
+    return require_nonnegative("acceleration_filter_tau", limits.acceleration_filter_tau);
+}
+
+// Estimate of the measured channel's acceleration x2'. Uses a measured acceleration when one is
+// given; otherwise a backward difference of velocity, (x2[k] - x2[k-1]) / dt, through a
+// first-order low-pass with time constant tau (exact discretisation). Before two samples exist
+// the estimate is not available (`valid()` is false).
+class AccelerationEstimator {
+public:
+    void set_time_constant(double tau) noexcept { tau_ = tau; }
+    void reset() noexcept {
+        has_previous_ = false;
+        has_estimate_ = false;
+        estimate_ = 0.0;
+    }
+
+    double update(double velocity, double measured_acceleration, double dt) noexcept {
+        if (std::isfinite(measured_acceleration)) {
+            estimate_ = measured_acceleration;
+            has_estimate_ = true;
+        } else if (has_previous_) {
+            const double raw = (velocity - previous_velocity_) / dt;
+            if (!has_estimate_ || tau_ <= 0.0) {
+                estimate_ = raw;
+            } else {
+                const double blend = 1.0 - std::exp(-dt / tau_);
+                estimate_ += blend * (raw - estimate_);
+            }
+            has_estimate_ = true;
+        }
+        previous_velocity_ = velocity;
+        has_previous_ = true;
+        return estimate_;
+    }
+
+    bool valid() const noexcept { return has_estimate_; }
+    double value() const noexcept { return estimate_; }
+
+private:
+    double tau_ = 0.0;
+    double previous_velocity_ = 0.0;
+    double estimate_ = 0.0;
+    bool has_previous_ = false;
+    bool has_estimate_ = false;
+};
+
+inline bool all_finite(const AxisMeasurement& m) noexcept {
+    // acceleration may be NaN (= not measured) but never +-Inf
+    return std::isfinite(m.position) && std::isfinite(m.velocity) && !std::isinf(m.acceleration);
+}
+
+inline bool all_finite(const AxisReference& r) noexcept {
+    return std::isfinite(r.position) && std::isfinite(r.velocity) && std::isfinite(r.acceleration);
+}
+
+// Checks shared by all axes at the start of a step. Returns ok or the rejection reason.
+inline StepStatus screen_inputs(const AxisMeasurement& m, const AxisReference& r,
+                                double dt) noexcept {
+    if (!(std::isfinite(dt) && dt > 0.0)) return StepStatus::rejected_dt;
+    if (!all_finite(m)) return StepStatus::rejected_measurement;
+    if (!all_finite(r)) return StepStatus::rejected_reference;
+    return StepStatus::ok;
+}
+
+// Counters every axis keeps.
+struct AxisCounters {
+    std::uint64_t steps = 0;
+    std::uint64_t rejected = 0;
+    std::uint64_t saturated = 0;
+};
+
+// The part of a step every law shares: screen the inputs, form the errors and the acceleration
+// estimate. Returns false (and fills `out` with the held command) when the step is rejected.
+inline bool begin_step(const AxisMeasurement& m, const AxisReference& r, double dt,
+                       AccelerationEstimator& acceleration, AxisOutput& last,
+                       AxisCounters& counters) noexcept {
+    ++counters.steps;
+    const StepStatus status = screen_inputs(m, r, dt);
+    if (status != StepStatus::ok) {
+        ++counters.rejected;
+        last.status = status;
+        return false;
+    }
+    last.status = StepStatus::ok;
+    last.e1 = r.position - m.position;
+    last.e2 = r.velocity - m.velocity;
+    const double x2_dot = acceleration.update(m.velocity, m.acceleration, dt);
+    last.e2_dot = acceleration.valid() ? r.acceleration - x2_dot : 0.0;
+    last.feedforward = feedforward(r.acceleration);
+    return true;
+}
+
+// The part every law shares at the end of a step: add the feed-forward, saturate, count.
+// Returns true when the command hit a limit.
+inline bool finish_step(double feedback, const AxisLimits& limits, AxisOutput& out,
+                        AxisCounters& counters) noexcept {
+    out.feedback = feedback;
+    const double raw = feedback + out.feedforward;
+    out.command = clamp_to(raw, limits.command_min, limits.command_max);
+    out.saturated = out.command != raw;
+    if (out.saturated) ++counters.saturated;
+    return out.saturated;
+}
+
+// True when moving an accumulated state by `delta` would push a saturated command further into
+// its limit (used for conditional-integration anti-windup of integrators and estimates whose
+// effect on the command has sign `effect_sign`).
+inline bool winds_up(const AxisOutput& out, double delta, double effect_sign) noexcept {
+    if (!out.saturated) return false;
+    const double push = delta * effect_sign;
+    const double raw = out.feedback + out.feedforward;
+    return (raw > out.command && push > 0.0) || (raw < out.command && push < 0.0);
+}
+
+}  // namespace slflc

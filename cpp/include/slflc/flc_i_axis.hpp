@@ -1,0 +1,82 @@
+// FLC with integral action (Section II-B, eq. 8).
+//
+// Anti-windup (the paper is silent): conditional integration -- the integral of e1 is frozen on
+// any step whose command is saturated and whose integration would push it further into the
+// limit -- plus an optional clamp |integral(e1)| <= integral_limit.
+#pragma once
+
+#include "slflc/axis.hpp"
+#include "slflc/laws.hpp"
+
+namespace slflc {
+
+struct FlcIParams {
+    double k1 = 1.0;
+    double k2 = 1.0;
+    double k_int = 0.1;
+    double integral_limit = unset;  // bound on |integral(e1)| (NaN = none)
+    AxisLimits limits{};
+};
+
+inline ConfigCheck check(const FlcIParams& p) noexcept {
+    if (auto c = require_positive("k1", p.k1); !c) return c;
+    if (auto c = require_positive("k2", p.k2); !c) return c;
+    if (auto c = require_positive("k_int", p.k_int); !c) return c;
+    // The error dynamics (eq. 9) are s^3 + k2 s^2 + k1 s + k_int: Hurwitz iff k1 k2 > k_int.
+    if (!(p.k1 * p.k2 > p.k_int))
+        return config_error("k_int", "must be below k1*k2 = %g for a stable loop (eq. 9) (got %g)",
+                            p.k1 * p.k2, p.k_int);
+    if (is_set(p.integral_limit))
+        if (auto c = require_positive("integral_limit", p.integral_limit); !c) return c;
+    return check_limits(p.limits);
+}
+
+class FlcIAxis {
+public:
+    ConfigCheck configure(const FlcIParams& params) noexcept {
+        ConfigCheck c = check(params);
+        if (c) {
+            params_ = params;
+            acceleration_.set_time_constant(params.limits.acceleration_filter_tau);
+            reset();
+        }
+        return c;
+    }
+
+    void reset() noexcept {
+        acceleration_.reset();
+        out_ = AxisOutput{};
+        counters_ = AxisCounters{};
+        integral_ = 0.0;
+    }
+
+    AxisOutput step(const AxisMeasurement& m, const AxisReference& r, double dt) noexcept {
+        if (!begin_step(m, r, dt, acceleration_, out_, counters_)) return out_;
+        finish_step(flc_i_feedback(params_.k1, params_.k2, params_.k_int, out_.e1, out_.e2,
+                                   integral_),
+                    params_.limits, out_, counters_);
+        const double delta = out_.e1 * dt;
+        if (!winds_up(out_, delta, +1.0)) {
+            const double limit = params_.integral_limit;
+            integral_ = is_set(limit) ? clamp_to(integral_ + delta, -limit, limit) : integral_ + delta;
+        }
+        return out_;
+    }
+
+    double k1() const noexcept { return params_.k1; }
+    double k2() const noexcept { return params_.k2; }
+    double integral() const noexcept { return integral_; }
+    // The integral action expressed as an equivalent disturbance estimate (-k_int * integral).
+    double disturbance_estimate() const noexcept { return -params_.k_int * integral_; }
+    const FlcIParams& params() const noexcept { return params_; }
+    const AxisCounters& counters() const noexcept { return counters_; }
+
+private:
+    FlcIParams params_{};
+    AccelerationEstimator acceleration_{};
+    AxisOutput out_{};
+    AxisCounters counters_{};
+    double integral_ = 0.0;
+};
+
+}  // namespace slflc

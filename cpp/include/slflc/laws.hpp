@@ -1,0 +1,59 @@
+// The control laws of Mehndiratta et al., "Robust Tracking Control of Aerial Robots via a Simple
+// Learning Strategy-Based Feedback Linearization" (IEEE Access 2020), one equation per function.
+//
+// Conventions (Section II): e1 = r1 - x1, e2 = r2 - x2, and the feedback-linearised plant is
+// x2' = u_b + u_f + d, so the closed loop is e2' = -u_b - d (eq. 6 for FLC).
+#pragma once
+
+namespace slflc {
+
+// Eq. 3: traditional FLC feedback, u_b = k1 e1 + k2 e2.
+constexpr double flc_feedback(double k1, double k2, double e1, double e2) noexcept {
+    return k1 * e1 + k2 * e2;
+}
+
+// Eq. 4: feed-forward of the reference's acceleration, u_f = r2'.
+constexpr double feedforward(double r2_dot) noexcept { return r2_dot; }
+
+// Eq. 8: FLC-I feedback, u_b = k1 e1 + k2 e2 + k_int * integral(e1).
+constexpr double flc_i_feedback(double k1, double k2, double k_int, double e1, double e2,
+                                double e1_integral) noexcept {
+    return k1 * e1 + k2 * e2 + k_int * e1_integral;
+}
+
+// Eq. 10: SL-FLC feedback, u_b = k e - d_hat.
+constexpr double slflc_feedback(double k1, double k2, double e1, double e2,
+                                double disturbance_estimate) noexcept {
+    return k1 * e1 + k2 * e2 - disturbance_estimate;
+}
+
+// Eq. 12: desired closed-loop error dynamics, c = e2' + k2_des e2 + k1_des e1.
+constexpr double closed_loop_error(double e2_dot, double e1, double e2, double k1_des,
+                                   double k2_des) noexcept {
+    return e2_dot + k2_des * e2 + k1_des * e1;
+}
+
+// Eq. 13: the cost minimised by gradient descent, C = c^2 / 2.
+constexpr double closed_loop_cost(double c) noexcept { return 0.5 * c * c; }
+
+// Eq. 17: gain learning rule, k_i' = alpha_i c e_i.
+constexpr double gain_rate(double alpha_i, double c, double e_i) noexcept {
+    return alpha_i * c * e_i;
+}
+
+// Eq. 19: disturbance-estimate learning rule, d_hat' = -alpha_d c.
+constexpr double disturbance_estimate_rate(double alpha_d, double c) noexcept {
+    return -alpha_d * c;
+}
+
+// Nonlinear disturbance observer (Remark 4, Chen et al. 2000 [40]) for x2' = v + d, with the
+// auxiliary state z and p(x) = L x2:  z' = -L z - L (L x2 + v),  d_hat = z + L x2,
+// so that d_hat' = L (d - d_hat).
+constexpr double observer_state_rate(double gain, double z, double x2, double v) noexcept {
+    return -gain * z - gain * (gain * x2 + v);
+}
+constexpr double observer_estimate(double gain, double z, double x2) noexcept {
+    return z + gain * x2;
+}
+
+}  // namespace slflc
