@@ -1,0 +1,231 @@
+// Python bindings of the slflc core and simulations (nanobind). Configuration errors become
+// ValueError with the core's one-line message naming the field; nothing here re-implements a law.
+#include <nanobind/nanobind.h>
+#include <nanobind/ndarray.h>
+#include <nanobind/stl/string.h>
+#include <nanobind/stl/tuple.h>
+#include <nanobind/stl/variant.h>
+
+#include <cmath>
+#include <vector>
+
+#include "slflc/slflc.hpp"
+#include "slflc/sim/second_order.hpp"
+#include "slflc/sim/timing.hpp"
+
+namespace nb = nanobind;
+using namespace nb::literals;
+
+namespace {
+
+template <class T>
+using Array1 = nb::ndarray<nb::numpy, T, nb::ndim<1>>;
+
+template <class T>
+Array1<T> to_numpy(std::vector<T>&& values) {
+    auto* owned = new std::vector<T>(std::move(values));
+    nb::capsule owner(owned, [](void* p) noexcept { delete static_cast<std::vector<T>*>(p); });
+    return Array1<T>(owned->data(), {owned->size()}, owner);
+}
+
+void raise_if_failed(const slflc::ConfigCheck& check) {
+    if (!check.ok) throw nb::value_error(check.message);
+}
+
+nb::dict counters_dict(const slflc::AxisCounters& c) {
+    nb::dict d;
+    d["steps"] = c.steps;
+    d["rejected"] = c.rejected;
+    d["saturated"] = c.saturated;
+    return d;
+}
+
+template <class Axis, class Params>
+void bind_axis(nb::module_& m, const char* name, const char* doc) {
+    nb::class_<Axis>(m, name, doc)
+        .def(
+            "__init__",
+            [](Axis* self, const Params& params) {
+                raise_if_failed(slflc::check(params));
+                new (self) Axis();
+                self->configure(params);
+            },
+            "params"_a)
+        .def(
+            "step",
+            [](Axis& self, double position, double velocity, double reference_position,
+               double reference_velocity, double reference_acceleration, double dt,
+               double acceleration) {
+                return self.step({position, velocity, acceleration},
+                                 {reference_position, reference_velocity, reference_acceleration},
+                                 dt);
+            },
+            "position"_a, "velocity"_a, "reference_position"_a = 0.0,
+            "reference_velocity"_a = 0.0, "reference_acceleration"_a = 0.0, "dt"_a = 0.01,
+            "acceleration"_a = slflc::unset,
+            "One controller step. Returns an AxisOutput; a rejected step holds the last command.")
+        .def("reset", &Axis::reset)
+        .def_prop_ro("k1", &Axis::k1)
+        .def_prop_ro("k2", &Axis::k2)
+        .def_prop_ro("disturbance_estimate", &Axis::disturbance_estimate)
+        .def_prop_ro("params", &Axis::params)
+        .def_prop_ro("counters", [](const Axis& a) { return counters_dict(a.counters()); });
+}
+
+nb::dict run_dict(slflc::sim::SecondOrderRun&& run) {
+    nb::dict d;
+    d["time"] = to_numpy(std::move(run.time));
+    d["x1"] = to_numpy(std::move(run.x1));
+    d["x2"] = to_numpy(std::move(run.x2));
+    d["u"] = to_numpy(std::move(run.u));
+    d["v"] = to_numpy(std::move(run.v));
+    d["k1"] = to_numpy(std::move(run.k1));
+    d["k2"] = to_numpy(std::move(run.k2));
+    d["disturbance_estimate"] = to_numpy(std::move(run.disturbance_estimate));
+    d["disturbance"] = to_numpy(std::move(run.disturbance));
+    d["status"] = to_numpy(std::move(run.status));
+    d["exit_status"] = run.exit_status;
+    return d;
+}
+
+}  // namespace
+
+NB_MODULE(_core, m) {
+    m.doc() = "slflc control core (C++17, header-only) and simulations";
+
+    nb::enum_<slflc::StepStatus>(m, "StepStatus")
+        .value("ok", slflc::StepStatus::ok)
+        .value("rejected_measurement", slflc::StepStatus::rejected_measurement)
+        .value("rejected_reference", slflc::StepStatus::rejected_reference)
+        .value("rejected_dt", slflc::StepStatus::rejected_dt);
+
+    nb::class_<slflc::AxisOutput>(m, "AxisOutput")
+        .def_ro("command", &slflc::AxisOutput::command)
+        .def_ro("feedback", &slflc::AxisOutput::feedback)
+        .def_ro("feedforward", &slflc::AxisOutput::feedforward)
+        .def_ro("e1", &slflc::AxisOutput::e1)
+        .def_ro("e2", &slflc::AxisOutput::e2)
+        .def_ro("e2_dot", &slflc::AxisOutput::e2_dot)
+        .def_ro("saturated", &slflc::AxisOutput::saturated)
+        .def_ro("status", &slflc::AxisOutput::status)
+        .def_prop_ro("rejected",
+                     [](const slflc::AxisOutput& o) { return o.status != slflc::StepStatus::ok; });
+
+    nb::class_<slflc::AxisLimits>(m, "AxisLimits")
+        .def(nb::init<>())
+        .def_rw("command_min", &slflc::AxisLimits::command_min)
+        .def_rw("command_max", &slflc::AxisLimits::command_max)
+        .def_rw("acceleration_filter_tau", &slflc::AxisLimits::acceleration_filter_tau);
+
+    using slflc::FlcParams, slflc::FlcIParams, slflc::SlflcParams, slflc::DobFlcParams;
+    nb::class_<FlcParams>(m, "FlcParams", "Traditional FLC (eqs. 3-4)")
+        .def(nb::init<>())
+        .def_rw("k1", &FlcParams::k1)
+        .def_rw("k2", &FlcParams::k2)
+        .def_rw("disturbance_offset", &FlcParams::disturbance_offset)
+        .def_rw("limits", &FlcParams::limits);
+    nb::class_<FlcIParams>(m, "FlcIParams", "FLC with integral action (eq. 8)")
+        .def(nb::init<>())
+        .def_rw("k1", &FlcIParams::k1)
+        .def_rw("k2", &FlcIParams::k2)
+        .def_rw("k_int", &FlcIParams::k_int)
+        .def_rw("integral_limit", &FlcIParams::integral_limit)
+        .def_rw("limits", &FlcIParams::limits);
+    nb::class_<SlflcParams>(m, "SlflcParams", "Simple-learning FLC (eqs. 10-19)")
+        .def(nb::init<>())
+        .def_rw("k1_des", &SlflcParams::k1_des)
+        .def_rw("k2_des", &SlflcParams::k2_des)
+        .def_rw("k1_initial", &SlflcParams::k1_initial)
+        .def_rw("k2_initial", &SlflcParams::k2_initial)
+        .def_rw("disturbance_estimate_initial", &SlflcParams::disturbance_estimate_initial)
+        .def_rw("alpha1", &SlflcParams::alpha1)
+        .def_rw("alpha2", &SlflcParams::alpha2)
+        .def_rw("alpha_d", &SlflcParams::alpha_d)
+        .def_rw("dead_zone_e1", &SlflcParams::dead_zone_e1)
+        .def_rw("dead_zone_e2", &SlflcParams::dead_zone_e2)
+        .def_rw("k1_min", &SlflcParams::k1_min)
+        .def_rw("k1_max", &SlflcParams::k1_max)
+        .def_rw("k2_min", &SlflcParams::k2_min)
+        .def_rw("k2_max", &SlflcParams::k2_max)
+        .def_rw("disturbance_estimate_min", &SlflcParams::disturbance_estimate_min)
+        .def_rw("disturbance_estimate_max", &SlflcParams::disturbance_estimate_max)
+        .def_rw("allow_unstable", &SlflcParams::allow_unstable)
+        .def_rw("limits", &SlflcParams::limits);
+    nb::class_<DobFlcParams>(m, "DobFlcParams", "FLC with a nonlinear disturbance observer")
+        .def(nb::init<>())
+        .def_rw("k1", &DobFlcParams::k1)
+        .def_rw("k2", &DobFlcParams::k2)
+        .def_rw("observer_gain", &DobFlcParams::observer_gain)
+        .def_rw("disturbance_estimate_initial", &DobFlcParams::disturbance_estimate_initial)
+        .def_rw("disturbance_estimate_min", &DobFlcParams::disturbance_estimate_min)
+        .def_rw("disturbance_estimate_max", &DobFlcParams::disturbance_estimate_max)
+        .def_rw("limits", &DobFlcParams::limits);
+
+    m.def(
+        "check_params",
+        [](const slflc::AxisParams& params) {
+            std::visit([](const auto& p) { raise_if_failed(slflc::check(p)); }, params);
+        },
+        "params"_a, "Raise ValueError naming the field if the parameters are invalid.");
+
+    bind_axis<slflc::FlcAxis, FlcParams>(m, "FlcAxis", "Traditional FLC of one axis (eqs. 3-4)");
+    bind_axis<slflc::FlcIAxis, FlcIParams>(m, "FlcIAxis", "FLC-I of one axis (eq. 8)");
+    bind_axis<slflc::SlflcAxis, SlflcParams>(m, "SlflcAxis", "SL-FLC of one axis (eqs. 10-19)");
+    bind_axis<slflc::DobFlcAxis, DobFlcParams>(m, "DobFlcAxis",
+                                               "FLC with a nonlinear disturbance observer");
+
+    m.def("stability_margin", &slflc::stability_margin, "k1"_a, "k2"_a, "k1_des"_a, "k2_des"_a,
+          "alpha_d"_a, "Eq. 30: b1(0) b2(0) - b3(0); positive means A(0) is Hurwitz.");
+    m.def(
+        "stability_coefficients",
+        [](double k1, double k2, double k1_des, double k2_des, double alpha_d) {
+            const auto b = slflc::stability_coefficients(k1, k2, k1_des, k2_des, alpha_d);
+            return std::make_tuple(b.b1, b.b2, b.b3);
+        },
+        "k1"_a, "k2"_a, "k1_des"_a, "k2_des"_a, "alpha_d"_a, "Eq. 29: (b1(0), b2(0), b3(0)).");
+    m.def(
+        "stability_verdict",
+        [](double k1, double k2, double k1_des, double k2_des, double alpha_d) {
+            return std::string(
+                slflc::describe(slflc::stability_verdict(k1, k2, k1_des, k2_des, alpha_d)));
+        },
+        "k1"_a, "k2"_a, "k1_des"_a, "k2_des"_a, "alpha_d"_a,
+        "'stable' or the Routh-Hurwitz inequality of eqs. 28-30 that fails.");
+
+    m.def(
+        "simulate_second_order",
+        [](const slflc::AxisParams& params, double delta_gain, double w, double x1_0, double x2_0,
+           double duration, double sample_time, int substeps) {
+            if (!(std::isfinite(duration) && duration > 0))
+                throw nb::value_error("duration: must be a finite number > 0");
+            if (!(std::isfinite(sample_time) && sample_time > 0 && sample_time <= duration))
+                throw nb::value_error("sample_time: must be > 0 and <= duration");
+            if (substeps < 1 || substeps > 10000)
+                throw nb::value_error("substeps: must be an integer in [1, 10000]");
+            if (!std::isfinite(delta_gain) || !std::isfinite(w) || !std::isfinite(x1_0) ||
+                !std::isfinite(x2_0))
+                throw nb::value_error("plant: delta_gain, w and x0 must be finite");
+            slflc::AxisController controller;
+            raise_if_failed(controller.configure(params));
+            slflc::sim::SecondOrderRun run;
+            {
+                nb::gil_scoped_release release;
+                run = slflc::sim::simulate_second_order(controller, {delta_gain, w},
+                                                        {x1_0, x2_0}, duration, sample_time,
+                                                        substeps);
+            }
+            return run_dict(std::move(run));
+        },
+        "params"_a, "delta_gain"_a, "w"_a, "x1_0"_a, "x2_0"_a, "duration"_a, "sample_time"_a,
+        "substeps"_a = 10,
+        "Closed loop of eq. 33 (x2' = x2^3 + u + delta_gain x1^2 + w) at the sample time, RK4.");
+
+    m.def(
+        "time_slflc_axis_step",
+        [](long steps) {
+            if (steps < 1) throw nb::value_error("steps: must be >= 1");
+            nb::gil_scoped_release release;
+            return slflc::sim::time_slflc_axis_step(steps);
+        },
+        "steps"_a = 1000000, "Mean ns of one SL-FLC axis step in C++ (benchmark helper).");
+}

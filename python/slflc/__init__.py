@@ -1,0 +1,27 @@
+"""slflc: simple-learning feedback-linearisation control (SL-FLC) for aerial robots.
+
+The control laws and plants are C++ (``slflc._core``); Python configures, runs and reports.
+"""
+
+from slflc._core import (  # noqa: F401
+    AxisLimits,
+    AxisOutput,
+    DobFlcAxis,
+    DobFlcParams,
+    FlcAxis,
+    FlcIAxis,
+    FlcIParams,
+    FlcParams,
+    SlflcAxis,
+    SlflcParams,
+    StepStatus,
+    check_params,
+    simulate_second_order,
+    stability_coefficients,
+    stability_margin,
+    stability_verdict,
+)
+from slflc.controllers import make_axis, make_params  # noqa: F401
+from slflc.response import Response  # noqa: F401
+
+__version__ = "0.1.0"

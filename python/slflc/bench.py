@@ -1,0 +1,60 @@
+"""Speed figures of the toolkit (``slflc bench``). Each figure is measured, never assumed."""
+
+from __future__ import annotations
+
+import os
+import platform
+import time
+
+from slflc import _core
+from slflc.studies import second_order
+
+
+def machine() -> str:
+    cpu = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    cpu = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    return f"{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}"
+
+
+def best_of(repeats: int, fn) -> float:
+    best = float("inf")
+    for _ in range(repeats):
+        start = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - start)
+    return best
+
+
+def python_step_us(steps: int = 100_000) -> float:
+    """Mean time of one SL-FLC axis step called from Python (binding overhead included)."""
+    study = second_order.SecondOrderStudy()
+    axis = _core.SlflcAxis(study.controller_params("sl_flc"))
+    step = axis.step
+
+    def loop():
+        for i in range(steps):
+            step(1e-3 * i, 0.5, 0.0, 0.0, 0.0, 0.01)
+
+    return best_of(3, loop) / steps * 1e6
+
+
+def second_order_study_s() -> float:
+    """Wall time of the whole Section IV simulation (four controllers), without figures."""
+    return best_of(5, second_order.run_study)
+
+
+def run(quick: bool = False) -> dict:
+    figures = {
+        "axis_step_ns": min(_core.time_slflc_axis_step(200_000 if quick else 2_000_000) for _ in range(3)),
+        "python_step_us": python_step_us(20_000 if quick else 100_000),
+        "second_order_study_s": second_order_study_s(),
+        "machine": machine(),
+    }
+    return figures

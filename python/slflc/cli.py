@@ -1,0 +1,79 @@
+"""The ``slflc`` command line."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import click
+
+SECTIONS = ("second-order",)
+
+
+class ConfigurationError(click.ClickException):
+    """A one-line error about the user's configuration; exits with code 2."""
+
+    exit_code = 2
+
+    def show(self, file=None) -> None:
+        click.echo(f"error: {self.message}", err=True)
+
+
+def fail_on_value_error(fn):
+    import functools
+
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):
+        try:
+            return fn(*args, **kwargs)
+        except ValueError as exc:
+            raise ConfigurationError(str(exc).splitlines()[0]) from None
+
+    return wrapper
+
+
+@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(package_name="slflc")
+def main() -> None:
+    """SL-FLC: simple-learning feedback-linearisation control for aerial robots."""
+
+
+@main.command()
+@click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path),
+              default=Path("results"), show_default=True, help="Folder for figures, data, summary.")
+@click.option("--only", type=click.Choice(SECTIONS), multiple=True,
+              help="Run only these studies (repeatable). Default: all.")
+@fail_on_value_error
+def reproduce(out_dir: Path, only: tuple[str, ...]) -> None:
+    """Reproduce the paper's studies: figures, time series and DIR/summary.json."""
+    from slflc.studies import second_order
+    from slflc.summary import save_summary
+
+    sections = only or SECTIONS
+    out_dir.mkdir(parents=True, exist_ok=True)
+    if "second-order" in sections:
+        summary = second_order.reproduce(out_dir)
+        save_summary(out_dir, "second_order", summary)
+        click.echo("Section IV, second-order example (Fig. 2):")
+        click.echo(second_order.format_table(summary))
+    click.echo(f"wrote {out_dir / 'summary.json'}")
+
+
+@main.command()
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")
+@click.option("--quick", is_flag=True, help="Fewer repetitions (for smoke tests).")
+def bench(as_json: bool, quick: bool) -> None:
+    """Measure the speed of the core, the binding and the studies."""
+    from slflc import bench as benchmarks
+
+    figures = benchmarks.run(quick=quick)
+    if as_json:
+        click.echo(json.dumps(figures))
+    else:
+        for key, value in figures.items():
+            click.echo(f"{key:>24}: {value:.4g}" if isinstance(value, float) else f"{key:>24}: {value}")
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,233 @@
+"""Section IV: the second-order example of eq. 33 flown by NCP, FLC, FLC-I and SL-FLC (Fig. 2).
+
+NCP ("nominal control performance") is traditional FLC with k = k_des on the undisturbed plant;
+FLC, FLC-I and SL-FLC fly the plant with Delta(x) = x1^2 and w = 5.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from slflc import _core
+from slflc.controllers import make_params
+from slflc.response import Response
+
+CONTROLLERS = ("ncp", "flc", "flc_i", "sl_flc")
+LABELS = {"ncp": "NCP", "flc": "FLC", "flc_i": "FLC-I", "sl_flc": "SL-FLC"}
+COLORS = {"ncp": "black", "flc": "tab:blue", "flc_i": "tab:green", "sl_flc": "tab:red"}
+
+
+class SecondOrderStudy(BaseModel):
+    """The Section IV set-up; defaults are the paper's."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    duration: float = Field(5.0, gt=0, le=3600, description="simulated time (s)")
+    sample_time: float = Field(0.01, gt=0, le=1, description="controller sample time Ts (s)")
+    substeps: int = Field(10, ge=1, le=10000, description="RK4 steps per sample")
+    x1_0: float = Field(5.0, ge=-100, le=100)
+    x2_0: float = Field(0.0, ge=-100, le=100)
+    k1_des: float = Field(25.0, gt=0)
+    k2_des: float = Field(10.0, gt=0)
+    k1_initial: float = Field(9.0, gt=0)
+    k2_initial: float = Field(3.0, gt=0)
+    disturbance_estimate_initial: float = 0.0
+    alpha_gains: float = Field(0.75, ge=0, description="alpha_1 = alpha_2")
+    alpha_d: float = Field(3.0, ge=0)
+    # FLC-I's integral gain is not given by the paper. k_int = k1_des = 25 keeps the error
+    # dynamics s^3 + 10 s^2 + 25 s + 25 well inside their Routh bound (k_int < k1 k2 = 250):
+    # the nominal double pole at -5 moves to -6.9 and the integrator adds a slow, lightly damped
+    # pair at -1.55 +- 1.1j -- the overshoot and long settling the paper describes (Remark 3).
+    k_int: float = Field(25.0, gt=0)
+    w: float = Field(5.0, description="external disturbance w")
+    delta_gain: float = Field(1.0, description="modelling error Delta(x) = delta_gain * x1^2")
+
+    @model_validator(mode="after")
+    def _sample_fits(self):
+        if self.sample_time > self.duration:
+            raise ValueError("sample_time: must not exceed duration")
+        return self
+
+    def controller_params(self, name: str):
+        if name in ("ncp", "flc"):
+            return make_params("flc", k1=self.k1_des, k2=self.k2_des)
+        if name == "flc_i":
+            return make_params("flc_i", k1=self.k1_des, k2=self.k2_des, k_int=self.k_int)
+        if name == "sl_flc":
+            return make_params(
+                "sl_flc",
+                k1_des=self.k1_des,
+                k2_des=self.k2_des,
+                k1_initial=self.k1_initial,
+                k2_initial=self.k2_initial,
+                disturbance_estimate_initial=self.disturbance_estimate_initial,
+                alpha1=self.alpha_gains,
+                alpha2=self.alpha_gains,
+                alpha_d=self.alpha_d,
+            )
+        raise ValueError(f"controller: must be one of {', '.join(CONTROLLERS)} (got {name!r})")
+
+
+def simulate(study: SecondOrderStudy, name: str) -> Response:
+    """Fly one controller of the study through the C++ closed loop."""
+    disturbed = name != "ncp"
+    run = _core.simulate_second_order(
+        study.controller_params(name),
+        delta_gain=study.delta_gain if disturbed else 0.0,
+        w=study.w if disturbed else 0.0,
+        x1_0=study.x1_0,
+        x2_0=study.x2_0,
+        duration=study.duration,
+        sample_time=study.sample_time,
+        substeps=study.substeps,
+    )
+    return Response(
+        label=name,
+        time=run["time"],
+        states=np.vstack([run["x1"], run["x2"]]),
+        state_names=("x1", "x2"),
+        inputs=np.vstack([run["u"], run["v"]]),
+        input_names=("u", "v"),
+        gains=np.vstack([run["k1"], run["k2"]]),
+        gain_names=("k1", "k2"),
+        disturbance_estimate=run["disturbance_estimate"][None, :],
+        disturbance_names=("d_hat",),
+        exit_status=run["exit_status"],
+        extra={"d": run["disturbance"], "status": run["status"]},
+    )
+
+
+def run_study(study: SecondOrderStudy | None = None) -> dict[str, Response]:
+    study = study or SecondOrderStudy()
+    return {name: simulate(study, name) for name in CONTROLLERS}
+
+
+def summarize(responses: dict[str, Response]) -> dict:
+    """The ``second_order`` object of summary.json."""
+    ncp_x1 = responses["ncp"].state("x1")
+    summary = {}
+    for name, r in responses.items():
+        x1 = r.state("x1")
+        entry = {
+            "final_x1": float(x1[-1]),
+            "final_x2": float(r.state("x2")[-1]),
+            "rms_deviation_from_ncp": float(np.sqrt(np.mean((x1 - ncp_x1) ** 2))),
+            "exit_status": r.exit_status,
+        }
+        if name == "sl_flc":
+            entry["final_k1"] = float(r.gains[0, -1])
+            entry["final_k2"] = float(r.gains[1, -1])
+            entry["final_d_hat"] = float(r.disturbance_estimate[0, -1])
+        summary[name] = entry
+    return summary
+
+
+def format_table(summary: dict) -> str:
+    lines = [f"{'controller':<10} {'final x1':>10} {'final x2':>10} {'RMS vs NCP':>11}"]
+    for name, s in summary.items():
+        lines.append(
+            f"{LABELS[name]:<10} {s['final_x1']:>10.4f} {s['final_x2']:>10.4f} "
+            f"{s['rms_deviation_from_ncp']:>11.4f}"
+        )
+    sl = summary["sl_flc"]
+    lines.append(
+        f"SL-FLC final k1 = {sl['final_k1']:.3f}, k2 = {sl['final_k2']:.3f}, "
+        f"d_hat = {sl['final_d_hat']:.4f} (true d -> 5)"
+    )
+    return "\n".join(lines)
+
+
+def plot_figure_2(responses: dict[str, Response], out_dir: Path) -> list[Path]:
+    """The six panels of Fig. 2 as PNG files; returns their paths."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    paths: list[Path] = []
+
+    def save(fig, name):
+        path = out_dir / name
+        fig.tight_layout()
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        paths.append(path)
+
+    def errors(r):  # r = 0, so e = -x
+        return -r.state("x1"), -r.state("x2")
+
+    for panel, index, symbol in (("a", 0, "e_1"), ("b", 1, "e_2")):
+        fig, ax = plt.subplots(figsize=(6, 3.6))
+        for name, r in responses.items():
+            ax.plot(r.time, errors(r)[index], color=COLORS[name], label=LABELS[name])
+        ax.set(xlabel="time (s)", ylabel=f"${symbol}$", title=f"Fig. 2{panel}: ${symbol}$")
+        ax.grid(True, alpha=0.3)
+        ax.legend()
+        save(fig, f"fig2{panel}_{symbol.replace('_', '')}.png")
+
+    fig, axes = plt.subplots(2, 1, figsize=(6, 5), sharex=True)
+    for name, r in responses.items():
+        e1, e2 = errors(r)
+        axes[0].semilogy(r.time, np.abs(e1) + 1e-12, color=COLORS[name], label=LABELS[name])
+        axes[1].semilogy(r.time, np.abs(e2) + 1e-12, color=COLORS[name], label=LABELS[name])
+    axes[0].set(ylabel="$|e_1|$", title="Fig. 2c: absolute errors")
+    axes[1].set(ylabel="$|e_2|$", xlabel="time (s)")
+    for ax in axes:
+        ax.set_ylim(1e-4, 20)
+        ax.grid(True, alpha=0.3)
+    axes[0].legend()
+    save(fig, "fig2c_abs_errors.png")
+
+    fig, ax = plt.subplots(figsize=(5, 4.5))
+    for name, r in responses.items():
+        e1, e2 = errors(r)
+        ax.plot(e1, e2, color=COLORS[name], label=LABELS[name])
+    ax.set(xlabel="$e_1$", ylabel="$e_2$", title="Fig. 2d: phase portrait")
+    ax.grid(True, alpha=0.3)
+    ax.legend()
+    save(fig, "fig2d_phase_portrait.png")
+
+    sl = responses["sl_flc"]
+    fig, ax = plt.subplots(figsize=(6, 3.6))
+    ax.plot(sl.time, sl.gains[0], label="$k_1$")
+    ax.plot(sl.time, sl.gains[1], label="$k_2$")
+    ax.plot(sl.time, sl.disturbance_estimate[0], label=r"$\hat d$")
+    ax.axhline(5.0, color="gray", ls=":", lw=1, label="d = 5")
+    ax.set(xlabel="time (s)", title=r"Fig. 2e: SL-FLC gains and $\hat d$")
+    ax.grid(True, alpha=0.3)
+    ax.legend()
+    save(fig, "fig2e_gains.png")
+
+    fig, ax = plt.subplots(figsize=(6, 3.6))
+    for name, r in responses.items():
+        ax.plot(r.time, r.inputs[0], color=COLORS[name], label=LABELS[name])
+    ax.set(xlabel="time (s)", ylabel="u", title="Fig. 2f: control input")
+    ax.set_ylim(np.percentile(np.concatenate([r.inputs[0] for r in responses.values()]), [0.5, 99.5]))
+    ax.grid(True, alpha=0.3)
+    ax.legend()
+    save(fig, "fig2f_control_input.png")
+    return paths
+
+
+def write_outputs(responses: dict[str, Response], out_dir: Path) -> dict:
+    """Write the panels and the time series (Parquet); return the summary object."""
+    out_dir = Path(out_dir)
+    plot_figure_2(responses, out_dir / "figures" / "second_order")
+    data_dir = out_dir / "data"
+    data_dir.mkdir(parents=True, exist_ok=True)
+    import pandas as pd
+
+    pd.concat(
+        [r.to_dataframe().assign(controller=name) for name, r in responses.items()],
+        ignore_index=True,
+    ).to_parquet(data_dir / "second_order.parquet", index=False)
+    return summarize(responses)
+
+
+def reproduce(out_dir: Path, study: SecondOrderStudy | None = None) -> dict:
+    responses = run_study(study)
+    return write_outputs(responses, Path(out_dir))
