@@ -9,6 +9,7 @@
 #include <cmath>
 #include <vector>
 
+#include "bind_common.hpp"
 #include "slflc/slflc.hpp"
 #include "slflc/sim/second_order.hpp"
 #include "slflc/sim/timing.hpp"
@@ -18,19 +19,8 @@ using namespace nb::literals;
 
 namespace {
 
-template <class T>
-using Array1 = nb::ndarray<nb::numpy, T, nb::ndim<1>>;
-
-template <class T>
-Array1<T> to_numpy(std::vector<T>&& values) {
-    auto* owned = new std::vector<T>(std::move(values));
-    nb::capsule owner(owned, [](void* p) noexcept { delete static_cast<std::vector<T>*>(p); });
-    return Array1<T>(owned->data(), {owned->size()}, owner);
-}
-
-void raise_if_failed(const slflc::ConfigCheck& check) {
-    if (!check.ok) throw nb::value_error(check.message);
-}
+using slflc_bindings::raise_if_failed;
+using slflc_bindings::to_numpy;
 
 nb::dict counters_dict(const slflc::AxisCounters& c) {
     nb::dict d;
@@ -92,6 +82,7 @@ nb::dict run_dict(slflc::sim::SecondOrderRun&& run) {
 
 NB_MODULE(_core, m) {
     m.doc() = "slflc control core (C++17, header-only) and simulations";
+    slflc_bindings::bind_flight(m);
 
     nb::enum_<slflc::StepStatus>(m, "StepStatus")
         .value("ok", slflc::StepStatus::ok)

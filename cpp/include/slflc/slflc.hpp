@@ -7,5 +7,6 @@
 #include "slflc/flc_axis.hpp"
 #include "slflc/flc_i_axis.hpp"
 #include "slflc/laws.hpp"
+#include "slflc/position_controller.hpp"
 #include "slflc/slflc_axis.hpp"
 #include "slflc/stability.hpp"

@@ -1,0 +1,222 @@
+// Bindings of the tricopter simulation: its parameter structs (field by field, so that Python
+// fills them from validated configuration) and the closed loop, returned as numpy columns.
+#include <nanobind/nanobind.h>
+#include <nanobind/ndarray.h>
+#include <nanobind/stl/string.h>
+#include <nanobind/stl/tuple.h>
+#include <nanobind/stl/variant.h>
+#include <nanobind/stl/vector.h>
+
+#include "bind_common.hpp"
+#include "slflc/sim/flight.hpp"
+
+namespace nb = nanobind;
+using namespace nb::literals;
+using namespace slflc::sim;
+
+namespace slflc_bindings {
+
+void bind_flight(nb::module_& m) {
+    nb::class_<Vec3>(m, "Vec3")
+        .def(nb::init<>())
+        .def("__init__", [](Vec3* v, double x, double y, double z) { new (v) Vec3{x, y, z}; },
+             "x"_a, "y"_a, "z"_a)
+        .def_rw("x", &Vec3::x)
+        .def_rw("y", &Vec3::y)
+        .def_rw("z", &Vec3::z)
+        .def("__iter__", [](const Vec3& v) { return nb::iter(nb::make_tuple(v.x, v.y, v.z)); })
+        .def("__repr__", [](const Vec3& v) {
+            return "Vec3(" + std::to_string(v.x) + ", " + std::to_string(v.y) + ", " +
+                   std::to_string(v.z) + ")";
+        });
+
+    nb::class_<TricopterParams>(m, "TricopterParams")
+        .def(nb::init<>())
+        .def_rw("mass", &TricopterParams::mass)
+        .def_rw("arm_rear", &TricopterParams::arm_rear)
+        .def_rw("arm_lateral", &TricopterParams::arm_lateral)
+        .def_rw("arm_front", &TricopterParams::arm_front)
+        .def_rw("thrust_coefficient", &TricopterParams::thrust_coefficient)
+        .def_rw("drag_torque_ratio", &TricopterParams::drag_torque_ratio)
+        .def_rw("inertia", &TricopterParams::inertia)
+        .def_rw("rotor_time_constant", &TricopterParams::rotor_time_constant)
+        .def_rw("servo_time_constant", &TricopterParams::servo_time_constant)
+        .def_rw("rotor_speed_min", &TricopterParams::rotor_speed_min)
+        .def_rw("rotor_speed_max", &TricopterParams::rotor_speed_max)
+        .def_rw("tilt_max", &TricopterParams::tilt_max)
+        .def_rw("rotor_radius", &TricopterParams::rotor_radius)
+        .def_rw("quadratic_drag", &TricopterParams::quadratic_drag)
+        .def_rw("linear_drag", &TricopterParams::linear_drag)
+        .def_rw("gravity", &TricopterParams::gravity);
+
+    nb::class_<AttitudeControllerParams>(m, "AttitudeControllerParams")
+        .def(nb::init<>())
+        .def_rw("rate_hz", &AttitudeControllerParams::rate_hz)
+        .def_rw("attitude_p", &AttitudeControllerParams::attitude_p)
+        .def_rw("rate_p", &AttitudeControllerParams::rate_p)
+        .def_rw("rate_i", &AttitudeControllerParams::rate_i)
+        .def_rw("rate_d", &AttitudeControllerParams::rate_d)
+        .def_rw("rate_max", &AttitudeControllerParams::rate_max)
+        .def_rw("integrator_limit", &AttitudeControllerParams::integrator_limit)
+        .def_rw("derivative_tau", &AttitudeControllerParams::derivative_tau)
+        .def_rw("roll_bias", &AttitudeControllerParams::roll_bias)
+        .def_rw("pitch_bias", &AttitudeControllerParams::pitch_bias);
+
+    nb::class_<MotionCaptureParams>(m, "MotionCaptureParams")
+        .def(nb::init<>())
+        .def_rw("rate_hz", &MotionCaptureParams::rate_hz)
+        .def_rw("position_noise", &MotionCaptureParams::position_noise)
+        .def_rw("attitude_noise", &MotionCaptureParams::attitude_noise)
+        .def_rw("latency", &MotionCaptureParams::latency)
+        .def_rw("velocity_filter_tau", &MotionCaptureParams::velocity_filter_tau)
+        .def_rw("gyro_noise", &MotionCaptureParams::gyro_noise)
+        .def_rw("fault_probability", &MotionCaptureParams::fault_probability);
+
+    nb::class_<slflc::PositionControllerParams>(m, "PositionControllerParams")
+        .def(nb::init<>())
+        .def_rw("mass", &slflc::PositionControllerParams::mass)
+        .def_rw("gravity", &slflc::PositionControllerParams::gravity)
+        .def_rw("tilt_max", &slflc::PositionControllerParams::tilt_max)
+        .def_rw("thrust_min", &slflc::PositionControllerParams::thrust_min)
+        .def_rw("thrust_max", &slflc::PositionControllerParams::thrust_max)
+        .def_rw("body_rate_terms", &slflc::PositionControllerParams::body_rate_terms);
+
+    nb::enum_<TrajectoryKind>(m, "TrajectoryKind")
+        .value("hover", TrajectoryKind::hover)
+        .value("figure_eight", TrajectoryKind::figure_eight)
+        .value("circle_ground", TrajectoryKind::circle_ground)
+        .value("vertical_sine", TrajectoryKind::vertical_sine);
+
+    nb::class_<TrajectoryParams>(m, "TrajectoryParams")
+        .def(nb::init<>())
+        .def_rw("kind", &TrajectoryParams::kind)
+        .def_rw("center", &TrajectoryParams::center)
+        .def_rw("period", &TrajectoryParams::period)
+        .def_rw("ramp_time", &TrajectoryParams::ramp_time)
+        .def_rw("size_x", &TrajectoryParams::size_x)
+        .def_rw("size_y", &TrajectoryParams::size_y)
+        .def_rw("radius", &TrajectoryParams::radius)
+        .def_rw("z_low", &TrajectoryParams::z_low)
+        .def_rw("transition", &TrajectoryParams::transition)
+        .def_rw("amplitude", &TrajectoryParams::amplitude);
+
+    nb::class_<ReferenceFilterParams>(m, "ReferenceFilterParams")
+        .def(nb::init<>())
+        .def_rw("analytic", &ReferenceFilterParams::analytic)
+        .def_rw("tau", &ReferenceFilterParams::tau);
+
+    nb::class_<MassDrop>(m, "MassDrop")
+        .def("__init__", [](MassDrop* d, double time, double mass) { new (d) MassDrop{time, mass}; },
+             "time"_a, "mass"_a)
+        .def_rw("time", &MassDrop::time)
+        .def_rw("mass", &MassDrop::mass);
+
+    nb::class_<GroundEffectParams>(m, "GroundEffectParams")
+        .def(nb::init<>())
+        .def_rw("enabled", &GroundEffectParams::enabled)
+        .def_rw("ground_height", &GroundEffectParams::ground_height)
+        .def_rw("rotor_plane_offset", &GroundEffectParams::rotor_plane_offset)
+        .def_rw("min_height_ratio", &GroundEffectParams::min_height_ratio);
+
+    nb::class_<FanParams>(m, "FanParams")
+        .def(nb::init<>())
+        .def_rw("position", &FanParams::position)
+        .def_rw("direction", &FanParams::direction)
+        .def_rw("speed_at_origin", &FanParams::speed_at_origin)
+        .def_rw("outlet_radius", &FanParams::outlet_radius)
+        .def_rw("spread", &FanParams::spread)
+        .def_rw("k_long", &FanParams::k_long)
+        .def_rw("k_lat", &FanParams::k_lat);
+
+    nb::class_<TurbulenceParams>(m, "TurbulenceParams")
+        .def(nb::init<>())
+        .def_rw("intensity", &TurbulenceParams::intensity)
+        .def_rw("length_scale", &TurbulenceParams::length_scale);
+
+    nb::class_<DisturbanceParams>(m, "DisturbanceParams")
+        .def(nb::init<>())
+        .def_rw("drops", &DisturbanceParams::drops)
+        .def_rw("ground_effect", &DisturbanceParams::ground_effect)
+        .def_rw("fans", &DisturbanceParams::fans)
+        .def_rw("turbulence", &DisturbanceParams::turbulence)
+        .def_rw("constant_force", &DisturbanceParams::constant_force);
+
+    nb::class_<FlightConfig>(m, "FlightConfig")
+        .def(nb::init<>())
+        .def_rw("vehicle", &FlightConfig::vehicle)
+        .def_rw("mixer_thrust_coefficient", &FlightConfig::mixer_thrust_coefficient)
+        .def_rw("attitude", &FlightConfig::attitude)
+        .def_rw("mocap", &FlightConfig::mocap)
+        .def_rw("position", &FlightConfig::position)
+        .def_rw("trajectory", &FlightConfig::trajectory)
+        .def_rw("reference", &FlightConfig::reference)
+        .def_rw("disturbances", &FlightConfig::disturbances)
+        .def_rw("duration", &FlightConfig::duration)
+        .def_rw("physics_hz", &FlightConfig::physics_hz)
+        .def_rw("position_hz", &FlightConfig::position_hz)
+        .def_rw("seed", &FlightConfig::seed)
+        .def("set_axis",
+             [](FlightConfig& c, int i, const slflc::AxisParams& p) {
+                 if (i < 0 || i > 2) throw nb::index_error("axis: must be 0 (x), 1 (y) or 2 (z)");
+                 c.axes[i] = p;
+             },
+             "axis"_a, "params"_a)
+        .def("get_axis",
+             [](const FlightConfig& c, int i) {
+                 if (i < 0 || i > 2) throw nb::index_error("axis: must be 0 (x), 1 (y) or 2 (z)");
+                 return c.axes[i];
+             },
+             "axis"_a);
+
+    m.def("flight_columns", [] {
+        nb::list names;
+        for (const char* n : flight_columns) names.append(n);
+        return names;
+    });
+
+    m.def(
+        "simulate_flight",
+        [](const FlightConfig& config) {
+            raise_if_failed(check(config));
+            FlightLog log;
+            {
+                nb::gil_scoped_release release;
+                log = simulate_flight(config);
+            }
+            if (log.exit_status.rfind("invalid configuration: ", 0) == 0)
+                throw nb::value_error(log.exit_status.substr(23).c_str());
+            nb::dict columns;
+            for (int i = 0; i < flight_column_count; ++i)
+                columns[flight_columns[i]] = to_numpy(std::move(log.columns[i]));
+            nb::dict d;
+            d["columns"] = columns;
+            d["exit_status"] = log.exit_status;
+            d["rejected_estimates"] = log.rejected_estimates;
+            d["sensor_faults"] = log.sensor_faults;
+            d["mixer_saturations"] = log.mixer_saturations;
+            d["physics_steps"] = log.physics_steps;
+            return d;
+        },
+        "config"_a, "Fly the closed loop; returns {'columns': {name: array}, 'exit_status': ...}.");
+
+    m.def("ground_effect_factor", &ground_effect_factor, "rotor_height"_a, "rotor_radius"_a,
+          "min_height_ratio"_a = 0.5, "Cheeseman-Bennett T_IGE / T_OGE.");
+    m.def("fan_wind",
+          [](const FanParams& f, double x, double y, double z) {
+              const Vec3 w = fan_wind(f, {x, y, z});
+              return std::make_tuple(w.x, w.y, w.z);
+          },
+          "fan"_a, "x"_a, "y"_a, "z"_a, "Mean wind (m/s) of one fan at a point.");
+    m.def("mass_at", &mass_at, "initial_mass"_a, "drops"_a, "t"_a);
+    m.def("evaluate_trajectory",
+          [](const TrajectoryParams& p, double t) {
+              const ReferenceSample r = evaluate(p, t);
+              return std::make_tuple(std::make_tuple(r.position.x, r.position.y, r.position.z),
+                                     std::make_tuple(r.velocity.x, r.velocity.y, r.velocity.z),
+                                     std::make_tuple(r.acceleration.x, r.acceleration.y,
+                                                     r.acceleration.z));
+          },
+          "params"_a, "t"_a, "(position, velocity, acceleration) of a trajectory at time t.");
+}
+
+}  // namespace slflc_bindings

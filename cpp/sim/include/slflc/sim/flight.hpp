@@ -1,0 +1,227 @@
+// The whole simulated system of Section V: the tricopter with its low-level controller, motion
+// capture, and the position controller of the core at 100 Hz, flying a trajectory through the
+// disturbances of a scenario. Returns plain arrays (one column per signal at the position rate)
+// and an exit status that says in words why the run ended.
+#pragma once
+
+#include <cmath>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "slflc/position_controller.hpp"
+#include "slflc/sim/attitude_controller.hpp"
+#include "slflc/sim/disturbances.hpp"
+#include "slflc/sim/sensors.hpp"
+#include "slflc/sim/trajectory.hpp"
+#include "slflc/sim/tricopter.hpp"
+
+namespace slflc::sim {
+
+struct FlightConfig {
+    TricopterParams vehicle{};
+    // The thrust coefficient the low-level mixer believes in; NaN = the true one. A smaller true
+    // Kf than believed is a thrust-model error (the vehicle needs more command to hover).
+    double mixer_thrust_coefficient = unset;
+    AttitudeControllerParams attitude{};
+    MotionCaptureParams mocap{};
+    PositionControllerParams position{};
+    AxisParams axes[3] = {FlcParams{4.5, 4.0, 0.0, {}}, FlcParams{4.7, 4.1, 0.0, {}},
+                          FlcParams{8.0, 3.8, 0.0, {}}};
+    TrajectoryParams trajectory{};
+    ReferenceFilterParams reference{};
+    DisturbanceParams disturbances{};
+    double duration = 60.0;      // s
+    double physics_hz = 600.0;   // RK4 rate (Hz); the attitude loop runs every second step
+    double position_hz = 100.0;  // position controller rate
+    std::uint64_t seed = 1;
+};
+
+// Column order of FlightLog::columns.
+inline const char* const flight_columns[] = {
+    "time",   "x",      "y",      "z",      "x_ref",  "y_ref",  "z_ref",  "vx",     "vy",
+    "vz",     "vx_ref", "vy_ref", "vz_ref", "vx_est", "vy_est", "vz_est", "roll_cmd",
+    "pitch_cmd", "yaw_cmd", "thrust_cmd", "roll", "pitch", "yaw", "thrust", "k_x", "k_y",
+    "k_z",    "k_u",    "k_v",    "k_w",    "d_hat_u", "d_hat_v", "d_hat_w", "a_cmd_x", "a_cmd_y",
+    "a_cmd_z", "rotor1", "rotor2", "rotor3", "tilt",  "mass",   "wind_x", "wind_y", "wind_z",
+    "ground_effect", "rejected"};
+inline constexpr int flight_column_count = sizeof(flight_columns) / sizeof(flight_columns[0]);
+
+struct FlightLog {
+    std::vector<double> columns[flight_column_count];
+    std::string exit_status;
+    std::uint64_t rejected_estimates = 0;
+    std::uint64_t sensor_faults = 0;
+    std::uint64_t mixer_saturations = 0;
+    std::uint64_t physics_steps = 0;
+};
+
+inline ConfigCheck check(const FlightConfig& c) noexcept {
+    if (auto r = require_positive("duration", c.duration); !r) return r;
+    if (!(c.physics_hz >= 500.0 && c.physics_hz <= 20000.0))
+        return config_error("physics_hz", "must be in [500, 20000] (got %g)", c.physics_hz);
+    if (!(c.position_hz > 0.0 && c.position_hz <= c.physics_hz))
+        return config_error("position_hz", "must be in (0, physics_hz] (got %g)", c.position_hz);
+    if (!(c.attitude.rate_hz > 0.0 && c.attitude.rate_hz <= c.physics_hz))
+        return config_error("attitude.rate_hz", "must be in (0, physics_hz] (got %g)",
+                            c.attitude.rate_hz);
+    if (!(c.mocap.rate_hz > 0.0 && c.mocap.rate_hz <= c.physics_hz))
+        return config_error("mocap.rate_hz", "must be in (0, physics_hz] (got %g)", c.mocap.rate_hz);
+    if (!(c.mocap.latency >= 0.0 && c.mocap.latency * c.mocap.rate_hz < MotionCapture::capacity - 1))
+        return config_error("mocap.latency", "must be >= 0 and below %g s at this rate (got %g)",
+                            (MotionCapture::capacity - 1) / c.mocap.rate_hz, c.mocap.latency);
+    if (auto r = require_positive("vehicle.mass", c.vehicle.mass); !r) return r;
+    if (auto r = require_positive("trajectory.period", c.trajectory.period); !r) return r;
+    return {};
+}
+
+// A fixed-period task on the physics clock.
+struct Schedule {
+    double period;
+    double next = 0.0;
+    bool due(double t) noexcept {
+        if (t + 1e-9 < next) return false;
+        next += period;
+        return true;
+    }
+};
+
+inline FlightLog simulate_flight(const FlightConfig& cfg) {
+    FlightLog log;
+    const long steps = std::lround(cfg.duration * cfg.physics_hz);
+    const double h = 1.0 / cfg.physics_hz;
+    const auto rows = static_cast<std::size_t>(cfg.duration * cfg.position_hz) + 2;
+    for (auto& col : log.columns) col.reserve(rows);
+
+    PositionController controller;
+    if (auto c = controller.configure(cfg.position, cfg.axes[0], cfg.axes[1], cfg.axes[2]); !c) {
+        log.exit_status = std::string("invalid configuration: ") + c.message;
+        return log;
+    }
+    TricopterParams truth = cfg.vehicle;
+    TricopterParams belief = cfg.vehicle;  // what the mixer assumes
+    if (is_set(cfg.mixer_thrust_coefficient)) belief.thrust_coefficient = cfg.mixer_thrust_coefficient;
+    AttitudeController attitude(cfg.attitude, belief.inertia);
+    MotionCapture mocap(cfg.mocap, cfg.seed * 0x9E3779B97F4A7C15ull + 1);
+    Turbulence turbulence(cfg.disturbances.turbulence, cfg.seed * 0xBF58476D1CE4E5B9ull + 2);
+    ReferenceFilter reference_filter(cfg.reference);
+
+    const ReferenceSample start = evaluate(cfg.trajectory, 0.0);
+    // start hovering at the trajectory's first point with the mixer's own trim
+    TricopterState s = hover_state(belief, start.position);
+    mocap.initialise(start.position);
+
+    Schedule position_task{1.0 / cfg.position_hz}, attitude_task{1.0 / cfg.attitude.rate_hz},
+        mocap_task{1.0 / cfg.mocap.rate_hz};
+    AttitudeThrustCommand command{};
+    command.thrust = cfg.position.mass * cfg.position.gravity;
+    ActuatorCommand actuators{};
+    for (int i = 0; i < 3; ++i) actuators.rotor_speed[i] = s.rotor_speed[i];
+    actuators.tilt = s.tilt;
+    ReferenceSample ref = start;
+    Environment env{};
+    Vec3 wind_mean{};
+    log.exit_status = "completed: reached the end time";
+
+    for (long k = 0; k <= steps; ++k) {
+        const double t = k * h;
+        truth.mass = mass_at(cfg.vehicle.mass, cfg.disturbances.drops, t);
+
+        if (mocap_task.due(t)) mocap.capture(t, s);
+        const MocapEstimate& est = mocap.deliver(t);
+
+        if (position_task.due(t)) {
+            ref = reference_filter.update(evaluate(cfg.trajectory, t), position_task.period);
+            VehicleEstimate ve;
+            const Vec3 gyro = mocap.gyro(s.rates);
+            ve.position[0] = est.position.x;
+            ve.position[1] = est.position.y;
+            ve.position[2] = est.position.z;
+            ve.velocity[0] = est.velocity.x;
+            ve.velocity[1] = est.velocity.y;
+            ve.velocity[2] = est.velocity.z;
+            ve.roll = est.attitude.roll;
+            ve.pitch = est.attitude.pitch;
+            ve.yaw = est.attitude.yaw;
+            ve.rates[0] = gyro.x;
+            ve.rates[1] = gyro.y;
+            ve.rates[2] = gyro.z;
+            PositionReference pr;
+            for (int i = 0; i < 3; ++i) {
+                pr.position[i] = ref.position[i];
+                pr.velocity[i] = ref.velocity[i];
+                pr.acceleration[i] = ref.acceleration[i];
+            }
+            pr.yaw = 0.0;
+            command = controller.update(ve, pr, position_task.period);
+
+            const Euler att = to_euler(s.attitude);
+            const double values[flight_column_count] = {
+                t, s.position.x, s.position.y, s.position.z, ref.position.x, ref.position.y,
+                ref.position.z, s.velocity.x, s.velocity.y, s.velocity.z, ref.velocity.x,
+                ref.velocity.y, ref.velocity.z, est.velocity.x, est.velocity.y, est.velocity.z,
+                command.roll, command.pitch, command.yaw, command.thrust, att.roll, att.pitch,
+                att.yaw, collective_thrust(truth, s), controller.axis(0).k1(),
+                controller.axis(1).k1(), controller.axis(2).k1(), controller.axis(0).k2(),
+                controller.axis(1).k2(), controller.axis(2).k2(),
+                controller.axis(0).disturbance_estimate(), controller.axis(1).disturbance_estimate(),
+                controller.axis(2).disturbance_estimate(), command.axis[0].command,
+                command.axis[1].command, command.axis[2].command, s.rotor_speed[0],
+                s.rotor_speed[1], s.rotor_speed[2], s.tilt, truth.mass, env.wind.x, env.wind.y,
+                env.wind.z, (env.thrust_factor[0] + env.thrust_factor[1] + env.thrust_factor[2]) / 3,
+                static_cast<double>(controller.rejected())};
+            for (int i = 0; i < flight_column_count; ++i) log.columns[i].push_back(values[i]);
+        }
+        if (k == steps) break;
+
+        if (attitude_task.due(t)) {
+            const Vec3 torque = attitude.update(s.attitude, mocap.gyro(s.rates), command.roll,
+                                                command.pitch, command.yaw, attitude_task.period);
+            const MixerResult mixed = mix(belief, command.thrust, torque);
+            if (mixed.saturated) ++log.mixer_saturations;
+            actuators = mixed.command;
+        }
+
+        // environment at the current state, held over the physics step
+        wind_mean = mean_wind(cfg.disturbances, s.position);
+        env.wind = wind_mean + turbulence.update(norm(wind_mean), h);
+        env.external_force = cfg.disturbances.constant_force;
+        const GroundEffectParams& ge = cfg.disturbances.ground_effect;
+        for (int i = 0; i < 3; ++i) {
+            env.thrust_factor[i] = 1.0;
+            if (ge.enabled) {
+                const Vec3 rotor = rotate(s.attitude, rotor_position(truth, i)) + s.position;
+                env.thrust_factor[i] = ground_effect_factor(
+                    rotor.z + ge.rotor_plane_offset - ge.ground_height, truth.rotor_radius,
+                    ge.min_height_ratio);
+            }
+        }
+
+        s = rk4_step(truth, s, actuators, env, h);
+        ++log.physics_steps;
+
+        if (!std::isfinite(s.position.x + s.position.y + s.position.z + s.velocity.x +
+                           s.velocity.y + s.velocity.z)) {
+            log.exit_status = "diverged: the state became non-finite at t = " + std::to_string(t) + " s";
+            break;
+        }
+        if (s.position.z < cfg.disturbances.ground_effect.ground_height) {
+            log.exit_status = "crashed: hit the ground at t = " + std::to_string(t + h) + " s";
+            break;
+        }
+        // |roll| or |pitch| > 80 deg <=> the body z axis is within 10 deg of horizontal or below
+        if (rotate(s.attitude, {0.0, 0.0, 1.0}).z < std::cos(1.4)) {
+            log.exit_status = "diverged: tilted past 80 deg at t = " + std::to_string(t + h) + " s";
+            break;
+        }
+        if (norm(s.position - start.position) > 50.0) {
+            log.exit_status = "diverged: flew 50 m from the start at t = " + std::to_string(t + h) + " s";
+            break;
+        }
+    }
+    log.rejected_estimates = controller.rejected();
+    log.sensor_faults = mocap.faults();
+    return log;
+}
+
+}  // namespace slflc::sim

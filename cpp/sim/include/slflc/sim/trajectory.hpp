@@ -1,0 +1,157 @@
+// Reference trajectories of the paper's experiments, each with smooth, bounded derivatives.
+//
+// Every periodic shape is written as p(theta) with theta = 2 pi s(t) / period, where the time warp
+// s(t) starts at rest: s' rises from 0 to 1 over ramp_time as a smoothstep, so velocity and
+// acceleration start at zero and stay continuous. v = p_theta theta', a = p_thetatheta theta'^2 +
+// p_theta theta''.
+#pragma once
+
+#include <cmath>
+
+#include "slflc/sim/vec.hpp"
+
+namespace slflc::sim {
+
+enum class TrajectoryKind : int {
+    hover = 0,         // hold `center`
+    figure_eight = 1,  // Case I: length size_x along x, size_y along y, through center
+    circle_ground = 2, // Case II: circle of `radius` through center, descending to z_low once a lap
+    vertical_sine = 3, // Case III: hover at center with z = center.z + amplitude sin(theta)
+};
+
+struct TrajectoryParams {
+    TrajectoryKind kind = TrajectoryKind::hover;
+    Vec3 center{0.0, 0.0, 1.5};
+    double period = 14.0;     // s per lap / cycle
+    double ramp_time = 2.0;   // s for the time warp to reach full speed
+    double size_x = 2.6;      // figure-eight: full extent along x (m)
+    double size_y = 1.3;      // figure-eight: full extent along y (m)
+    double radius = 1.0;      // circle (m)
+    double z_low = 0.125;     // circle: height of the low half (m); the high part is center.z
+    double transition = 1.0;  // circle: angle (rad) over which it descends or climbs
+    double amplitude = 0.5;   // vertical sine (m)
+};
+
+struct ReferenceSample {
+    Vec3 position{}, velocity{}, acceleration{};
+};
+
+namespace detail {
+
+constexpr double pi = 3.14159265358979323846;
+
+// s(t), s'(t), s''(t) of the smoothstep time warp.
+struct Warp {
+    double s, ds, dds;
+};
+
+inline Warp time_warp(double t, double ramp) noexcept {
+    if (t <= 0.0) return {0.0, 0.0, 0.0};
+    if (ramp <= 0.0 || t >= ramp) return {t - (ramp > 0 ? ramp / 2 : 0.0), 1.0, 0.0};
+    const double u = t / ramp;
+    return {ramp * (u * u * u - 0.5 * u * u * u * u), 3 * u * u - 2 * u * u * u,
+            (6 * u - 6 * u * u) / ramp};
+}
+
+// Plateau window on a lap angle phi in [0, 2 pi): 0 outside, 1 on [pi/2, 3 pi/2], raised-cosine
+// transitions of width `width` before and after. Returns w, dw/dphi, d2w/dphi2.
+struct Window {
+    double w, dw, ddw;
+};
+
+inline Window low_window(double phi, double width) noexcept {
+    const double down = pi / 2 - width, up = 3 * pi / 2;
+    const double k = pi / width;
+    if (phi < down || phi >= up + width) return {0.0, 0.0, 0.0};
+    if (phi < pi / 2) {
+        const double x = k * (phi - down);
+        return {0.5 * (1 - std::cos(x)), 0.5 * k * std::sin(x), 0.5 * k * k * std::cos(x)};
+    }
+    if (phi < up) return {1.0, 0.0, 0.0};
+    const double x = k * (phi - up);
+    return {0.5 * (1 + std::cos(x)), -0.5 * k * std::sin(x), -0.5 * k * k * std::cos(x)};
+}
+
+}  // namespace detail
+
+inline ReferenceSample evaluate(const TrajectoryParams& p, double t) noexcept {
+    using detail::pi;
+    ReferenceSample r;
+    r.position = p.center;
+    if (p.kind == TrajectoryKind::hover) return r;
+    const detail::Warp w = detail::time_warp(t, p.ramp_time);
+    const double rate = 2 * pi / p.period;
+    const double th = rate * w.s, dth = rate * w.ds, ddth = rate * w.dds;
+    Vec3 d1{}, d2{};  // dp/dtheta, d2p/dtheta2
+    switch (p.kind) {
+        case TrajectoryKind::figure_eight: {
+            const double ax = p.size_x / 2, ay = p.size_y / 2;
+            r.position += Vec3{ax * std::sin(th), ay * std::sin(2 * th), 0.0};
+            d1 = {ax * std::cos(th), 2 * ay * std::cos(2 * th), 0.0};
+            d2 = {-ax * std::sin(th), -4 * ay * std::sin(2 * th), 0.0};
+            break;
+        }
+        case TrajectoryKind::circle_ground: {
+            const double R = p.radius;
+            const double phi = std::fmod(th, 2 * pi);
+            const detail::Window win = detail::low_window(phi, p.transition);
+            const double drop = p.center.z - p.z_low;
+            r.position += Vec3{R * std::cos(th) - R, R * std::sin(th), -drop * win.w};
+            d1 = {-R * std::sin(th), R * std::cos(th), -drop * win.dw};
+            d2 = {-R * std::cos(th), -R * std::sin(th), -drop * win.ddw};
+            break;
+        }
+        case TrajectoryKind::vertical_sine: {
+            r.position += Vec3{0.0, 0.0, p.amplitude * std::sin(th)};
+            d1 = {0.0, 0.0, p.amplitude * std::cos(th)};
+            d2 = {0.0, 0.0, -p.amplitude * std::sin(th)};
+            break;
+        }
+        case TrajectoryKind::hover: break;
+    }
+    r.velocity = d1 * dth;
+    r.acceleration = d2 * (dth * dth) + d1 * ddth;
+    return r;
+}
+
+// Footnote 2: the paper differentiates the position set-points with a filter. Velocity and
+// acceleration references are first-order low-passed backward differences (tau = 0: plain
+// differences); `analytic` uses the trajectory's exact derivatives instead.
+struct ReferenceFilterParams {
+    bool analytic = false;
+    double tau = 0.02;  // s
+};
+
+class ReferenceFilter {
+public:
+    explicit ReferenceFilter(const ReferenceFilterParams& p = {}) : p_(p) {}
+
+    ReferenceSample update(const ReferenceSample& exact, double dt) noexcept {
+        if (p_.analytic) return exact;
+        ReferenceSample out;
+        out.position = exact.position;
+        if (!started_) {
+            velocity_ = exact.velocity;
+            acceleration_ = exact.acceleration;
+            started_ = true;
+        } else {
+            const double blend = p_.tau > 0 ? 1.0 - std::exp(-dt / p_.tau) : 1.0;
+            const Vec3 v_raw = (exact.position - last_position_) * (1.0 / dt);
+            const Vec3 v_new = velocity_ + (v_raw - velocity_) * blend;
+            const Vec3 a_raw = (v_new - velocity_) * (1.0 / dt);
+            acceleration_ += (a_raw - acceleration_) * blend;
+            velocity_ = v_new;
+        }
+        last_position_ = exact.position;
+        out.velocity = velocity_;
+        out.acceleration = acceleration_;
+        return out;
+    }
+
+private:
+    ReferenceFilterParams p_;
+    bool started_ = false;
+    Vec3 last_position_{}, velocity_{}, acceleration_{};
+};
+
+}  // namespace slflc::sim

@@ -1,0 +1,292 @@
+// Rigid-body model of the paper's tilt-rotor tricopter (Section V-A, Table 1), its rotor and servo
+// dynamics and its mixer.
+//
+// Frames: world x, y horizontal, z up; body x forward, y left, z up (FLU); R = Rz(yaw) Ry(pitch)
+// Rx(roll). With these, positive pitch accelerates +x and positive roll accelerates -y, as in
+// eq. 35 of the paper.
+//
+// Geometry (documented choice): the tilting rear rotor 1 sits at x = -l1 on the centre line; the
+// fixed front pair at x = +l3, y = -l2 (rotor 2, right, clockwise) and y = +l2 (rotor 3, left,
+// counter-clockwise). Table 1's arms l1 = 0.284, l2 = 0.212, l3 = 0.092 m are read this way because
+// front rotors at y = +-0.092 m would put 10-inch propellers 0.18 m apart, less than their 0.25 m
+// diameter. Rotor 1 spins counter-clockwise about its axis (0, sin mu, cos mu): tilting it by mu
+// gives the side force whose moment about the centre of mass cancels the net drag torque in yaw.
+//
+// Rotor speed is in revolutions per second: with Kf = 4.209e-4 N s^2 the take-off mass of
+// 1.875 kg hovers at about 103 rev/s on the rear rotor and 129 rev/s (7,700 rpm) on the front pair;
+// in rad/s the same Kf would hover at about 1,200 rpm, which is not a propeller of this size.
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+
+#include "slflc/sim/vec.hpp"
+
+namespace slflc::sim {
+
+inline constexpr double standard_gravity = 9.81;
+
+struct TricopterParams {
+    double mass = 1.875;         // kg, runtime property (payload drops change it)
+    double arm_rear = 0.284;     // l1 (m)
+    double arm_lateral = 0.212;  // l2 (m)
+    double arm_front = 0.092;    // l3 (m)
+    double thrust_coefficient = 4.209e-4;  // Kf (N s^2): thrust = Kf W^2, W in rev/s
+    double drag_torque_ratio = 0.02;       // Km / Kf (m): rotor drag torque = Km W^2
+    // Inertia (kg m^2) of a 1.9 kg tricopter with 0.3 m arms (documented estimate).
+    Vec3 inertia{0.028, 0.034, 0.055};
+    double rotor_time_constant = 0.03;   // s, first-order
+    double servo_time_constant = 0.04;   // s, first-order
+    double rotor_speed_min = 15.0;       // rev/s (idle)
+    double rotor_speed_max = 170.0;      // rev/s: three rotors at max give about 2 m g
+    double tilt_max = 0.5;               // rad, servo travel
+    double rotor_radius = 0.127;         // m (10-inch propeller; for ground effect)
+    Vec3 quadratic_drag{8e-3, 8e-3, 1.2e-2};  // N / (m/s)^2 per body axis, on air-relative velocity
+    double linear_drag = 0.05;                // N / (m/s), rotor (induced) drag
+    double gravity = standard_gravity;
+};
+
+// The rotors' positions in the body frame.
+inline Vec3 rotor_position(const TricopterParams& p, int i) noexcept {
+    if (i == 0) return {-p.arm_rear, 0.0, 0.0};
+    return {p.arm_front, i == 1 ? -p.arm_lateral : p.arm_lateral, 0.0};
+}
+
+struct TricopterState {
+    Vec3 position{};   // world
+    Vec3 velocity{};   // world
+    Quat attitude{};   // body -> world
+    Vec3 rates{};      // body angular velocity (p, q, r)
+    double rotor_speed[3] = {0.0, 0.0, 0.0};  // rev/s
+    double tilt = 0.0;                        // rad
+};
+
+struct ActuatorCommand {
+    double rotor_speed[3] = {0.0, 0.0, 0.0};
+    double tilt = 0.0;
+};
+
+// What the environment adds: a world-frame force, the air velocity and a thrust factor per rotor
+// (ground effect); filled by the disturbance models.
+struct Environment {
+    Vec3 external_force{};
+    Vec3 wind{};
+    double thrust_factor[3] = {1.0, 1.0, 1.0};
+};
+
+struct BodyWrench {
+    Vec3 force{};   // body
+    Vec3 torque{};  // body
+};
+
+// Rotor thrusts and moments about the centre of mass (body frame).
+// The rear rotor's axis (0, sin mu, cos mu) is passed as (sin_tilt, cos_tilt). Written out for
+// the geometry above (rotor 1 at (-l1, 0, 0), rotors 2 and 3 at (l3, -+l2, 0)):
+//   F = (0, T1 sin mu, T1 cos mu + T2 + T3)
+//   tau_x = l2 (T3 - T2)
+//   tau_y = l1 T1 cos mu - l3 (T2 + T3) - kappa T1 sin mu
+//   tau_z = -l1 T1 sin mu - kappa T1 cos mu + kappa (T2 - T3)
+// where kappa T is each rotor's drag torque (clockwise rotor 2 turns the body +z, the
+// counter-clockwise rotors 1 and 3 turn it -z about their axes).
+inline BodyWrench rotor_wrench(const TricopterParams& p, const double speed[3], double sin_tilt,
+                               double cos_tilt, const double thrust_factor[3]) noexcept {
+    const double kf = p.thrust_coefficient, kappa = p.drag_torque_ratio;
+    const double T1 = kf * speed[0] * speed[0] * thrust_factor[0];
+    const double T2 = kf * speed[1] * speed[1] * thrust_factor[1];
+    const double T3 = kf * speed[2] * speed[2] * thrust_factor[2];
+    const double side = T1 * sin_tilt, up = T1 * cos_tilt;
+    BodyWrench w;
+    w.force = {0.0, side, up + T2 + T3};
+    w.torque = {p.arm_lateral * (T3 - T2), p.arm_rear * up - p.arm_front * (T2 + T3) - kappa * side,
+                -p.arm_rear * side - kappa * up + kappa * (T2 - T3)};
+    return w;
+}
+
+// The time derivative of every state component, laid out like the state.
+using TricopterDerivative = TricopterState;
+
+// Tilt geometry about a reference angle: sin and cos of the tilt are expanded to second order
+// about tilt0 (one sincos per RK4 step instead of four; the error is below 1e-9 for the
+// sub-millisecond steps used here, where the tilt moves by well under a milliradian).
+struct TiltGeometry {
+    double tilt0, s0, c0;
+    explicit TiltGeometry(double tilt) noexcept : tilt0(tilt), s0(std::sin(tilt)), c0(std::cos(tilt)) {}
+    void at(double tilt, double& s, double& c) const noexcept {
+        const double d = tilt - tilt0, h = 0.5 * d * d;
+        s = s0 + c0 * d - s0 * h;
+        c = c0 - s0 * d - c0 * h;
+    }
+};
+
+// Eqs. 34-35 in vector form (Newton-Euler), with rotor and servo first-order lags.
+inline TricopterDerivative tricopter_derivative(const TricopterParams& p, const TricopterState& s,
+                                                const ActuatorCommand& u, const Environment& env,
+                                                const TiltGeometry& tilt) noexcept {
+    TricopterDerivative d;
+    double st, ct;
+    tilt.at(s.tilt, st, ct);
+    const BodyWrench w = rotor_wrench(p, s.rotor_speed, st, ct, env.thrust_factor);
+    // rotation matrix body -> world from the (unit) quaternion
+    const Quat& q = s.attitude;
+    const double xx = q.x * q.x, yy = q.y * q.y, zz = q.z * q.z, xy = q.x * q.y, xz = q.x * q.z,
+                 yz = q.y * q.z, wx = q.w * q.x, wy = q.w * q.y, wz = q.w * q.z;
+    const double R[3][3] = {{1 - 2 * (yy + zz), 2 * (xy - wz), 2 * (xz + wy)},
+                            {2 * (xy + wz), 1 - 2 * (xx + zz), 2 * (yz - wx)},
+                            {2 * (xz - wy), 2 * (yz + wx), 1 - 2 * (xx + yy)}};
+    const Vec3 air = s.velocity - env.wind;
+    const Vec3 air_body{R[0][0] * air.x + R[1][0] * air.y + R[2][0] * air.z,
+                        R[0][1] * air.x + R[1][1] * air.y + R[2][1] * air.z,
+                        R[0][2] * air.x + R[1][2] * air.y + R[2][2] * air.z};
+    const Vec3 f{w.force.x - (p.quadratic_drag.x * std::fabs(air_body.x) + p.linear_drag) * air_body.x,
+                 w.force.y - (p.quadratic_drag.y * std::fabs(air_body.y) + p.linear_drag) * air_body.y,
+                 w.force.z - (p.quadratic_drag.z * std::fabs(air_body.z) + p.linear_drag) * air_body.z};
+    const double inv_m = 1.0 / p.mass;
+    d.position = s.velocity;
+    d.velocity = {(R[0][0] * f.x + R[0][1] * f.y + R[0][2] * f.z + env.external_force.x) * inv_m,
+                  (R[1][0] * f.x + R[1][1] * f.y + R[1][2] * f.z + env.external_force.y) * inv_m,
+                  (R[2][0] * f.x + R[2][1] * f.y + R[2][2] * f.z + env.external_force.z) * inv_m -
+                      p.gravity};
+    d.attitude = quaternion_rate(q, s.rates);
+    const Vec3 J = p.inertia;
+    const Vec3 net = w.torque - cross(s.rates, hadamard(J, s.rates));
+    d.rates = {net.x / J.x, net.y / J.y, net.z / J.z};
+    // u is already inside the actuator limits (rk4_step clamps it once per step)
+    const double inv_rotor = 1.0 / p.rotor_time_constant;
+    for (int i = 0; i < 3; ++i) d.rotor_speed[i] = (u.rotor_speed[i] - s.rotor_speed[i]) * inv_rotor;
+    d.tilt = (u.tilt - s.tilt) / p.servo_time_constant;
+    return d;
+}
+
+// The state as 17 plain numbers, for the integrator's arithmetic.
+inline constexpr int state_size = 17;
+static_assert(sizeof(TricopterState) == state_size * sizeof(double), "state must be 17 doubles");
+
+struct FlatState {
+    double y[state_size];
+};
+
+inline FlatState flatten(const TricopterState& s) noexcept {
+    FlatState f;
+    std::memcpy(f.y, &s, sizeof s);
+    return f;
+}
+
+inline TricopterState unflatten(const FlatState& f) noexcept {
+    TricopterState s;
+    std::memcpy(&s, f.y, sizeof s);
+    return s;
+}
+
+// a + h b, componentwise
+inline FlatState axpy(const FlatState& a, const FlatState& b, double h) noexcept {
+    FlatState r;
+    for (int i = 0; i < state_size; ++i) r.y[i] = a.y[i] + h * b.y[i];
+    return r;
+}
+
+inline ActuatorCommand within_limits(const TricopterParams& p, const ActuatorCommand& u) noexcept {
+    ActuatorCommand c;
+    for (int i = 0; i < 3; ++i)
+        c.rotor_speed[i] = std::clamp(u.rotor_speed[i], p.rotor_speed_min, p.rotor_speed_max);
+    c.tilt = std::clamp(u.tilt, -p.tilt_max, p.tilt_max);
+    return c;
+}
+
+// One fixed RK4 step with the command and environment held; the quaternion is renormalised.
+inline TricopterState rk4_step(const TricopterParams& p, const TricopterState& s,
+                               const ActuatorCommand& command, const Environment& env,
+                               double h) noexcept {
+    const ActuatorCommand u = within_limits(p, command);
+    const TiltGeometry g(s.tilt);
+    const FlatState y = flatten(s);
+    const FlatState k1 = flatten(tricopter_derivative(p, s, u, env, g));
+    const FlatState k2 = flatten(tricopter_derivative(p, unflatten(axpy(y, k1, h / 2)), u, env, g));
+    const FlatState k3 = flatten(tricopter_derivative(p, unflatten(axpy(y, k2, h / 2)), u, env, g));
+    const FlatState k4 = flatten(tricopter_derivative(p, unflatten(axpy(y, k3, h)), u, env, g));
+    FlatState next;
+    for (int i = 0; i < state_size; ++i)
+        next.y[i] = y.y[i] + h / 6 * (k1.y[i] + 2 * (k2.y[i] + k3.y[i]) + k4.y[i]);
+    TricopterState n = unflatten(next);
+    n.attitude = normalized(n.attitude);
+    return n;
+}
+
+// ---- Mixer --------------------------------------------------------------------------------
+// From a collective thrust T (N, body z) and body torques to rotor speeds and the tilt angle.
+// With A = T1 cos(mu), B = T1 sin(mu) and D = T2 - T3 = -tau_x / l2, the wrench equations
+//   A + T2 + T3 = T,  l1 A - l3 (T2 + T3) - kappa B = tau_y,  -l1 B - kappa A + kappa D = tau_z
+// are linear and solved exactly. Saturation: if a rotor leaves [min, max], the roll and pitch
+// torques are scaled down (bisection) keeping thrust and yaw; what still does not fit is clamped.
+struct MixerResult {
+    ActuatorCommand command;
+    double torque_scale = 1.0;  // 1 = demands met
+    bool saturated = false;
+};
+
+struct MixerSolution {
+    double thrust[3];
+    double tilt;
+};
+
+inline MixerSolution solve_mixer(const TricopterParams& p, double T, const Vec3& tau) noexcept {
+    const double l1 = p.arm_rear, l2 = p.arm_lateral, l3 = p.arm_front, k = p.drag_torque_ratio;
+    const double D = -tau.x / l2;
+    const double A = (tau.y + l3 * T + k * (k * D - tau.z) / l1) / (l1 + l3 + k * k / l1);
+    const double B = (k * D - k * A - tau.z) / l1;
+    const double S = T - A;
+    return {{std::sqrt(A * A + B * B) * (A >= 0 ? 1.0 : -1.0), 0.5 * (S + D), 0.5 * (S - D)},
+            std::atan2(B, std::fabs(A))};
+}
+
+inline bool mixer_feasible(const TricopterParams& p, const MixerSolution& m, double tmin,
+                           double tmax) noexcept {
+    for (double t : m.thrust)
+        if (t < tmin || t > tmax) return false;
+    return std::fabs(m.tilt) <= p.tilt_max;
+}
+
+inline MixerResult mix(const TricopterParams& p, double collective, const Vec3& torque) noexcept {
+    const double kf = p.thrust_coefficient;
+    const double tmin = kf * p.rotor_speed_min * p.rotor_speed_min;
+    const double tmax = kf * p.rotor_speed_max * p.rotor_speed_max;
+    MixerResult r;
+    MixerSolution m = solve_mixer(p, collective, torque);
+    if (!mixer_feasible(p, m, tmin, tmax)) {
+        r.saturated = true;
+        double lo = 0.0, hi = 1.0;
+        for (int i = 0; i < 20; ++i) {
+            const double mid = 0.5 * (lo + hi);
+            const MixerSolution trial =
+                solve_mixer(p, collective, {torque.x * mid, torque.y * mid, torque.z});
+            (mixer_feasible(p, trial, tmin, tmax) ? lo : hi) = mid;
+        }
+        r.torque_scale = lo;
+        m = solve_mixer(p, collective, {torque.x * lo, torque.y * lo, torque.z});
+    }
+    for (int i = 0; i < 3; ++i) {
+        const double t = std::clamp(m.thrust[i], tmin, tmax);
+        r.command.rotor_speed[i] = std::sqrt(t / kf);
+    }
+    r.command.tilt = std::clamp(m.tilt, -p.tilt_max, p.tilt_max);
+    return r;
+}
+
+// Collective thrust of the rotors along body z.
+inline double collective_thrust(const TricopterParams& p, const TricopterState& s) noexcept {
+    const double ones[3] = {1.0, 1.0, 1.0};
+    return rotor_wrench(p, s.rotor_speed, std::sin(s.tilt), std::cos(s.tilt), ones).force.z;
+}
+
+// The state that hovers at `position`: rotor speeds and tilt from the mixer with zero torque
+// (the mixer's collective is exactly the body-z thrust, so this is an equilibrium).
+inline TricopterState hover_state(const TricopterParams& p, const Vec3& position) noexcept {
+    TricopterState s;
+    s.position = position;
+    const MixerResult m = mix(p, p.mass * p.gravity, {});
+    for (int i = 0; i < 3; ++i) s.rotor_speed[i] = m.command.rotor_speed[i];
+    s.tilt = m.command.tilt;
+    return s;
+}
+
+}  // namespace slflc::sim
