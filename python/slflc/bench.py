@@ -50,11 +50,21 @@ def second_order_study_s() -> float:
     return best_of(5, second_order.run_study)
 
 
+def flight_realtime_factor(repeats: int = 5) -> float:
+    """Simulated seconds per wall second: a 60 s 8-shape flight with SL-FLC on one core."""
+    from slflc.flight import flight_config
+    from slflc.scenario import Scenario
+
+    config = flight_config(Scenario(duration=60.0), "sl_flc")
+    return 60.0 / best_of(repeats, lambda: _core.simulate_flight(config))
+
+
 def run(quick: bool = False) -> dict:
     figures = {
         "axis_step_ns": min(_core.time_slflc_axis_step(200_000 if quick else 2_000_000) for _ in range(3)),
         "python_step_us": python_step_us(20_000 if quick else 100_000),
         "second_order_study_s": second_order_study_s(),
+        "flight_realtime_factor": flight_realtime_factor(2 if quick else 7),
         "machine": machine(),
     }
     return figures

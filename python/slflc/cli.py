@@ -61,6 +61,42 @@ def reproduce(out_dir: Path, only: tuple[str, ...]) -> None:
 
 
 @main.command()
+@click.argument("scenario_file", required=False, type=click.Path(dir_okay=False, path_type=Path))
+@click.option("--controller", "laws", multiple=True,
+              type=click.Choice(["flc", "flc_i", "sl_flc", "dob_flc"]),
+              help="Laws to fly (repeatable). Default: the scenario's list.")
+@click.option("--trajectory", type=click.Choice(["hover", "figure_eight", "circle_ground", "vertical_sine"]),
+              help="Override the scenario's trajectory kind.")
+@click.option("--time", "duration", type=click.FloatRange(min=0.01, max=36000), help="Flight time (s).")
+@click.option("--seed", type=click.IntRange(min=0), help="Seed of noise and turbulence.")
+@click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path),
+              default=Path("flight"), show_default=True)
+@fail_on_value_error
+def simulate(scenario_file, laws, trajectory, duration, seed, out_dir) -> None:
+    """Fly the simulated tricopter through a scenario (TOML) or the default 8-shape.
+
+    Writes DIR/flight.parquet (every signal of every law), DIR/figures/*.png (the paper's panel
+    set) and DIR/summary.json (mean Euclidean and |z| errors).
+    """
+    from slflc import runs
+    from slflc.scenario import Scenario, load_scenario, parse_scenario
+
+    scenario = load_scenario(scenario_file) if scenario_file else Scenario()
+    overrides = scenario.model_dump()
+    if trajectory:
+        overrides["trajectory"]["kind"] = trajectory
+    if duration:
+        overrides["duration"] = duration
+    if seed is not None:
+        overrides["seed"] = seed
+    scenario = parse_scenario(overrides, str(scenario_file or "scenario"))
+    summary = runs.simulate_to(scenario, out_dir, laws or None)
+    click.echo(f"{scenario.name}: {scenario.trajectory.kind}, {scenario.duration:g} s")
+    click.echo(runs.format_table(summary["controllers"]))
+    click.echo(f"wrote {out_dir}/flight.parquet, {out_dir}/figures/, {out_dir}/summary.json")
+
+
+@main.command()
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")
 @click.option("--quick", is_flag=True, help="Fewer repetitions (for smoke tests).")
 def bench(as_json: bool, quick: bool) -> None:

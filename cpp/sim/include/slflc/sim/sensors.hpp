@@ -15,10 +15,10 @@ namespace slflc::sim {
 
 struct MotionCaptureParams {
     double rate_hz = 240.0;            // OptiTrack cameras at 240 FPS
-    double position_noise = 0.0005;    // m, standard deviation per axis
+    double position_noise = 0.0002;    // m, standard deviation per axis
     double attitude_noise = 0.002;     // rad, per angle
     double latency = 0.008;            // s, from exposure to the controller
-    double velocity_filter_tau = 0.02; // s, low-pass on the differenced positions
+    double velocity_filter_tau = 0.03; // s, low-pass on the differenced positions
     double gyro_noise = 0.01;          // rad/s
     double fault_probability = 0.0;    // chance that a sample arrives as NaN (fault injection)
 };

@@ -1,0 +1,216 @@
+"""Fly the simulated tricopter: a scenario and a law in, a response with the whole time series out.
+
+The vehicle, the sensors and every control law are the C++ core's (``slflc._core``); this module
+only translates a validated :class:`~slflc.scenario.Scenario` into the core's structs.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from slflc import _core
+from slflc.controllers import make_params
+from slflc.response import Response
+from slflc.scenario import LAW_LABELS, Scenario
+
+GRAVITY = 9.81
+POSITION = ("x", "y", "z")
+STATE_NAMES = ("x", "y", "z", "vx", "vy", "vz")
+INPUT_NAMES = ("roll_cmd", "pitch_cmd", "thrust_cmd")
+GAIN_NAMES = ("k_x", "k_y", "k_z", "k_u", "k_v", "k_w")
+DISTURBANCE_NAMES = ("d_hat_u", "d_hat_v", "d_hat_w")
+
+
+def vec3(values) -> _core.Vec3:
+    return _core.Vec3(*map(float, values))
+
+
+def default_integral_gains(c) -> tuple[float, float, float]:
+    """FLC-I: 10 % of each axis' Routh bound k1 k2 (the fraction Section IV uses)."""
+    return tuple(0.1 * k1 * k2 for k1, k2 in zip(c.position_gains_desired, c.velocity_gains_desired))
+
+
+def axis_params(scenario: Scenario, law: str) -> list:
+    """The core's parameters of the three axes (x, y, z) for ``law``."""
+    c = scenario.controller
+    limits = {"acceleration_filter_tau": c.acceleration_filter_tau}
+    axes = []
+    for i in range(3):
+        k1, k2 = c.position_gains_desired[i], c.velocity_gains_desired[i]
+        d0 = c.disturbance_estimate_initial[i]
+        if law == "flc":
+            # the paper's fixed d_hat(0) is FLC's constant offset (its offset-free hover trim)
+            p = make_params("flc", k1=k1, k2=k2, disturbance_offset=d0, **limits)
+        elif law == "flc_i":
+            k_int = (c.integral_gains or default_integral_gains(c))[i]
+            p = make_params("flc_i", k1=k1, k2=k2, k_int=k_int, **limits)
+        elif law == "sl_flc":
+            p = make_params(
+                "sl_flc",
+                k1_des=k1, k2_des=k2,
+                k1_initial=c.position_gains_initial[i], k2_initial=c.velocity_gains_initial[i],
+                disturbance_estimate_initial=d0,
+                alpha1=c.position_learning_rates[i], alpha2=c.velocity_learning_rates[i],
+                alpha_d=c.disturbance_learning_rates[i],
+                dead_zone_e1=c.dead_zone_position[i], dead_zone_e2=c.dead_zone_velocity[i],
+                **limits,
+            )
+        elif law == "dob_flc":
+            p = make_params("dob_flc", k1=k1, k2=k2, observer_gain=c.observer_gains[i],
+                            disturbance_estimate_initial=d0, **limits)
+        else:
+            raise ValueError(f"controller: must be one of {', '.join(LAW_LABELS)} (got {law!r})")
+        axes.append(p)
+    return axes
+
+
+def flight_config(scenario: Scenario, law: str, seed: int | None = None) -> _core.FlightConfig:
+    """Translate a scenario into the core's FlightConfig for one law."""
+    s = scenario
+    cfg = _core.FlightConfig()
+    cfg.duration = s.duration
+    cfg.physics_hz = s.physics_hz
+    cfg.position_hz = s.position_hz
+    cfg.seed = s.seed if seed is None else seed
+
+    v = s.vehicle
+    vehicle = _core.TricopterParams()
+    vehicle.mass = v.mass
+    vehicle.inertia = vec3(v.inertia)
+    vehicle.thrust_coefficient = v.thrust_coefficient * (1.0 + v.thrust_model_error)
+    vehicle.drag_torque_ratio = v.drag_torque_ratio
+    vehicle.rotor_time_constant = v.rotor_time_constant
+    vehicle.servo_time_constant = v.servo_time_constant
+    vehicle.rotor_speed_max = v.rotor_speed_max
+    vehicle.rotor_radius = v.rotor_radius
+    vehicle.linear_drag = v.linear_drag
+    vehicle.quadratic_drag = vec3(v.quadratic_drag)
+    cfg.vehicle = vehicle
+    cfg.mixer_thrust_coefficient = v.thrust_coefficient
+
+    attitude = _core.AttitudeControllerParams()
+    attitude.rate_hz = s.attitude_hz
+    attitude.roll_bias = v.roll_bias
+    attitude.pitch_bias = v.pitch_bias
+    cfg.attitude = attitude
+
+    n = s.sensors
+    mocap = _core.MotionCaptureParams()
+    mocap.rate_hz = n.mocap_rate_hz
+    mocap.position_noise = n.position_noise
+    mocap.attitude_noise = n.attitude_noise
+    mocap.latency = n.latency
+    mocap.velocity_filter_tau = n.velocity_filter_tau
+    mocap.gyro_noise = n.gyro_noise
+    mocap.fault_probability = n.fault_probability
+    cfg.mocap = mocap
+    reference = _core.ReferenceFilterParams()
+    reference.analytic = n.analytic_reference
+    reference.tau = n.reference_filter_tau
+    cfg.reference = reference
+
+    c = s.controller
+    model_mass = c.mass if c.mass is not None else v.mass
+    position = _core.PositionControllerParams()
+    position.mass = model_mass
+    position.gravity = GRAVITY
+    position.tilt_max = math.radians(c.tilt_max_deg)
+    position.thrust_min = c.thrust_min_ratio * model_mass * GRAVITY
+    position.thrust_max = c.thrust_max_ratio * model_mass * GRAVITY
+    position.body_rate_terms = c.body_rate_terms
+    cfg.position = position
+    for i, p in enumerate(axis_params(s, law)):
+        cfg.set_axis(i, p)
+
+    t = s.trajectory
+    traj = _core.TrajectoryParams()
+    traj.kind = getattr(_core.TrajectoryKind, t.kind)
+    traj.center = vec3(t.center)
+    for name in ("period", "ramp_time", "size_x", "size_y", "radius", "z_low", "transition",
+                 "amplitude"):
+        setattr(traj, name, getattr(t, name))
+    cfg.trajectory = traj
+
+    d = s.disturbances
+    dist = _core.DisturbanceParams()
+    dist.drops = [_core.MassDrop(tm, m) for tm, m in zip(d.payload_drops.times, d.payload_drops.masses)]
+    ge = _core.GroundEffectParams()
+    ge.enabled = d.ground_effect.enabled
+    ge.ground_height = d.ground_effect.ground_height
+    ge.rotor_plane_offset = d.ground_effect.rotor_plane_offset
+    dist.ground_effect = ge
+    fans = []
+    for f in d.wind.fans:
+        fan = _core.FanParams()
+        fan.position = vec3(f.position)
+        fan.direction = vec3(f.direction)
+        fan.speed_at_origin = f.speed_at_origin
+        fan.outlet_radius = f.outlet_radius
+        fan.spread = math.tan(math.radians(f.spread_deg))
+        fan.k_long = f.k_long
+        fan.k_lat = f.k_lat
+        fans.append(fan)
+    dist.fans = fans
+    turbulence = _core.TurbulenceParams()
+    turbulence.intensity = d.wind.turbulence_intensity
+    turbulence.length_scale = d.wind.turbulence_length_scale
+    dist.turbulence = turbulence
+    cfg.disturbances = dist
+    if sum(d.payload_drops.masses) >= v.mass - 0.3:
+        raise ValueError("disturbances.payload_drops.masses: must leave at least 0.3 kg of vehicle")
+    return cfg
+
+
+def response_from_columns(label: str, columns: dict, exit_status: str, **info) -> Response:
+    """A Response from the flight log's columns (simulation and real flights alike)."""
+    used = set(STATE_NAMES) | set(INPUT_NAMES) | set(GAIN_NAMES) | set(DISTURBANCE_NAMES) | {"time"}
+    response = Response(
+        label=label,
+        time=np.asarray(columns["time"]),
+        states=np.vstack([columns[n] for n in STATE_NAMES]),
+        state_names=STATE_NAMES,
+        inputs=np.vstack([columns[n] for n in INPUT_NAMES]),
+        input_names=INPUT_NAMES,
+        gains=np.vstack([columns[n] for n in GAIN_NAMES]),
+        gain_names=GAIN_NAMES,
+        disturbance_estimate=np.vstack([columns[n] for n in DISTURBANCE_NAMES]),
+        disturbance_names=DISTURBANCE_NAMES,
+        exit_status=exit_status,
+        extra={k: np.asarray(v) for k, v in columns.items() if k not in used},
+    )
+    response.info = info
+    return response
+
+
+def simulate(scenario: Scenario, law: str, seed: int | None = None) -> Response:
+    """Fly ``law`` through ``scenario`` in the C++ simulation."""
+    run = _core.simulate_flight(flight_config(scenario, law, seed))
+    return response_from_columns(
+        law, run["columns"], run["exit_status"],
+        rejected_estimates=run["rejected_estimates"], sensor_faults=run["sensor_faults"],
+        mixer_saturations=run["mixer_saturations"],
+    )
+
+
+# ---- metrics (the paper's measures) ---------------------------------------------------------
+
+def euclidean_error(r: Response) -> np.ndarray:
+    e = np.vstack([r.extra[f"{a}_ref"] - r.state(a) for a in POSITION])
+    return np.sqrt((e**2).sum(axis=0))
+
+
+def abs_z_error(r: Response) -> np.ndarray:
+    return np.abs(r.extra["z_ref"] - r.state("z"))
+
+
+def metrics(r: Response, start: float = 0.0) -> dict:
+    """Mean Euclidean and mean |z| error (m) from time ``start`` on."""
+    keep = r.time >= start
+    return {
+        "mean_euclidean_error_m": float(euclidean_error(r)[keep].mean()),
+        "mean_abs_z_error_m": float(abs_z_error(r)[keep].mean()),
+        "max_euclidean_error_m": float(euclidean_error(r)[keep].max()),
+        "exit_status": r.exit_status,
+    }

@@ -1,0 +1,220 @@
+"""Scenario files: one validated description of a flight (vehicle, controller gains, trajectory,
+sensors, disturbances) that simulation, studies and the flight runtime all read.
+
+A scenario is TOML. Every key is checked: an unknown key, a wrong type or a value outside its
+range gives a one-line error naming the field (``ScenarioError``; the CLI exits with code 2).
+The defaults are the paper's: Table 1's vehicle and the gains of eqs. 45-50.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+from typing import Annotated, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+LAWS = ("flc", "flc_i", "sl_flc", "dob_flc")
+LAW_LABELS = {"flc": "FLC", "flc_i": "FLC-I", "sl_flc": "SL-FLC", "dob_flc": "DOB-FLC"}
+
+Positive = Annotated[float, Field(gt=0, allow_inf_nan=False)]
+NonNegative = Annotated[float, Field(ge=0, allow_inf_nan=False)]
+Finite = Annotated[float, Field(allow_inf_nan=False)]
+Triple = tuple[Finite, Finite, Finite]
+PositiveTriple = tuple[Positive, Positive, Positive]
+NonNegativeTriple = tuple[NonNegative, NonNegative, NonNegative]
+
+
+class ScenarioError(ValueError):
+    """An invalid scenario: the message is one line that names the field."""
+
+
+class Section(BaseModel):
+    model_config = ConfigDict(extra="forbid", validate_assignment=True)
+
+
+class Vehicle(Section):
+    """The simulated tricopter (Table 1) and its trim errors."""
+
+    mass: float = Field(1.875, gt=0.3, le=10, description="take-off mass (kg)")
+    inertia: PositiveTriple = (0.028, 0.034, 0.055)
+    thrust_coefficient: float = Field(4.209e-4, gt=0, le=1e-2, description="Kf (N s^2), rev/s")
+    drag_torque_ratio: float = Field(0.02, ge=0, le=0.1, description="Km/Kf (m)")
+    rotor_time_constant: float = Field(0.03, gt=0, le=0.5)
+    servo_time_constant: float = Field(0.04, gt=0, le=0.5)
+    rotor_speed_max: float = Field(170.0, gt=20, le=1000, description="rev/s")
+    rotor_radius: float = Field(0.127, gt=0.01, le=1.0)
+    linear_drag: float = Field(0.2, ge=0, le=5, description="N/(m/s), rotor drag")
+    quadratic_drag: NonNegativeTriple = (0.02, 0.02, 0.03)
+    # Trim errors of the real vehicle that the paper's d_hat(0) compensates (eq. 51):
+    thrust_model_error: float = Field(
+        0.0, ge=-0.5, le=0.5,
+        description="relative error of the true Kf against the mixer's (-0.03 = 3 % weaker)",
+    )
+    roll_bias: float = Field(0.0, ge=-0.2, le=0.2, description="autopilot level error (rad)")
+    pitch_bias: float = Field(0.0, ge=-0.2, le=0.2, description="autopilot level error (rad)")
+
+
+class Controller(Section):
+    """Gains of the three axes (x, y, z) for every law; the paper's eqs. 45-52 by default."""
+
+    position_gains_desired: PositiveTriple = (4.5, 4.7, 8.0)  # eq. 45 (FLC's gains)
+    velocity_gains_desired: PositiveTriple = (4.0, 4.1, 3.8)  # eq. 46
+    position_gains_initial: PositiveTriple = (4.3, 4.5, 7.7)  # eq. 47
+    velocity_gains_initial: PositiveTriple = (3.8, 3.9, 3.6)  # eq. 48
+    position_learning_rates: NonNegativeTriple = (0.02, 0.02, 0.03)  # eq. 49
+    velocity_learning_rates: NonNegativeTriple = (0.02, 0.02, 0.03)  # eq. 50
+    disturbance_estimate_initial: Triple = (0.0, 0.0, 0.0)  # eq. 51
+    disturbance_learning_rates: NonNegativeTriple = (0.2, 0.2, 0.25)  # eq. 52
+    # Remark 6 dead zone; the authors' node uses 0.2 / 0.15 / 0.15 m and 0.07 m/s
+    dead_zone_position: NonNegativeTriple = (0.2, 0.15, 0.15)
+    dead_zone_velocity: NonNegativeTriple = (0.07, 0.07, 0.07)
+    # FLC-I: 10 % of each axis' Routh bound k1 k2 (the same fraction as in Section IV)
+    integral_gains: PositiveTriple | None = None
+    # DOB-FLC: observer bandwidth L (1/s); 2/s is four to ten times SL-FLC's alpha_d
+    observer_gains: PositiveTriple = (2.0, 2.0, 2.0)
+    acceleration_filter_tau: float = Field(0.05, ge=0, le=1, description="s")
+    tilt_max_deg: float = Field(35.0, gt=1, lt=80)
+    mass: float | None = Field(None, gt=0.3, le=10, description="model mass (kg); default: vehicle's")
+    thrust_max_ratio: float = Field(1.95, gt=1.0, le=5.0, description="thrust limit / (m g)")
+    thrust_min_ratio: float = Field(0.1, ge=0, lt=1.0)
+    body_rate_terms: bool = True
+
+
+class Trajectory(Section):
+    kind: Literal["hover", "figure_eight", "circle_ground", "vertical_sine"] = "figure_eight"
+    center: Triple = (0.0, 0.0, 1.5)
+    period: float = Field(14.0, gt=0.5, le=3600)
+    ramp_time: float = Field(2.0, ge=0, le=60)
+    size_x: float = Field(2.6, gt=0, le=50)
+    size_y: float = Field(1.3, gt=0, le=50)
+    radius: float = Field(1.0, gt=0, le=50)
+    z_low: float = Field(0.125, gt=0, le=50)
+    transition: float = Field(1.0, gt=0.05, lt=1.5, description="rad of a lap to descend or climb")
+    amplitude: float = Field(0.5, ge=0, le=20)
+
+
+class Sensors(Section):
+    mocap_rate_hz: float = Field(240.0, ge=10, le=1000)
+    position_noise: float = Field(0.0002, ge=0, le=0.5, description="m (OptiTrack: sub-mm)")
+    attitude_noise: float = Field(0.002, ge=0, le=0.5)
+    latency: float = Field(0.008, ge=0, le=0.2)
+    velocity_filter_tau: float = Field(0.03, ge=0, le=1)
+    gyro_noise: float = Field(0.01, ge=0, le=1)
+    fault_probability: float = Field(0.0, ge=0, le=1)
+    reference_filter_tau: float = Field(0.02, ge=0, le=1)
+    analytic_reference: bool = False
+
+
+class PayloadDrops(Section):
+    """Mass steps: drop i releases masses[i] kg at times[i] s."""
+
+    times: list[NonNegative] = []
+    masses: list[Positive] = []
+
+    @field_validator("masses")
+    @classmethod
+    def _same_length(cls, masses, info):
+        times = info.data.get("times", [])
+        if len(masses) != len(times):
+            raise ValueError(f"must have as many entries as times ({len(times)})")
+        return masses
+
+
+class GroundEffect(Section):
+    enabled: bool = False
+    ground_height: Finite = 0.0
+    rotor_plane_offset: float = Field(0.0, ge=-0.5, le=0.5)
+
+
+class Fan(Section):
+    position: Triple
+    direction: Triple
+    speed_at_origin: float = Field(4.5, ge=0, le=30, description="m/s on the axis abreast of the origin")
+    outlet_radius: float = Field(0.25, gt=0, le=5)
+    spread_deg: float = Field(10.0, ge=0, lt=60)
+    k_long: float = Field(0.3, ge=0, le=10)
+    k_lat: float = Field(8.0, ge=0, le=100)
+
+    @field_validator("direction")
+    @classmethod
+    def _unit(cls, d):
+        n = math.sqrt(sum(c * c for c in d))
+        if n < 1e-9:
+            raise ValueError("must not be the zero vector")
+        return tuple(c / n for c in d)
+
+
+class Wind(Section):
+    fans: list[Fan] = []
+    turbulence_intensity: float = Field(0.15, ge=0, le=2)
+    turbulence_length_scale: float = Field(1.0, gt=0, le=100)
+
+
+class Disturbances(Section):
+    payload_drops: PayloadDrops = PayloadDrops()
+    ground_effect: GroundEffect = GroundEffect()
+    wind: Wind = Wind()
+
+
+class Scenario(Section):
+    name: str = "flight"
+    description: str = ""
+    duration: float = Field(60.0, gt=0, le=36000, description="s")
+    seed: int = Field(1, ge=0, lt=2**63)
+    controllers: list[Literal["flc", "flc_i", "sl_flc", "dob_flc"]] = list(LAWS)
+    physics_hz: float = Field(600.0, ge=500, le=20000)
+    attitude_hz: float = Field(300.0, ge=50, le=2000)
+    position_hz: float = Field(100.0, ge=10, le=1000)
+    vehicle: Vehicle = Vehicle()
+    controller: Controller = Controller()
+    trajectory: Trajectory = Trajectory()
+    sensors: Sensors = Sensors()
+    disturbances: Disturbances = Disturbances()
+
+    @field_validator("controllers")
+    @classmethod
+    def _some(cls, v):
+        if not v:
+            raise ValueError("must name at least one of " + ", ".join(LAWS))
+        return v
+
+
+def _one_line(exc: ValidationError) -> str:
+    err = exc.errors()[0]
+    location = ".".join(str(p) for p in err["loc"]) or "scenario"
+    message = err["msg"]
+    if err["type"] == "extra_forbidden":
+        message = "unknown key"
+    allowed = err.get("ctx") or {}
+    hint = ""
+    if "expected" in allowed:
+        hint = f" (allowed: {allowed['expected']})"
+    extra = f" ({len(exc.errors()) - 1} more)" if len(exc.errors()) > 1 else ""
+    return f"{location}: {message}{hint}{extra}"
+
+
+def parse_scenario(data: dict, source: str = "scenario") -> Scenario:
+    try:
+        return Scenario.model_validate(data)
+    except ValidationError as exc:
+        raise ScenarioError(f"{source}: {_one_line(exc)}") from None
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise ScenarioError(f"{path}: cannot read ({exc.strerror})") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{path}: not valid TOML ({exc})") from None
+    return parse_scenario(data, str(path))
