@@ -8,7 +8,7 @@ from pathlib import Path
 
 import click
 
-SECTIONS = ("second-order",)
+SECTIONS = ("second-order", "cases", "statistics")
 
 
 class ConfigurationError(click.ClickException):
@@ -44,20 +44,30 @@ def main() -> None:
               default=Path("results"), show_default=True, help="Folder for figures, data, summary.")
 @click.option("--only", type=click.Choice(SECTIONS), multiple=True,
               help="Run only these studies (repeatable). Default: all.")
+@click.option("--workers", type=click.IntRange(min=1, max=256), default=None,
+              help="Processes to use (default: all cores).")
+@click.option("--progress/--no-progress", default=True, show_default=True)
 @fail_on_value_error
-def reproduce(out_dir: Path, only: tuple[str, ...]) -> None:
-    """Reproduce the paper's studies: figures, time series and DIR/summary.json."""
-    from slflc.studies import second_order
-    from slflc.summary import save_summary
+def reproduce(out_dir: Path, only: tuple[str, ...], workers: int | None, progress: bool) -> None:
+    """Reproduce the paper's studies: Section IV, Cases I-III and their statistics.
 
-    sections = only or SECTIONS
-    out_dir.mkdir(parents=True, exist_ok=True)
-    if "second-order" in sections:
-        summary = second_order.reproduce(out_dir)
-        save_summary(out_dir, "second_order", summary)
+    Writes DIR/report.html (self-contained), DIR/report.md, DIR/summary.json, the figures under
+    DIR/figures/ and every time series under DIR/data/ (Parquet).
+    """
+    from slflc import runs
+    from slflc.studies import reproduce as study
+    from slflc.studies import second_order
+
+    summary = study.reproduce(out_dir, only or SECTIONS, workers=workers, progress=progress)
+    if "second_order" in summary:
         click.echo("Section IV, second-order example (Fig. 2):")
-        click.echo(second_order.format_table(summary))
-    click.echo(f"wrote {out_dir / 'summary.json'}")
+        click.echo(second_order.format_table(summary["second_order"]))
+    for case in ("case_I", "case_II", "case_III"):
+        if case in summary:
+            click.echo(f"\n{case}:")
+            click.echo(runs.format_table(summary[case]))
+    click.echo(f"\nfinished in {summary['elapsed_s']:.1f} s; wrote {out_dir / 'report.html'}, "
+               f"{out_dir / 'report.md'}, {out_dir / 'summary.json'}")
 
 
 @main.command()

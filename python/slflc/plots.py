@@ -159,7 +159,7 @@ def box_plot(
     plt = _pyplot()
     levels = list(groups)
     laws = list(next(iter(groups.values())))
-    fig, ax = plt.subplots(figsize=(max(6, 1.6 * len(levels) * len(laws) / 2), 4))
+    fig, ax = plt.subplots(figsize=(min(11, 2.2 * len(levels) + 2), 4))
     width = 0.8 / len(laws)
     for j, law in enumerate(laws):
         positions = [i + (j - (len(laws) - 1) / 2) * width for i in range(len(levels))]

@@ -34,7 +34,7 @@ def improvement(baseline: dict, learner: dict) -> dict:
     result = {}
     for key in ("mean_euclidean_error_m", "mean_abs_z_error_m"):
         b, l = baseline[key], learner[key]
-        result[key.replace("mean_", "").replace("_m", "")] = 100.0 * (b - l) / b if b > 0 else 0.0
+        result[key[: -len("_m")]] = 100.0 * (b - l) / b if b > 0 else 0.0
     return result
 
 
@@ -59,7 +59,8 @@ def format_table(summary: dict) -> str:
     if "improvement_pct" in summary:
         imp = summary["improvement_pct"]
         lines.append(
-            f"SL-FLC vs FLC: Euclidean {imp['euclidean_error']:+.1f} %, |z| {imp['abs_z_error']:+.1f} %"
+            f"SL-FLC vs FLC: Euclidean {imp['mean_euclidean_error']:+.1f} %, "
+            f"|z| {imp['mean_abs_z_error']:+.1f} %"
         )
     return "\n".join(lines)
 
