@@ -86,141 +86,199 @@ struct Schedule {
     }
 };
 
+// The simulated vehicle alone: tricopter, low-level controller, mixer, motion capture and the
+// scenario's disturbances, advanced one physics step at a time under an attitude-and-thrust
+// command. simulate_flight() closes the loop with the core's PositionController; the MAVLink
+// simulator (`slflc sitl`) drives it from set-points received over the network.
+class SimulatedVehicle {
+public:
+    explicit SimulatedVehicle(const FlightConfig& cfg)
+        : cfg_(cfg),
+          truth_(cfg.vehicle),
+          belief_(cfg.vehicle),
+          attitude_(cfg.attitude, cfg.vehicle.inertia),
+          mocap_(cfg.mocap, cfg.seed * 0x9E3779B97F4A7C15ull + 1),
+          turbulence_(cfg.disturbances.turbulence, cfg.seed * 0xBF58476D1CE4E5B9ull + 2),
+          h_(1.0 / cfg.physics_hz),
+          attitude_task_{1.0 / cfg.attitude.rate_hz},
+          mocap_task_{1.0 / cfg.mocap.rate_hz} {
+        if (is_set(cfg.mixer_thrust_coefficient))
+            belief_.thrust_coefficient = cfg.mixer_thrust_coefficient;
+        start_ = evaluate(cfg.trajectory, 0.0).position;
+        // start hovering at the trajectory's first point with the mixer's own trim
+        state_ = hover_state(belief_, start_);
+        mocap_.initialise(start_);
+        for (int i = 0; i < 3; ++i) actuators_.rotor_speed[i] = state_.rotor_speed[i];
+        actuators_.tilt = state_.tilt;
+    }
+
+    // The estimate the position controller sees now: the latest delivered motion-capture sample,
+    // its filtered velocity and the rate gyro (NaN where a sensor fault was injected).
+    VehicleEstimate estimate() noexcept {
+        const MocapEstimate& est = mocap_.deliver(t_);
+        const Vec3 gyro = mocap_.gyro(state_.rates);
+        VehicleEstimate ve;
+        for (int i = 0; i < 3; ++i) {
+            ve.position[i] = est.position[i];
+            ve.velocity[i] = est.velocity[i];
+        }
+        ve.roll = est.attitude.roll;
+        ve.pitch = est.attitude.pitch;
+        ve.yaw = est.attitude.yaw;
+        ve.rates[0] = gyro.x;
+        ve.rates[1] = gyro.y;
+        ve.rates[2] = gyro.z;
+        return ve;
+    }
+
+    // One physics step under `command`. Returns false once the run must end (exit_status says why).
+    bool step(const AttitudeThrustCommand& command) {
+        if (!running_) return false;
+        truth_.mass = mass_at(cfg_.vehicle.mass, cfg_.disturbances.drops, t_);
+        if (mocap_task_.due(t_)) mocap_.capture(t_, state_);
+        mocap_.deliver(t_);
+        if (attitude_task_.due(t_)) {
+            const Vec3 torque = attitude_.update(state_.attitude, mocap_.gyro(state_.rates),
+                                                 command.roll, command.pitch, command.yaw,
+                                                 attitude_task_.period);
+            const MixerResult mixed = mix(belief_, command.thrust, torque);
+            if (mixed.saturated) ++mixer_saturations_;
+            actuators_ = mixed.command;
+        }
+        update_environment();
+        state_ = rk4_step(truth_, state_, actuators_, env_, h_);
+        t_ += h_;
+        return check_state();
+    }
+
+    double time() const noexcept { return t_; }
+    double step_size() const noexcept { return h_; }
+    const TricopterState& state() const noexcept { return state_; }
+    const TricopterParams& truth() const noexcept { return truth_; }
+    const Environment& environment() const noexcept { return env_; }
+    double mass() const noexcept { return truth_.mass; }
+    bool running() const noexcept { return running_; }
+    const std::string& exit_status() const noexcept { return exit_status_; }
+    std::uint64_t sensor_faults() const noexcept { return mocap_.faults(); }
+    std::uint64_t mixer_saturations() const noexcept { return mixer_saturations_; }
+    std::uint64_t physics_steps() const noexcept { return steps_; }
+
+private:
+    void update_environment() noexcept {
+        const Vec3 wind_mean = mean_wind(cfg_.disturbances, state_.position);
+        env_.wind = wind_mean + turbulence_.update(norm(wind_mean), h_);
+        env_.external_force = cfg_.disturbances.constant_force;
+        const GroundEffectParams& ge = cfg_.disturbances.ground_effect;
+        for (int i = 0; i < 3; ++i) {
+            env_.thrust_factor[i] = 1.0;
+            if (ge.enabled) {
+                const Vec3 rotor = rotate(state_.attitude, rotor_position(truth_, i)) + state_.position;
+                env_.thrust_factor[i] = ground_effect_factor(
+                    rotor.z + ge.rotor_plane_offset - ge.ground_height, truth_.rotor_radius,
+                    ge.min_height_ratio);
+            }
+        }
+    }
+
+    bool check_state() {
+        ++steps_;
+        const TricopterState& s = state_;
+        if (!std::isfinite(s.position.x + s.position.y + s.position.z + s.velocity.x +
+                           s.velocity.y + s.velocity.z))
+            return stop("diverged: the state became non-finite");
+        if (s.position.z < cfg_.disturbances.ground_effect.ground_height)
+            return stop("crashed: hit the ground");
+        // |roll| or |pitch| > 80 deg <=> the body z axis is within 10 deg of horizontal or below
+        if (rotate(s.attitude, {0.0, 0.0, 1.0}).z < std::cos(1.4))
+            return stop("diverged: tilted past 80 deg");
+        if (norm(s.position - start_) > 50.0) return stop("diverged: flew 50 m from the start");
+        return true;
+    }
+
+    bool stop(const char* why) {
+        running_ = false;
+        exit_status_ = std::string(why) + " at t = " + std::to_string(t_) + " s";
+        return false;
+    }
+
+    FlightConfig cfg_;
+    TricopterParams truth_, belief_;
+    AttitudeController attitude_;
+    MotionCapture mocap_;
+    Turbulence turbulence_;
+    double h_;
+    Schedule attitude_task_, mocap_task_;
+    TricopterState state_{};
+    ActuatorCommand actuators_{};
+    Environment env_{};
+    Vec3 start_{};
+    double t_ = 0.0;
+    bool running_ = true;
+    std::string exit_status_ = "running";
+    std::uint64_t mixer_saturations_ = 0, steps_ = 0;
+};
+
 inline FlightLog simulate_flight(const FlightConfig& cfg) {
     FlightLog log;
-    const long steps = std::lround(cfg.duration * cfg.physics_hz);
-    const double h = 1.0 / cfg.physics_hz;
-    const auto rows = static_cast<std::size_t>(cfg.duration * cfg.position_hz) + 2;
-    for (auto& col : log.columns) col.reserve(rows);
-
     PositionController controller;
     if (auto c = controller.configure(cfg.position, cfg.axes[0], cfg.axes[1], cfg.axes[2]); !c) {
         log.exit_status = std::string("invalid configuration: ") + c.message;
         return log;
     }
-    TricopterParams truth = cfg.vehicle;
-    TricopterParams belief = cfg.vehicle;  // what the mixer assumes
-    if (is_set(cfg.mixer_thrust_coefficient)) belief.thrust_coefficient = cfg.mixer_thrust_coefficient;
-    AttitudeController attitude(cfg.attitude, belief.inertia);
-    MotionCapture mocap(cfg.mocap, cfg.seed * 0x9E3779B97F4A7C15ull + 1);
-    Turbulence turbulence(cfg.disturbances.turbulence, cfg.seed * 0xBF58476D1CE4E5B9ull + 2);
+    const long steps = std::lround(cfg.duration * cfg.physics_hz);
+    const auto rows = static_cast<std::size_t>(cfg.duration * cfg.position_hz) + 2;
+    for (auto& col : log.columns) col.reserve(rows);
+
+    SimulatedVehicle vehicle(cfg);
     ReferenceFilter reference_filter(cfg.reference);
-
-    const ReferenceSample start = evaluate(cfg.trajectory, 0.0);
-    // start hovering at the trajectory's first point with the mixer's own trim
-    TricopterState s = hover_state(belief, start.position);
-    mocap.initialise(start.position);
-
-    Schedule position_task{1.0 / cfg.position_hz}, attitude_task{1.0 / cfg.attitude.rate_hz},
-        mocap_task{1.0 / cfg.mocap.rate_hz};
+    Schedule position_task{1.0 / cfg.position_hz};
     AttitudeThrustCommand command{};
     command.thrust = cfg.position.mass * cfg.position.gravity;
-    ActuatorCommand actuators{};
-    for (int i = 0; i < 3; ++i) actuators.rotor_speed[i] = s.rotor_speed[i];
-    actuators.tilt = s.tilt;
-    ReferenceSample ref = start;
-    Environment env{};
-    Vec3 wind_mean{};
     log.exit_status = "completed: reached the end time";
 
     for (long k = 0; k <= steps; ++k) {
-        const double t = k * h;
-        truth.mass = mass_at(cfg.vehicle.mass, cfg.disturbances.drops, t);
-
-        if (mocap_task.due(t)) mocap.capture(t, s);
-        const MocapEstimate& est = mocap.deliver(t);
-
+        const double t = vehicle.time();
         if (position_task.due(t)) {
-            ref = reference_filter.update(evaluate(cfg.trajectory, t), position_task.period);
-            VehicleEstimate ve;
-            const Vec3 gyro = mocap.gyro(s.rates);
-            ve.position[0] = est.position.x;
-            ve.position[1] = est.position.y;
-            ve.position[2] = est.position.z;
-            ve.velocity[0] = est.velocity.x;
-            ve.velocity[1] = est.velocity.y;
-            ve.velocity[2] = est.velocity.z;
-            ve.roll = est.attitude.roll;
-            ve.pitch = est.attitude.pitch;
-            ve.yaw = est.attitude.yaw;
-            ve.rates[0] = gyro.x;
-            ve.rates[1] = gyro.y;
-            ve.rates[2] = gyro.z;
+            const ReferenceSample ref =
+                reference_filter.update(evaluate(cfg.trajectory, t), position_task.period);
+            const VehicleEstimate est = vehicle.estimate();
             PositionReference pr;
             for (int i = 0; i < 3; ++i) {
                 pr.position[i] = ref.position[i];
                 pr.velocity[i] = ref.velocity[i];
                 pr.acceleration[i] = ref.acceleration[i];
             }
-            pr.yaw = 0.0;
-            command = controller.update(ve, pr, position_task.period);
+            command = controller.update(est, pr, position_task.period);
 
+            const TricopterState& s = vehicle.state();
+            const Environment& env = vehicle.environment();
             const Euler att = to_euler(s.attitude);
             const double values[flight_column_count] = {
                 t, s.position.x, s.position.y, s.position.z, ref.position.x, ref.position.y,
                 ref.position.z, s.velocity.x, s.velocity.y, s.velocity.z, ref.velocity.x,
-                ref.velocity.y, ref.velocity.z, est.velocity.x, est.velocity.y, est.velocity.z,
+                ref.velocity.y, ref.velocity.z, est.velocity[0], est.velocity[1], est.velocity[2],
                 command.roll, command.pitch, command.yaw, command.thrust, att.roll, att.pitch,
-                att.yaw, collective_thrust(truth, s), controller.axis(0).k1(),
+                att.yaw, collective_thrust(vehicle.truth(), s), controller.axis(0).k1(),
                 controller.axis(1).k1(), controller.axis(2).k1(), controller.axis(0).k2(),
                 controller.axis(1).k2(), controller.axis(2).k2(),
                 controller.axis(0).disturbance_estimate(), controller.axis(1).disturbance_estimate(),
                 controller.axis(2).disturbance_estimate(), command.axis[0].command,
                 command.axis[1].command, command.axis[2].command, s.rotor_speed[0],
-                s.rotor_speed[1], s.rotor_speed[2], s.tilt, truth.mass, env.wind.x, env.wind.y,
+                s.rotor_speed[1], s.rotor_speed[2], s.tilt, vehicle.mass(), env.wind.x, env.wind.y,
                 env.wind.z, (env.thrust_factor[0] + env.thrust_factor[1] + env.thrust_factor[2]) / 3,
                 static_cast<double>(controller.rejected())};
             for (int i = 0; i < flight_column_count; ++i) log.columns[i].push_back(values[i]);
         }
         if (k == steps) break;
-
-        if (attitude_task.due(t)) {
-            const Vec3 torque = attitude.update(s.attitude, mocap.gyro(s.rates), command.roll,
-                                                command.pitch, command.yaw, attitude_task.period);
-            const MixerResult mixed = mix(belief, command.thrust, torque);
-            if (mixed.saturated) ++log.mixer_saturations;
-            actuators = mixed.command;
-        }
-
-        // environment at the current state, held over the physics step
-        wind_mean = mean_wind(cfg.disturbances, s.position);
-        env.wind = wind_mean + turbulence.update(norm(wind_mean), h);
-        env.external_force = cfg.disturbances.constant_force;
-        const GroundEffectParams& ge = cfg.disturbances.ground_effect;
-        for (int i = 0; i < 3; ++i) {
-            env.thrust_factor[i] = 1.0;
-            if (ge.enabled) {
-                const Vec3 rotor = rotate(s.attitude, rotor_position(truth, i)) + s.position;
-                env.thrust_factor[i] = ground_effect_factor(
-                    rotor.z + ge.rotor_plane_offset - ge.ground_height, truth.rotor_radius,
-                    ge.min_height_ratio);
-            }
-        }
-
-        s = rk4_step(truth, s, actuators, env, h);
-        ++log.physics_steps;
-
-        if (!std::isfinite(s.position.x + s.position.y + s.position.z + s.velocity.x +
-                           s.velocity.y + s.velocity.z)) {
-            log.exit_status = "diverged: the state became non-finite at t = " + std::to_string(t) + " s";
-            break;
-        }
-        if (s.position.z < cfg.disturbances.ground_effect.ground_height) {
-            log.exit_status = "crashed: hit the ground at t = " + std::to_string(t + h) + " s";
-            break;
-        }
-        // |roll| or |pitch| > 80 deg <=> the body z axis is within 10 deg of horizontal or below
-        if (rotate(s.attitude, {0.0, 0.0, 1.0}).z < std::cos(1.4)) {
-            log.exit_status = "diverged: tilted past 80 deg at t = " + std::to_string(t + h) + " s";
-            break;
-        }
-        if (norm(s.position - start.position) > 50.0) {
-            log.exit_status = "diverged: flew 50 m from the start at t = " + std::to_string(t + h) + " s";
+        if (!vehicle.step(command)) {
+            log.exit_status = vehicle.exit_status();
             break;
         }
     }
     log.rejected_estimates = controller.rejected();
-    log.sensor_faults = mocap.faults();
+    log.sensor_faults = vehicle.sensor_faults();
+    log.mixer_saturations = vehicle.mixer_saturations();
+    log.physics_steps = vehicle.physics_steps();
     return log;
 }
 
