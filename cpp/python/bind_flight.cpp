@@ -16,6 +16,135 @@ using namespace slflc::sim;
 
 namespace slflc_bindings {
 
+namespace {
+
+using Triple = std::tuple<double, double, double>;
+
+Triple triple(const double v[3]) { return {v[0], v[1], v[2]}; }
+void set_triple(double v[3], const Triple& t) {
+    v[0] = std::get<0>(t);
+    v[1] = std::get<1>(t);
+    v[2] = std::get<2>(t);
+}
+
+// The pieces a flight runtime and the MAVLink simulator drive step by step.
+void bind_runtime(nb::module_& m) {
+    using slflc::AttitudeThrustCommand, slflc::PositionController, slflc::PositionReference,
+        slflc::VehicleEstimate;
+
+    nb::class_<VehicleEstimate>(m, "VehicleEstimate", "What the position controller sees (z up, FLU body)")
+        .def(nb::init<>())
+        .def_prop_rw("position", [](const VehicleEstimate& e) { return triple(e.position); },
+                     [](VehicleEstimate& e, const Triple& t) { set_triple(e.position, t); })
+        .def_prop_rw("velocity", [](const VehicleEstimate& e) { return triple(e.velocity); },
+                     [](VehicleEstimate& e, const Triple& t) { set_triple(e.velocity, t); })
+        .def_prop_rw("rates", [](const VehicleEstimate& e) { return triple(e.rates); },
+                     [](VehicleEstimate& e, const Triple& t) { set_triple(e.rates, t); })
+        .def_rw("roll", &VehicleEstimate::roll)
+        .def_rw("pitch", &VehicleEstimate::pitch)
+        .def_rw("yaw", &VehicleEstimate::yaw);
+
+    nb::class_<PositionReference>(m, "PositionReference")
+        .def(nb::init<>())
+        .def_prop_rw("position", [](const PositionReference& r) { return triple(r.position); },
+                     [](PositionReference& r, const Triple& t) { set_triple(r.position, t); })
+        .def_prop_rw("velocity", [](const PositionReference& r) { return triple(r.velocity); },
+                     [](PositionReference& r, const Triple& t) { set_triple(r.velocity, t); })
+        .def_prop_rw("acceleration", [](const PositionReference& r) { return triple(r.acceleration); },
+                     [](PositionReference& r, const Triple& t) { set_triple(r.acceleration, t); })
+        .def_rw("yaw", &PositionReference::yaw);
+
+    nb::class_<AttitudeThrustCommand>(m, "AttitudeThrustCommand")
+        .def(nb::init<>())
+        .def("__init__",
+             [](AttitudeThrustCommand* c, double roll, double pitch, double yaw, double thrust) {
+                 new (c) AttitudeThrustCommand();
+                 c->roll = roll;
+                 c->pitch = pitch;
+                 c->yaw = yaw;
+                 c->thrust = thrust;
+             },
+             "roll"_a, "pitch"_a, "yaw"_a, "thrust"_a)
+        .def_rw("roll", &AttitudeThrustCommand::roll)
+        .def_rw("pitch", &AttitudeThrustCommand::pitch)
+        .def_rw("yaw", &AttitudeThrustCommand::yaw)
+        .def_rw("thrust", &AttitudeThrustCommand::thrust)
+        .def_ro("tilt_limited", &AttitudeThrustCommand::tilt_limited)
+        .def_ro("thrust_limited", &AttitudeThrustCommand::thrust_limited)
+        .def_ro("status", &AttitudeThrustCommand::status)
+        .def_prop_ro("axis_commands", [](const AttitudeThrustCommand& c) {
+            return std::make_tuple(c.axis[0].command, c.axis[1].command, c.axis[2].command);
+        });
+
+    nb::class_<PositionController>(m, "PositionController",
+                                   "Three axes combined by eqs. 39-41 (the core's outer loop)")
+        .def("__init__",
+             [](PositionController* self, const slflc::PositionControllerParams& params,
+                const slflc::AxisParams& x, const slflc::AxisParams& y, const slflc::AxisParams& z) {
+                 new (self) PositionController();
+                 raise_if_failed(self->configure(params, x, y, z));
+             },
+             "params"_a, "x"_a, "y"_a, "z"_a)
+        .def("update", &PositionController::update, "estimate"_a, "reference"_a, "dt"_a)
+        .def("reset", &PositionController::reset)
+        .def_prop_ro("rejected", &PositionController::rejected)
+        .def_prop_ro("gains", [](const PositionController& c) {
+            return std::make_tuple(c.axis(0).k1(), c.axis(1).k1(), c.axis(2).k1(), c.axis(0).k2(),
+                                   c.axis(1).k2(), c.axis(2).k2());
+        })
+        .def_prop_ro("disturbance_estimates", [](const PositionController& c) {
+            return std::make_tuple(c.axis(0).disturbance_estimate(), c.axis(1).disturbance_estimate(),
+                                   c.axis(2).disturbance_estimate());
+        });
+
+    nb::class_<ReferenceGenerator>(m, "ReferenceGenerator")
+        .def(nb::init<const TrajectoryParams&, const ReferenceFilterParams&>(), "trajectory"_a,
+             "filter"_a)
+        .def("update", &ReferenceGenerator::update, "t"_a, "dt"_a);
+
+    nb::class_<SimulatedVehicle>(m, "SimulatedVehicle",
+                                 "The simulated tricopter under attitude-and-thrust commands")
+        .def("__init__",
+             [](SimulatedVehicle* self, const FlightConfig& config) {
+                 raise_if_failed(check(config));
+                 new (self) SimulatedVehicle(config);
+             },
+             "config"_a)
+        .def("estimate", &SimulatedVehicle::estimate)
+        .def(
+            "advance",
+            [](SimulatedVehicle& v, const AttitudeThrustCommand& command, double duration) {
+                nb::gil_scoped_release release;
+                const double end = v.time() + duration - 0.5 * v.step_size();
+                while (v.time() < end)
+                    if (!v.step(command)) return false;
+                return v.running();
+            },
+            "command"_a, "duration"_a, "Step the physics for `duration` s under a held command.")
+        .def_prop_ro("time", &SimulatedVehicle::time)
+        .def_prop_ro("mass", &SimulatedVehicle::mass)
+        .def_prop_ro("running", &SimulatedVehicle::running)
+        .def_prop_ro("exit_status", &SimulatedVehicle::exit_status)
+        .def_prop_ro("position", [](const SimulatedVehicle& v) {
+            const Vec3 p = v.state().position;
+            return std::make_tuple(p.x, p.y, p.z);
+        })
+        .def_prop_ro("velocity", [](const SimulatedVehicle& v) {
+            const Vec3 p = v.state().velocity;
+            return std::make_tuple(p.x, p.y, p.z);
+        })
+        .def_prop_ro("attitude", [](const SimulatedVehicle& v) {
+            const Euler e = to_euler(v.state().attitude);
+            return std::make_tuple(e.roll, e.pitch, e.yaw);
+        })
+        .def_prop_ro("rates", [](const SimulatedVehicle& v) {
+            const Vec3 r = v.state().rates;
+            return std::make_tuple(r.x, r.y, r.z);
+        });
+}
+
+}  // namespace
+
 void bind_flight(nb::module_& m) {
     nb::class_<Vec3>(m, "Vec3")
         .def(nb::init<>())
@@ -167,6 +296,8 @@ void bind_flight(nb::module_& m) {
                  return c.axes[i];
              },
              "axis"_a);
+
+    bind_runtime(m);
 
     m.def("flight_columns", [] {
         nb::list names;

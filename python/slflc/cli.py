@@ -106,6 +106,103 @@ def simulate(scenario_file, laws, trajectory, duration, seed, out_dir) -> None:
     click.echo(f"wrote {out_dir}/flight.parquet, {out_dir}/figures/, {out_dir}/summary.json")
 
 
+def _scenario_or_default(path):
+    from slflc.scenario import Scenario, load_scenario
+
+    return load_scenario(path) if path else Scenario()
+
+
+@main.command()
+@click.argument("scenario_file", required=False, type=click.Path(dir_okay=False, path_type=Path))
+@click.option("--connection", default="udpin:0.0.0.0:14540", show_default=True,
+              help="udpin:HOST:PORT, udpout:HOST:PORT or serial:DEVICE[:BAUD].")
+@click.option("--controller", "law", default="sl_flc", show_default=True,
+              type=click.Choice(["flc", "flc_i", "sl_flc", "dob_flc"]))
+@click.option("--log", "log_path", default="flight.csv", show_default=True,
+              type=click.Path(dir_okay=False, path_type=Path))
+@click.option("--clock", type=click.Choice(["wall", "vehicle"]), default="wall", show_default=True,
+              help="'vehicle': one cycle per estimate (lockstep with `slflc sitl --lockstep`).")
+@click.option("--duration", type=click.FloatRange(min=0.1), help="Seconds of trajectory (default: the scenario's).")
+@click.option("--target-system", default=1, show_default=True, type=click.IntRange(1, 255))
+@click.option("--hover-thrust", type=click.FloatRange(0.05, 0.95), help="Overrides [flight] hover_thrust.")
+@fail_on_value_error
+def fly(scenario_file, connection, law, log_path, clock, duration, target_system, hover_thrust) -> None:
+    """Fly a real (or MAVLink-simulated) vehicle: attitude and thrust set-points at 100 Hz.
+
+    The trajectory and controller come from SCENARIO_FILE (default: the 8-shape). See the README
+    section "Flying a real vehicle" before using it on hardware.
+    """
+    from slflc.mavlink.runtime import OffboardRuntime, RuntimeOptions
+    from slflc.scenario import parse_scenario
+
+    scenario = _scenario_or_default(scenario_file)
+    if hover_thrust is not None:
+        data = scenario.model_dump()
+        data["flight"]["hover_thrust"] = hover_thrust
+        scenario = parse_scenario(data)
+    result = OffboardRuntime(scenario, RuntimeOptions(
+        connection=connection, law=law, log_path=str(log_path), clock=clock, duration=duration,
+        target_system=target_system)).run()
+    sys.exit(result.exit_code)
+
+
+@main.command()
+@click.argument("scenario_file", required=False, type=click.Path(dir_okay=False, path_type=Path))
+@click.option("--connection", default="udpout:127.0.0.1:14540", show_default=True)
+@click.option("--autopilot", type=click.Choice(["px4", "ardupilot"]), default="px4", show_default=True)
+@click.option("--lockstep", is_flag=True, help="Advance one estimate period per received set-point.")
+@click.option("--speed", type=click.FloatRange(0.01, 100), default=1.0, show_default=True,
+              help="Simulated seconds per wall second (without --lockstep).")
+@click.option("--duration", type=click.FloatRange(min=0.1), help="Stop after this much simulated time.")
+@click.option("--guid-options", type=click.IntRange(0, 255), default=8, show_default=True,
+              help="ArduPilot GUID_OPTIONS the simulator reports.")
+@fail_on_value_error
+def sitl(scenario_file, connection, autopilot, lockstep, speed, duration, guid_options) -> None:
+    """Run the simulated tricopter as a MAVLink autopilot (PX4 or ArduPilot flavour).
+
+    It hovers at the scenario's start in position mode, with the scenario's disturbances, and
+    accepts SET_ATTITUDE_TARGET in OFFBOARD (PX4) or GUIDED_NOGPS (ArduPilot).
+    """
+    from slflc.mavlink.sitl import SimulatedAutopilot, SitlOptions
+
+    scenario = _scenario_or_default(scenario_file)
+    sim = SimulatedAutopilot(scenario, SitlOptions(
+        connection=connection, autopilot=autopilot, lockstep=lockstep, speed=speed,
+        duration=duration, guid_options=guid_options))
+    status = sim.run()
+    for event in sim.events:
+        click.echo(event)
+    click.echo(status)
+
+
+@main.command()
+@click.argument("log_file", type=click.Path(exists=True, dir_okay=False, path_type=Path))
+@click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path),
+              default=Path("flight_report"), show_default=True)
+@fail_on_value_error
+def report(log_file, out_dir) -> None:
+    """Panels and summary numbers of a flight log written by `slflc fly`."""
+    from slflc import flight, plots
+    from slflc.mavlink import flight_log
+
+    frame = flight_log.read_log(log_file)
+    response = flight_log.response_from_log(frame, "flight")
+    plots.flight_panels({"flight": response}, out_dir / "figures", title=str(log_file))
+    summary = {"log": str(log_file), "metrics": flight.metrics(response),
+               "timing": flight_log.timing_summary(frame),
+               "rejected": int(frame["rejected"].max())}
+    out_dir.mkdir(parents=True, exist_ok=True)
+    (out_dir / "summary.json").write_text(json.dumps(summary, indent=2))
+    m = summary["metrics"]
+    click.echo(f"{log_file}: {summary['timing'].get('cycles', 0)} controlled cycles, mean Euclidean "
+               f"error {m['mean_euclidean_error_m']:.4f} m, mean |z| {m['mean_abs_z_error_m']:.4f} m")
+    timing = summary["timing"]
+    if timing:
+        click.echo(f"loop: mean period {timing['mean_period_s'] * 1000:.2f} ms, jitter std "
+                   f"{timing['jitter_std_s'] * 1000:.2f} ms, overruns {timing['overruns']}")
+    click.echo(f"wrote {out_dir}/figures/, {out_dir}/summary.json")
+
+
 @main.command()
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")
 @click.option("--quick", is_flag=True, help="Fewer repetitions (for smoke tests).")

@@ -66,6 +66,50 @@ def axis_params(scenario: Scenario, law: str) -> list:
     return axes
 
 
+def model_mass(scenario: Scenario) -> float:
+    c = scenario.controller
+    return c.mass if c.mass is not None else scenario.vehicle.mass
+
+
+def position_controller_params(scenario: Scenario) -> _core.PositionControllerParams:
+    """Eqs. 39-41's parameters: model mass, tilt and thrust limits."""
+    c = scenario.controller
+    mass = model_mass(scenario)
+    position = _core.PositionControllerParams()
+    position.mass = mass
+    position.gravity = GRAVITY
+    position.tilt_max = math.radians(c.tilt_max_deg)
+    position.thrust_min = c.thrust_min_ratio * mass * GRAVITY
+    position.thrust_max = c.thrust_max_ratio * mass * GRAVITY
+    position.body_rate_terms = c.body_rate_terms
+    return position
+
+
+def position_controller(scenario: Scenario, law: str) -> _core.PositionController:
+    """The core's outer loop for ``law`` configured from the scenario."""
+    return _core.PositionController(position_controller_params(scenario), *axis_params(scenario, law))
+
+
+def trajectory_params(scenario: Scenario, offset=(0.0, 0.0, 0.0)) -> _core.TrajectoryParams:
+    t = scenario.trajectory
+    traj = _core.TrajectoryParams()
+    traj.kind = getattr(_core.TrajectoryKind, t.kind)
+    traj.center = vec3([c + o for c, o in zip(t.center, offset)])
+    for name in ("period", "ramp_time", "size_x", "size_y", "radius", "z_low", "transition",
+                 "amplitude"):
+        setattr(traj, name, getattr(t, name))
+    return traj
+
+
+def reference_generator(scenario: Scenario, offset=(0.0, 0.0, 0.0)) -> _core.ReferenceGenerator:
+    """The trajectory through the footnote-2 filter, as the position controller follows it."""
+    n = scenario.sensors
+    f = _core.ReferenceFilterParams()
+    f.analytic = n.analytic_reference
+    f.tau = n.reference_filter_tau
+    return _core.ReferenceGenerator(trajectory_params(scenario, offset), f)
+
+
 def flight_config(scenario: Scenario, law: str, seed: int | None = None) -> _core.FlightConfig:
     """Translate a scenario into the core's FlightConfig for one law."""
     s = scenario
@@ -111,27 +155,10 @@ def flight_config(scenario: Scenario, law: str, seed: int | None = None) -> _cor
     reference.tau = n.reference_filter_tau
     cfg.reference = reference
 
-    c = s.controller
-    model_mass = c.mass if c.mass is not None else v.mass
-    position = _core.PositionControllerParams()
-    position.mass = model_mass
-    position.gravity = GRAVITY
-    position.tilt_max = math.radians(c.tilt_max_deg)
-    position.thrust_min = c.thrust_min_ratio * model_mass * GRAVITY
-    position.thrust_max = c.thrust_max_ratio * model_mass * GRAVITY
-    position.body_rate_terms = c.body_rate_terms
-    cfg.position = position
+    cfg.position = position_controller_params(s)
     for i, p in enumerate(axis_params(s, law)):
         cfg.set_axis(i, p)
-
-    t = s.trajectory
-    traj = _core.TrajectoryParams()
-    traj.kind = getattr(_core.TrajectoryKind, t.kind)
-    traj.center = vec3(t.center)
-    for name in ("period", "ramp_time", "size_x", "size_y", "radius", "z_low", "transition",
-                 "amplitude"):
-        setattr(traj, name, getattr(t, name))
-    cfg.trajectory = traj
+    cfg.trajectory = trajectory_params(s)
 
     d = s.disturbances
     dist = _core.DisturbanceParams()

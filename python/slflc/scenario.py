@@ -163,6 +163,28 @@ class Disturbances(Section):
     wind: Wind = Wind()
 
 
+class FlightRuntime(Section):
+    """How ``slflc fly`` flies this scenario on a real (or MAVLink-simulated) vehicle."""
+
+    rate_hz: float = Field(100.0, ge=10, le=500, description="set-point rate")
+    hover_thrust: float = Field(0.5, gt=0.05, lt=0.95, description="normalised thrust at m g (PX4 MPC_THR_HOVER)")
+    estimate_timeout: float = Field(0.2, gt=0.01, le=2.0, description="s without a fresh estimate before the failsafe")
+    failsafe: Literal["hold", "land"] = "hold"
+    geofence_min: Triple = (-5.0, -5.0, -0.3)
+    geofence_max: Triple = (5.0, 5.0, 5.0)
+    max_speed: float = Field(10.0, gt=0, le=50, description="m/s; faster estimates are implausible")
+    anchor: Literal["current", "absolute"] = Field(
+        "current", description="start the trajectory where the vehicle is, or fly its absolute coordinates")
+
+    @field_validator("geofence_max")
+    @classmethod
+    def _box(cls, hi, info):
+        lo = info.data.get("geofence_min")
+        if lo is not None and any(h <= l for h, l in zip(hi, lo)):
+            raise ValueError("must exceed geofence_min on every axis")
+        return hi
+
+
 class Scenario(Section):
     name: str = "flight"
     description: str = ""
@@ -177,6 +199,7 @@ class Scenario(Section):
     trajectory: Trajectory = Trajectory()
     sensors: Sensors = Sensors()
     disturbances: Disturbances = Disturbances()
+    flight: FlightRuntime = FlightRuntime()
 
     @field_validator("controllers")
     @classmethod

@@ -230,7 +230,7 @@ inline FlightLog simulate_flight(const FlightConfig& cfg) {
     for (auto& col : log.columns) col.reserve(rows);
 
     SimulatedVehicle vehicle(cfg);
-    ReferenceFilter reference_filter(cfg.reference);
+    ReferenceGenerator reference(cfg.trajectory, cfg.reference);
     Schedule position_task{1.0 / cfg.position_hz};
     AttitudeThrustCommand command{};
     command.thrust = cfg.position.mass * cfg.position.gravity;
@@ -239,24 +239,17 @@ inline FlightLog simulate_flight(const FlightConfig& cfg) {
     for (long k = 0; k <= steps; ++k) {
         const double t = vehicle.time();
         if (position_task.due(t)) {
-            const ReferenceSample ref =
-                reference_filter.update(evaluate(cfg.trajectory, t), position_task.period);
+            const PositionReference ref = reference.update(t, position_task.period);
             const VehicleEstimate est = vehicle.estimate();
-            PositionReference pr;
-            for (int i = 0; i < 3; ++i) {
-                pr.position[i] = ref.position[i];
-                pr.velocity[i] = ref.velocity[i];
-                pr.acceleration[i] = ref.acceleration[i];
-            }
-            command = controller.update(est, pr, position_task.period);
+            command = controller.update(est, ref, position_task.period);
 
             const TricopterState& s = vehicle.state();
             const Environment& env = vehicle.environment();
             const Euler att = to_euler(s.attitude);
             const double values[flight_column_count] = {
-                t, s.position.x, s.position.y, s.position.z, ref.position.x, ref.position.y,
-                ref.position.z, s.velocity.x, s.velocity.y, s.velocity.z, ref.velocity.x,
-                ref.velocity.y, ref.velocity.z, est.velocity[0], est.velocity[1], est.velocity[2],
+                t, s.position.x, s.position.y, s.position.z, ref.position[0], ref.position[1],
+                ref.position[2], s.velocity.x, s.velocity.y, s.velocity.z, ref.velocity[0],
+                ref.velocity[1], ref.velocity[2], est.velocity[0], est.velocity[1], est.velocity[2],
                 command.roll, command.pitch, command.yaw, command.thrust, att.roll, att.pitch,
                 att.yaw, collective_thrust(vehicle.truth(), s), controller.axis(0).k1(),
                 controller.axis(1).k1(), controller.axis(2).k1(), controller.axis(0).k2(),

@@ -8,6 +8,7 @@
 
 #include <cmath>
 
+#include "slflc/position_controller.hpp"
 #include "slflc/sim/vec.hpp"
 
 namespace slflc::sim {
@@ -152,6 +153,32 @@ private:
     ReferenceFilterParams p_;
     bool started_ = false;
     Vec3 last_position_{}, velocity_{}, acceleration_{};
+};
+
+// The reference the position controller follows: the trajectory sampled at the controller's rate
+// through the footnote-2 filter, in the core's PositionReference form.
+class ReferenceGenerator {
+public:
+    ReferenceGenerator(const TrajectoryParams& trajectory, const ReferenceFilterParams& filter)
+        : trajectory_(trajectory), filter_(filter) {}
+
+    PositionReference update(double t, double dt) noexcept {
+        const ReferenceSample r = filter_.update(evaluate(trajectory_, t), dt);
+        PositionReference out;
+        for (int i = 0; i < 3; ++i) {
+            out.position[i] = r.position[i];
+            out.velocity[i] = r.velocity[i];
+            out.acceleration[i] = r.acceleration[i];
+        }
+        out.yaw = 0.0;
+        return out;
+    }
+
+    const TrajectoryParams& trajectory() const noexcept { return trajectory_; }
+
+private:
+    TrajectoryParams trajectory_;
+    ReferenceFilter filter_;
 };
 
 }  // namespace slflc::sim

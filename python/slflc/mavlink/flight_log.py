@@ -1,0 +1,83 @@
+"""The flight log of ``slflc fly``: one CSV row per control cycle, written line-buffered so that
+every completed row reaches the operating system at once; a process killed with SIGKILL leaves
+a log that reads back up to its last cycle (at worst a truncated final line, which is dropped)."""
+
+from __future__ import annotations
+
+import io
+import math
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from slflc import flight
+
+COLUMNS = (
+    "wall_time", "time", "phase", "mode",
+    "x", "y", "z", "vx", "vy", "vz", "roll", "pitch", "yaw",
+    "x_ref", "y_ref", "z_ref", "vx_ref", "vy_ref", "vz_ref",
+    "roll_cmd", "pitch_cmd", "yaw_cmd", "thrust_cmd", "thrust_normalised",
+    "k_x", "k_y", "k_z", "k_u", "k_v", "k_w", "d_hat_u", "d_hat_v", "d_hat_w",
+    "loop_period", "loop_jitter", "compute_time", "overruns", "rejected", "estimate_age",
+)
+TEXT_COLUMNS = {"phase", "mode"}
+
+
+class FlightLogWriter:
+    def __init__(self, path: str | Path):
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._file = open(self.path, "w", buffering=1, newline="")  # line-buffered
+        self._file.write(",".join(COLUMNS) + "\n")
+        self.rows = 0
+
+    def write(self, row: dict) -> None:
+        values = []
+        for name in COLUMNS:
+            v = row.get(name, math.nan)
+            values.append(str(v) if name in TEXT_COLUMNS else repr(float(v)))
+        self._file.write(",".join(values) + "\n")
+        self.rows += 1
+
+    def close(self) -> None:
+        if not self._file.closed:
+            self._file.close()
+
+
+def read_log(path: str | Path) -> pd.DataFrame:
+    """The log as a table; a final line cut short by a kill is dropped."""
+    text = Path(path).read_text()
+    if not text.endswith("\n"):
+        text = text[: text.rfind("\n") + 1]
+    frame = pd.read_csv(io.StringIO(text))
+    expected = len(COLUMNS)
+    if frame.shape[1] != expected:
+        raise ValueError(f"{path}: not an slflc flight log (expected {expected} columns)")
+    return frame
+
+
+def response_from_log(frame: pd.DataFrame, label: str = "flight"):
+    """The controlled part of a flight (phase 'offboard') as a Response, for panels and metrics."""
+    active = frame[frame["phase"] == "offboard"]
+    if active.empty:
+        raise ValueError("log: no cycle under offboard control")
+    columns = {c: active[c].to_numpy(dtype=float) for c in active.columns if c not in TEXT_COLUMNS}
+    columns["thrust"] = np.full(len(active), np.nan)  # not measured by the autopilot's messages
+    return flight.response_from_columns(label, columns, "completed: flight log")
+
+
+def timing_summary(frame: pd.DataFrame) -> dict:
+    active = frame[frame["phase"] == "offboard"]
+    period = active["loop_period"].to_numpy(dtype=float)
+    period = period[np.isfinite(period)]
+    if period.size == 0:
+        return {}
+    return {
+        "cycles": int(len(active)),
+        "mean_period_s": float(period.mean()),
+        "jitter_std_s": float(active["loop_jitter"].std()),
+        "max_abs_jitter_s": float(active["loop_jitter"].abs().max()),
+        "overruns": int(active["overruns"].max()),
+        "max_compute_time_s": float(active["compute_time"].max()),
+    }

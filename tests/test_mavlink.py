@@ -1,0 +1,215 @@
+"""The MAVLink runtime against the MAVLink simulator, both as separate processes on loopback."""
+
+import math
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from slflc import flight
+from slflc.mavlink import flight_log, frames, modes
+from slflc.mavlink.link import MAV, Link
+from slflc.studies import experiments
+
+CASE_I = str(experiments.scenario_path("case_I"))
+
+
+def free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def slflc(*args, **kw) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-m", "slflc.cli", *args], stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True, **kw)
+
+
+def hover_scenario(tmp_path, duration=30.0):
+    path = tmp_path / "hover.toml"
+    path.write_text(f'name = "hover"\nduration = {duration}\n[trajectory]\nkind = "hover"\n'
+                    'center = [0.0, 0.0, 1.5]\n')
+    return str(path)
+
+
+def wait_for_offboard(log, seconds, timeout=20.0):
+    """Wait until the log shows `seconds` of offboard control."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if log.exists():
+            try:
+                frame = flight_log.read_log(log)
+            except Exception:
+                frame = None
+            if frame is not None:
+                active = frame[frame["phase"] == "offboard"]
+                if len(active) and active["time"].max() >= seconds:
+                    return
+        time.sleep(0.05)
+    raise AssertionError("the runtime never flew under offboard control")
+
+
+@pytest.fixture
+def processes():
+    started = []
+    yield started
+    for p in started:
+        if p.poll() is None:
+            p.send_signal(signal.SIGCONT)
+            p.kill()
+        p.wait(timeout=5)
+        p.stdout.close()
+
+
+def test_case_I_through_mavlink_tracks_the_in_process_flight(tmp_path, processes):
+    port, log = free_port(), tmp_path / "case_I.csv"
+    sitl = slflc("sitl", CASE_I, "--lockstep", "--connection", f"udpout:127.0.0.1:{port}",
+                 "--duration", "90")
+    processes.append(sitl)
+    fly = slflc("fly", CASE_I, "--clock", "vehicle", "--connection", f"udpin:127.0.0.1:{port}",
+                "--log", str(log))
+    processes.append(fly)
+    out, _ = fly.communicate(timeout=120)
+    assert fly.returncode == 0, out
+    assert "completed" in out
+    frame = flight_log.read_log(log)
+    remote = flight_log.response_from_log(frame)
+    local = flight.simulate(experiments.load_case("case_I"), "sl_flc")
+    # the same flight in-process and over MAVLink: paths within 3 cm on average, errors within 25 %
+    t = local.time[local.time < remote.time[-1]]
+    distance = np.sqrt(sum((np.interp(t, remote.time, remote.state(a)) - local.state(a)[: len(t)]) ** 2
+                           for a in ("x", "y", "z")))
+    assert distance.mean() < 0.03
+    m_remote, m_local = flight.metrics(remote), flight.metrics(local)
+    for key in ("mean_euclidean_error_m", "mean_abs_z_error_m"):
+        assert m_remote[key] == pytest.approx(m_local[key], rel=0.25)
+    assert remote.time[-1] > 70.0  # the whole 71 s trajectory was flown
+    assert np.ptp(remote.disturbance_estimate[2]) > 0.3  # and d_hat_w learnt the drops
+
+
+def test_cutting_the_link_triggers_the_failsafe_within_half_a_second(tmp_path, processes):
+    port, log = free_port(), tmp_path / "cut.csv"
+    scenario = hover_scenario(tmp_path)
+    sitl = slflc("sitl", scenario, "--connection", f"udpout:127.0.0.1:{port}")
+    processes.append(sitl)
+    fly = slflc("fly", scenario, "--connection", f"udpin:127.0.0.1:{port}", "--log", str(log))
+    processes.append(fly)
+    wait_for_offboard(log, 1.0)
+    os.kill(sitl.pid, signal.SIGSTOP)  # the link goes silent
+    cut = time.time()
+    out, _ = fly.communicate(timeout=10)
+    assert fly.returncode == 1, out
+    assert "failsafe: no fresh estimate" in out
+    frame = flight_log.read_log(log)
+    handback = frame[frame["phase"].str.startswith("handback")]
+    assert len(handback) == 1
+    assert handback["wall_time"].iloc[0] - cut < 0.5
+    assert handback["estimate_age"].iloc[0] >= 0.2
+
+
+def test_garbage_and_foreign_systems_are_ignored(tmp_path, processes):
+    port, log = free_port(), tmp_path / "noise.csv"
+    scenario = hover_scenario(tmp_path, duration=6.0)
+    sitl = slflc("sitl", scenario, "--connection", f"udpout:127.0.0.1:{port}")
+    processes.append(sitl)
+    fly = slflc("fly", scenario, "--connection", f"udpin:127.0.0.1:{port}", "--log", str(log))
+    processes.append(fly)
+    wait_for_offboard(log, 0.5)
+    intruder = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    mav = MAV.MAVLink(None, srcSystem=42, srcComponent=1)
+    rng = np.random.default_rng(1)
+    for i in range(300):
+        intruder.sendto(rng.bytes(int(rng.integers(1, 300))), ("127.0.0.1", port))
+        intruder.sendto(mav.local_position_ned_encode(0, 50.0, 50.0, -50.0, 0, 0, 0).pack(mav),
+                        ("127.0.0.1", port))
+        time.sleep(0.005)
+    intruder.close()
+    out, _ = fly.communicate(timeout=30)
+    assert fly.returncode == 0, out
+    assert "completed" in out
+    counters = out.split("counters:")[-1]
+    foreign = int(counters.split("link_foreign_address ")[1].split(",")[0])
+    assert foreign >= 600
+    frame = flight_log.read_log(log)
+    active = frame[frame["phase"] == "offboard"]
+    assert active["z"].between(1.4, 1.6).all()  # never took the intruder's position
+
+
+def test_the_parser_survives_any_bytes():
+    link = Link("udpin:127.0.0.1:0", 245, 191, peer_system=1)
+    rng = np.random.default_rng(7)
+    mav = MAV.MAVLink(None, srcSystem=1, srcComponent=1)
+    good = mav.heartbeat_encode(MAV.MAV_TYPE_TRICOPTER, MAV.MAV_AUTOPILOT_PX4, 1, 0, 4).pack(mav)
+    recovered = 0
+    for _ in range(500):
+        link._parse(rng.bytes(int(rng.integers(0, 400))))  # never raises
+        # each datagram is parsed on its own: garbage never swallows the next valid one
+        if link._parse(good):
+            recovered += 1
+    assert recovered == 500
+    assert link.counters.bad_data > 0
+    link.close()
+
+
+def test_log_reads_back_after_kill_9(tmp_path, processes):
+    port, log = free_port(), tmp_path / "killed.csv"
+    scenario = hover_scenario(tmp_path)
+    sitl = slflc("sitl", scenario, "--connection", f"udpout:127.0.0.1:{port}")
+    processes.append(sitl)
+    fly = slflc("fly", scenario, "--connection", f"udpin:127.0.0.1:{port}", "--log", str(log))
+    processes.append(fly)
+    wait_for_offboard(log, 1.0)
+    time.sleep(0.37)
+    os.kill(fly.pid, signal.SIGKILL)
+    killed = time.time()
+    fly.wait(timeout=5)
+    frame = flight_log.read_log(log)
+    assert killed - frame["wall_time"].iloc[-1] < 0.1
+    assert (frame["phase"] == "offboard").sum() > 100
+
+
+def test_ardupilot_without_thrust_option_is_refused(tmp_path, processes):
+    port = free_port()
+    scenario = hover_scenario(tmp_path, duration=3.0)
+    sitl = slflc("sitl", scenario, "--autopilot", "ardupilot", "--guid-options", "0",
+                 "--connection", f"udpout:127.0.0.1:{port}")
+    processes.append(sitl)
+    fly = slflc("fly", scenario, "--connection", f"udpin:127.0.0.1:{port}",
+                "--log", str(tmp_path / "a.csv"))
+    processes.append(fly)
+    out, _ = fly.communicate(timeout=30)
+    assert fly.returncode == 2, out
+    assert "GUID_OPTIONS" in out and "bit 3" in out
+
+
+def test_ardupilot_with_thrust_option_flies_guided_nogps(tmp_path, processes):
+    port, log = free_port(), tmp_path / "ap.csv"
+    scenario = hover_scenario(tmp_path, duration=3.0)
+    sitl = slflc("sitl", scenario, "--autopilot", "ardupilot", "--lockstep",
+                 "--connection", f"udpout:127.0.0.1:{port}")
+    processes.append(sitl)
+    fly = slflc("fly", scenario, "--clock", "vehicle", "--connection", f"udpin:127.0.0.1:{port}",
+                "--log", str(log))
+    processes.append(fly)
+    out, _ = fly.communicate(timeout=60)
+    assert fly.returncode == 0, out
+    assert "guided_nogps: flying" in out
+    frame = flight_log.read_log(log)
+    assert (frame["mode"] == "guided_nogps").sum() > 250
+
+
+def test_frames_round_trip():
+    q = frames.quaternion_from_euler(0.1, -0.2, 0.3)
+    assert frames.euler_from_quaternion(q) == pytest.approx((0.1, -0.2, 0.3))
+    # positive core pitch (nose down, +x) is negative NED pitch
+    assert frames.attitude_core_to_ned(0.1, 0.2, 0.3) == (0.1, -0.2, -0.3)
+    assert frames.ned_to_core((1.0, 2.0, -1.5)) == (1.0, -2.0, 1.5)
+    assert frames.normalised_thrust(1.875 * 9.81, 1.875, 9.81, 0.5) == pytest.approx(0.5)
+    assert frames.normalised_thrust(1e9, 1.875, 9.81, 0.5) == 1.0
+    assert modes.mode_name(modes.PX4, modes.px4_custom_mode("offboard")) == "offboard"
+    assert modes.mode_name(modes.PX4, modes.px4_custom_mode("loiter")) == "loiter"
