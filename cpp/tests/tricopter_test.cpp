@@ -235,3 +235,30 @@ TEST(Flight, InvalidAxisConfigurationIsReportedNotFlown) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST(Random, ZigguratNormalsHaveTheNormalMomentsAndTails) {
+    slflc::sim::Random rng(42);
+    const int n = 2000000;
+    double sum = 0, sq = 0, fourth = 0;
+    int beyond2 = 0, beyond3 = 0, beyond_r = 0;
+    for (int i = 0; i < n; ++i) {
+        const double x = rng.normal();
+        ASSERT_TRUE(std::isfinite(x));
+        sum += x;
+        sq += x * x;
+        fourth += x * x * x * x;
+        beyond2 += std::fabs(x) > 2.0;
+        beyond3 += std::fabs(x) > 3.0;
+        beyond_r += std::fabs(x) > 3.442619855899;
+    }
+    EXPECT_NEAR(sum / n, 0.0, 0.003);
+    EXPECT_NEAR(sq / n, 1.0, 0.004);
+    EXPECT_NEAR(fourth / n, 3.0, 0.03);
+    EXPECT_NEAR(beyond2 / double(n), 0.0455003, 0.0006);   // P(|X| > 2)
+    EXPECT_NEAR(beyond3 / double(n), 0.0026998, 0.0001);   // P(|X| > 3)
+    EXPECT_NEAR(beyond_r / double(n), 0.000576, 0.00006);  // the tail beyond the base layer
+}
+
+}  // namespace

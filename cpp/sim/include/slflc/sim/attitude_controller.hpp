@@ -56,8 +56,11 @@ public:
         const Vec3 error = rate_sp - rates;
         if (started_) {
             const Vec3 raw = (rates - last_rates_) * (1.0 / dt);
-            const double blend = 1.0 - std::exp(-dt / p_.derivative_tau);
-            rate_derivative_ += (raw - rate_derivative_) * blend;
+            if (dt != blend_dt_) {  // the loop runs at a fixed rate: one exp per rate change
+                blend_dt_ = dt;
+                blend_ = 1.0 - std::exp(-dt / p_.derivative_tau);
+            }
+            rate_derivative_ += (raw - rate_derivative_) * blend_;
         }
         started_ = true;
         last_rates_ = rates;
@@ -76,6 +79,7 @@ private:
     AttitudeControllerParams p_;
     Vec3 inertia_;
     double last_sp_[3] = {1e300, 1e300, 1e300};
+    double blend_dt_ = -1.0, blend_ = 1.0;
     Quat target_{};
     Vec3 integral_{};
     Vec3 last_rates_{};

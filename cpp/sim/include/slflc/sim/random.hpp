@@ -1,5 +1,6 @@
 // A small, fast, seeded random source for the simulations: xoshiro256++ (Blackman & Vigna) with
-// Box-Muller normals (both values of each pair are used).
+// standard normals by the ziggurat method (Marsaglia & Tsang 2000, 128 layers): a table lookup
+// and one multiply for 98.8 % of draws, exact tails by their exponential-rejection step.
 #pragma once
 
 #include <cmath>
@@ -29,20 +30,53 @@ public:
     double uniform() noexcept { return static_cast<double>(next() >> 11) * 0x1.0p-53; }
 
     double normal() noexcept {
-        if (has_spare_) {
-            has_spare_ = false;
-            return spare_;
+        const Ziggurat& z = ziggurat();
+        for (;;) {
+            const std::uint64_t bits = next();
+            const int layer = static_cast<int>(bits & 127);
+            // a uniform in (-1, 1) from the upper 53 bits
+            const double u = 2.0 * (static_cast<double>(bits >> 11) * 0x1.0p-53) - 1.0;
+            const double x = u * z.x[layer];
+            if (std::fabs(u) < z.ratio[layer]) return x;  // inside the layer's rectangle
+            if (layer == 0) {  // the tail beyond r
+                double a, b;
+                do {
+                    a = -std::log(1.0 - uniform()) / Ziggurat::r;
+                    b = -std::log(1.0 - uniform());
+                } while (b + b < a * a);
+                return u > 0 ? Ziggurat::r + a : -(Ziggurat::r + a);
+            }
+            // the wedge of layer i, heights f(x_i) to f(x_{i+1}): accept under the density
+            const double y = z.f[layer] + uniform() * (z.f[layer + 1] - z.f[layer]);
+            if (y < std::exp(-0.5 * x * x)) return x;
         }
-        const double u1 = 1.0 - uniform();  // (0, 1]
-        const double u2 = uniform();
-        const double r = std::sqrt(-2.0 * std::log(u1));
-        const double a = 6.283185307179586 * u2;
-        spare_ = r * std::sin(a);
-        has_spare_ = true;
-        return r * std::cos(a);
     }
 
 private:
+    // Boundaries x[1] = r > x[2] > ... > x[128] = 0; layer i >= 1 is the rectangle |x| < x[i],
+    // heights f(x[i]) to f(x[i+1]), all of area v; layer 0 is the base strip (width x[0] = v / f(r))
+    // with the tail. ratio[i] = x[i+1] / x[i] bounds the part wholly under the density.
+    struct Ziggurat {
+        static constexpr double r = 3.442619855899;            // edge of the base layer
+        static constexpr double v = 9.91256303526217e-3;       // area of each layer
+        double x[129], ratio[128], f[129];
+        Ziggurat() noexcept {
+            const double fr = std::exp(-0.5 * r * r);
+            x[0] = v / fr;
+            x[1] = r;
+            for (int i = 1; i < 128; ++i) {
+                x[i + 1] = std::sqrt(-2.0 * std::log(v / x[i] + std::exp(-0.5 * x[i] * x[i])));
+            }
+            x[128] = 0.0;
+            for (int i = 0; i < 129; ++i) f[i] = std::exp(-0.5 * x[i] * x[i]);
+            for (int i = 0; i < 128; ++i) ratio[i] = x[i + 1] / x[i];
+        }
+    };
+    static const Ziggurat& ziggurat() noexcept {
+        static const Ziggurat table;
+        return table;
+    }
+
     static std::uint64_t rotl(std::uint64_t x, int k) noexcept { return (x << k) | (x >> (64 - k)); }
     static std::uint64_t splitmix(std::uint64_t& x) noexcept {
         std::uint64_t z = (x += 0x9E3779B97F4A7C15ull);
@@ -52,8 +86,6 @@ private:
     }
 
     std::uint64_t s_[4];
-    double spare_ = 0.0;
-    bool has_spare_ = false;
 };
 
 }  // namespace slflc::sim
