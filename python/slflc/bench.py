@@ -59,6 +59,19 @@ def flight_realtime_factor(repeats: int = 5) -> float:
     return 60.0 / best_of(repeats, lambda: _core.simulate_flight(config))
 
 
+def reproduce_s() -> float:
+    """Wall time of the whole `slflc reproduce` (all studies, figures and report), all cores."""
+    import tempfile
+    from pathlib import Path
+
+    from slflc.studies import reproduce
+
+    with tempfile.TemporaryDirectory() as out:
+        start = time.perf_counter()
+        reproduce.reproduce(Path(out), progress=False)
+        return time.perf_counter() - start
+
+
 def run(quick: bool = False) -> dict:
     figures = {
         "axis_step_ns": min(_core.time_slflc_axis_step(200_000 if quick else 2_000_000) for _ in range(3)),
@@ -67,4 +80,6 @@ def run(quick: bool = False) -> dict:
         "flight_realtime_factor": flight_realtime_factor(2 if quick else 7),
         "machine": machine(),
     }
+    if not quick:
+        figures["reproduce_s"] = reproduce_s()
     return figures

@@ -124,7 +124,8 @@ def flight_panels(
         finish(fig, f"e_commands_{name}", axes)
 
     # (g, h) gains of the laws that learn
-    learning = {n: r for n, r in responses.items() if np.ptp(r.gains, axis=1).max() > 0}
+    learning = {n: r for n, r in responses.items()
+                if n == "sl_flc" or np.ptp(r.gains, axis=1).max() > 0}
     if learning:
         fig, axes = plt.subplots(2, 3, figsize=(10, 5), sharex=True)
         for j, g in enumerate(("k_x", "k_y", "k_z", "k_u", "k_v", "k_w")):

@@ -215,6 +215,9 @@ def write_report(summary: dict, out_dir: Path, sections) -> None:
             "Case II: our FLC's |z| error is lower than the paper's because the only vertical "
             "disturbance modelled is the Cheeseman-Bennett ground effect (+6.9 % thrust at 0.125 m); "
             "the real vehicle also meets ground-induced turbulence and recirculation.",
+            "SL-FLC's gains hardly change here (the paper's grow, k_w with each drop): with the "
+            "authors' dead zone (0.15-0.2 m, 0.07 m/s, Remark 6) the simulated errors seldom leave "
+            "it, so the learning is carried by d_hat.",
             "FLC-I and the disturbance-observer baseline (DOB-FLC) are not in the paper. With the "
             "paper's gains, DOB-FLC (observer bandwidth 2 /s) beats SL-FLC in every case here: an "
             "observer that needs no learning of gains is a strong baseline for slowly varying "
