@@ -54,6 +54,17 @@ def wait_for_offboard(log, seconds, timeout=20.0):
     raise AssertionError("the runtime never flew under offboard control")
 
 
+def start_pair(processes, scenario, log, sitl_args=(), fly_args=()):
+    """Start `slflc sitl` and `slflc fly` on a fresh loopback port; returns (sitl, fly, port)."""
+    port = free_port()
+    sitl = slflc("sitl", scenario, "--connection", f"udpout:127.0.0.1:{port}", *sitl_args)
+    processes.append(sitl)
+    fly = slflc("fly", scenario, "--connection", f"udpin:127.0.0.1:{port}", "--log", str(log),
+                *fly_args)
+    processes.append(fly)
+    return sitl, fly, port
+
+
 @pytest.fixture
 def processes():
     started = []
@@ -67,13 +78,9 @@ def processes():
 
 
 def test_case_I_through_mavlink_tracks_the_in_process_flight(tmp_path, processes):
-    port, log = free_port(), tmp_path / "case_I.csv"
-    sitl = slflc("sitl", CASE_I, "--lockstep", "--connection", f"udpout:127.0.0.1:{port}",
-                 "--duration", "90")
-    processes.append(sitl)
-    fly = slflc("fly", CASE_I, "--clock", "vehicle", "--connection", f"udpin:127.0.0.1:{port}",
-                "--log", str(log))
-    processes.append(fly)
+    log = tmp_path / "case_I.csv"
+    _, fly, _ = start_pair(processes, CASE_I, log, ("--lockstep", "--duration", "90"),
+                           ("--clock", "vehicle"))
     out, _ = fly.communicate(timeout=120)
     assert fly.returncode == 0, out
     assert "completed" in out
@@ -93,12 +100,8 @@ def test_case_I_through_mavlink_tracks_the_in_process_flight(tmp_path, processes
 
 
 def test_cutting_the_link_triggers_the_failsafe_within_half_a_second(tmp_path, processes):
-    port, log = free_port(), tmp_path / "cut.csv"
-    scenario = hover_scenario(tmp_path)
-    sitl = slflc("sitl", scenario, "--connection", f"udpout:127.0.0.1:{port}")
-    processes.append(sitl)
-    fly = slflc("fly", scenario, "--connection", f"udpin:127.0.0.1:{port}", "--log", str(log))
-    processes.append(fly)
+    log = tmp_path / "cut.csv"
+    sitl, fly, _ = start_pair(processes, hover_scenario(tmp_path), log)
     wait_for_offboard(log, 1.0)
     os.kill(sitl.pid, signal.SIGSTOP)  # the link goes silent
     cut = time.time()
@@ -113,12 +116,8 @@ def test_cutting_the_link_triggers_the_failsafe_within_half_a_second(tmp_path, p
 
 
 def test_garbage_and_foreign_systems_are_ignored(tmp_path, processes):
-    port, log = free_port(), tmp_path / "noise.csv"
-    scenario = hover_scenario(tmp_path, duration=6.0)
-    sitl = slflc("sitl", scenario, "--connection", f"udpout:127.0.0.1:{port}")
-    processes.append(sitl)
-    fly = slflc("fly", scenario, "--connection", f"udpin:127.0.0.1:{port}", "--log", str(log))
-    processes.append(fly)
+    log = tmp_path / "noise.csv"
+    _, fly, port = start_pair(processes, hover_scenario(tmp_path, duration=6.0), log)
     wait_for_offboard(log, 0.5)
     intruder = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     mav = MAV.MAVLink(None, srcSystem=42, srcComponent=1)
@@ -157,12 +156,8 @@ def test_the_parser_survives_any_bytes():
 
 
 def test_log_reads_back_after_kill_9(tmp_path, processes):
-    port, log = free_port(), tmp_path / "killed.csv"
-    scenario = hover_scenario(tmp_path)
-    sitl = slflc("sitl", scenario, "--connection", f"udpout:127.0.0.1:{port}")
-    processes.append(sitl)
-    fly = slflc("fly", scenario, "--connection", f"udpin:127.0.0.1:{port}", "--log", str(log))
-    processes.append(fly)
+    log = tmp_path / "killed.csv"
+    _, fly, _ = start_pair(processes, hover_scenario(tmp_path), log)
     wait_for_offboard(log, 1.0)
     time.sleep(0.37)
     os.kill(fly.pid, signal.SIGKILL)
@@ -174,28 +169,17 @@ def test_log_reads_back_after_kill_9(tmp_path, processes):
 
 
 def test_ardupilot_without_thrust_option_is_refused(tmp_path, processes):
-    port = free_port()
-    scenario = hover_scenario(tmp_path, duration=3.0)
-    sitl = slflc("sitl", scenario, "--autopilot", "ardupilot", "--guid-options", "0",
-                 "--connection", f"udpout:127.0.0.1:{port}")
-    processes.append(sitl)
-    fly = slflc("fly", scenario, "--connection", f"udpin:127.0.0.1:{port}",
-                "--log", str(tmp_path / "a.csv"))
-    processes.append(fly)
+    _, fly, _ = start_pair(processes, hover_scenario(tmp_path, duration=3.0), tmp_path / "a.csv",
+                           ("--autopilot", "ardupilot", "--guid-options", "0"))
     out, _ = fly.communicate(timeout=30)
     assert fly.returncode == 2, out
     assert "GUID_OPTIONS" in out and "bit 3" in out
 
 
 def test_ardupilot_with_thrust_option_flies_guided_nogps(tmp_path, processes):
-    port, log = free_port(), tmp_path / "ap.csv"
-    scenario = hover_scenario(tmp_path, duration=3.0)
-    sitl = slflc("sitl", scenario, "--autopilot", "ardupilot", "--lockstep",
-                 "--connection", f"udpout:127.0.0.1:{port}")
-    processes.append(sitl)
-    fly = slflc("fly", scenario, "--clock", "vehicle", "--connection", f"udpin:127.0.0.1:{port}",
-                "--log", str(log))
-    processes.append(fly)
+    log = tmp_path / "ap.csv"
+    _, fly, _ = start_pair(processes, hover_scenario(tmp_path, duration=3.0), log,
+                           ("--autopilot", "ardupilot", "--lockstep"), ("--clock", "vehicle"))
     out, _ = fly.communicate(timeout=60)
     assert fly.returncode == 0, out
     assert "guided_nogps: flying" in out

@@ -5,6 +5,7 @@
 #include <cstring>
 #include <limits>
 
+#include "slflc/sim/second_order.hpp"
 #include "slflc/slflc.hpp"
 
 namespace {
@@ -13,16 +14,7 @@ using namespace slflc;
 constexpr double nan_v = std::numeric_limits<double>::quiet_NaN();
 constexpr double inf_v = std::numeric_limits<double>::infinity();
 
-SlflcParams section_iv() {
-    SlflcParams p;
-    p.k1_des = 25;
-    p.k2_des = 10;
-    p.k1_initial = 9;
-    p.k2_initial = 3;
-    p.alpha1 = p.alpha2 = 0.75;
-    p.alpha_d = 3;
-    return p;
-}
+SlflcParams section_iv() { return slflc::sim::section_iv_slflc_params(); }
 
 TEST(Laws, EquationsAsWritten) {
     EXPECT_DOUBLE_EQ(flc_feedback(2, 3, 0.5, -1), 2 * 0.5 - 3);

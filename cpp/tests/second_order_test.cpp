@@ -14,16 +14,7 @@ using slflc::sim::SecondOrderRun;
 const SecondOrderPlant disturbed{1.0, 5.0};  // Delta = x1^2, w = 5
 const SecondOrderPlant undisturbed{0.0, 0.0};
 
-slflc::SlflcParams paper_slflc() {
-    slflc::SlflcParams p;
-    p.k1_des = 25;
-    p.k2_des = 10;
-    p.k1_initial = 9;
-    p.k2_initial = 3;
-    p.alpha1 = p.alpha2 = 0.75;
-    p.alpha_d = 3;
-    return p;
-}
+slflc::SlflcParams paper_slflc() { return slflc::sim::section_iv_slflc_params(); }
 
 SecondOrderRun fly(const slflc::AxisParams& params, const SecondOrderPlant& plant,
                    double duration = 5.0) {

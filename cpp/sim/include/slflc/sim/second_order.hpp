@@ -15,6 +15,19 @@
 
 namespace slflc::sim {
 
+// The SL-FLC of the Section IV study: k_des = [25, 10], k(0) = [9, 3], alpha_i = 0.75,
+// alpha_d = 3, d_hat(0) = 0.
+inline SlflcParams section_iv_slflc_params() noexcept {
+    SlflcParams p;
+    p.k1_des = 25;
+    p.k2_des = 10;
+    p.k1_initial = 9;
+    p.k2_initial = 3;
+    p.alpha1 = p.alpha2 = 0.75;
+    p.alpha_d = 3;
+    return p;
+}
+
 struct SecondOrderPlant {
     double delta_gain = 0.0;  // Delta(x) = delta_gain * x1^2 (the paper: 1)
     double w = 0.0;           // external disturbance (the paper: 5)

@@ -5,22 +5,15 @@
 #include <chrono>
 #include <cmath>
 
-#include "slflc/slflc_axis.hpp"
+#include "slflc/sim/second_order.hpp"
 
 namespace slflc::sim {
 
 // Mean wall time of one SlflcAxis::step, in nanoseconds, over `steps` steps on a slowly varying
 // measurement (so that every step learns and nothing is optimised away).
 inline double time_slflc_axis_step(long steps) {
-    SlflcParams p;
-    p.k1_des = 25;
-    p.k2_des = 10;
-    p.k1_initial = 9;
-    p.k2_initial = 3;
-    p.alpha1 = p.alpha2 = 0.75;
-    p.alpha_d = 3;
     SlflcAxis axis;
-    axis.configure(p);
+    axis.configure(section_iv_slflc_params());
     volatile double sink = 0.0;
     const auto start = std::chrono::steady_clock::now();
     for (long i = 0; i < steps; ++i) {
