@@ -187,6 +187,19 @@ def test_ardupilot_with_thrust_option_flies_guided_nogps(tmp_path, processes):
     assert (frame["mode"] == "guided_nogps").sum() > 250
 
 
+def test_an_external_motion_capture_stream_replaces_the_autopilot_estimate(tmp_path, processes):
+    log, mocap_port = tmp_path / "mocap.csv", free_port()
+    _, fly, _ = start_pair(processes, hover_scenario(tmp_path, duration=5.0), log,
+                           ("--lockstep", "--mocap", f"udpout:127.0.0.1:{mocap_port}"),
+                           ("--clock", "vehicle", "--mocap", f"udpin:127.0.0.1:{mocap_port}"))
+    out, _ = fly.communicate(timeout=60)
+    assert fly.returncode == 0, out
+    frame = flight_log.read_log(log)
+    active = frame[frame["phase"] == "offboard"]
+    assert len(active) > 400
+    assert flight.metrics(flight_log.response_from_log(frame))["mean_euclidean_error_m"] < 0.03
+
+
 def test_frames_round_trip():
     q = frames.quaternion_from_euler(0.1, -0.2, 0.3)
     assert frames.euler_from_quaternion(q) == pytest.approx((0.1, -0.2, 0.3))

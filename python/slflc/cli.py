@@ -125,8 +125,12 @@ def _scenario_or_default(path):
 @click.option("--duration", type=click.FloatRange(min=0.1), help="Seconds of trajectory (default: the scenario's).")
 @click.option("--target-system", default=1, show_default=True, type=click.IntRange(1, 255))
 @click.option("--hover-thrust", type=click.FloatRange(0.05, 0.95), help="Overrides [flight] hover_thrust.")
+@click.option("--mocap", "mocap_connection", default=None,
+              help="A motion-capture stream (ODOMETRY, ATT_POS_MOCAP or VISION_POSITION_ESTIMATE) "
+                   "on its own link, e.g. udpin:0.0.0.0:14550; it replaces the autopilot's estimate.")
 @fail_on_value_error
-def fly(scenario_file, connection, law, log_path, clock, duration, target_system, hover_thrust) -> None:
+def fly(scenario_file, connection, law, log_path, clock, duration, target_system, hover_thrust,
+        mocap_connection) -> None:
     """Fly a real (or MAVLink-simulated) vehicle: attitude and thrust set-points at 100 Hz.
 
     The trajectory and controller come from SCENARIO_FILE (default: the 8-shape). See the README
@@ -142,7 +146,7 @@ def fly(scenario_file, connection, law, log_path, clock, duration, target_system
         scenario = parse_scenario(data)
     result = OffboardRuntime(scenario, RuntimeOptions(
         connection=connection, law=law, log_path=str(log_path), clock=clock, duration=duration,
-        target_system=target_system)).run()
+        target_system=target_system, mocap_connection=mocap_connection)).run()
     sys.exit(result.exit_code)
 
 
@@ -156,8 +160,11 @@ def fly(scenario_file, connection, law, log_path, clock, duration, target_system
 @click.option("--duration", type=click.FloatRange(min=0.1), help="Stop after this much simulated time.")
 @click.option("--guid-options", type=click.IntRange(0, 255), default=8, show_default=True,
               help="ArduPilot GUID_OPTIONS the simulator reports.")
+@click.option("--mocap", "mocap_connection", default=None,
+              help="Also stream ATT_POS_MOCAP to this link (udpout:HOST:PORT), as a mocap bridge.")
 @fail_on_value_error
-def sitl(scenario_file, connection, autopilot, lockstep, speed, duration, guid_options) -> None:
+def sitl(scenario_file, connection, autopilot, lockstep, speed, duration, guid_options,
+         mocap_connection) -> None:
     """Run the simulated tricopter as a MAVLink autopilot (PX4 or ArduPilot flavour).
 
     It hovers at the scenario's start in position mode, with the scenario's disturbances, and
@@ -168,7 +175,7 @@ def sitl(scenario_file, connection, autopilot, lockstep, speed, duration, guid_o
     scenario = _scenario_or_default(scenario_file)
     sim = SimulatedAutopilot(scenario, SitlOptions(
         connection=connection, autopilot=autopilot, lockstep=lockstep, speed=speed,
-        duration=duration, guid_options=guid_options))
+        duration=duration, guid_options=guid_options, mocap_connection=mocap_connection))
     status = sim.run()
     for event in sim.events:
         click.echo(event)

@@ -43,6 +43,8 @@ class RuntimeOptions:
     mode_timeout: float = 5.0
     stream_before_switch: float = 1.0
     quiet: bool = False
+    mocap_connection: str | None = None  # a motion-capture stream on its own link
+    mocap_velocity_tau: float = 0.03     # s, filter on differenced mocap positions
 
 
 @dataclass
@@ -73,6 +75,10 @@ class OffboardRuntime:
         self.mass = flight.model_mass(scenario)
         self.link = Link(options.connection, COMPANION_SYSTEM, COMPANION_COMPONENT,
                          peer_system=options.target_system)
+        # with an external motion-capture stream, position, velocity and attitude come from it
+        self.mocap = (Link(options.mocap_connection, COMPANION_SYSTEM, COMPANION_COMPONENT)
+                      if options.mocap_connection else None)
+        self._mocap_last = None  # (time s, position) of the last mocap sample
         self.estimate = Estimate()
         self.autopilot: int | None = None
         self.mode = "unknown"
@@ -89,8 +95,10 @@ class OffboardRuntime:
             print(text, flush=True)
 
     def receive(self, timeout: float = 0.0) -> bool:
-        """Drain the link; returns True when a new valid position estimate arrived."""
+        """Drain the links; returns True when a new valid position estimate arrived."""
         fresh = False
+        if self.mocap is not None:
+            fresh |= self.receive_mocap()
         for msg in self.link.poll(timeout):
             kind = msg.get_type()
             if kind == "HEARTBEAT":
@@ -98,6 +106,8 @@ class OffboardRuntime:
                     continue
                 self.autopilot = msg.autopilot
                 self.mode = modes.mode_name(msg.autopilot, msg.custom_mode)
+            elif self.mocap is not None and kind in ("LOCAL_POSITION_NED", "ODOMETRY"):
+                continue  # the external stream is the estimate
             elif kind == "LOCAL_POSITION_NED":
                 fresh |= self.accept(frames.ned_to_core((msg.x, msg.y, msg.z)),
                                      frames.ned_to_core((msg.vx, msg.vy, msg.vz)), msg.time_boot_ms)
@@ -108,6 +118,8 @@ class OffboardRuntime:
                 fresh |= self.accept(frames.ned_to_core((msg.x, msg.y, msg.z)),
                                      frames.ned_to_core(velocity), msg.time_usec // 1000)
                 self.take_attitude(msg.q, (msg.rollspeed, msg.pitchspeed, msg.yawspeed))
+            elif kind == "ATTITUDE_QUATERNION" and self.mocap is not None:
+                self.take_rates((msg.rollspeed, msg.pitchspeed, msg.yawspeed))
             elif kind == "ATTITUDE_QUATERNION":
                 self.take_attitude((msg.q1, msg.q2, msg.q3, msg.q4),
                                    (msg.rollspeed, msg.pitchspeed, msg.yawspeed))
@@ -117,11 +129,57 @@ class OffboardRuntime:
                     self.guid_options = msg.param_value
         return fresh
 
-    def take_attitude(self, q, rates) -> None:
-        values = tuple(q) + tuple(rates)
-        if all(math.isfinite(v) for v in values):
-            self.estimate.attitude = frames.attitude_ned_to_core(*frames.euler_from_quaternion(q))
+    def receive_mocap(self) -> bool:
+        """ODOMETRY (with velocity) or ATT_POS_MOCAP / VISION_POSITION_ESTIMATE (velocity from a
+        filtered difference of positions) from the motion-capture link."""
+        fresh = False
+        for msg in self.mocap.poll(0.0):
+            kind = msg.get_type()
+            if kind == "ODOMETRY":
+                velocity = (msg.vx, msg.vy, msg.vz)
+                if msg.child_frame_id == MAV.MAV_FRAME_BODY_FRD:
+                    velocity = frames.rotate_body_to_ned(msg.q, velocity)
+                self.take_attitude(msg.q, None)
+                fresh |= self.accept(frames.ned_to_core((msg.x, msg.y, msg.z)),
+                                     frames.ned_to_core(velocity), msg.time_usec // 1000)
+            elif kind in ("ATT_POS_MOCAP", "VISION_POSITION_ESTIMATE"):
+                if kind == "ATT_POS_MOCAP":
+                    self.take_attitude(msg.q, None)
+                else:
+                    q = frames.quaternion_from_euler(msg.roll, msg.pitch, msg.yaw)
+                    self.take_attitude(q, None)
+                t = msg.time_usec / 1e6
+                position = frames.ned_to_core((msg.x, msg.y, msg.z))
+                velocity = self.differentiate(t, position)
+                if velocity is not None:
+                    fresh |= self.accept(position, velocity, msg.time_usec // 1000)
+        return fresh
+
+    def differentiate(self, t: float, position) -> tuple | None:
+        """First-order low-passed backward difference of the mocap positions."""
+        if not all(math.isfinite(v) for v in position):
+            self.estimate.rejected += 1
+            return None
+        last = self._mocap_last
+        self._mocap_last = (t, position, last[2] if last else (0.0, 0.0, 0.0))
+        if last is None or t <= last[0]:
+            return None if last is None else last[2]
+        dt = t - last[0]
+        raw = tuple((p - q) / dt for p, q in zip(position, last[1]))
+        blend = 1.0 - math.exp(-dt / self.options.mocap_velocity_tau)
+        velocity = tuple(v + blend * (r - v) for v, r in zip(last[2], raw))
+        self._mocap_last = (t, position, velocity)
+        return velocity
+
+    def take_rates(self, rates) -> None:
+        if all(math.isfinite(v) for v in rates):
             self.estimate.rates = frames.rates_frd_to_core(*rates)
+
+    def take_attitude(self, q, rates) -> None:
+        if all(math.isfinite(v) for v in q):
+            self.estimate.attitude = frames.attitude_ned_to_core(*frames.euler_from_quaternion(q))
+        if rates is not None:
+            self.take_rates(rates)
 
     def accept(self, position, velocity, boot_ms) -> bool:
         """Reject NaN, Inf and implausible jumps; count them."""
@@ -230,6 +288,8 @@ class OffboardRuntime:
                 signal.signal(s, handler)
             self.log.close()
             self.link.close()
+            if self.mocap is not None:
+                self.mocap.close()
 
     def fly(self) -> FlightResult:
         cfg = self.config

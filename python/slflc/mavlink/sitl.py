@@ -37,6 +37,7 @@ class SitlOptions:
     guid_options: int = 8             # ArduPilot GUID_OPTIONS
     duration: float | None = None     # stop after this much simulated time
     system_id: int = 1
+    mocap_connection: str | None = None  # also stream ATT_POS_MOCAP here, as a mocap bridge would
 
 
 class SimulatedAutopilot:
@@ -47,6 +48,7 @@ class SimulatedAutopilot:
         self.vehicle = _core.SimulatedVehicle(flight.flight_config(scenario, "flc"))
         self.hold_controller = flight.position_controller(scenario, "flc")
         self.link = Link(options.connection, options.system_id, 1)
+        self.mocap = Link(options.mocap_connection, 200, 1) if options.mocap_connection else None
         self.mode = "posctl" if self.autopilot == modes.PX4 else "loiter"
         self.armed = True
         self.setpoint = None           # core AttitudeThrustCommand from the last SET_ATTITUDE_TARGET
@@ -150,6 +152,8 @@ class SimulatedAutopilot:
         q = frames.quaternion_from_euler(*frames.attitude_core_to_ned(e.roll, e.pitch, e.yaw))
         p, qr, r = frames.rates_frd_to_core(*e.rates)  # the map is its own inverse
         self.link.send(self.link.mav.attitude_quaternion_encode(boot_ms, *q, p, qr, r))
+        if self.mocap is not None:
+            self.mocap.send(self.mocap.mav.att_pos_mocap_encode(boot_ms * 1000, q, *pos))
 
     def run(self) -> str:
         o = self.options
@@ -182,3 +186,5 @@ class SimulatedAutopilot:
             return f"completed: reached {end:g} s"
         finally:
             self.link.close()
+            if self.mocap is not None:
+                self.mocap.close()
