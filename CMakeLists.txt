@@ -46,6 +46,11 @@ if(SLFLC_BUILD_TESTS)
   target_link_libraries(slflc_tests PRIVATE slflc_sim GTest::gtest GTest::gtest_main)
   include(GoogleTest)
   gtest_discover_tests(slflc_tests)
+  # the core alone, as a flight computer would build it
+  add_library(slflc_core_without_exceptions OBJECT cpp/tests/core_without_exceptions.cpp)
+  target_compile_options(slflc_core_without_exceptions PRIVATE
+    -fno-exceptions -fno-rtti -Wall -Wextra -Wpedantic -Werror)
+  target_link_libraries(slflc_core_without_exceptions PRIVATE slflc_core)
 endif()
 
 if(SLFLC_BUILD_BENCH)

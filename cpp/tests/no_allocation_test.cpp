@@ -1,0 +1,47 @@
+// The per-step path of the core allocates nothing: every global allocation is counted while the
+// controllers step.
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cstdlib>
+#include <new>
+
+#include "slflc/sim/second_order.hpp"
+#include "slflc/slflc.hpp"
+
+namespace {
+std::atomic<long> allocations{0};
+}
+
+void* operator new(std::size_t size) {
+    ++allocations;
+    if (void* p = std::malloc(size ? size : 1)) return p;
+    throw std::bad_alloc();
+}
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+
+namespace {
+
+TEST(NoAllocation, AxisAndOuterLoopStepsAllocateNothing) {
+    slflc::SlflcAxis axis;
+    ASSERT_TRUE(axis.configure(slflc::sim::section_iv_slflc_params()).ok);
+    slflc::PositionController outer;
+    ASSERT_TRUE(outer.configure({}, slflc::sim::section_iv_slflc_params(), slflc::FlcParams{},
+                                slflc::DobFlcParams{})
+                    .ok);
+    slflc::VehicleEstimate est;
+    slflc::PositionReference ref;
+    const long before = allocations.load();
+    double sink = 0;
+    for (int i = 0; i < 10000; ++i) {
+        sink += axis.step({0.001 * i, 0.1}, {}, 0.01).command;
+        est.position[0] = 0.0001 * i;
+        sink += outer.update(est, ref, 0.01).thrust;
+        sink += axis.step({std::nan(""), 0.0}, {}, 0.01).command;  // rejected steps too
+    }
+    EXPECT_EQ(allocations.load() - before, 0);
+    EXPECT_TRUE(std::isfinite(sink));
+}
+
+}  // namespace
