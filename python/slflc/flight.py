@@ -27,6 +27,15 @@ def vec3(values) -> _core.Vec3:
     return _core.Vec3(*map(float, values))
 
 
+def fill(target, source, names, **values):
+    """Copy the fields ``names`` of a scenario section onto a core struct, then ``values``."""
+    for name in names:
+        setattr(target, name, getattr(source, name))
+    for name, value in values.items():
+        setattr(target, name, value)
+    return target
+
+
 def default_integral_gains(c) -> tuple[float, float, float]:
     """FLC-I: 10 % of each axis' Routh bound k1 k2 (the fraction Section IV uses)."""
     return tuple(0.1 * k1 * k2 for k1, k2 in zip(c.position_gains_desired, c.velocity_gains_desired))
@@ -92,22 +101,24 @@ def position_controller(scenario: Scenario, law: str) -> _core.PositionControlle
 
 def trajectory_params(scenario: Scenario, offset=(0.0, 0.0, 0.0)) -> _core.TrajectoryParams:
     t = scenario.trajectory
-    traj = _core.TrajectoryParams()
-    traj.kind = getattr(_core.TrajectoryKind, t.kind)
-    traj.center = vec3([c + o for c, o in zip(t.center, offset)])
-    for name in ("period", "ramp_time", "size_x", "size_y", "radius", "z_low", "transition",
-                 "amplitude"):
-        setattr(traj, name, getattr(t, name))
-    return traj
+    return fill(
+        _core.TrajectoryParams(), t,
+        ("period", "ramp_time", "size_x", "size_y", "radius", "z_low", "transition", "amplitude"),
+        kind=getattr(_core.TrajectoryKind, t.kind),
+        center=vec3([c + o for c, o in zip(t.center, offset)]),
+    )
+
+
+def reference_filter_params(scenario: Scenario) -> _core.ReferenceFilterParams:
+    n = scenario.sensors
+    return fill(_core.ReferenceFilterParams(), n, (), analytic=n.analytic_reference,
+                tau=n.reference_filter_tau)
 
 
 def reference_generator(scenario: Scenario, offset=(0.0, 0.0, 0.0)) -> _core.ReferenceGenerator:
     """The trajectory through the footnote-2 filter, as the position controller follows it."""
-    n = scenario.sensors
-    f = _core.ReferenceFilterParams()
-    f.analytic = n.analytic_reference
-    f.tau = n.reference_filter_tau
-    return _core.ReferenceGenerator(trajectory_params(scenario, offset), f)
+    return _core.ReferenceGenerator(trajectory_params(scenario, offset),
+                                    reference_filter_params(scenario))
 
 
 def flight_config(scenario: Scenario, law: str, seed: int | None = None) -> _core.FlightConfig:
@@ -119,72 +130,43 @@ def flight_config(scenario: Scenario, law: str, seed: int | None = None) -> _cor
     cfg.position_hz = s.position_hz
     cfg.seed = s.seed if seed is None else seed
 
-    v = s.vehicle
-    vehicle = _core.TricopterParams()
-    vehicle.mass = v.mass
-    vehicle.inertia = vec3(v.inertia)
-    vehicle.thrust_coefficient = v.thrust_coefficient * (1.0 + v.thrust_model_error)
-    vehicle.drag_torque_ratio = v.drag_torque_ratio
-    vehicle.rotor_time_constant = v.rotor_time_constant
-    vehicle.servo_time_constant = v.servo_time_constant
-    vehicle.rotor_speed_max = v.rotor_speed_max
-    vehicle.rotor_radius = v.rotor_radius
-    vehicle.linear_drag = v.linear_drag
-    vehicle.quadratic_drag = vec3(v.quadratic_drag)
-    cfg.vehicle = vehicle
-    cfg.mixer_thrust_coefficient = v.thrust_coefficient
-
-    attitude = _core.AttitudeControllerParams()
-    attitude.rate_hz = s.attitude_hz
-    attitude.roll_bias = v.roll_bias
-    attitude.pitch_bias = v.pitch_bias
-    cfg.attitude = attitude
-
-    n = s.sensors
-    mocap = _core.MotionCaptureParams()
-    mocap.rate_hz = n.mocap_rate_hz
-    mocap.position_noise = n.position_noise
-    mocap.attitude_noise = n.attitude_noise
-    mocap.latency = n.latency
-    mocap.velocity_filter_tau = n.velocity_filter_tau
-    mocap.gyro_noise = n.gyro_noise
-    mocap.fault_probability = n.fault_probability
-    cfg.mocap = mocap
-    reference = _core.ReferenceFilterParams()
-    reference.analytic = n.analytic_reference
-    reference.tau = n.reference_filter_tau
-    cfg.reference = reference
-
+    v, n = s.vehicle, s.sensors
+    cfg.vehicle = fill(
+        _core.TricopterParams(), v,
+        ("mass", "drag_torque_ratio", "rotor_time_constant", "servo_time_constant",
+         "rotor_speed_max", "rotor_radius", "linear_drag"),
+        inertia=vec3(v.inertia), quadratic_drag=vec3(v.quadratic_drag),
+        thrust_coefficient=v.thrust_coefficient * (1.0 + v.thrust_model_error),
+    )
+    cfg.mixer_thrust_coefficient = v.thrust_coefficient  # what the mixer believes
+    cfg.attitude = fill(_core.AttitudeControllerParams(), v, ("roll_bias", "pitch_bias"),
+                        rate_hz=s.attitude_hz)
+    cfg.mocap = fill(
+        _core.MotionCaptureParams(), n,
+        ("position_noise", "attitude_noise", "latency", "velocity_filter_tau", "gyro_noise",
+         "fault_probability"),
+        rate_hz=n.mocap_rate_hz,
+    )
+    cfg.reference = reference_filter_params(s)
     cfg.position = position_controller_params(s)
     for i, p in enumerate(axis_params(s, law)):
         cfg.set_axis(i, p)
     cfg.trajectory = trajectory_params(s)
 
     d = s.disturbances
-    dist = _core.DisturbanceParams()
-    dist.drops = [_core.MassDrop(tm, m) for tm, m in zip(d.payload_drops.times, d.payload_drops.masses)]
-    ge = _core.GroundEffectParams()
-    ge.enabled = d.ground_effect.enabled
-    ge.ground_height = d.ground_effect.ground_height
-    ge.rotor_plane_offset = d.ground_effect.rotor_plane_offset
-    dist.ground_effect = ge
-    fans = []
-    for f in d.wind.fans:
-        fan = _core.FanParams()
-        fan.position = vec3(f.position)
-        fan.direction = vec3(f.direction)
-        fan.speed_at_origin = f.speed_at_origin
-        fan.outlet_radius = f.outlet_radius
-        fan.spread = math.tan(math.radians(f.spread_deg))
-        fan.k_long = f.k_long
-        fan.k_lat = f.k_lat
-        fans.append(fan)
-    dist.fans = fans
-    turbulence = _core.TurbulenceParams()
-    turbulence.intensity = d.wind.turbulence_intensity
-    turbulence.length_scale = d.wind.turbulence_length_scale
-    dist.turbulence = turbulence
-    cfg.disturbances = dist
+    cfg.disturbances = fill(
+        _core.DisturbanceParams(), d, (),
+        drops=[_core.MassDrop(t, m) for t, m in zip(d.payload_drops.times, d.payload_drops.masses)],
+        ground_effect=fill(_core.GroundEffectParams(), d.ground_effect,
+                           ("enabled", "ground_height", "rotor_plane_offset")),
+        fans=[fill(_core.FanParams(), f, ("speed_at_origin", "outlet_radius", "k_long", "k_lat"),
+                   position=vec3(f.position), direction=vec3(f.direction),
+                   spread=math.tan(math.radians(f.spread_deg)))
+              for f in d.wind.fans],
+        turbulence=fill(_core.TurbulenceParams(), d.wind, (),
+                        intensity=d.wind.turbulence_intensity,
+                        length_scale=d.wind.turbulence_length_scale),
+    )
     if sum(d.payload_drops.masses) >= v.mass - 0.3:
         raise ValueError("disturbances.payload_drops.masses: must leave at least 0.3 kg of vehicle")
     return cfg
