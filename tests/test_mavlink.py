@@ -200,6 +200,54 @@ def test_an_external_motion_capture_stream_replaces_the_autopilot_estimate(tmp_p
     assert flight.metrics(flight_log.response_from_log(frame))["mean_euclidean_error_m"] < 0.03
 
 
+def test_sigterm_hands_control_back_before_exiting(tmp_path, processes):
+    log = tmp_path / "term.csv"
+    sitl, fly, _ = start_pair(processes, hover_scenario(tmp_path), log)
+    wait_for_offboard(log, 1.0)
+    fly.send_signal(signal.SIGTERM)
+    out, _ = fly.communicate(timeout=10)
+    assert fly.returncode == 0, out
+    assert "interrupted by SIGTERM: asking the autopilot to hold" in out
+    frame = flight_log.read_log(log)
+    assert frame["phase"].iloc[-1] == "handback_hold"
+    sitl.terminate()  # the simulator prints its mode changes on the way out
+    sitl_out, _ = sitl.communicate(timeout=10)
+    assert "mode offboard -> loiter" in sitl_out
+
+
+def test_faulty_estimates_are_rejected_and_counted_in_flight(tmp_path, processes):
+    path = tmp_path / "faults.toml"
+    path.write_text('duration = 5.0\n[trajectory]\nkind = "hover"\n[sensors]\nfault_probability = 0.02\n')
+    log = tmp_path / "faults.csv"
+    _, fly, _ = start_pair(processes, str(path), log, ("--lockstep",), ("--clock", "vehicle"))
+    out, _ = fly.communicate(timeout=60)
+    assert fly.returncode == 0, out
+    frame = flight_log.read_log(log)
+    assert frame["rejected"].max() > 0
+    active = frame[frame["phase"] == "offboard"]
+    assert np.isfinite(active[["roll_cmd", "pitch_cmd", "thrust_cmd"]].to_numpy()).all()
+
+
+def test_implausible_estimates_are_rejected(tmp_path):
+    from slflc.mavlink.runtime import OffboardRuntime, RuntimeOptions
+    from slflc.scenario import Scenario
+
+    rt = OffboardRuntime(Scenario(), RuntimeOptions(connection="udpin:127.0.0.1:0",
+                                                    log_path=str(tmp_path / "x.csv"), quiet=True))
+    try:
+        assert rt.accept((0.0, 0.0, 1.5), (0.0, 0.0, 0.0), 0)
+        assert not rt.accept((math.nan, 0.0, 1.5), (0.0, 0.0, 0.0), 10)
+        assert not rt.accept((0.0, 0.0, 1.5), (math.inf, 0.0, 0.0), 20)
+        assert not rt.accept((0.0, 0.0, 1.5), (30.0, 0.0, 0.0), 30)  # faster than max_speed
+        assert not rt.accept((40.0, 0.0, 1.5), (0.0, 0.0, 0.0), 40)  # a 40 m jump in 10 ms
+        assert rt.accept((0.01, 0.0, 1.5), (0.1, 0.0, 0.0), 50)
+        assert rt.estimate.rejected == 4
+        assert rt.estimate.position == (0.01, 0.0, 1.5)
+    finally:
+        rt.log.close()
+        rt.link.close()
+
+
 def test_frames_round_trip():
     q = frames.quaternion_from_euler(0.1, -0.2, 0.3)
     assert frames.euler_from_quaternion(q) == pytest.approx((0.1, -0.2, 0.3))

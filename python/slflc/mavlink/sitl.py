@@ -13,6 +13,7 @@ simulation by one estimate period (and a silent link lets it run on at 20 Hz of 
 from __future__ import annotations
 
 import math
+import signal
 import time
 from dataclasses import dataclass
 
@@ -159,9 +160,14 @@ class SimulatedAutopilot:
         o = self.options
         end = o.duration if o.duration is not None else math.inf
         next_wall = time.monotonic()
+        stopped: list[str] = []
+        handlers = {s: signal.signal(s, lambda n, f: stopped.append(signal.Signals(n).name))
+                    for s in (signal.SIGINT, signal.SIGTERM)}
         self.publish()
         try:
             while self.vehicle.time < end:
+                if stopped:
+                    return f"stopped by {stopped[0]} at t = {self.vehicle.time:.2f} s"
                 stepped = False
                 if o.lockstep:
                     deadline = time.monotonic() + LOCKSTEP_IDLE
@@ -185,6 +191,8 @@ class SimulatedAutopilot:
                 self.publish()
             return f"completed: reached {end:g} s"
         finally:
+            for sig, handler in handlers.items():
+                signal.signal(sig, handler)
             self.link.close()
             if self.mocap is not None:
                 self.mocap.close()
