@@ -28,6 +28,21 @@ TEST(Laws, EquationsAsWritten) {
     EXPECT_DOUBLE_EQ(gain_rate(alpha, c, e), -alpha * c * (-e));
 }
 
+TEST(Laws, GainRuleIsGradientDescentOnTheCost) {
+    // eqs. 11b-17: with e2' = -k1 e1 - k2 e2 - d + d_hat, C = c^2 / 2 and k1' = -alpha dC/dk1
+    const double e1 = 0.3, e2 = -0.2, d = 1.1, d_hat = 0.4, k2 = 3, alpha = 0.5;
+    const auto cost = [&](double k1, double dh) {
+        const double e2_dot = -k1 * e1 - k2 * e2 - d + dh;
+        return closed_loop_cost(closed_loop_error(e2_dot, e1, e2, 25, 10));
+    };
+    const double k1 = 9, h = 1e-6;
+    const double c = closed_loop_error(-k1 * e1 - k2 * e2 - d + d_hat, e1, e2, 25, 10);
+    const double dC_dk1 = (cost(k1 + h, d_hat) - cost(k1 - h, d_hat)) / (2 * h);
+    const double dC_ddhat = (cost(k1, d_hat + h) - cost(k1, d_hat - h)) / (2 * h);
+    EXPECT_NEAR(gain_rate(alpha, c, e1), -alpha * dC_dk1, 1e-6);               // eq. 17
+    EXPECT_NEAR(disturbance_estimate_rate(alpha, c), -alpha * dC_ddhat, 1e-6);  // eq. 19
+}
+
 TEST(FlcAxis, FeedbackPlusFeedforward) {
     FlcAxis axis;
     ASSERT_TRUE(axis.configure({4, 3, 0.0, {}}).ok);

@@ -68,10 +68,6 @@ class Link:
                 self.sock.bind(("127.0.0.1" if host.startswith("127.") else "0.0.0.0", 0))
                 self.peer = (host, port)
 
-    @property
-    def local_port(self) -> int | None:
-        return self.sock.getsockname()[1] if self.sock else None
-
     def close(self) -> None:
         if self.sock:
             self.sock.close()

@@ -62,7 +62,6 @@ class Estimate:
 class FlightResult:
     status: str
     exit_code: int
-    timing: dict = field(default_factory=dict)
     counters: dict = field(default_factory=dict)
 
 
