@@ -1,0 +1,5 @@
+"""`python -m slflc` runs the command line."""
+
+from slflc.cli import main
+
+main()
