@@ -199,7 +199,7 @@ def plot_figure_2(responses: dict[str, Response], out_dir: Path) -> list[Path]:
     ax.axhline(5.0, color="gray", ls=":", lw=1, label="d = 5")
     ax.set(xlabel="time (s)", title=r"Fig. 2e: SL-FLC gains and $\hat d$")
     ax.grid(True, alpha=0.3)
-    ax.legend()
+    ax.legend(loc="center right")
     save(fig, "fig2e_gains.png")
 
     fig, ax = plt.subplots(figsize=(6, 3.6))
