@@ -217,9 +217,10 @@ def abs_z_error(r: Response) -> np.ndarray:
 def metrics(r: Response, start: float = 0.0) -> dict:
     """Mean Euclidean and mean |z| error (m) from time ``start`` on."""
     keep = r.time >= start
+    euclidean = euclidean_error(r)[keep]
     return {
-        "mean_euclidean_error_m": float(euclidean_error(r)[keep].mean()),
+        "mean_euclidean_error_m": float(euclidean.mean()),
         "mean_abs_z_error_m": float(abs_z_error(r)[keep].mean()),
-        "max_euclidean_error_m": float(euclidean_error(r)[keep].max()),
+        "max_euclidean_error_m": float(euclidean.max()),
         "exit_status": r.exit_status,
     }

@@ -17,7 +17,7 @@ import signal
 import time
 from dataclasses import dataclass, field
 
-from slflc import flight
+from slflc import _core, flight
 from slflc.mavlink import frames, modes
 from slflc.mavlink.flight_log import FlightLogWriter
 from slflc.mavlink.link import MAV, Link
@@ -401,8 +401,6 @@ class OffboardRuntime:
         return FlightResult(status, code, counters=counters)
 
     def _core_estimate(self):
-        from slflc import _core
-
         e = self.estimate
         est = _core.VehicleEstimate()
         est.position, est.velocity, est.rates = e.position, e.velocity, e.rates
