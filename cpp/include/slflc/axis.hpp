@@ -20,6 +20,21 @@ inline constexpr double unset = std::numeric_limits<double>::quiet_NaN();
 
 inline bool is_set(double value) noexcept { return !std::isnan(value); }
 
+// Sane ranges. A step is rejected (state untouched, last command held) when dt is outside
+// [dt_min, dt_max] or a measurement or reference exceeds input_max in magnitude; a step whose
+// arithmetic would take the internal state (learnt gains, d_hat, integral, observer state)
+// beyond state_max, or anything to Inf or NaN, is rejected as an overflow. configure() bounds
+// every parameter to a range (below) in which ordinary inputs cannot overflow.
+inline constexpr double dt_min = 1e-5;           // s
+inline constexpr double dt_max = 1.0;            // s
+inline constexpr double input_max = 1e6;         // |measurement|, |reference| (SI units)
+inline constexpr double state_max = 1e12;        // |k1|, |k2|, |d_hat|, |integral|, |z|
+inline constexpr double gain_max = 1e4;          // k1, k2, k_des, k(0), k_int
+inline constexpr double learning_rate_max = 1e3;  // alpha1, alpha2, alpha_d
+inline constexpr double observer_gain_max = 1e3;  // L (1/s)
+inline constexpr double value_max = 1e6;  // |bounds|, |command limits|, dead zones, offsets
+inline constexpr double time_constant_max = 100.0;  // acceleration_filter_tau (s)
+
 // A measurement of the channel. acceleration is optional (NaN = not measured): when it is unset
 // the controller estimates x2' by a filtered finite difference of velocity.
 struct AxisMeasurement {
@@ -39,7 +54,8 @@ enum class StepStatus : std::uint8_t {
     ok = 0,
     rejected_measurement,  // NaN or Inf in the measurement
     rejected_reference,    // NaN or Inf in the reference
-    rejected_dt,           // dt not finite or not positive
+    rejected_dt,           // dt outside [dt_min, dt_max] (or not finite)
+    rejected_overflow,     // the step's arithmetic would leave the finite range (or state_max)
 };
 
 inline const char* to_string(StepStatus status) noexcept {
@@ -48,6 +64,7 @@ inline const char* to_string(StepStatus status) noexcept {
         case StepStatus::rejected_measurement: return "rejected_measurement";
         case StepStatus::rejected_reference: return "rejected_reference";
         case StepStatus::rejected_dt: return "rejected_dt";
+        case StepStatus::rejected_overflow: return "rejected_overflow";
     }
     return "unknown";
 }
@@ -102,20 +119,42 @@ inline ConfigCheck require_finite(const char* field, double value) noexcept {
     return config_error(field, "must be a finite number (got %g)", value);
 }
 
-// An optional bound pair: each either NaN (unset) or finite, and min < max when both are set.
+// value in (0, max].
+inline ConfigCheck require_positive_up_to(const char* field, double value, double max) noexcept {
+    if (std::isfinite(value) && value > 0.0 && value <= max) return {};
+    return config_error(field, "must be in (0, %g] (got %g)", max, value);
+}
+// value in [0, max].
+inline ConfigCheck require_nonnegative_up_to(const char* field, double value,
+                                             double max) noexcept {
+    if (std::isfinite(value) && value >= 0.0 && value <= max) return {};
+    return config_error(field, "must be in [0, %g] (got %g)", max, value);
+}
+// |value| <= max.
+inline ConfigCheck require_magnitude(const char* field, double value, double max) noexcept {
+    if (std::isfinite(value) && std::fabs(value) <= max) return {};
+    return config_error(field, "must be in [-%g, %g] (got %g)", max, max, value);
+}
+
+// An optional bound pair: each either NaN (unset) or in [-value_max, value_max], and min < max
+// when both are set.
 inline ConfigCheck require_bounds(const char* min_field, double min, const char* max_field,
                                   double max) noexcept {
-    if (is_set(min) && !std::isfinite(min))
-        return config_error(min_field, "must be finite or unset (NaN) (got %g)", min);
-    if (is_set(max) && !std::isfinite(max))
-        return config_error(max_field, "must be finite or unset (NaN) (got %g)", max);
+    if (is_set(min) && !(std::isfinite(min) && std::fabs(min) <= value_max))
+        return config_error(min_field, "must be in [-%g, %g] or unset (NaN) (got %g)", value_max,
+                            value_max, min);
+    if (is_set(max) && !(std::isfinite(max) && std::fabs(max) <= value_max))
+        return config_error(max_field, "must be in [-%g, %g] or unset (NaN) (got %g)", value_max,
+                            value_max, max);
     if (is_set(min) && is_set(max) && !(min < max))
         return config_error(max_field, "must be greater than %s = %g (got %g)", min_field, min, max);
     return {};
 }
 
-// Clamp to optional bounds; NaN bounds are ignored.
+// Clamp to optional bounds; NaN bounds are ignored. Never returns NaN: a NaN value is taken as
+// 0 (and then clamped).
 inline double clamp_to(double value, double min, double max) noexcept {
+    if (std::isnan(value)) value = 0.0;
     if (is_set(min) && value < min) value = min;
     if (is_set(max) && value > max) value = max;
     return value;
@@ -135,7 +174,13 @@ inline ConfigCheck check_limits(const AxisLimits& limits) noexcept {
                                 limits.command_max);
         !c)
         return c;
-    return require_nonnegative("acceleration_filter_tau", limits.acceleration_filter_tau);
+    return require_nonnegative_up_to("acceleration_filter_tau", limits.acceleration_filter_tau,
+                                     time_constant_max);
+}
+
+// The command held before the first valid step: 0, inside the limits.
+inline double initial_command(const AxisLimits& limits) noexcept {
+    return clamp_to(0.0, limits.command_min, limits.command_max);
 }
 
 // Estimate of the measured channel's acceleration x2'. Uses a measured acceleration when one is
@@ -181,19 +226,30 @@ private:
     bool has_estimate_ = false;
 };
 
+// Finite and |value| <= input_max (false for NaN and Inf).
+inline bool in_input_range(double value) noexcept { return std::fabs(value) <= input_max; }
+
+// dt inside [dt_min, dt_max] (false for NaN, Inf, zero, negatives and denormals).
+inline bool in_dt_range(double dt) noexcept { return dt >= dt_min && dt <= dt_max; }
+
+// Finite state inside +-state_max.
+inline bool in_state_range(double value) noexcept { return std::fabs(value) <= state_max; }
+
 inline bool all_finite(const AxisMeasurement& m) noexcept {
-    // acceleration may be NaN (= not measured) but never +-Inf
-    return std::isfinite(m.position) && std::isfinite(m.velocity) && !std::isinf(m.acceleration);
+    // acceleration may be NaN (= not measured) but never +-Inf or beyond input_max
+    return in_input_range(m.position) && in_input_range(m.velocity) &&
+           (std::isnan(m.acceleration) || in_input_range(m.acceleration));
 }
 
 inline bool all_finite(const AxisReference& r) noexcept {
-    return std::isfinite(r.position) && std::isfinite(r.velocity) && std::isfinite(r.acceleration);
+    return in_input_range(r.position) && in_input_range(r.velocity) &&
+           in_input_range(r.acceleration);
 }
 
 // Checks shared by all axes at the start of a step. Returns ok or the rejection reason.
 inline StepStatus screen_inputs(const AxisMeasurement& m, const AxisReference& r,
                                 double dt) noexcept {
-    if (!(std::isfinite(dt) && dt > 0.0)) return StepStatus::rejected_dt;
+    if (!in_dt_range(dt)) return StepStatus::rejected_dt;
     if (!all_finite(m)) return StepStatus::rejected_measurement;
     if (!all_finite(r)) return StepStatus::rejected_reference;
     return StepStatus::ok;
@@ -237,6 +293,24 @@ inline bool finish_step(double feedback, const AxisLimits& limits, AxisOutput& o
     out.saturated = out.command != raw;
     if (out.saturated) ++counters.saturated;
     return out.saturated;
+}
+
+// The last check of every step: when the output is not finite or `state_ok` is false (a state
+// left its range), the step is rejected as an overflow. The caller restores its own state; this
+// restores the output, the acceleration estimate and the counters saved before the step.
+// Returns true when the step stands.
+inline bool accept_step(bool state_ok, const AxisOutput& saved_out,
+                        const AccelerationEstimator& saved_acceleration, AxisOutput& out,
+                        AccelerationEstimator& acceleration, AxisCounters& counters) noexcept {
+    if (state_ok && std::isfinite(out.command) && std::isfinite(out.feedback) &&
+        std::isfinite(out.feedforward) && std::isfinite(out.e2_dot))
+        return true;
+    if (out.saturated) --counters.saturated;
+    ++counters.rejected;
+    out = saved_out;
+    out.status = StepStatus::rejected_overflow;
+    acceleration = saved_acceleration;
+    return false;
 }
 
 // True when moving an accumulated state by `delta` would push a saturated command further into

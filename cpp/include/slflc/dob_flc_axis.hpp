@@ -23,10 +23,13 @@ struct DobFlcParams {
 };
 
 inline ConfigCheck check(const DobFlcParams& p) noexcept {
-    if (auto c = require_positive("k1", p.k1); !c) return c;
-    if (auto c = require_positive("k2", p.k2); !c) return c;
-    if (auto c = require_positive("observer_gain", p.observer_gain); !c) return c;
-    if (auto c = require_finite("disturbance_estimate_initial", p.disturbance_estimate_initial); !c)
+    if (auto c = require_positive_up_to("k1", p.k1, gain_max); !c) return c;
+    if (auto c = require_positive_up_to("k2", p.k2, gain_max); !c) return c;
+    if (auto c = require_positive_up_to("observer_gain", p.observer_gain, observer_gain_max); !c)
+        return c;
+    if (auto c = require_magnitude("disturbance_estimate_initial", p.disturbance_estimate_initial,
+                                   value_max);
+        !c)
         return c;
     if (auto c = require_bounds("disturbance_estimate_min", p.disturbance_estimate_min,
                                 "disturbance_estimate_max", p.disturbance_estimate_max);
@@ -50,6 +53,7 @@ public:
     void reset() noexcept {
         acceleration_.reset();
         out_ = AxisOutput{};
+        out_.command = initial_command(params_.limits);
         counters_ = AxisCounters{};
         z_ = 0.0;
         started_ = false;
@@ -57,6 +61,10 @@ public:
     }
 
     AxisOutput step(const AxisMeasurement& m, const AxisReference& r, double dt) noexcept {
+        const AxisOutput saved = out_;
+        const AccelerationEstimator saved_acceleration = acceleration_;
+        const double saved_z = z_, saved_estimate = disturbance_estimate_;
+        const bool saved_started = started_;
         if (!begin_step(m, r, dt, acceleration_, out_, counters_)) return out_;
         const double L = params_.observer_gain;
         if (!started_) {  // choose z so that the first estimate equals d_hat(0)
@@ -72,6 +80,12 @@ public:
         const double forcing = -L * (L * m.velocity + out_.command);
         const double decay = std::exp(-L * dt);
         z_ = decay * z_ + (1.0 - decay) * forcing / L;
+        if (!accept_step(in_state_range(z_) && in_state_range(disturbance_estimate_), saved,
+                         saved_acceleration, out_, acceleration_, counters_)) {
+            z_ = saved_z;
+            disturbance_estimate_ = saved_estimate;
+            started_ = saved_started;
+        }
         return out_;
     }
 

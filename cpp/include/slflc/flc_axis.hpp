@@ -15,9 +15,10 @@ struct FlcParams {
 };
 
 inline ConfigCheck check(const FlcParams& p) noexcept {
-    if (auto c = require_positive("k1", p.k1); !c) return c;
-    if (auto c = require_positive("k2", p.k2); !c) return c;
-    if (auto c = require_finite("disturbance_offset", p.disturbance_offset); !c) return c;
+    if (auto c = require_positive_up_to("k1", p.k1, gain_max); !c) return c;
+    if (auto c = require_positive_up_to("k2", p.k2, gain_max); !c) return c;
+    if (auto c = require_magnitude("disturbance_offset", p.disturbance_offset, value_max); !c)
+        return c;
     return check_limits(p.limits);
 }
 
@@ -37,14 +38,18 @@ public:
     void reset() noexcept {
         acceleration_.reset();
         out_ = AxisOutput{};
+        out_.command = initial_command(params_.limits);
         counters_ = AxisCounters{};
     }
 
     AxisOutput step(const AxisMeasurement& m, const AxisReference& r, double dt) noexcept {
+        const AxisOutput saved = out_;
+        const AccelerationEstimator saved_acceleration = acceleration_;
         if (!begin_step(m, r, dt, acceleration_, out_, counters_)) return out_;
         finish_step(flc_feedback(params_.k1, params_.k2, out_.e1, out_.e2) -
                         params_.disturbance_offset,
                     params_.limits, out_, counters_);
+        accept_step(true, saved, saved_acceleration, out_, acceleration_, counters_);
         return out_;
     }
 

@@ -19,15 +19,16 @@ struct FlcIParams {
 };
 
 inline ConfigCheck check(const FlcIParams& p) noexcept {
-    if (auto c = require_positive("k1", p.k1); !c) return c;
-    if (auto c = require_positive("k2", p.k2); !c) return c;
-    if (auto c = require_positive("k_int", p.k_int); !c) return c;
+    if (auto c = require_positive_up_to("k1", p.k1, gain_max); !c) return c;
+    if (auto c = require_positive_up_to("k2", p.k2, gain_max); !c) return c;
+    if (auto c = require_positive_up_to("k_int", p.k_int, gain_max); !c) return c;
     // The error dynamics (eq. 9) are s^3 + k2 s^2 + k1 s + k_int: Hurwitz iff k1 k2 > k_int.
     if (!(p.k1 * p.k2 > p.k_int))
         return config_error("k_int", "must be below k1*k2 = %g for a stable loop (eq. 9) (got %g)",
                             p.k1 * p.k2, p.k_int);
     if (is_set(p.integral_limit))
-        if (auto c = require_positive("integral_limit", p.integral_limit); !c) return c;
+        if (auto c = require_positive_up_to("integral_limit", p.integral_limit, value_max); !c)
+            return c;
     return check_limits(p.limits);
 }
 
@@ -46,11 +47,15 @@ public:
     void reset() noexcept {
         acceleration_.reset();
         out_ = AxisOutput{};
+        out_.command = initial_command(params_.limits);
         counters_ = AxisCounters{};
         integral_ = 0.0;
     }
 
     AxisOutput step(const AxisMeasurement& m, const AxisReference& r, double dt) noexcept {
+        const AxisOutput saved = out_;
+        const AccelerationEstimator saved_acceleration = acceleration_;
+        const double saved_integral = integral_;
         if (!begin_step(m, r, dt, acceleration_, out_, counters_)) return out_;
         finish_step(flc_i_feedback(params_.k1, params_.k2, params_.k_int, out_.e1, out_.e2,
                                    integral_),
@@ -60,6 +65,9 @@ public:
             const double limit = params_.integral_limit;
             integral_ = is_set(limit) ? clamp_to(integral_ + delta, -limit, limit) : integral_ + delta;
         }
+        if (!accept_step(in_state_range(integral_), saved, saved_acceleration, out_,
+                         acceleration_, counters_))
+            integral_ = saved_integral;
         return out_;
     }
 

@@ -50,17 +50,21 @@ inline const char* describe(StabilityVerdict v) noexcept {
 }
 
 inline ConfigCheck check(const SlflcParams& p) noexcept {
-    if (auto c = require_positive("k1_des", p.k1_des); !c) return c;
-    if (auto c = require_positive("k2_des", p.k2_des); !c) return c;
-    if (auto c = require_positive("k1_initial", p.k1_initial); !c) return c;
-    if (auto c = require_positive("k2_initial", p.k2_initial); !c) return c;
-    if (auto c = require_finite("disturbance_estimate_initial", p.disturbance_estimate_initial); !c)
+    if (auto c = require_positive_up_to("k1_des", p.k1_des, gain_max); !c) return c;
+    if (auto c = require_positive_up_to("k2_des", p.k2_des, gain_max); !c) return c;
+    if (auto c = require_positive_up_to("k1_initial", p.k1_initial, gain_max); !c) return c;
+    if (auto c = require_positive_up_to("k2_initial", p.k2_initial, gain_max); !c) return c;
+    if (auto c = require_magnitude("disturbance_estimate_initial", p.disturbance_estimate_initial,
+                                   value_max);
+        !c)
         return c;
-    if (auto c = require_nonnegative("alpha1", p.alpha1); !c) return c;
-    if (auto c = require_nonnegative("alpha2", p.alpha2); !c) return c;
-    if (auto c = require_nonnegative("alpha_d", p.alpha_d); !c) return c;
-    if (auto c = require_nonnegative("dead_zone_e1", p.dead_zone_e1); !c) return c;
-    if (auto c = require_nonnegative("dead_zone_e2", p.dead_zone_e2); !c) return c;
+    if (auto c = require_nonnegative_up_to("alpha1", p.alpha1, learning_rate_max); !c) return c;
+    if (auto c = require_nonnegative_up_to("alpha2", p.alpha2, learning_rate_max); !c) return c;
+    if (auto c = require_nonnegative_up_to("alpha_d", p.alpha_d, learning_rate_max); !c) return c;
+    if (auto c = require_nonnegative_up_to("dead_zone_e1", p.dead_zone_e1, value_max); !c)
+        return c;
+    if (auto c = require_nonnegative_up_to("dead_zone_e2", p.dead_zone_e2, value_max); !c)
+        return c;
     if (auto c = require_bounds("k1_min", p.k1_min, "k1_max", p.k1_max); !c) return c;
     if (auto c = require_bounds("k2_min", p.k2_min, "k2_max", p.k2_max); !c) return c;
     if (auto c = require_bounds("disturbance_estimate_min", p.disturbance_estimate_min,
@@ -97,6 +101,7 @@ public:
     void reset() noexcept {
         acceleration_.reset();
         out_ = AxisOutput{};
+        out_.command = initial_command(params_.limits);
         counters_ = AxisCounters{};
         k1_ = params_.k1_initial;
         k2_ = params_.k2_initial;
@@ -107,10 +112,21 @@ public:
     AxisOutput step(const AxisMeasurement& m, const AxisReference& r, double dt) noexcept {
         // The previous step's saturation decides the anti-windup of d_hat below.
         const AxisOutput previous = out_;
+        const AccelerationEstimator saved_acceleration = acceleration_;
+        const double saved[4] = {k1_, k2_, disturbance_estimate_, c_};
         if (!begin_step(m, r, dt, acceleration_, out_, counters_)) return out_;
         if (acceleration_.valid()) learn(previous, dt);
         finish_step(slflc_feedback(k1_, k2_, out_.e1, out_.e2, disturbance_estimate_),
                     params_.limits, out_, counters_);
+        const bool state_ok = in_state_range(k1_) && in_state_range(k2_) &&
+                              in_state_range(disturbance_estimate_) && std::isfinite(c_);
+        if (!accept_step(state_ok, previous, saved_acceleration, out_, acceleration_,
+                         counters_)) {
+            k1_ = saved[0];
+            k2_ = saved[1];
+            disturbance_estimate_ = saved[2];
+            c_ = saved[3];
+        }
         return out_;
     }
 
