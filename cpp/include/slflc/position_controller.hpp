@@ -20,7 +20,8 @@ struct BodyRateTerms {
     double u = 0.0, v = 0.0, w = 0.0;  // body velocities (m/s)
 };
 
-// Protection of the asin domain: |arg| <= sin(tilt_max).
+// Protection of the asin domain: |arg| <= sin(tilt_max) (after limit_total_tilt this only
+// guards against rounding; each angle is at most the total tilt).
 inline double protected_asin(double arg, double tilt_max, bool& limited) noexcept {
     const double bound = std::sin(tilt_max);
     if (arg > bound) {
@@ -32,6 +33,27 @@ inline double protected_asin(double arg, double tilt_max, bool& limited) noexcep
         return -tilt_max;
     }
     return std::asin(arg);
+}
+
+// Total tilt limit, as PX4 applies it (ControlMath::limitTilt, PX4-Autopilot
+// src/modules/mc_pos_control/PositionControl/ControlMath.cpp): the angle between the body thrust
+// axis and the vertical is at most tilt_max, and the horizontal direction is kept. With eqs.
+// 39-40 the thrust axis's horizontal part is (h_x, -h_y) / g, h_x = q w - r v + a_x,
+// h_y = p w - r u - a_y, and the tilt is asin(|h| / g); so h is scaled to |h| <= g sin(tilt_max).
+// When it limits, the body-rate terms are folded into the returned a_x, a_y and zeroed in
+// `terms` (exact, without cancellation); returns true then.
+inline bool limit_total_tilt(BodyRateTerms& terms, double& a_x, double& a_y, double g,
+                             double tilt_max) noexcept {
+    const double h_x = terms.q * terms.w - terms.r * terms.v + a_x;
+    const double h_y = terms.p * terms.w - terms.r * terms.u - a_y;
+    const double norm = std::hypot(h_x, h_y);
+    const double bound = g * std::sin(tilt_max);
+    if (!(norm > bound)) return false;
+    const double scale = bound / norm;
+    a_x = scale * h_x;
+    a_y = -scale * h_y;
+    terms.p = terms.q = terms.r = 0.0;
+    return true;
 }
 
 // Eq. 39: theta_des = asin((q w - r v + a_x) / g).
@@ -53,23 +75,37 @@ inline double desired_force(const BodyRateTerms& b, double a_z, double roll_des,
     return mass * (b.p * b.v - b.q * b.u + g * std::cos(roll_des) * std::cos(pitch_des) + a_z);
 }
 
+inline constexpr double mass_max = 1e4;      // kg
+inline constexpr double gravity_max = 100.0;  // m/s^2
+inline constexpr double tilt_max_limit = 1.4;  // rad, upper end of tilt_max's range (80 deg)
+inline constexpr double thrust_limit_max = 1e6;  // N
+
 struct PositionControllerParams {
-    double mass = 1.875;     // the controller's model mass (kg)
-    double gravity = 9.81;
-    double tilt_max = 0.6109;  // rad (35 deg, as the authors' node)
-    double thrust_min = unset;  // N (NaN: 0)
-    double thrust_max = unset;  // N (NaN: no bound)
+    double mass = 1.875;     // the controller's model mass (kg), (0, mass_max]
+    double gravity = 9.81;   // (0, gravity_max]
+    double tilt_max = 0.6109;  // rad (35 deg, as the authors' node): total tilt, (0, 1.4)
+    double thrust_min = unset;  // N (NaN: 0), [0, thrust_limit_max]
+    double thrust_max = unset;  // N (NaN: no bound), (max(thrust_min, 0), thrust_limit_max]
     bool body_rate_terms = true;
 };
 
 inline ConfigCheck check(const PositionControllerParams& p) noexcept {
-    if (auto c = require_positive("mass", p.mass); !c) return c;
-    if (auto c = require_positive("gravity", p.gravity); !c) return c;
-    if (!(std::isfinite(p.tilt_max) && p.tilt_max > 0.0 && p.tilt_max < 1.4))
-        return config_error("tilt_max", "must be in (0, 1.4) rad (got %g)", p.tilt_max);
+    if (auto c = require_positive_up_to("mass", p.mass, mass_max); !c) return c;
+    if (auto c = require_positive_up_to("gravity", p.gravity, gravity_max); !c) return c;
+    if (!(std::isfinite(p.tilt_max) && p.tilt_max > 0.0 && p.tilt_max < tilt_max_limit))
+        return config_error("tilt_max", "must be in (0, %g) rad (got %g)", tilt_max_limit,
+                            p.tilt_max);
     if (is_set(p.thrust_min))
-        if (auto c = require_nonnegative("thrust_min", p.thrust_min); !c) return c;
-    return require_bounds("thrust_min", p.thrust_min, "thrust_max", p.thrust_max);
+        if (auto c = require_nonnegative_up_to("thrust_min", p.thrust_min, thrust_limit_max); !c)
+            return c;
+    if (is_set(p.thrust_max)) {
+        const double floor = is_set(p.thrust_min) ? p.thrust_min : 0.0;
+        if (!(std::isfinite(p.thrust_max) && p.thrust_max > floor &&
+              p.thrust_max <= thrust_limit_max))
+            return config_error("thrust_max", "must be in (%g, %g] (above thrust_min) (got %g)",
+                                floor, thrust_limit_max, p.thrust_max);
+    }
+    return {};
 }
 
 // The vehicle as the position controller sees it.
@@ -121,7 +157,7 @@ public:
     void reset() noexcept {
         for (auto& a : axes_) a.reset();
         last_ = AttitudeThrustCommand{};
-        last_.thrust = params_.mass * params_.gravity;
+        last_.thrust = clamp_thrust(params_.mass * params_.gravity);
         rejected_ = 0;
     }
 
@@ -148,21 +184,29 @@ public:
         to_yaw(ref.velocity, rv);
         to_yaw(ref.acceleration, ra);
 
+        // An axis may still reject its step (an overflow, or a rotated input beyond
+        // input_max): then all three axes are restored, so that none is half-updated.
+        AxisController saved[3] = {axes_[0], axes_[1], axes_[2]};
         AttitudeThrustCommand cmd;
         for (int i = 0; i < 3; ++i) {
             cmd.axis[i] = axes_[i].step({p[i], v[i]}, {rp[i], rv[i], ra[i]}, dt);
+            if (cmd.axis[i].status != StepStatus::ok) return reject(saved, cmd.axis[i].status);
         }
         const BodyRateTerms b = params_.body_rate_terms ? body_terms(est) : BodyRateTerms{};
         const double g = params_.gravity;
-        cmd.pitch = desired_pitch(b, cmd.axis[0].command, g, params_.tilt_max, cmd.tilt_limited);
-        cmd.roll = desired_roll(b, cmd.axis[1].command, cmd.pitch, g, params_.tilt_max,
+        BodyRateTerms tilt_terms = b;
+        double a_x = cmd.axis[0].command, a_y = cmd.axis[1].command;
+        cmd.tilt_limited = limit_total_tilt(tilt_terms, a_x, a_y, g, params_.tilt_max);
+        cmd.pitch = desired_pitch(tilt_terms, a_x, g, params_.tilt_max, cmd.tilt_limited);
+        cmd.roll = desired_roll(tilt_terms, a_y, cmd.pitch, g, params_.tilt_max,
                                 cmd.tilt_limited);
         const double force = desired_force(b, cmd.axis[2].command, cmd.roll, cmd.pitch,
                                            params_.mass, g);
-        cmd.thrust = clamp_to(force, is_set(params_.thrust_min) ? params_.thrust_min : 0.0,
-                              params_.thrust_max);
+        cmd.thrust = clamp_thrust(force);
         cmd.thrust_limited = cmd.thrust != force;
         cmd.yaw = ref.yaw;
+        if (!(std::isfinite(cmd.pitch) && std::isfinite(cmd.roll) && std::isfinite(force)))
+            return reject(saved, StepStatus::rejected_overflow);
         cmd.status = StepStatus::ok;
         last_ = cmd;
         return cmd;
@@ -173,18 +217,31 @@ public:
     std::uint64_t rejected() const noexcept { return rejected_; }
 
 private:
+    double clamp_thrust(double force) const noexcept {
+        return clamp_to(force, is_set(params_.thrust_min) ? params_.thrust_min : 0.0,
+                        params_.thrust_max);
+    }
+
+    AttitudeThrustCommand reject(const AxisController (&saved)[3], StepStatus status) noexcept {
+        for (int i = 0; i < 3; ++i) axes_[i] = saved[i];
+        ++rejected_;
+        last_.status = status;
+        return last_;
+    }
+
+    // Finite and within +-input_max.
     static bool finite3(const double v[3]) noexcept {
-        return std::isfinite(v[0]) && std::isfinite(v[1]) && std::isfinite(v[2]);
+        return in_input_range(v[0]) && in_input_range(v[1]) && in_input_range(v[2]);
     }
 
     static StepStatus screen(const VehicleEstimate& est, const PositionReference& ref,
                              double dt) noexcept {
-        if (!(std::isfinite(dt) && dt > 0.0)) return StepStatus::rejected_dt;
+        if (!in_dt_range(dt)) return StepStatus::rejected_dt;
         if (!(finite3(est.position) && finite3(est.velocity) && finite3(est.rates) &&
-              std::isfinite(est.roll) && std::isfinite(est.pitch) && std::isfinite(est.yaw)))
+              in_input_range(est.roll) && in_input_range(est.pitch) && in_input_range(est.yaw)))
             return StepStatus::rejected_measurement;
         if (!(finite3(ref.position) && finite3(ref.velocity) && finite3(ref.acceleration) &&
-              std::isfinite(ref.yaw)))
+              in_input_range(ref.yaw)))
             return StepStatus::rejected_reference;
         return StepStatus::ok;
     }
