@@ -58,7 +58,10 @@ void bind_axis(nb::module_& m, const char* name, const char* doc) {
         .def_prop_ro("k1", &Axis::k1)
         .def_prop_ro("k2", &Axis::k2)
         .def_prop_ro("disturbance_estimate", &Axis::disturbance_estimate)
-        .def_prop_ro("params", &Axis::params)
+        // a copy: changing parameters goes through construction and its checks
+        .def_prop_ro(
+            "params", [](const Axis& a) { return a.params(); },
+            "A copy of the parameters (read-only: mutating it does not affect the axis).")
         .def_prop_ro("counters", [](const Axis& a) { return counters_dict(a.counters()); });
 }
 
@@ -88,7 +91,8 @@ NB_MODULE(_core, m) {
         .value("ok", slflc::StepStatus::ok)
         .value("rejected_measurement", slflc::StepStatus::rejected_measurement)
         .value("rejected_reference", slflc::StepStatus::rejected_reference)
-        .value("rejected_dt", slflc::StepStatus::rejected_dt);
+        .value("rejected_dt", slflc::StepStatus::rejected_dt)
+        .value("rejected_overflow", slflc::StepStatus::rejected_overflow);
 
     nb::class_<slflc::AxisOutput>(m, "AxisOutput")
         .def_ro("command", &slflc::AxisOutput::command)
