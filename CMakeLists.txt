@@ -51,6 +51,11 @@ if(SLFLC_BUILD_TESTS)
   target_compile_options(slflc_core_without_exceptions PRIVATE
     -fno-exceptions -fno-rtti -Wall -Wextra -Wpedantic -Werror)
   target_link_libraries(slflc_core_without_exceptions PRIVATE slflc_core)
+  # the fuzz harness of the core (cpp/fuzz/fuzz_core.cpp): slflc_fuzz --steps N --seed S
+  add_executable(slflc_fuzz cpp/fuzz/fuzz_core.cpp)
+  target_compile_options(slflc_fuzz PRIVATE -Wall -Wextra -Wpedantic -Werror)
+  target_link_libraries(slflc_fuzz PRIVATE slflc_core)
+  add_test(NAME slflc_fuzz_smoke COMMAND slflc_fuzz --steps 100000 --seed 1 --quiet)
 endif()
 
 if(SLFLC_BUILD_BENCH)
