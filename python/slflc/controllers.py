@@ -61,4 +61,5 @@ def make_params(law: str, values: Mapping[str, Any] | None = None, **fields: Any
 
 def make_axis(law: str, values: Mapping[str, Any] | None = None, **fields: Any):
     """A C++ axis controller of ``law`` configured from keyword values."""
-    return AXES[law](make_params(law, values, **fields))
+    params = make_params(law, values, **fields)  # checks the law's name first
+    return AXES[law](params)
