@@ -13,6 +13,13 @@ namespace {
 std::atomic<long> allocations{0};
 }
 
+// The replacements pair malloc with free, as the standard allows. GCC 12 at -O2 (with the
+// sanitizers) sees free() on a pointer that "came from operator new" and warns
+// -Wmismatched-new-delete: a false positive for replaced global operators.
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+#endif
+
 void* operator new(std::size_t size) {
     ++allocations;
     if (void* p = std::malloc(size ? size : 1)) return p;
