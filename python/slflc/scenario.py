@@ -15,6 +15,8 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
+from slflc.errors import InputError
+
 if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover
@@ -31,7 +33,7 @@ PositiveTriple = tuple[Positive, Positive, Positive]
 NonNegativeTriple = tuple[NonNegative, NonNegative, NonNegative]
 
 
-class ScenarioError(ValueError):
+class ScenarioError(InputError):
     """An invalid scenario: the message is one line that names the field."""
 
 
@@ -209,6 +211,11 @@ class Scenario(Section):
         return v
 
 
+def _printable(text: str) -> str:
+    """``text`` on one line: control characters (a newline in a key, say) as escapes."""
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
+
+
 def _one_line(exc: ValidationError) -> str:
     err = exc.errors()[0]
     location = ".".join(str(p) for p in err["loc"]) or "scenario"
@@ -223,21 +230,31 @@ def _one_line(exc: ValidationError) -> str:
     return f"{location}: {message}{hint}{extra}"
 
 
+def _error(message: str) -> ScenarioError:
+    return ScenarioError(_printable(message))
+
+
 def parse_scenario(data: dict, source: str = "scenario") -> Scenario:
     try:
         return Scenario.model_validate(data)
     except ValidationError as exc:
-        raise ScenarioError(f"{source}: {_one_line(exc)}") from None
+        raise _error(f"{source}: {_one_line(exc)}") from None
+    except RecursionError:
+        raise _error(f"{source}: scenario: nested too deeply") from None
 
 
 def load_scenario(path: str | Path) -> Scenario:
     path = Path(path)
     try:
-        text = path.read_text()
+        text = path.read_text(encoding="utf-8")
     except OSError as exc:
-        raise ScenarioError(f"{path}: cannot read ({exc.strerror})") from None
+        raise _error(f"{path}: cannot read ({exc.strerror})") from None
+    except UnicodeDecodeError as exc:
+        raise _error(f"{path}: not UTF-8 text ({exc.reason} at byte {exc.start})") from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"{path}: not valid TOML ({exc})") from None
+        raise _error(f"{path}: not valid TOML ({exc})") from None
+    except RecursionError:
+        raise _error(f"{path}: not valid TOML (nested too deeply)") from None
     return parse_scenario(data, str(path))
