@@ -20,17 +20,72 @@ class ConfigurationError(click.ClickException):
         click.echo(f"error: {self.message}", err=True)
 
 
+class UnexpectedError(click.ClickException):
+    """A bug, not the user's input: shown as such in one line (SLFLC_DEBUG=1 shows the
+    traceback); exits with code 1."""
+
+    exit_code = 1
+
+    def show(self, file=None) -> None:
+        click.echo(f"internal error: {self.message} (please report it; SLFLC_DEBUG=1 shows "
+                   "where)", err=True)
+
+
+def _one_line(text: str) -> str:
+    return " ".join(str(text).split()) or "(no message)"
+
+
 def fail_on_value_error(fn):
+    """Bad input (InputError, an unreadable or unwritable path) becomes one line and exit code 2;
+    anything else is reported as an internal error, never as a configuration error."""
     import functools
+    import os
+
+    from slflc.errors import InputError
 
     @functools.wraps(fn)
     def wrapper(*args, **kwargs):
         try:
             return fn(*args, **kwargs)
-        except ValueError as exc:
-            raise ConfigurationError(str(exc).splitlines()[0]) from None
+        except (click.ClickException, click.exceptions.Exit, click.Abort, SystemExit):
+            raise
+        except InputError as exc:
+            raise ConfigurationError(_one_line(exc)) from None
+        except OSError as exc:
+            where = f"{exc.filename}: " if exc.filename else ""
+            raise ConfigurationError(f"{where}{exc.strerror or _one_line(exc)}") from None
+        except Exception as exc:
+            if os.environ.get("SLFLC_DEBUG"):
+                raise
+            raise UnexpectedError(f"{type(exc).__name__}: {_one_line(exc)}") from None
 
     return wrapper
+
+
+def writable_dir(ctx, param, value: Path) -> Path:
+    """An output folder that exists or can be made, and can be written to."""
+    import os
+
+    try:
+        value.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ConfigurationError(f"--{param.name.replace('_dir', '')}: cannot create {value} "
+                                 f"({exc.strerror or exc})") from None
+    if not os.access(value, os.W_OK | os.X_OK):
+        raise ConfigurationError(f"--{param.name.replace('_dir', '')}: {value} is not writable")
+    return value
+
+
+def writable_file(ctx, param, value: Path) -> Path:
+    """An output file whose folder exists or can be made, and that can be written to."""
+    try:
+        value.parent.mkdir(parents=True, exist_ok=True)
+        with open(value, "a"):
+            pass
+    except OSError as exc:
+        raise ConfigurationError(f"--{param.name.replace('_path', '')}: cannot write {value} "
+                                 f"({exc.strerror or exc})") from None
+    return value
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
@@ -41,7 +96,8 @@ def main() -> None:
 
 @main.command()
 @click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path),
-              default=Path("results"), show_default=True, help="Folder for figures, data, summary.")
+              default=Path("results"), show_default=True, callback=writable_dir,
+              help="Folder for figures, data, summary.")
 @click.option("--only", type=click.Choice(SECTIONS), multiple=True,
               help="Run only these studies (repeatable). Default: all.")
 @click.option("--workers", type=click.IntRange(min=1, max=256), default=None,
@@ -80,7 +136,7 @@ def reproduce(out_dir: Path, only: tuple[str, ...], workers: int | None, progres
 @click.option("--time", "duration", type=click.FloatRange(min=0.01, max=36000), help="Flight time (s).")
 @click.option("--seed", type=click.IntRange(min=0), help="Seed of noise and turbulence.")
 @click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path),
-              default=Path("flight"), show_default=True)
+              default=Path("flight"), show_default=True, callback=writable_dir)
 @fail_on_value_error
 def simulate(scenario_file, laws, trajectory, duration, seed, out_dir) -> None:
     """Fly the simulated tricopter through a scenario (TOML) or the default 8-shape.
@@ -119,7 +175,7 @@ def _scenario_or_default(path):
 @click.option("--controller", "law", default="sl_flc", show_default=True,
               type=click.Choice(["flc", "flc_i", "sl_flc", "dob_flc"]))
 @click.option("--log", "log_path", default="flight.csv", show_default=True,
-              type=click.Path(dir_okay=False, path_type=Path))
+              type=click.Path(dir_okay=False, path_type=Path), callback=writable_file)
 @click.option("--clock", type=click.Choice(["wall", "vehicle"]), default="wall", show_default=True,
               help="'vehicle': one cycle per estimate (lockstep with `slflc sitl --lockstep`).")
 @click.option("--duration", type=click.FloatRange(min=0.1), help="Seconds of trajectory (default: the scenario's).")
@@ -128,14 +184,18 @@ def _scenario_or_default(path):
 @click.option("--mocap", "mocap_connection", default=None,
               help="A motion-capture stream (ODOMETRY, ATT_POS_MOCAP or VISION_POSITION_ESTIMATE) "
                    "on its own link, e.g. udpin:0.0.0.0:14550; it replaces the autopilot's estimate.")
+@click.option("--signing-key", "signing_key", type=click.Path(dir_okay=False, path_type=Path),
+              help="Sign MAVLink 2 frames with this key (32 bytes or 64 hex digits) and accept only "
+                   "frames signed with it.")
 @fail_on_value_error
 def fly(scenario_file, connection, law, log_path, clock, duration, target_system, hover_thrust,
-        mocap_connection) -> None:
+        mocap_connection, signing_key) -> None:
     """Fly a real (or MAVLink-simulated) vehicle: attitude and thrust set-points at 100 Hz.
 
     The trajectory and controller come from SCENARIO_FILE (default: the 8-shape). See the README
     section "Flying a real vehicle" before using it on hardware.
     """
+    from slflc.mavlink.link import read_signing_key
     from slflc.mavlink.runtime import OffboardRuntime, RuntimeOptions
     from slflc.scenario import parse_scenario
 
@@ -146,7 +206,8 @@ def fly(scenario_file, connection, law, log_path, clock, duration, target_system
         scenario = parse_scenario(data)
     result = OffboardRuntime(scenario, RuntimeOptions(
         connection=connection, law=law, log_path=str(log_path), clock=clock, duration=duration,
-        target_system=target_system, mocap_connection=mocap_connection)).run()
+        target_system=target_system, mocap_connection=mocap_connection,
+        signing_key=read_signing_key(signing_key) if signing_key else None)).run()
     sys.exit(result.exit_code)
 
 
@@ -162,30 +223,43 @@ def fly(scenario_file, connection, law, log_path, clock, duration, target_system
               help="ArduPilot GUID_OPTIONS the simulator reports.")
 @click.option("--mocap", "mocap_connection", default=None,
               help="Also stream ATT_POS_MOCAP to this link (udpout:HOST:PORT), as a mocap bridge.")
+@click.option("--on-ground", is_flag=True, help="Start standing on the ground, disarmed.")
+@click.option("--hover-thrust", type=click.FloatRange(0.1, 0.8),
+              help="Initial MPC_THR_HOVER / MOT_THST_HOVER (default: the scenario's [flight] hover_thrust).")
+@click.option("--system-id", default=1, show_default=True, type=click.IntRange(1, 255))
+@click.option("--signing-key", "signing_key", type=click.Path(dir_okay=False, path_type=Path),
+              help="Sign MAVLink 2 frames with this key and accept only frames signed with it.")
 @fail_on_value_error
 def sitl(scenario_file, connection, autopilot, lockstep, speed, duration, guid_options,
-         mocap_connection) -> None:
+         mocap_connection, on_ground, hover_thrust, system_id, signing_key) -> None:
     """Run the simulated tricopter as a MAVLink autopilot (PX4 or ArduPilot flavour).
 
-    It hovers at the scenario's start in position mode, with the scenario's disturbances, and
-    accepts SET_ATTITUDE_TARGET in OFFBOARD (PX4) or GUIDED_NOGPS (ArduPilot).
+    It hovers at the scenario's start in position mode (or stands on the ground with
+    --on-ground), with the scenario's disturbances, and behaves towards MAVLink clients as the
+    autopilot would: telemetry, parameters, modes, arming, takeoff and landing, and offboard
+    set-points (SET_ATTITUDE_TARGET, SET_POSITION_TARGET_LOCAL_NED) in OFFBOARD (PX4) or
+    GUIDED / GUIDED_NOGPS (ArduPilot). Exits 1 if the vehicle crashes.
     """
+    from slflc.mavlink.link import read_signing_key
     from slflc.mavlink.sitl import SimulatedAutopilot, SitlOptions
 
     scenario = _scenario_or_default(scenario_file)
     sim = SimulatedAutopilot(scenario, SitlOptions(
         connection=connection, autopilot=autopilot, lockstep=lockstep, speed=speed,
-        duration=duration, guid_options=guid_options, mocap_connection=mocap_connection))
-    status = sim.run()
+        duration=duration, guid_options=guid_options, mocap_connection=mocap_connection,
+        on_ground=on_ground, hover_thrust=hover_thrust, system_id=system_id,
+        signing_key=read_signing_key(signing_key) if signing_key else None))
+    status, code = sim.run()
     for event in sim.events:
         click.echo(event)
     click.echo(status)
+    sys.exit(code)
 
 
 @main.command()
 @click.argument("log_file", type=click.Path(exists=True, dir_okay=False, path_type=Path))
 @click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path),
-              default=Path("flight_report"), show_default=True)
+              default=Path("flight_report"), show_default=True, callback=writable_dir)
 @fail_on_value_error
 def report(log_file, out_dir) -> None:
     """Panels and summary numbers of a flight log written by `slflc fly`."""
@@ -206,7 +280,10 @@ def report(log_file, out_dir) -> None:
     timing = summary["timing"]
     if timing:
         click.echo(f"loop: mean period {timing['mean_period_s'] * 1000:.2f} ms, jitter std "
-                   f"{timing['jitter_std_s'] * 1000:.2f} ms, overruns {timing['overruns']}")
+                   f"{timing['jitter_std_s'] * 1000:.2f} ms, overruns {timing['overruns']}, "
+                   f"skipped {timing['skipped']}, held {timing['held']}, max compute "
+                   f"{timing['max_compute_time_s'] * 1000:.2f} ms, max commanded tilt "
+                   f"{timing['max_tilt_cmd_deg']:.1f} deg")
     click.echo(f"wrote {out_dir}/figures/, {out_dir}/summary.json")
 
 

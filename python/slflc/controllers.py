@@ -10,6 +10,7 @@ import math
 from typing import Any, Mapping
 
 from slflc import _core
+from slflc.errors import InputError
 
 LAWS = {
     "flc": _core.FlcParams,
@@ -38,14 +39,14 @@ def make_params(law: str, values: Mapping[str, Any] | None = None, **fields: Any
     ``None`` means unset (NaN in the core). Raises ValueError naming an unknown or invalid field.
     """
     if law not in LAWS:
-        raise ValueError(f"law: must be one of {', '.join(LAWS)} (got {law!r})")
+        raise InputError(f"law: must be one of {', '.join(LAWS)} (got {law!r})")
     params = LAWS[law]()
     merged = {**(values or {}), **fields}
     limits = params.limits
     for name, value in merged.items():
         target = limits if name in LIMIT_FIELDS else params
         if name not in LIMIT_FIELDS and (name.startswith("_") or not hasattr(params, name)):
-            raise ValueError(
+            raise InputError(
                 f"{name}: unknown field for {law}; allowed: {', '.join(field_names(law))}"
             )
         if value is None:
@@ -53,7 +54,7 @@ def make_params(law: str, values: Mapping[str, Any] | None = None, **fields: Any
         try:
             setattr(target, name, value)
         except TypeError:
-            raise ValueError(f"{name}: must be a number (got {value!r})") from None
+            raise InputError(f"{name}: must be a number (got {value!r})") from None
     params.limits = limits
     _core.check_params(params)
     return params

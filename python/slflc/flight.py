@@ -14,6 +14,7 @@ from slflc import _core
 from slflc.controllers import make_params
 from slflc.response import Response
 from slflc.scenario import LAW_LABELS, Scenario
+from slflc.errors import InputError
 
 GRAVITY = 9.81
 POSITION = ("x", "y", "z")
@@ -70,7 +71,7 @@ def axis_params(scenario: Scenario, law: str) -> list:
             p = make_params("dob_flc", k1=k1, k2=k2, observer_gain=c.observer_gains[i],
                             disturbance_estimate_initial=d0, **limits)
         else:
-            raise ValueError(f"controller: must be one of {', '.join(LAW_LABELS)} (got {law!r})")
+            raise InputError(f"controller: must be one of {', '.join(LAW_LABELS)} (got {law!r})")
         axes.append(p)
     return axes
 
@@ -95,8 +96,12 @@ def position_controller_params(scenario: Scenario) -> _core.PositionControllerPa
 
 
 def position_controller(scenario: Scenario, law: str) -> _core.PositionController:
-    """The core's outer loop for ``law`` configured from the scenario."""
-    return _core.PositionController(position_controller_params(scenario), *axis_params(scenario, law))
+    """The core's outer loop for ``law`` configured from the scenario; a configuration the core
+    refuses is an InputError naming the field."""
+    try:
+        return _core.PositionController(position_controller_params(scenario), *axis_params(scenario, law))
+    except ValueError as exc:
+        raise InputError(f"{scenario.name}: {law}: {exc}") from None
 
 
 def trajectory_params(scenario: Scenario, offset=(0.0, 0.0, 0.0)) -> _core.TrajectoryParams:
@@ -168,7 +173,7 @@ def flight_config(scenario: Scenario, law: str, seed: int | None = None) -> _cor
                         length_scale=d.wind.turbulence_length_scale),
     )
     if sum(d.payload_drops.masses) >= v.mass - 0.3:
-        raise ValueError("disturbances.payload_drops.masses: must leave at least 0.3 kg of vehicle")
+        raise InputError("disturbances.payload_drops.masses: must leave at least 0.3 kg of vehicle")
     return cfg
 
 

@@ -12,6 +12,7 @@ import numpy as np
 import pandas as pd
 
 from slflc import flight
+from slflc.errors import InputError
 
 COLUMNS = (
     "wall_time", "time", "phase", "mode",
@@ -19,7 +20,9 @@ COLUMNS = (
     "x_ref", "y_ref", "z_ref", "vx_ref", "vy_ref", "vz_ref",
     "roll_cmd", "pitch_cmd", "yaw_cmd", "thrust_cmd", "thrust_normalised",
     "k_x", "k_y", "k_z", "k_u", "k_v", "k_w", "d_hat_u", "d_hat_v", "d_hat_w",
-    "loop_period", "loop_jitter", "compute_time", "overruns", "rejected", "estimate_age",
+    "tilt_cmd", "controller_dt",
+    "loop_period", "loop_jitter", "compute_time", "overruns", "skipped", "held", "rejected",
+    "estimate_age",
 )
 TEXT_COLUMNS = {"phase", "mode"}
 
@@ -47,13 +50,20 @@ class FlightLogWriter:
 
 def read_log(path: str | Path) -> pd.DataFrame:
     """The log as a table; a final line cut short by a kill is dropped."""
-    text = Path(path).read_text()
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except UnicodeDecodeError:
+        raise InputError(f"{path}: not an slflc flight log (not UTF-8 text)") from None
     if not text.endswith("\n"):
         text = text[: text.rfind("\n") + 1]
-    frame = pd.read_csv(io.StringIO(text))
-    expected = len(COLUMNS)
-    if frame.shape[1] != expected:
-        raise ValueError(f"{path}: not an slflc flight log (expected {expected} columns)")
+    try:
+        frame = pd.read_csv(io.StringIO(text))
+    except (pd.errors.ParserError, pd.errors.EmptyDataError) as exc:
+        raise InputError(f"{path}: not an slflc flight log ({' '.join(str(exc).split())})") from None
+    missing = [c for c in COLUMNS if c not in frame.columns]
+    if missing:
+        raise InputError(f"{path}: not an slflc flight log: missing column(s) "
+                         f"{', '.join(missing[:5])}{' ...' if len(missing) > 5 else ''}")
     return frame
 
 
@@ -61,7 +71,7 @@ def response_from_log(frame: pd.DataFrame, label: str = "flight"):
     """The controlled part of a flight (phase 'offboard') as a Response, for panels and metrics."""
     active = frame[frame["phase"] == "offboard"]
     if active.empty:
-        raise ValueError("log: no cycle under offboard control")
+        raise InputError("log: no cycle under offboard control")
     columns = {c: active[c].to_numpy(dtype=float) for c in active.columns if c not in TEXT_COLUMNS}
     columns["thrust"] = np.full(len(active), np.nan)  # not measured by the autopilot's messages
     return flight.response_from_columns(label, columns, "completed: flight log")
@@ -79,5 +89,8 @@ def timing_summary(frame: pd.DataFrame) -> dict:
         "jitter_std_s": float(active["loop_jitter"].std()),
         "max_abs_jitter_s": float(active["loop_jitter"].abs().max()),
         "overruns": int(active["overruns"].max()),
+        "skipped": int(active["skipped"].max()),
+        "held": int(active["held"].max()),
         "max_compute_time_s": float(active["compute_time"].max()),
+        "max_tilt_cmd_deg": float(np.degrees(active["tilt_cmd"].max())),
     }

@@ -13,6 +13,7 @@ import numpy as np
 
 from slflc import flight
 from slflc.scenario import Scenario, load_scenario, parse_scenario
+from slflc.errors import InputError
 
 CASES = {
     "case_I": "case_I_mass.toml",
@@ -39,7 +40,7 @@ def scenario_path(case: str):
 
 def load_case(case: str) -> Scenario:
     if case not in CASES:
-        raise ValueError(f"case: must be one of {', '.join(CASES)} (got {case!r})")
+        raise InputError(f"case: must be one of {', '.join(CASES)} (got {case!r})")
     with resources.as_file(scenario_path(case)) as path:
         return load_scenario(path)
 

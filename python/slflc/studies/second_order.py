@@ -14,6 +14,7 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 from slflc import _core
 from slflc.controllers import make_params
 from slflc.response import Response
+from slflc.errors import InputError
 
 CONTROLLERS = ("ncp", "flc", "flc_i", "sl_flc")
 LABELS = {"ncp": "NCP", "flc": "FLC", "flc_i": "FLC-I", "sl_flc": "SL-FLC"}
@@ -48,7 +49,7 @@ class SecondOrderStudy(BaseModel):
     @model_validator(mode="after")
     def _sample_fits(self):
         if self.sample_time > self.duration:
-            raise ValueError("sample_time: must not exceed duration")
+            raise InputError("sample_time: must not exceed duration")
         return self
 
     def controller_params(self, name: str):
@@ -68,7 +69,7 @@ class SecondOrderStudy(BaseModel):
                 alpha2=self.alpha_gains,
                 alpha_d=self.alpha_d,
             )
-        raise ValueError(f"controller: must be one of {', '.join(CONTROLLERS)} (got {name!r})")
+        raise InputError(f"controller: must be one of {', '.join(CONTROLLERS)} (got {name!r})")
 
 
 def simulate(study: SecondOrderStudy, name: str) -> Response:
