@@ -121,6 +121,10 @@ void bind_runtime(nb::module_& m) {
                 return v.running();
             },
             "command"_a, "duration"_a, "Step the physics for `duration` s under a held command.")
+        .def(
+            "place_at_rest",
+            [](SimulatedVehicle& v, double x, double y, double z) { v.place_at_rest({x, y, z}); },
+            "x"_a, "y"_a, "z"_a, "Stand the vehicle still at (x, y, z), level, rotors at hover trim.")
         .def_prop_ro("time", &SimulatedVehicle::time)
         .def_prop_ro("mass", &SimulatedVehicle::mass)
         .def_prop_ro("running", &SimulatedVehicle::running)

@@ -151,6 +151,18 @@ public:
         return check_state();
     }
 
+    // Put the vehicle at rest at `position` (level at its current heading, zero velocity, rotors
+    // at the mixer's hover trim), as it stands on its landing gear; the clock runs on.
+    void place_at_rest(const Vec3& position) noexcept {
+        const double yaw = to_euler(state_.attitude).yaw;
+        state_ = hover_state(belief_, position);
+        state_.attitude = from_euler(0.0, 0.0, yaw);
+        mocap_.initialise(position);
+        for (int i = 0; i < 3; ++i) actuators_.rotor_speed[i] = state_.rotor_speed[i];
+        actuators_.tilt = state_.tilt;
+        attitude_.reset();
+    }
+
     double time() const noexcept { return t_; }
     double step_size() const noexcept { return h_; }
     const TricopterState& state() const noexcept { return state_; }
