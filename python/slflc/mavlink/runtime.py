@@ -1,13 +1,15 @@
-"""``slflc fly``: the SL-FLC position controller of the core flying a PX4 or ArduPilot vehicle
-over MAVLink at 100 Hz, with the checks a flight needs.
+"""``slflc fly``: the position controller of the core flying a PX4 or ArduPilot vehicle over
+MAVLink, on a fixed-rate loop, with the checks a flight needs.
 
-Sequence: wait for the autopilot's heartbeat and a first estimate; on ArduPilot check that
-GUID_OPTIONS makes SET_ATTITUDE_TARGET's thrust a thrust (bit 3) or refuse; stream neutral
-set-points (level, hover thrust) and ask for OFFBOARD / GUIDED_NOGPS until the vehicle reports
-it; then fly the scenario's trajectory, adapting and commanding only while the vehicle stays in
-that mode. It ends by handing control back (hold) when the trajectory is done, on Ctrl-C or
-SIGTERM, when the pilot changes mode, or by a failsafe: no fresh estimate for
-`estimate_timeout` (hold or land, as configured) or leaving the geofence box (land).
+The loop runs on a monotonic deadline schedule at the scenario's rate. Between deadlines it reads
+the links within a per-cycle budget of datagrams and time, so that no input rate can starve it; a
+deadline that has already passed is skipped and counted, never replayed. Each cycle asks the
+:class:`~slflc.mavlink.supervisor.FlightSupervisor` what to do and does it.
+
+The core is stepped once per *fresh* estimate, with ``dt`` the spacing of the estimates' own
+timestamps (bounded to [period / 4, estimate_timeout]); a cycle without a fresh estimate sends the
+last set-point again. The wall-clock gap between cycles never reaches the core: a backward
+difference over a short, jittery gap is a spike in e2'.
 """
 
 from __future__ import annotations
@@ -21,10 +23,15 @@ from slflc import _core, flight
 from slflc.mavlink import frames, modes
 from slflc.mavlink.flight_log import FlightLogWriter
 from slflc.mavlink.link import MAV, Link
+from slflc.mavlink.supervisor import (Action, Decision, FlightSupervisor, Phase, SupervisorConfig,
+                                      SupervisorInputs)
 from slflc.scenario import Scenario
 
 COMPANION_SYSTEM = 245
 COMPANION_COMPONENT = MAV.MAV_COMP_ID_ONBOARD_COMPUTER
+READ_DATAGRAMS_PER_CYCLE = 256   # datagrams read from a link between two deadlines at most
+READ_TIME_FRACTION = 0.5         # of the period spent reading at most
+READ_CHUNK = 16                  # datagrams per poll, between two looks at the budget
 
 
 class FlightRefused(RuntimeError):
@@ -36,15 +43,17 @@ class RuntimeOptions:
     connection: str = "udpin:0.0.0.0:14540"
     law: str = "sl_flc"
     log_path: str = "flight.csv"
-    clock: str = "wall"              # "wall": own 100 Hz timer; "vehicle": one cycle per estimate
+    clock: str = "wall"              # "wall": own fixed-rate timer; "vehicle": one cycle per estimate
     duration: float | None = None    # s of trajectory; default: the scenario's
     target_system: int = 1
     heartbeat_timeout: float = 10.0
     mode_timeout: float = 5.0
     stream_before_switch: float = 1.0
+    link_timeout: float = 0.5
     quiet: bool = False
     mocap_connection: str | None = None  # a motion-capture stream on its own link
     mocap_velocity_tau: float = 0.03     # s, filter on differenced mocap positions
+    signing_key: bytes | None = None
 
 
 @dataclass
@@ -53,9 +62,18 @@ class Estimate:
     velocity: tuple | None = None
     attitude: tuple | None = None    # roll, pitch, yaw (core)
     rates: tuple = (0.0, 0.0, 0.0)
-    vehicle_time: float = math.nan
+    stamp: float = math.nan          # s, the estimate's own timestamp
     received: float = -math.inf      # monotonic time of the last valid position
     rejected: int = 0
+
+
+@dataclass
+class LoopCounters:
+    cycles: int = 0
+    skipped: int = 0        # deadlines missed entirely (not replayed)
+    overruns: int = 0       # cycles that started more than half a period late
+    held: int = 0           # controlled cycles without a fresh estimate (last set-point resent)
+    read_budget_hits: int = 0  # cycles whose reading stopped at the budget
 
 
 @dataclass
@@ -72,20 +90,37 @@ class OffboardRuntime:
         self.config = scenario.flight
         self.controller = flight.position_controller(scenario, options.law)
         self.mass = flight.model_mass(scenario)
-        self.link = Link(options.connection, COMPANION_SYSTEM, COMPANION_COMPONENT,
-                         peer_system=options.target_system)
-        # with an external motion-capture stream, position, velocity and attitude come from it
-        self.mocap = (Link(options.mocap_connection, COMPANION_SYSTEM, COMPANION_COMPONENT)
-                      if options.mocap_connection else None)
-        self._mocap_last = None  # (time s, position) of the last mocap sample
+        self.period = 1.0 / self.config.rate_hz
+        self.log = FlightLogWriter(options.log_path)
+        try:
+            self.link = Link(options.connection, COMPANION_SYSTEM, COMPANION_COMPONENT,
+                             peer_system=options.target_system, signing_key=options.signing_key)
+            # with an external motion-capture stream, position, velocity and attitude come from it
+            self.mocap = (Link(options.mocap_connection, COMPANION_SYSTEM, COMPANION_COMPONENT,
+                               lock_on_autopilot=False)
+                          if options.mocap_connection else None)
+        except ValueError:
+            self.log.close()
+            raise
+        self._mocap_last = None  # (time s, position, velocity) of the last mocap sample
         self.estimate = Estimate()
         self.autopilot: int | None = None
         self.mode = "unknown"
-        self.stop_reason: str | None = None
+        self.mode_denied = False
+        self.last_autopilot_message = -math.inf
         self.guid_options: float | None = None
-        self.log = FlightLogWriter(options.log_path)
-        self.period = 1.0 / self.config.rate_hz
+        self.signal: str | None = None
+        self.loop = LoopCounters()
+        self.supervisor = FlightSupervisor(SupervisorConfig(
+            connect_timeout=options.heartbeat_timeout,
+            stream_before_switch=options.stream_before_switch, mode_timeout=options.mode_timeout,
+            estimate_timeout=self.config.estimate_timeout, link_timeout=options.link_timeout,
+            failsafe=self.config.failsafe, geofence_min=tuple(self.config.geofence_min),
+            geofence_max=tuple(self.config.geofence_max)))
         self.events: list[str] = []
+        self._last_heartbeat = -math.inf
+        self._last_param_request = -math.inf
+        self._param_wait_since: float | None = None
 
     # ---- input ------------------------------------------------------------------------------
     def say(self, text: str) -> None:
@@ -93,66 +128,93 @@ class OffboardRuntime:
         if not self.options.quiet:
             print(text, flush=True)
 
-    def receive(self, timeout: float = 0.0) -> bool:
-        """Drain the links; returns True when a new valid position estimate arrived."""
-        fresh = False
-        if self.mocap is not None:
-            fresh |= self.receive_mocap()
-        for msg in self.link.poll(timeout):
+    def read_until(self, deadline: float) -> None:
+        """Read the links until `deadline`, within the cycle's budget; then sleep to it."""
+        started = time.monotonic()
+        budget_time = READ_TIME_FRACTION * self.period
+        datagrams = 0
+        links = [link for link in (self.link, self.mocap) if link is not None]
+        while True:
+            now = time.monotonic()
+            if now >= deadline:
+                return
+            if datagrams >= READ_DATAGRAMS_PER_CYCLE or now - started >= budget_time:
+                self.loop.read_budget_hits += 1
+                time.sleep(max(0.0, deadline - now))
+                return
+            for i, link in enumerate(links):
+                wait = max(0.0, deadline - time.monotonic()) if i == len(links) - 1 else 0.0
+                messages = link.poll(wait, READ_CHUNK)
+                datagrams += READ_CHUNK if len(messages) >= READ_CHUNK else len(messages) + 1
+                if link is self.mocap:
+                    self.take_mocap(messages)
+                else:
+                    self.take_autopilot(messages)
+
+    def read_for_estimate(self, timeout: float) -> None:
+        """Vehicle clock: read until a fresh estimate arrives (or the timeout passes)."""
+        deadline = time.monotonic() + timeout
+        stamp = self.estimate.stamp
+        while time.monotonic() < deadline and self.signal is None:
+            if self.mocap is not None:
+                self.take_mocap(self.mocap.poll(0.0, READ_CHUNK))
+            wait = 0.002 if self.mocap is not None else max(0.0, deadline - time.monotonic())
+            self.take_autopilot(self.link.poll(wait, READ_CHUNK))
+            if self.estimate.stamp != stamp and not (math.isnan(stamp) and math.isnan(self.estimate.stamp)):
+                return
+
+    def take_autopilot(self, messages) -> None:
+        for msg in messages:
+            self.last_autopilot_message = time.monotonic()
             kind = msg.get_type()
             if kind == "HEARTBEAT":
-                if msg.type in (MAV.MAV_TYPE_GCS, MAV.MAV_TYPE_ONBOARD_CONTROLLER):
-                    continue
                 self.autopilot = msg.autopilot
                 self.mode = modes.mode_name(msg.autopilot, msg.custom_mode)
+            elif kind == "COMMAND_ACK" and msg.command == MAV.MAV_CMD_DO_SET_MODE:
+                self.mode_denied = msg.result != MAV.MAV_RESULT_ACCEPTED
             elif self.mocap is not None and kind in ("LOCAL_POSITION_NED", "ODOMETRY"):
                 continue  # the external stream is the estimate
             elif kind == "LOCAL_POSITION_NED":
-                fresh |= self.accept(frames.ned_to_core((msg.x, msg.y, msg.z)),
-                                     frames.ned_to_core((msg.vx, msg.vy, msg.vz)), msg.time_boot_ms)
+                self.accept(frames.ned_to_core((msg.x, msg.y, msg.z)),
+                            frames.ned_to_core((msg.vx, msg.vy, msg.vz)), msg.time_boot_ms / 1e3)
             elif kind == "ODOMETRY":
-                velocity = (msg.vx, msg.vy, msg.vz)
-                if msg.child_frame_id == MAV.MAV_FRAME_BODY_FRD:
-                    velocity = frames.rotate_body_to_ned(msg.q, velocity)
-                fresh |= self.accept(frames.ned_to_core((msg.x, msg.y, msg.z)),
-                                     frames.ned_to_core(velocity), msg.time_usec // 1000)
-                self.take_attitude(msg.q, (msg.rollspeed, msg.pitchspeed, msg.yawspeed))
-            elif kind == "ATTITUDE_QUATERNION" and self.mocap is not None:
-                self.take_rates((msg.rollspeed, msg.pitchspeed, msg.yawspeed))
+                self.take_odometry(msg, rates=True)
             elif kind == "ATTITUDE_QUATERNION":
-                self.take_attitude((msg.q1, msg.q2, msg.q3, msg.q4),
-                                   (msg.rollspeed, msg.pitchspeed, msg.yawspeed))
+                rates = (msg.rollspeed, msg.pitchspeed, msg.yawspeed)
+                if self.mocap is not None:
+                    self.take_rates(rates)
+                else:
+                    self.take_attitude((msg.q1, msg.q2, msg.q3, msg.q4), rates)
             elif kind == "PARAM_VALUE":
                 pid = msg.param_id if isinstance(msg.param_id, str) else msg.param_id.decode()
                 if pid.rstrip("\x00") == "GUID_OPTIONS":
                     self.guid_options = msg.param_value
-        return fresh
 
-    def receive_mocap(self) -> bool:
+    def take_odometry(self, msg, rates: bool) -> None:
+        velocity = (msg.vx, msg.vy, msg.vz)
+        if msg.child_frame_id == MAV.MAV_FRAME_BODY_FRD:
+            velocity = frames.rotate_body_to_ned(msg.q, velocity)
+        self.take_attitude(msg.q, (msg.rollspeed, msg.pitchspeed, msg.yawspeed) if rates else None)
+        self.accept(frames.ned_to_core((msg.x, msg.y, msg.z)), frames.ned_to_core(velocity),
+                    msg.time_usec / 1e6)
+
+    def take_mocap(self, messages) -> None:
         """ODOMETRY (with velocity) or ATT_POS_MOCAP / VISION_POSITION_ESTIMATE (velocity from a
         filtered difference of positions) from the motion-capture link."""
-        fresh = False
-        for msg in self.mocap.poll(0.0):
+        for msg in messages:
             kind = msg.get_type()
             if kind == "ODOMETRY":
-                velocity = (msg.vx, msg.vy, msg.vz)
-                if msg.child_frame_id == MAV.MAV_FRAME_BODY_FRD:
-                    velocity = frames.rotate_body_to_ned(msg.q, velocity)
-                self.take_attitude(msg.q, None)
-                fresh |= self.accept(frames.ned_to_core((msg.x, msg.y, msg.z)),
-                                     frames.ned_to_core(velocity), msg.time_usec // 1000)
+                self.take_odometry(msg, rates=False)
             elif kind in ("ATT_POS_MOCAP", "VISION_POSITION_ESTIMATE"):
                 if kind == "ATT_POS_MOCAP":
                     self.take_attitude(msg.q, None)
                 else:
-                    q = frames.quaternion_from_euler(msg.roll, msg.pitch, msg.yaw)
-                    self.take_attitude(q, None)
+                    self.take_attitude(frames.quaternion_from_euler(msg.roll, msg.pitch, msg.yaw), None)
                 t = msg.time_usec / 1e6
                 position = frames.ned_to_core((msg.x, msg.y, msg.z))
                 velocity = self.differentiate(t, position)
                 if velocity is not None:
-                    fresh |= self.accept(position, velocity, msg.time_usec // 1000)
-        return fresh
+                    self.accept(position, velocity, t)
 
     def differentiate(self, t: float, position) -> tuple | None:
         """First-order low-passed backward difference of the mocap positions."""
@@ -175,16 +237,16 @@ class OffboardRuntime:
             self.estimate.rates = frames.rates_frd_to_core(*rates)
 
     def take_attitude(self, q, rates) -> None:
-        if all(math.isfinite(v) for v in q):
+        if all(math.isfinite(v) for v in q) and abs(sum(v * v for v in q) - 1.0) < 0.01:
             self.estimate.attitude = frames.attitude_ned_to_core(*frames.euler_from_quaternion(q))
         if rates is not None:
             self.take_rates(rates)
 
-    def accept(self, position, velocity, boot_ms) -> bool:
+    def accept(self, position, velocity, stamp: float) -> bool:
         """Reject NaN, Inf and implausible jumps; count them."""
         e = self.estimate
         values = tuple(position) + tuple(velocity)
-        plausible = all(math.isfinite(v) for v in values)
+        plausible = all(math.isfinite(v) for v in values) and math.isfinite(stamp)
         if plausible and math.sqrt(sum(v * v for v in velocity)) > self.config.max_speed:
             plausible = False
         if plausible and e.position is not None:
@@ -195,7 +257,7 @@ class OffboardRuntime:
             e.rejected += 1
             return False
         e.position, e.velocity = tuple(position), tuple(velocity)
-        e.vehicle_time = boot_ms / 1000.0
+        e.stamp = stamp
         e.received = time.monotonic()
         return True
 
@@ -203,85 +265,64 @@ class OffboardRuntime:
         return time.monotonic() - self.estimate.received
 
     # ---- output -----------------------------------------------------------------------------
-    def send_heartbeat(self) -> None:
-        self.link.send(self.link.mav.heartbeat_encode(
-            MAV.MAV_TYPE_ONBOARD_CONTROLLER, MAV.MAV_AUTOPILOT_INVALID, 0, 0, MAV.MAV_STATE_ACTIVE))
+    def send_heartbeat(self, now: float) -> None:
+        if now - self._last_heartbeat >= 1.0:
+            self._last_heartbeat = now
+            self.link.send(self.link.mav.heartbeat_encode(
+                MAV.MAV_TYPE_ONBOARD_CONTROLLER, MAV.MAV_AUTOPILOT_INVALID, 0, 0, MAV.MAV_STATE_ACTIVE))
+
+    def target(self) -> tuple[int, int]:
+        return self.options.target_system, self.link.peer_component or 1
 
     def send_setpoint(self, roll: float, pitch: float, yaw: float, thrust: float) -> None:
         q = frames.quaternion_from_euler(*frames.attitude_core_to_ned(roll, pitch, yaw))
         boot_ms = int(time.monotonic() * 1000) & 0xFFFFFFFF
         # type_mask 7: ignore the body rates; attitude and thrust are used
         self.link.send(self.link.mav.set_attitude_target_encode(
-            boot_ms, self.options.target_system, 1, 7, q, 0.0, 0.0, 0.0, thrust))
+            boot_ms, *self.target(), 7, q, 0.0, 0.0, 0.0, thrust))
 
-    def request_mode(self, name: str) -> None:
-        self.link.send(modes.set_mode_command(self.link.mav, self.options.target_system,
-                                              self.autopilot, name))
+    def request_mode(self, role: str) -> None:
+        name = modes.role_mode(self.autopilot, role)
+        self.link.send(modes.set_mode_command(self.link.mav, *self.target(), self.autopilot, name))
 
     def hand_back(self, reason: str, mode: str) -> None:
         """Stop commanding and ask the autopilot to take over (hold or land)."""
         self.say(f"{reason}: asking the autopilot to {mode}")
-        target = {"hold": "loiter", "land": "land"}[mode]
         for _ in range(3):
-            self.request_mode(target)
+            self.request_mode(mode)
         self.log.write({"wall_time": time.time(), "phase": f"handback_{mode}", "mode": self.mode,
                         "estimate_age": self.estimate_age()})
 
+    # ---- preconditions ----------------------------------------------------------------------
+    def preconditions(self, now: float) -> tuple[bool, str | None]:
+        """(ready, refusal): on ArduPilot, GUID_OPTIONS must make the thrust field a thrust."""
+        if self.autopilot != modes.ARDUPILOT:
+            return self.autopilot is not None, None
+        if self.guid_options is None:
+            if self._param_wait_since is None:
+                self._param_wait_since = now
+            if now - self._param_wait_since > 3.0:
+                return False, ("GUID_OPTIONS: no answer from the autopilot; cannot confirm that "
+                               "SET_ATTITUDE_TARGET's thrust is a thrust")
+            if now - self._last_param_request >= 0.3:
+                self._last_param_request = now
+                self.link.send(self.link.mav.param_request_read_encode(
+                    *self.target(), b"GUID_OPTIONS", -1))
+            return False, None
+        if not int(self.guid_options) & modes.ARDUPILOT_THRUST_OPTION:
+            return False, (f"GUID_OPTIONS: is {int(self.guid_options)}, bit 3 (value 8) must be set "
+                           "so that ArduPilot reads the thrust field as thrust, not as a climb rate")
+        return True, None
+
     # ---- the flight -------------------------------------------------------------------------
     def on_signal(self, signum, frame) -> None:
-        self.stop_reason = f"interrupted by {signal.Signals(signum).name}"
-
-    def connect(self) -> None:
-        deadline = time.monotonic() + self.options.heartbeat_timeout
-        self.say(f"waiting for a heartbeat on {self.options.connection}")
-        while self.autopilot is None or self.estimate.position is None or self.estimate.attitude is None:
-            if time.monotonic() > deadline:
-                raise FlightRefused(
-                    "connection: no autopilot heartbeat with a position and attitude estimate within "
-                    f"{self.options.heartbeat_timeout:g} s")
-            self.receive(0.05)
-            self.send_heartbeat()
-        name = "PX4" if self.autopilot == modes.PX4 else "ArduPilot"
-        self.say(f"connected to {name} (system {self.options.target_system}), mode {self.mode}")
-        if self.autopilot == modes.ARDUPILOT:
-            self.check_ardupilot_thrust_option()
-
-    def check_ardupilot_thrust_option(self) -> None:
-        deadline = time.monotonic() + 3.0
-        while self.guid_options is None and time.monotonic() < deadline:
-            self.link.send(self.link.mav.param_request_read_encode(
-                self.options.target_system, 1, b"GUID_OPTIONS", -1))
-            self.receive(0.3)
-        if self.guid_options is None:
-            raise FlightRefused("GUID_OPTIONS: no answer from the autopilot; cannot confirm that "
-                                "SET_ATTITUDE_TARGET's thrust is a thrust")
-        if not int(self.guid_options) & modes.ARDUPILOT_THRUST_OPTION:
-            raise FlightRefused(
-                f"GUID_OPTIONS: is {int(self.guid_options)}, bit 3 (value 8) must be set so that "
-                "ArduPilot reads the thrust field as thrust, not as a climb rate")
-
-    def wait_cycle(self, next_cycle: float) -> bool:
-        """Wait for the next cycle; returns True when a fresh estimate arrived meanwhile."""
-        fresh = False
-        if self.options.clock == "vehicle":
-            deadline = time.monotonic() + self.config.estimate_timeout
-            while not fresh and time.monotonic() < deadline and self.stop_reason is None:
-                fresh = self.receive(max(0.0, deadline - time.monotonic()))
-            return fresh
-        while True:
-            remaining = next_cycle - time.monotonic()
-            fresh |= self.receive(max(0.0, remaining))
-            if remaining <= 0:
-                return fresh
+        self.signal = signal.Signals(signum).name
 
     def run(self) -> FlightResult:
         previous = {s: signal.signal(s, self.on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
         try:
-            self.connect()
+            self.say(f"waiting for an autopilot heartbeat on {self.options.connection}")
             return self.fly()
-        except FlightRefused as exc:
-            self.say(f"refused: {exc}")
-            return FlightResult(f"refused: {exc}", 2)
         finally:
             for s, handler in previous.items():
                 signal.signal(s, handler)
@@ -291,117 +332,162 @@ class OffboardRuntime:
                 self.mocap.close()
 
     def fly(self) -> FlightResult:
-        cfg = self.config
-        offboard = modes.offboard_mode(self.autopilot)
-        duration = self.options.duration or self.scenario.duration
-        offset = (0.0, 0.0, 0.0)
-        reference = None
-        phase = "streaming"
-        stream_start = None
-        last_request = -math.inf
-        t0_vehicle = t0_wall = None
-        last_cycle = None
-        overruns = 0
-        last_heartbeat = -math.inf
-        status, code = "completed", 0
-        next_cycle = time.monotonic()
-        hover = cfg.hover_thrust
-
-        first = True
+        flight_state = _ControlledFlight(self)
+        deadline = time.monotonic()
+        last_start = None
         while True:
-            next_cycle += self.period
-            if not first:
-                self.wait_cycle(next_cycle)
-            first = False
+            scheduled = self.options.clock == "wall" or self.supervisor.phase == Phase.waiting
+            if scheduled:
+                self.read_until(deadline)
+            else:
+                self.read_for_estimate(self.config.estimate_timeout)
             started = time.monotonic()
-            if started - last_heartbeat >= 1.0:
-                self.send_heartbeat()
-                last_heartbeat = started
-            period = started - last_cycle if last_cycle is not None else self.period
-            last_cycle = started
-            jitter = period - self.period
-            if jitter > 0.5 * self.period:
-                overruns += 1
-            age = self.estimate_age()
-            e = self.estimate
+            if scheduled:
+                late = started - deadline
+                if late >= self.period:  # deadlines passed while we were away: skip them
+                    missed = int(late // self.period)
+                    self.loop.skipped += missed
+                    deadline += missed * self.period
+                if late > 0.5 * self.period:
+                    self.loop.overruns += 1
+                deadline += self.period
+            self.loop.cycles += 1
+            period = started - last_start if last_start is not None else self.period
+            last_start = started
+            self.send_heartbeat(started)
 
-            if self.stop_reason is not None:
-                self.hand_back(self.stop_reason, "hold")
-                status, code = self.stop_reason, 0
-                break
-            if age > cfg.estimate_timeout:
-                self.hand_back(f"failsafe: no fresh estimate for {age:.3f} s", cfg.failsafe)
-                status, code = f"failsafe: estimate lost for {age:.3f} s", 1
-                break
-            if not all(lo <= p <= hi for p, lo, hi in zip(e.position, cfg.geofence_min, cfg.geofence_max)):
-                self.hand_back("failsafe: left the geofence", "land")
-                status, code = "failsafe: left the geofence", 1
-                break
+            before = self.supervisor.phase
+            decision = self.supervisor.step(self.inputs(started, flight_state))
+            if before == Phase.waiting and decision.phase != Phase.waiting:
+                flight_state.announce_connection()
+            flight_state.act(decision, started, period)
+            if decision.exit_code is not None:
+                return self.finish(decision)
 
-            row = {"wall_time": time.time(), "mode": self.mode, "phase": phase,
-                   "estimate_age": age, "rejected": e.rejected + self.controller.rejected,
-                   "loop_period": period, "loop_jitter": jitter, "overruns": overruns}
-            row.update(zip(("x", "y", "z"), e.position))
-            row.update(zip(("vx", "vy", "vz"), e.velocity))
-            row.update(zip(("roll", "pitch", "yaw"), e.attitude))
+    def inputs(self, now: float, state: "_ControlledFlight") -> SupervisorInputs:
+        ready, refusal = self.preconditions(now)
+        e = self.estimate
+        clock = e.stamp if self.options.clock == "vehicle" and math.isfinite(e.stamp) else now
+        return SupervisorInputs(
+            now=now, clock=clock, autopilot_seen=self.autopilot is not None,
+            last_autopilot_message=self.last_autopilot_message, estimate_time=e.received,
+            position=e.position, attitude_known=e.attitude is not None, ready=ready,
+            refusal=refusal, mode=self.mode,
+            offboard_mode=modes.offboard_mode(self.autopilot) if self.autopilot is not None else "",
+            mode_denied=self.mode_denied, signal=self.signal,
+            trajectory_done=state.trajectory_done(clock))
 
-            if phase == "streaming":
-                # neutral set-points: level at the current heading, hover thrust; nothing adapts
-                self.send_setpoint(0.0, 0.0, e.attitude[2], hover)
-                clock = e.vehicle_time if self.options.clock == "vehicle" else started
-                stream_start = clock if stream_start is None else stream_start
-                if self.mode == offboard:
-                    phase = "offboard"
-                    if cfg.anchor == "current":
-                        start = flight.trajectory_params(self.scenario).center
-                        offset = tuple(p - c for p, c in zip(e.position, start))
-                    reference = flight.reference_generator(self.scenario, offset)
-                    t0_vehicle, t0_wall = e.vehicle_time, started
-                    self.say(f"{offboard}: flying {self.scenario.name} with {self.options.law} "
-                             f"for {duration:g} s")
-                elif clock - stream_start > self.options.stream_before_switch:
-                    if clock - stream_start > self.options.stream_before_switch + self.options.mode_timeout:
-                        status, code = f"refused: the vehicle did not enter {offboard}", 2
-                        self.say(status)
-                        break
-                    if clock - last_request > 0.5:
-                        self.request_mode(offboard)
-                        last_request = clock
-                row["time"] = 0.0
-                self.log.write(row)
-                continue
-
-            if self.mode != offboard:
-                status, code = f"pilot took control: mode is {self.mode}", 0
-                self.say(status + "; stopped commanding")
-                break
-            t = (e.vehicle_time - t0_vehicle) if self.options.clock == "vehicle" else started - t0_wall
-            if t >= duration:
-                self.hand_back("trajectory complete", "hold")
-                break
-            ref = reference.update(t, self.period)
-            estimate = self._core_estimate()
-            command = self.controller.update(estimate, ref, period if self.options.clock == "wall" else self.period)
-            thrust = frames.normalised_thrust(command.thrust, self.mass, flight.GRAVITY, hover)
-            self.send_setpoint(command.roll, command.pitch, command.yaw, thrust)
-            row.update(time=t, roll_cmd=command.roll, pitch_cmd=command.pitch, yaw_cmd=command.yaw,
-                       thrust_cmd=command.thrust, thrust_normalised=thrust,
-                       compute_time=time.monotonic() - started)
-            row.update(zip(("x_ref", "y_ref", "z_ref"), ref.position))
-            row.update(zip(("vx_ref", "vy_ref", "vz_ref"), ref.velocity))
-            row.update(zip(flight.GAIN_NAMES, self.controller.gains))
-            row.update(zip(flight.DISTURBANCE_NAMES, self.controller.disturbance_estimates))
-            self.log.write(row)
-
+    def finish(self, decision: Decision) -> FlightResult:
         counters = {"rejected_estimates": self.estimate.rejected,
                     "controller_rejections": self.controller.rejected,
+                    **{f"loop_{k}": v for k, v in vars(self.loop).items()},
                     **{f"link_{k}": v for k, v in vars(self.link.counters).items()}}
-        self.say(f"{status}; log: {self.options.log_path}")
+        self.say(f"{decision.status}; log: {self.options.log_path}")
         self.say("counters: " + ", ".join(f"{k} {v}" for k, v in counters.items()))
-        return FlightResult(status, code, counters=counters)
+        return FlightResult(decision.status, decision.exit_code, counters=counters)
 
-    def _core_estimate(self):
-        e = self.estimate
+
+class _ControlledFlight:
+    """What one flight does with the supervisor's decisions: set-points, the reference, the log."""
+
+    def __init__(self, runtime: OffboardRuntime):
+        self.rt = runtime
+        self.duration = runtime.options.duration or runtime.scenario.duration
+        self.reference = None
+        self.t0: float | None = None
+        self.last_stamp = math.nan
+        self.last_setpoint = None
+
+    def announce_connection(self) -> None:
+        rt = self.rt
+        name = "PX4" if rt.autopilot == modes.PX4 else "ArduPilot"
+        peer = rt.link.peer
+        where = f" at {peer[0]}:{peer[1]}" if peer else ""
+        rt.say(f"connected to {name} (system {rt.options.target_system}, component "
+               f"{rt.link.peer_component}){where}, mode {rt.mode}")
+
+    def trajectory_done(self, clock: float) -> bool:
+        return self.t0 is not None and clock - self.t0 >= self.duration
+
+    def act(self, decision: Decision, started: float, period: float) -> None:
+        rt = self.rt
+        e = rt.estimate
+        if decision.action == Action.hand_back:
+            rt.hand_back(decision.status, decision.handback)
+            return
+        if decision.action in (Action.stop, Action.wait):
+            return
+        row = {"wall_time": time.time(), "mode": rt.mode, "phase": decision.phase.value,
+               "estimate_age": rt.estimate_age(),
+               "rejected": e.rejected + rt.controller.rejected, "loop_period": period,
+               "loop_jitter": period - rt.period, "overruns": rt.loop.overruns,
+               "skipped": rt.loop.skipped, "held": rt.loop.held}
+        row.update(zip(("x", "y", "z"), e.position))
+        row.update(zip(("vx", "vy", "vz"), e.velocity))
+        row.update(zip(("roll", "pitch", "yaw"), e.attitude))
+        clock = e.stamp if rt.options.clock == "vehicle" else started
+        if decision.action == Action.stream_neutral:
+            # neutral set-points: level at the current heading, hover thrust; nothing adapts
+            rt.send_setpoint(0.0, 0.0, e.attitude[2], rt.config.hover_thrust)
+            if decision.request_mode:
+                rt.request_mode("offboard")
+            row["time"] = 0.0
+            rt.log.write(row)
+            return
+        if decision.entered_offboard:
+            self.start(clock)
+        self.control(row, clock, started)
+
+    def start(self, clock: float) -> None:
+        rt = self.rt
+        offset = (0.0, 0.0, 0.0)
+        if rt.config.anchor == "current":
+            start = flight.trajectory_params(rt.scenario).center
+            offset = tuple(p - c for p, c in zip(rt.estimate.position, start))
+        self.reference = flight.reference_generator(rt.scenario, offset)
+        self.t0 = clock
+        rt.say(f"{modes.offboard_mode(rt.autopilot)}: flying {rt.scenario.name} with "
+               f"{rt.options.law} for {self.duration:g} s")
+
+    def controller_dt(self) -> float | None:
+        """The spacing of the estimate's own timestamps since the last controller step, bounded;
+        None when no fresh estimate arrived."""
+        stamp, last = self.rt.estimate.stamp, self.last_stamp
+        if stamp == last:
+            return None
+        self.last_stamp = stamp
+        gap = stamp - last
+        if not (math.isfinite(gap) and gap > 0):  # the first step, or the autopilot restarted
+            return self.rt.period
+        return min(max(gap, 0.25 * self.rt.period), self.rt.config.estimate_timeout)
+
+    def control(self, row: dict, clock: float, started: float) -> None:
+        rt = self.rt
+        t = clock - self.t0
+        ref = self.reference.update(t, rt.period)
+        dt = self.controller_dt()
+        if dt is None and self.last_setpoint is not None:
+            rt.loop.held += 1
+            command, thrust = self.last_setpoint
+        else:
+            command = rt.controller.update(self.core_estimate(), ref, dt or rt.period)
+            thrust = frames.normalised_thrust(command.thrust, rt.mass, flight.GRAVITY,
+                                              rt.config.hover_thrust)
+            self.last_setpoint = (command, thrust)
+        rt.send_setpoint(command.roll, command.pitch, command.yaw, thrust)
+        row.update(time=t, roll_cmd=command.roll, pitch_cmd=command.pitch, yaw_cmd=command.yaw,
+                   thrust_cmd=command.thrust, thrust_normalised=thrust,
+                   tilt_cmd=math.acos(max(-1.0, min(1.0, math.cos(command.roll) * math.cos(command.pitch)))),
+                   controller_dt=dt if dt is not None else math.nan,
+                   compute_time=time.monotonic() - started)
+        row.update(zip(("x_ref", "y_ref", "z_ref"), ref.position))
+        row.update(zip(("vx_ref", "vy_ref", "vz_ref"), ref.velocity))
+        row.update(zip(flight.GAIN_NAMES, rt.controller.gains))
+        row.update(zip(flight.DISTURBANCE_NAMES, rt.controller.disturbance_estimates))
+        rt.log.write(row)
+
+    def core_estimate(self):
+        e = self.rt.estimate
         est = _core.VehicleEstimate()
         est.position, est.velocity, est.rates = e.position, e.velocity, e.rates
         est.roll, est.pitch, est.yaw = e.attitude
