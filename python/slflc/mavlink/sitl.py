@@ -157,6 +157,7 @@ class Counters:
     commands: int = 0
     unsupported_commands: int = 0
     params_set: int = 0
+    bad_messages: int = 0
 
 
 @dataclass
@@ -245,7 +246,7 @@ class SimulatedAutopilot:
         if name in HOLD_MODES or name in SETPOINT_MODES[self.autopilot]:
             self.target = [x, y, z]
         elif name == "takeoff":
-            self.target = [x, y, self.home[2] + self.takeoff_altitude()]
+            self.target = [x, y, z]  # the climb ramps the altitude up from here
         elif name in RTL_MODES:
             self.target = [self.home[0], self.home[1], max(z, self.home[2] + 1.0)]
         if name != self.mode:
@@ -344,7 +345,7 @@ class SimulatedAutopilot:
                     self.set_mode("loiter")
             else:
                 vz = TAKEOFF_SPEED
-                z = self.target[2] = min(goal, max(self.target[2], e.position[2]) + vz * self.period)
+                z = self.target[2] = min(goal, self.target[2] + vz * self.period)
         reference.position = (x, y, z)
         reference.velocity = (0.0, 0.0, vz)
         reference.yaw = e.yaw
@@ -401,7 +402,12 @@ class SimulatedAutopilot:
         }.get(kind)
         if handler is None or not self.for_me(msg):
             return False
-        return bool(handler(msg))
+        try:
+            return bool(handler(msg))
+        except (ValueError, OverflowError, TypeError, KeyError) as exc:  # odd fields never stop it
+            self.counters.bad_messages += 1
+            self.statustext(f"{kind} ignored: {exc}")
+            return False
 
     def reject_setpoint(self, why: str) -> bool:
         self.counters.rejected_setpoints += 1
@@ -480,7 +486,7 @@ class SimulatedAutopilot:
             name = modes.decode_set_mode(self.autopilot, p[1], p[2])
             result = MAV.MAV_RESULT_DENIED if name is None else self.set_mode(name)
         elif c == MAV.MAV_CMD_COMPONENT_ARM_DISARM:
-            result = self.arm(p[0] > 0.5, int(p[1]) == FORCED_DISARM)
+            result = self.arm(p[0] > 0.5, p[1] == FORCED_DISARM)
         elif c == MAV.MAV_CMD_NAV_TAKEOFF:
             result = self.takeoff(msg)
         elif c == MAV.MAV_CMD_NAV_LAND:
@@ -515,8 +521,7 @@ class SimulatedAutopilot:
             if self.mode != "guided":
                 self.statustext("takeoff refused: ArduCopter takes off in GUIDED")
                 return MAV.MAV_RESULT_DENIED
-            x, y, _ = self.vehicle.position
-            self.target = [x, y, self.home[2] + self.takeoff_altitude()]
+            self.target = list(self.vehicle.position)
             self.setpoint = None
             self.taking_off = True
             return MAV.MAV_RESULT_ACCEPTED
