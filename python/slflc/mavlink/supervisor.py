@@ -133,9 +133,9 @@ class FlightSupervisor:
             self._enter(Phase.streaming, i)
             return Decision(Action.stream_neutral, self.phase)
         if i.now - self._waiting_since > self.config.connect_timeout:
-            missing = ("an autopilot heartbeat" if not i.autopilot_seen
-                       else "a position and attitude estimate" if i.position is None or not i.attitude_known
-                       else "a fresh estimate" if self._lost(i) else "the autopilot's parameters")
+            missing = ("autopilot heartbeat" if not i.autopilot_seen
+                       else "position and attitude estimate" if i.position is None or not i.attitude_known
+                       else "fresh estimate" if self._lost(i) else "answer about the preconditions")
             return self._end(f"refused: connection: no {missing} within "
                              f"{self.config.connect_timeout:g} s", 2)
         return Decision(Action.wait, self.phase)
