@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from slflc import flight
-from slflc.mavlink import flight_log, frames, modes
+from slflc.mavlink import fault_injection, flight_log, frames, modes
 from slflc.mavlink.link import MAV, Link
 from slflc.studies import experiments
 
@@ -99,7 +99,7 @@ def test_case_I_through_mavlink_tracks_the_in_process_flight(tmp_path, processes
     assert np.ptp(remote.disturbance_estimate[2]) > 0.3  # and d_hat_w learnt the drops
 
 
-def test_cutting_the_link_triggers_the_failsafe_within_half_a_second(tmp_path, processes):
+def test_cutting_the_link_triggers_the_failsafe_within_a_quarter_second(tmp_path, processes):
     log = tmp_path / "cut.csv"
     sitl, fly, _ = start_pair(processes, hover_scenario(tmp_path), log)
     wait_for_offboard(log, 1.0)
@@ -111,7 +111,7 @@ def test_cutting_the_link_triggers_the_failsafe_within_half_a_second(tmp_path, p
     frame = flight_log.read_log(log)
     handback = frame[frame["phase"].str.startswith("handback")]
     assert len(handback) == 1
-    assert handback["wall_time"].iloc[0] - cut < 0.5
+    assert handback["wall_time"].iloc[0] - cut < 0.25
     assert handback["estimate_age"].iloc[0] >= 0.2
 
 
@@ -258,3 +258,117 @@ def test_frames_round_trip():
     assert frames.normalised_thrust(1e9, 1.875, 9.81, 0.5) == 1.0
     assert modes.mode_name(modes.PX4, modes.px4_custom_mode("offboard")) == "offboard"
     assert modes.mode_name(modes.PX4, modes.px4_custom_mode("loiter")) == "loiter"
+
+
+def read_until(process, pattern, timeout=20.0):
+    """Lines of a process's output up to the first that contains `pattern`."""
+    lines, deadline = [], time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        line = process.stdout.readline()
+        if not line:
+            break
+        lines.append(line)
+        if pattern in line:
+            return lines
+    raise AssertionError(f"{pattern!r} never appeared in: {''.join(lines)}")
+
+
+@pytest.mark.skipif(not fault_injection.raw_sockets_available(),
+                    reason="needs root for a raw socket (CI runs as root)")
+@pytest.mark.parametrize("kind", ["garbage", "foreign"])
+def test_a_flood_from_the_autopilots_own_address_never_stalls_the_loop(tmp_path, processes, kind):
+    log = tmp_path / "flood.csv"
+    sitl, fly, port = start_pair(processes, hover_scenario(tmp_path, duration=6.0), log)
+    connected = read_until(fly, "connected to PX4")[-1]
+    autopilot = ("127.0.0.1", int(connected.rsplit(":", 1)[1].split(",")[0]))
+    wait_for_offboard(log, 0.5)
+    sent = fault_injection.flood(autopilot, ("127.0.0.1", port), 50_000, 3.0, kind)
+    out, _ = fly.communicate(timeout=30)
+    assert sent > 60_000, f"the flood reached only {sent / 3.0:.0f} datagrams/s"
+    frame = flight_log.read_log(log)
+    active = frame[frame["phase"] == "offboard"]
+    counters = out.split("counters:")[-1]
+    dropped = sum(int(counters.split(f"link_{name} ")[1].split(",")[0])
+                  for name in ("bad_data", "foreign_system"))
+    assert dropped > 10_000, out
+    # the loop kept its rate: no gap between cycles above 25 ms while flooded
+    assert active["loop_period"].max() < 0.025, active["loop_period"].max()
+    if fly.returncode == 0:
+        assert "completed" in out
+        assert active["z"].between(1.4, 1.6).all()
+    else:  # estimates drowned in the flood: the failsafe fired, on time
+        assert fly.returncode == 1 and "failsafe: no fresh estimate" in out, out
+        assert frame["estimate_age"].iloc[-1] < 0.25
+    assert np.degrees(active["tilt_cmd"].max()) < 10.0  # never pinned at the tilt limit
+    assert sitl.poll() is None  # the vehicle never crashed
+
+
+def test_an_impostor_that_speaks_first_is_ignored(tmp_path, processes):
+    """Before the autopilot appears, an impostor on another port claims system 1 with positions
+    and a ground station's heartbeat; the runtime waits for a real autopilot heartbeat."""
+    log, port = tmp_path / "impostor.csv", free_port()
+    scenario = hover_scenario(tmp_path, duration=3.0)
+    fly = slflc("fly", scenario, "--connection", f"udpin:127.0.0.1:{port}", "--log", str(log),
+                "--clock", "vehicle")
+    processes.append(fly)
+    read_until(fly, "waiting for an autopilot heartbeat")
+    impostor = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    mav = MAV.MAVLink(None, srcSystem=1, srcComponent=1)
+    for i in range(50):
+        impostor.sendto(mav.local_position_ned_encode(i, 9.0, 9.0, -4.0, 0, 0, 0).pack(mav),
+                        ("127.0.0.1", port))
+        impostor.sendto(mav.heartbeat_encode(MAV.MAV_TYPE_GCS, MAV.MAV_AUTOPILOT_INVALID, 0, 0, 4)
+                        .pack(mav), ("127.0.0.1", port))
+        time.sleep(0.005)
+    sitl = slflc("sitl", scenario, "--connection", f"udpout:127.0.0.1:{port}", "--lockstep")
+    processes.append(sitl)
+    for i in range(100):  # and keeps talking while the real autopilot flies
+        impostor.sendto(mav.local_position_ned_encode(i, 9.0, 9.0, -4.0, 0, 0, 0).pack(mav),
+                        ("127.0.0.1", port))
+        time.sleep(0.01)
+    impostor.close()
+    out, _ = fly.communicate(timeout=60)
+    assert fly.returncode == 0, out
+    counted = {name: int(out.split(f"link_{name} ")[1].split(",")[0])
+               for name in ("before_peer", "foreign_address")}
+    # of the 200 impostor frames: those before the autopilot appeared, then those after the lock
+    assert counted["before_peer"] >= 90 and sum(counted.values()) >= 140, counted
+    frame = flight_log.read_log(log)
+    assert frame["z"].dropna().between(1.4, 1.6).all()  # never the impostor's 4 m
+
+
+def test_signed_links_ignore_an_unsigned_autopilot(tmp_path, processes):
+    key = tmp_path / "key"
+    key.write_text("ab" * 32)
+    scenario = hover_scenario(tmp_path, duration=2.0)
+    # both signed: the flight completes
+    _, fly, _ = start_pair(processes, scenario, tmp_path / "signed.csv",
+                           ("--lockstep", "--signing-key", str(key)),
+                           ("--clock", "vehicle", "--signing-key", str(key)))
+    out, _ = fly.communicate(timeout=60)
+    assert fly.returncode == 0 and "completed" in out, out
+    # an autopilot without the key is never accepted
+    _, fly, _ = start_pair(processes, scenario, tmp_path / "unsigned.csv", ("--lockstep",),
+                           ("--clock", "vehicle", "--signing-key", str(key)))
+    out, _ = fly.communicate(timeout=60)
+    assert fly.returncode == 2 and "no autopilot heartbeat" in out, out
+    assert int(out.split("link_bad_data ")[1].split(",")[0]) > 0
+
+
+def test_real_time_commanded_tilt_stays_near_the_in_process_flight(tmp_path, processes):
+    path = tmp_path / "eight.toml"
+    path.write_text('name = "eight"\nduration = 8.0\n[trajectory]\nkind = "figure_eight"\n')
+    log = tmp_path / "eight.csv"
+    _, fly, _ = start_pair(processes, str(path), log)
+    out, _ = fly.communicate(timeout=40)
+    assert fly.returncode == 0, out
+    frame = flight_log.read_log(log)
+    active = frame[frame["phase"] == "offboard"]
+    remote = np.degrees(active["tilt_cmd"].max())
+    from slflc.scenario import load_scenario
+
+    local = flight.simulate(load_scenario(path), "sl_flc")
+    roll, pitch = local.inputs[0], local.inputs[1]
+    in_process = np.degrees(np.arccos(np.cos(roll) * np.cos(pitch)).max())
+    assert remote <= 1.5 * in_process, (remote, in_process)
+    assert int(out.split("loop_skipped ")[1].split(",")[0]) == 0
