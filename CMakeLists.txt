@@ -54,7 +54,7 @@ if(SLFLC_BUILD_TESTS)
   # the fuzz harness of the core (cpp/fuzz/fuzz_core.cpp): slflc_fuzz --steps N --seed S
   add_executable(slflc_fuzz cpp/fuzz/fuzz_core.cpp)
   target_compile_options(slflc_fuzz PRIVATE -Wall -Wextra -Wpedantic -Werror)
-  target_link_libraries(slflc_fuzz PRIVATE slflc_core)
+  target_link_libraries(slflc_fuzz PRIVATE slflc_sim)  # the simulator's random generator
   add_test(NAME slflc_fuzz_smoke COMMAND slflc_fuzz --steps 100000 --seed 1 --quiet)
 endif()
 

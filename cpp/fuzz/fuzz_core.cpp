@@ -16,6 +16,7 @@
 #include <cstring>
 #include <limits>
 
+#include "slflc/sim/random.hpp"
 #include "slflc/slflc.hpp"
 
 namespace {
@@ -25,31 +26,12 @@ using namespace slflc;
 constexpr double inf_v = std::numeric_limits<double>::infinity();
 constexpr double nan_v = std::numeric_limits<double>::quiet_NaN();
 
-// xoshiro256** seeded by splitmix64: fast, reproducible across platforms.
+// The simulator's generator (xoshiro256**), with the draws the harness needs.
 struct Rng {
-    std::uint64_t s[4];
-    explicit Rng(std::uint64_t seed) {
-        for (auto& w : s) {
-            seed += 0x9e3779b97f4a7c15ULL;
-            std::uint64_t z = seed;
-            z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
-            z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
-            w = z ^ (z >> 31);
-        }
-    }
-    static std::uint64_t rotl(std::uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
-    std::uint64_t next() {
-        const std::uint64_t result = rotl(s[1] * 5, 7) * 9;
-        const std::uint64_t t = s[1] << 17;
-        s[2] ^= s[0];
-        s[3] ^= s[1];
-        s[1] ^= s[2];
-        s[0] ^= s[3];
-        s[2] ^= t;
-        s[3] = rotl(s[3], 45);
-        return result;
-    }
-    double uniform() { return (next() >> 11) * 0x1.0p-53; }  // [0, 1)
+    slflc::sim::Random random;
+    explicit Rng(std::uint64_t seed) : random(seed) {}
+    std::uint64_t next() { return random.next(); }
+    double uniform() { return random.uniform(); }  // [0, 1)
     double uniform(double lo, double hi) { return lo + (hi - lo) * uniform(); }
     bool chance(double p) { return uniform() < p; }
     double sign() { return (next() & 1) ? 1.0 : -1.0; }
