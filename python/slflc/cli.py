@@ -31,6 +31,18 @@ class UnexpectedError(click.ClickException):
                    "where)", err=True)
 
 
+class FiniteFloat(click.FloatRange):
+    """A float option in a range that also refuses NaN and infinities."""
+
+    def convert(self, value, param, ctx):
+        import math
+
+        number = super().convert(value, param, ctx)
+        if number is not None and not math.isfinite(number):
+            self.fail(f"{value!r} is not a finite number", param, ctx)
+        return number
+
+
 def _one_line(text: str) -> str:
     return " ".join(str(text).split()) or "(no message)"
 
@@ -133,7 +145,7 @@ def reproduce(out_dir: Path, only: tuple[str, ...], workers: int | None, progres
               help="Laws to fly (repeatable). Default: the scenario's list.")
 @click.option("--trajectory", type=click.Choice(["hover", "figure_eight", "circle_ground", "vertical_sine"]),
               help="Override the scenario's trajectory kind.")
-@click.option("--time", "duration", type=click.FloatRange(min=0.01, max=36000), help="Flight time (s).")
+@click.option("--time", "duration", type=FiniteFloat(min=0.01, max=36000), help="Flight time (s).")
 @click.option("--seed", type=click.IntRange(min=0), help="Seed of noise and turbulence.")
 @click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path),
               default=Path("flight"), show_default=True, callback=writable_dir)
@@ -178,9 +190,9 @@ def _scenario_or_default(path):
               type=click.Path(dir_okay=False, path_type=Path), callback=writable_file)
 @click.option("--clock", type=click.Choice(["wall", "vehicle"]), default="wall", show_default=True,
               help="'vehicle': one cycle per estimate (lockstep with `slflc sitl --lockstep`).")
-@click.option("--duration", type=click.FloatRange(min=0.1), help="Seconds of trajectory (default: the scenario's).")
+@click.option("--duration", type=FiniteFloat(min=0.1), help="Seconds of trajectory (default: the scenario's).")
 @click.option("--target-system", default=1, show_default=True, type=click.IntRange(1, 255))
-@click.option("--hover-thrust", type=click.FloatRange(0.05, 0.95), help="Overrides [flight] hover_thrust.")
+@click.option("--hover-thrust", type=FiniteFloat(0.05, 0.95), help="Overrides [flight] hover_thrust.")
 @click.option("--mocap", "mocap_connection", default=None,
               help="A motion-capture stream (ODOMETRY, ATT_POS_MOCAP or VISION_POSITION_ESTIMATE) "
                    "on its own link, e.g. udpin:0.0.0.0:14550; it replaces the autopilot's estimate.")
@@ -216,15 +228,15 @@ def fly(scenario_file, connection, law, log_path, clock, duration, target_system
 @click.option("--connection", default="udpout:127.0.0.1:14540", show_default=True)
 @click.option("--autopilot", type=click.Choice(["px4", "ardupilot"]), default="px4", show_default=True)
 @click.option("--lockstep", is_flag=True, help="Advance one estimate period per received set-point.")
-@click.option("--speed", type=click.FloatRange(0.01, 100), default=1.0, show_default=True,
+@click.option("--speed", type=FiniteFloat(0.01, 100), default=1.0, show_default=True,
               help="Simulated seconds per wall second (without --lockstep).")
-@click.option("--duration", type=click.FloatRange(min=0.1), help="Stop after this much simulated time.")
+@click.option("--duration", type=FiniteFloat(min=0.1), help="Stop after this much simulated time.")
 @click.option("--guid-options", type=click.IntRange(0, 255), default=8, show_default=True,
               help="ArduPilot GUID_OPTIONS the simulator reports.")
 @click.option("--mocap", "mocap_connection", default=None,
               help="Also stream ATT_POS_MOCAP to this link (udpout:HOST:PORT), as a mocap bridge.")
 @click.option("--on-ground", is_flag=True, help="Start standing on the ground, disarmed.")
-@click.option("--hover-thrust", type=click.FloatRange(0.1, 0.8),
+@click.option("--hover-thrust", type=FiniteFloat(0.1, 0.8),
               help="Initial MPC_THR_HOVER / MOT_THST_HOVER (default: the scenario's [flight] hover_thrust).")
 @click.option("--system-id", default=1, show_default=True, type=click.IntRange(1, 255))
 @click.option("--signing-key", "signing_key", type=click.Path(dir_okay=False, path_type=Path),

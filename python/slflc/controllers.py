@@ -56,7 +56,10 @@ def make_params(law: str, values: Mapping[str, Any] | None = None, **fields: Any
         except TypeError:
             raise InputError(f"{name}: must be a number (got {value!r})") from None
     params.limits = limits
-    _core.check_params(params)
+    try:
+        _core.check_params(params)
+    except ValueError as exc:  # the core's range check, naming its field
+        raise InputError(str(exc)) from None
     return params
 
 
