@@ -105,21 +105,24 @@ class SitlOptions:
 @dataclass
 class Parameter:
     value: float
-    kind: int  # MAV_PARAM_TYPE
+    kind: int       # MAV_PARAM_TYPE
+    minimum: float  # a PARAM_SET outside [minimum, maximum] is refused
+    maximum: float
 
 
 def parameter_table(autopilot: int, options: SitlOptions, hover: float) -> dict[str, Parameter]:
+    """The parameters each flavour serves: value, type and range, declared once."""
     real, int32 = MAV.MAV_PARAM_TYPE_REAL32, MAV.MAV_PARAM_TYPE_INT32
     if autopilot == modes.PX4:
-        return {"MPC_THR_HOVER": Parameter(hover, real),
-                "COM_OF_LOSS_T": Parameter(options.offboard_timeout, real),
-                "COM_OBL_RC_ACT": Parameter(0, int32),   # 0 position, 3 return, 4 land, 5 hold
-                "MIS_TAKEOFF_ALT": Parameter(2.5, real),  # m
-                "MPC_LAND_SPEED": Parameter(0.7, real)}   # m/s
-    return {"GUID_OPTIONS": Parameter(options.guid_options, int32),
-            "MOT_THST_HOVER": Parameter(hover, real),
-            "PILOT_TKOFF_ALT": Parameter(250.0, real),    # cm (0 = 1 m in ArduCopter; here 2.5 m)
-            "LAND_SPEED": Parameter(50, int32)}           # cm/s
+        return {"MPC_THR_HOVER": Parameter(hover, real, 0.1, 0.8),
+                "COM_OF_LOSS_T": Parameter(options.offboard_timeout, real, 0.0, 60.0),
+                "COM_OBL_RC_ACT": Parameter(0, int32, 0, 7),  # 0 position, 3 return, 4 land, 5 hold
+                "MIS_TAKEOFF_ALT": Parameter(2.5, real, 0.5, 100.0),  # m
+                "MPC_LAND_SPEED": Parameter(0.7, real, 0.2, 3.0)}     # m/s
+    return {"GUID_OPTIONS": Parameter(options.guid_options, int32, 0, 2**16 - 1),
+            "MOT_THST_HOVER": Parameter(hover, real, 0.125, 0.6875),
+            "PILOT_TKOFF_ALT": Parameter(250.0, real, 0.0, 1000.0),  # cm (ArduCopter's 0 = 1 m)
+            "LAND_SPEED": Parameter(50, int32, 30, 200)}             # cm/s
 
 
 # PX4 COM_OBL_RC_ACT: what offboard loss switches to (the simulator has no RC, so the manual
@@ -130,8 +133,7 @@ PX4_OFFBOARD_LOSS = {0: "posctl", 1: "altctl", 2: "posctl", 3: "rtl", 4: "land",
 HOLD_MODES = {"posctl", "altctl", "loiter", "ready", "poshold", "alt_hold", "brake"}
 RTL_MODES = {"rtl", "smart_rtl", "auto_rtl"}
 SETPOINT_MODES = {modes.PX4: {"offboard"}, modes.ARDUPILOT: {"guided", "guided_nogps"}}
-FLYABLE = {modes.PX4: HOLD_MODES & set(modes.PX4_MAIN) | {"loiter", "ready", "takeoff", "land",
-                                                          "rtl", "offboard"},
+FLYABLE = {modes.PX4: {"posctl", "altctl", "loiter", "ready", "takeoff", "land", "rtl", "offboard"},
            modes.ARDUPILOT: {"guided", "guided_nogps", "loiter", "poshold", "alt_hold", "brake",
                              "land", "rtl", "smart_rtl", "auto_rtl"}}
 
@@ -209,6 +211,12 @@ class SimulatedAutopilot:
         self.consumed_mah = 0.0
         self.crashed: str | None = None
         self.taking_off = False  # ArduCopter's takeoff in GUIDED
+        self.builders = {"HEARTBEAT": self.heartbeat, "SYS_STATUS": self.sys_status,
+                         "EXTENDED_SYS_STATE": self.extended_sys_state,
+                         "HOME_POSITION": self.home_position,
+                         "GLOBAL_POSITION_INT": self.global_position, "GPS_RAW_INT": self.gps_raw,
+                         "ATTITUDE": self.attitude, "BATTERY_STATUS": self.battery,
+                         "AUTOPILOT_VERSION": self.autopilot_version}
 
     # ---- parameters ----------------------------------------------------------------------
     @property
@@ -376,9 +384,6 @@ class SimulatedAutopilot:
                 self.event("disarmed after landing")
         self.drain_battery(self.period)
         return True
-
-    def sim_time(self) -> float:
-        return self.vehicle.time
 
     def drain_battery(self, dt: float) -> None:
         current = 20.0 if not self.landed else 0.5  # A
@@ -549,23 +554,13 @@ class SimulatedAutopilot:
             self.statustext(f"parameter {pid} does not exist in the simulator")
             return
         value = decode_param(self.autopilot, msg.param_value, p.kind)
-        if math.isfinite(value) and self.param_valid(pid, value):
+        if math.isfinite(value) and p.minimum <= value <= p.maximum:
             p.value = int(value) if p.kind == MAV.MAV_PARAM_TYPE_INT32 else float(value)
             self.counters.params_set += 1
             self.event(f"parameter {pid} = {p.value:g}")
         else:
             self.statustext(f"parameter {pid}: value {value} out of range")
         self.send_param(pid)  # the autopilot answers with the value now in force
-
-    @staticmethod
-    def param_valid(name: str, value: float) -> bool:
-        ranges = {"MPC_THR_HOVER": (0.1, 0.8), "MOT_THST_HOVER": (0.125, 0.6875),
-                  "COM_OF_LOSS_T": (0.0, 60.0), "COM_OBL_RC_ACT": (0, 7),
-                  "MIS_TAKEOFF_ALT": (0.5, 100.0), "MPC_LAND_SPEED": (0.2, 3.0),
-                  "GUID_OPTIONS": (0, 2**16 - 1), "PILOT_TKOFF_ALT": (0.0, 1000.0),
-                  "LAND_SPEED": (30, 200)}
-        lo, hi = ranges[name]
-        return lo <= value <= hi
 
     def on_timesync(self, msg) -> None:
         if msg.tc1 == 0:  # a request: answer with our time, echoing theirs
@@ -604,7 +599,7 @@ class SimulatedAutopilot:
         return MAV.MAV_RESULT_ACCEPTED
 
     def send_named(self, name: str | None) -> int:
-        builder = self.builders().get(name)
+        builder = self.builders.get(name)
         message = builder() if builder is not None else None
         if message is None:
             return MAV.MAV_RESULT_DENIED
@@ -618,15 +613,8 @@ class SimulatedAutopilot:
         values = (*e.position, *e.velocity, e.roll, e.pitch, e.yaw, *e.rates)
         return e if all(math.isfinite(v) for v in values) else None
 
-    def builders(self) -> dict:
-        return {"HEARTBEAT": self.heartbeat, "SYS_STATUS": self.sys_status,
-                "EXTENDED_SYS_STATE": self.extended_sys_state, "HOME_POSITION": self.home_position,
-                "GLOBAL_POSITION_INT": self.global_position, "GPS_RAW_INT": self.gps_raw,
-                "ATTITUDE": self.attitude, "BATTERY_STATUS": self.battery,
-                "AUTOPILOT_VERSION": self.autopilot_version}
-
     def boot_ms(self) -> int:
-        return int(round(self.sim_time() * 1000)) & 0xFFFFFFFF
+        return int(round(self.vehicle.time * 1000)) & 0xFFFFFFFF
 
     def heartbeat(self):
         base = MAV.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (MAV.MAV_MODE_FLAG_SAFETY_ARMED if self.armed else 0)
@@ -668,7 +656,7 @@ class SimulatedAutopilot:
         lat, lon, alt = self.geodetic(self.home)
         n, e, d = frames.core_to_ned(self.home)
         return self.link.mav.home_position_encode(lat, lon, alt, n, e, d, (1.0, 0.0, 0.0, 0.0),
-                                                  0.0, 0.0, 0.0, int(self.sim_time() * 1e6))
+                                                  0.0, 0.0, 0.0, int(self.vehicle.time * 1e6))
 
     def global_position(self):
         e = self.finite_estimate()
@@ -686,7 +674,7 @@ class SimulatedAutopilot:
         if e is None:
             return None
         lat, lon, alt = self.geodetic(e.position)
-        return self.link.mav.gps_raw_int_encode(int(self.sim_time() * 1e6), MAV.GPS_FIX_TYPE_3D_FIX,
+        return self.link.mav.gps_raw_int_encode(int(self.vehicle.time * 1e6), MAV.GPS_FIX_TYPE_3D_FIX,
                                                 lat, lon, alt, 80, 120, 0, 0, 14)
 
     def attitude(self):
@@ -714,8 +702,7 @@ class SimulatedAutopilot:
             0x5F1F1C)
 
     def publish(self) -> None:
-        now, wall = self.sim_time(), time.monotonic()
-        builders = self.builders()
+        now, wall = self.vehicle.time, time.monotonic()
         for name, interval in self.intervals.items():
             due = now >= self.next_send[name]
             if name == "HEARTBEAT" and wall - self.last_heartbeat_wall >= 1.0:
@@ -724,7 +711,7 @@ class SimulatedAutopilot:
                 self.next_send[name] = now + interval
                 if name == "HEARTBEAT":
                     self.last_heartbeat_wall = wall
-                message = builders[name]()
+                message = self.builders[name]()
                 if message is not None:
                     self.link.send(message)
         e = self.vehicle.estimate()
@@ -751,9 +738,9 @@ class SimulatedAutopilot:
                     for s in (signal.SIGINT, signal.SIGTERM)}
         self.publish()
         try:
-            while self.sim_time() < end:
+            while self.vehicle.time < end:
                 if stopped:
-                    return f"stopped by {stopped[0]} at t = {self.sim_time():.2f} s", 0
+                    return f"stopped by {stopped[0]} at t = {self.vehicle.time:.2f} s", 0
                 if o.lockstep:
                     deadline = time.monotonic() + LOCKSTEP_IDLE
                     stepped = False
