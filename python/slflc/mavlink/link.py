@@ -36,6 +36,7 @@ SIGNING_EPOCH = 1420070400  # 2015-01-01, the origin of MAVLink 2 signing timest
 
 @dataclass
 class LinkCounters:
+    datagrams: int = 0        # read from the socket (or frames from the serial port)
     received: int = 0
     bad_data: int = 0
     foreign_system: int = 0
@@ -185,6 +186,7 @@ class Link:
                 continue
             except OSError:
                 return out
+            self.counters.datagrams += 1
             if self.peer is not None and address != self.peer:
                 self.counters.foreign_address += 1
                 continue
@@ -266,6 +268,7 @@ class Link:
             msg = self._serial.recv_match(blocking=wait > 0, timeout=wait)
             if msg is None:
                 break
+            self.counters.datagrams += 1
             if self._admit(msg):
                 out.append(msg)
         return out

@@ -34,10 +34,6 @@ READ_TIME_FRACTION = 0.5         # of the period spent reading at most
 READ_CHUNK = 16                  # datagrams per poll, between two looks at the budget
 
 
-class FlightRefused(RuntimeError):
-    """The runtime will not take control (a precondition failed); exit code 2."""
-
-
 @dataclass
 class RuntimeOptions:
     connection: str = "udpin:0.0.0.0:14540"
@@ -132,12 +128,13 @@ class OffboardRuntime:
         """Read the links until `deadline`, within the cycle's budget; then sleep to it."""
         started = time.monotonic()
         budget_time = READ_TIME_FRACTION * self.period
-        datagrams = 0
         links = [link for link in (self.link, self.mocap) if link is not None]
+        read_before = sum(link.counters.datagrams for link in links)
         while True:
             now = time.monotonic()
             if now >= deadline:
                 return
+            datagrams = sum(link.counters.datagrams for link in links) - read_before
             if datagrams >= READ_DATAGRAMS_PER_CYCLE or now - started >= budget_time:
                 self.loop.read_budget_hits += 1
                 time.sleep(max(0.0, deadline - now))
@@ -145,7 +142,6 @@ class OffboardRuntime:
             for i, link in enumerate(links):
                 wait = max(0.0, deadline - time.monotonic()) if i == len(links) - 1 else 0.0
                 messages = link.poll(wait, READ_CHUNK)
-                datagrams += READ_CHUNK if len(messages) >= READ_CHUNK else len(messages) + 1
                 if link is self.mocap:
                     self.take_mocap(messages)
                 else:
