@@ -81,10 +81,10 @@ def writable_dir(ctx, param, value: Path) -> Path:
     try:
         value.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
-        raise ConfigurationError(f"--{param.name.replace('_dir', '')}: cannot create {value} "
+        raise ConfigurationError(f"{param.opts[0]}: cannot create {value} "
                                  f"({exc.strerror or exc})") from None
     if not os.access(value, os.W_OK | os.X_OK):
-        raise ConfigurationError(f"--{param.name.replace('_dir', '')}: {value} is not writable")
+        raise ConfigurationError(f"{param.opts[0]}: {value} is not writable")
     return value
 
 
@@ -95,7 +95,7 @@ def writable_file(ctx, param, value: Path) -> Path:
         with open(value, "a"):
             pass
     except OSError as exc:
-        raise ConfigurationError(f"--{param.name.replace('_path', '')}: cannot write {value} "
+        raise ConfigurationError(f"{param.opts[0]}: cannot write {value} "
                                  f"({exc.strerror or exc})") from None
     return value
 
