@@ -47,7 +47,7 @@ from slflc.scenario import Scenario
 LOCKSTEP_IDLE = 0.05   # s of wall time after which a silent lockstep simulation steps on its own
 REST_HEIGHT = 0.06     # m: the centre of mass above the ground, standing on the landing gear
 TAKEOFF_SPEED = 1.0    # m/s
-RTL_SPEED = 2.0        # m/s horizontally
+CRUISE_SPEED = 2.0     # m/s horizontally, to a far hold target (return, reposition)
 SETPOINT_STREAM = 0.5  # s: offboard needs a set-point at least this recent (PX4: > 2 Hz)
 FORCED_DISARM = 21196  # MAV_CMD_COMPONENT_ARM_DISARM param2 that disarms in the air
 ORIGIN = (47.397742, 8.545594, 488.0)  # lat, lon (deg), altitude AMSL (m) of the local origin
@@ -185,6 +185,7 @@ class SimulatedAutopilot:
             self.vehicle = _core.SimulatedVehicle(flight.flight_config(scenario, "flc"))
         except ValueError as exc:
             raise InputError(f"{scenario.name}: {exc}") from None
+        # the autopilot's own position control (hold, land, takeoff, return, position set-points)
         self.hold_controller = flight.position_controller(scenario, "flc")
         self.link = Link(options.connection, options.system_id, MAV.MAV_COMP_ID_AUTOPILOT1,
                          lock_on_autopilot=False, signing_key=options.signing_key)
@@ -341,10 +342,6 @@ class SimulatedAutopilot:
                 self.set_mode("land")
             vz = -self.land_speed()
             z = self.target[2] = max(self.home[2] - 1.0, self.target[2] + vz * self.period)
-        elif self.mode in RTL_MODES:  # fly home at the current altitude, then land
-            dx, dy = x - e.position[0], y - e.position[1]
-            reach = min(1.0, RTL_SPEED * 1.5 / max(math.hypot(dx, dy), 1e-9))
-            x, y = e.position[0] + reach * dx, e.position[1] + reach * dy
         elif self.mode == "takeoff" or self.taking_off:
             goal = self.home[2] + self.takeoff_altitude()
             if e.position[2] > goal - 0.1:
@@ -354,6 +351,11 @@ class SimulatedAutopilot:
             else:
                 vz = TAKEOFF_SPEED
                 z = self.target[2] = min(goal, self.target[2] + vz * self.period)
+        # a far target (return home, reposition) is approached through a point at most 1.5 s
+        # ahead at CRUISE_SPEED, not by one saturated step; RTL flies at the current altitude
+        dx, dy = x - e.position[0], y - e.position[1]
+        reach = min(1.0, CRUISE_SPEED * 1.5 / max(math.hypot(dx, dy), 1e-9))
+        x, y = e.position[0] + reach * dx, e.position[1] + reach * dy
         reference.position = (x, y, z)
         reference.velocity = (0.0, 0.0, vz)
         reference.yaw = e.yaw
@@ -498,6 +500,8 @@ class SimulatedAutopilot:
             result = self.set_mode("land")
         elif c == MAV.MAV_CMD_NAV_RETURN_TO_LAUNCH:
             result = self.set_mode("rtl")
+        elif c == MAV.MAV_CMD_DO_REPOSITION:
+            result = self.reposition(msg)
         elif c == MAV.MAV_CMD_REQUEST_MESSAGE:
             result = self.send_named(self.message_name(p[0]))
         elif c == MAV.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES:
@@ -508,6 +512,8 @@ class SimulatedAutopilot:
             result = self.set_interval(self.message_name(p[0]), p[1])
         if result == MAV.MAV_RESULT_UNSUPPORTED:
             self.counters.unsupported_commands += 1
+            entry = MAV.enums["MAV_CMD"].get(c)
+            self.event(f"command {entry.name if entry else c} is not supported")
         self.link.send(self.link.mav.command_ack_encode(
             c, result, 0, 0, msg.get_srcSystem(), msg.get_srcComponent()))
 
@@ -531,6 +537,33 @@ class SimulatedAutopilot:
             self.taking_off = True
             return MAV.MAV_RESULT_ACCEPTED
         return self.set_mode("takeoff")
+
+    def reposition(self, msg) -> int:
+        """MAV_CMD_DO_REPOSITION (MAVSDK's goto_location): hold at a global position."""
+        if msg.get_type() == "COMMAND_INT":
+            lat, lon, alt = msg.x / 1e7, msg.y / 1e7, msg.z
+        else:
+            lat, lon, alt = msg.param5, msg.param6, msg.param7
+        if not (self.armed and not self.landed):
+            return MAV.MAV_RESULT_DENIED
+        target = self.local(lat, lon, alt)
+        if target is None or math.dist(target, self.vehicle.position) > 100.0:
+            self.statustext("reposition refused: target not finite or over 100 m away")
+            return MAV.MAV_RESULT_DENIED
+        result = self.set_mode("loiter")
+        if result == MAV.MAV_RESULT_ACCEPTED:
+            self.target = list(target)
+        return result
+
+    def local(self, lat: float, lon: float, alt: float) -> tuple | None:
+        """The core-frame position of a latitude, longitude (deg) and altitude AMSL (m); an
+        unset (NaN) altitude keeps the current one."""
+        if not (math.isfinite(lat) and math.isfinite(lon)):
+            return None
+        north = math.radians(lat - ORIGIN[0]) * EARTH_RADIUS
+        east = math.radians(lon - ORIGIN[1]) * EARTH_RADIUS * math.cos(math.radians(ORIGIN[0]))
+        up = alt - ORIGIN[2] if math.isfinite(alt) else self.vehicle.position[2]
+        return frames.ned_to_core((north, east, -up))
 
     def on_param_read(self, msg) -> None:
         names = list(self.params)
