@@ -293,14 +293,15 @@ def test_a_flood_from_the_autopilots_own_address_never_stalls_the_loop(tmp_path,
     frame = flight_log.read_log(log)
     active = frame[frame["phase"] == "offboard"]
     dropped = counter(out, "link_bad_data") + counter(out, "link_foreign_system")
-    assert dropped > 10_000, out
     # the loop kept its rate: no gap between cycles above 25 ms while flooded
     assert active["loop_period"].max() < 0.025, active["loop_period"].max()
     if fly.returncode == 0:
         assert "completed" in out
+        assert dropped > 10_000, out  # the flood reached the runtime for its 3 s
         assert active["z"].between(1.4, 1.6).all()
     else:  # estimates drowned in the flood: the failsafe fired, on time
         assert fly.returncode == 1 and "failsafe: no fresh estimate" in out, out
+        assert dropped > 1_000, out
         assert frame["estimate_age"].iloc[-1] < 0.25
     assert np.degrees(active["tilt_cmd"].max()) < 10.0  # never pinned at the tilt limit
     assert sitl.poll() is None  # the vehicle never crashed
@@ -389,3 +390,26 @@ def test_real_time_commanded_tilt_stays_near_the_in_process_flight(tmp_path, pro
             break
     assert flights[-1]["max_tilt_deg"] <= 1.5 * in_process, (in_process, flights)
     assert flights[-1]["skipped"] == 0, flights
+
+
+def test_sitl_repositions_to_a_global_target_and_holds_there():
+    """MAV_CMD_DO_REPOSITION as COMMAND_INT (how ground stations send 'go to'), handled in-process."""
+    from slflc.mavlink.sitl import EARTH_RADIUS, ORIGIN, SimulatedAutopilot, SitlOptions
+    from slflc.scenario import parse_scenario
+
+    scenario = parse_scenario({"trajectory": {"kind": "hover", "center": [0.0, 0.0, 1.5]}})
+    sim = SimulatedAutopilot(scenario, SitlOptions(connection=f"udpout:127.0.0.1:{free_port()}"))
+    try:
+        gcs = MAV.MAVLink(None, srcSystem=255, srcComponent=190)
+        north = np.degrees(4.0 / EARTH_RADIUS)  # 4 m north, 1 m higher
+        command = gcs.command_int_encode(1, 1, MAV.MAV_FRAME_GLOBAL, MAV.MAV_CMD_DO_REPOSITION, 0, 0,
+                                         -1, 0, 0, math.nan, int(round((ORIGIN[0] + north) * 1e7)),
+                                         int(round(ORIGIN[1] * 1e7)), ORIGIN[2] + 2.5)
+        sim.handle(gcs.decode(bytearray(command.pack(gcs))))
+        assert sim.mode == "loiter"
+        for _ in range(1200):  # 12 s
+            assert sim.advance()
+        x, y, z = sim.vehicle.position
+        assert (x, y, z) == pytest.approx((4.0, 0.0, 2.5), abs=0.05)
+    finally:
+        sim.link.close()

@@ -1,8 +1,8 @@
 """Conformance of `slflc sitl` against a real MAVLink client: MAVSDK-Python (its native library
 with its own MAVLink stack), for the PX4 and the ArduPilot flavour. One simulated vehicle per
 flavour, starting on the ground, flown through a stock MAVSDK session in order: discovery,
-telemetry, parameters, arming and takeoff, offboard attitude and attitude-rate control, stop into
-hold, landing and disarming."""
+telemetry, parameters, arming and takeoff, goto_location, offboard attitude and attitude-rate
+control, stop into hold, landing and disarming."""
 
 import math
 import socket
@@ -127,6 +127,18 @@ def test_arm_and_take_off(session):
     assert t.armed()
 
 
+def test_goto_location_flies_there_and_holds(session):
+    t = session.telemetry
+    here = t.position()
+    north = 3.0 / 6378137.0 * 180.0 / math.pi  # 3 m north, in degrees of latitude
+    start = t.position_velocity_ned().position.north_m
+    session.action.goto_location(here.latitude_deg + north, here.longitude_deg,
+                                 here.absolute_altitude_m, float("nan"))
+    assert wait_for(lambda: abs(t.position_velocity_ned().position.north_m - start - 3.0) < 0.1,
+                    timeout=15.0)
+    assert t.flight_mode() == FlightMode.HOLD
+
+
 def test_offboard_attitude_tilt_accelerates_the_right_way(session):
     t, off = session.telemetry, session.offboard
     off.set_attitude(Attitude(0.0, 0.0, 0.0, 0.5))
@@ -163,7 +175,8 @@ def test_stop_offboard_into_hold(session):
 def test_land_and_disarm(session):
     t = session.telemetry
     session.action.land()
-    assert wait_for(lambda: t.landed_state() == LandedState.ON_GROUND, timeout=20.0)
+    assert wait_for(lambda: t.landed_state() == LandedState.ON_GROUND, timeout=20.0), \
+        (vars(t.position_velocity_ned().position), t.position().relative_altitude_m, t.flight_mode())
     assert wait_for(lambda: not t.armed(), timeout=5.0)
     assert not t.in_air()
     time.sleep(0.5)
