@@ -15,26 +15,14 @@ from slflc.controllers import make_params
 from slflc.response import Response
 from slflc.scenario import LAW_LABELS, Scenario
 from slflc.errors import InputError
+from slflc.parameters import copy_declared
 
-GRAVITY = 9.81
+GRAVITY = _core.standard_gravity
 POSITION = ("x", "y", "z")
 STATE_NAMES = ("x", "y", "z", "vx", "vy", "vz")
 INPUT_NAMES = ("roll_cmd", "pitch_cmd", "thrust_cmd")
 GAIN_NAMES = ("k_x", "k_y", "k_z", "k_u", "k_v", "k_w")
 DISTURBANCE_NAMES = ("d_hat_u", "d_hat_v", "d_hat_w")
-
-
-def vec3(values) -> _core.Vec3:
-    return _core.Vec3(*map(float, values))
-
-
-def fill(target, source, names, **values):
-    """Copy the fields ``names`` of a scenario section onto a core struct, then ``values``."""
-    for name in names:
-        setattr(target, name, getattr(source, name))
-    for name, value in values.items():
-        setattr(target, name, value)
-    return target
 
 
 def default_integral_gains(c) -> tuple[float, float, float]:
@@ -106,18 +94,14 @@ def position_controller(scenario: Scenario, law: str) -> _core.PositionControlle
 
 def trajectory_params(scenario: Scenario, offset=(0.0, 0.0, 0.0)) -> _core.TrajectoryParams:
     t = scenario.trajectory
-    return fill(
-        _core.TrajectoryParams(), t,
-        ("period", "ramp_time", "size_x", "size_y", "radius", "z_low", "transition", "amplitude"),
-        kind=getattr(_core.TrajectoryKind, t.kind),
-        center=vec3([c + o for c, o in zip(t.center, offset)]),
-    )
+    p = copy_declared(_core.TrajectoryParams(), t, "TrajectoryParams")
+    p.kind = getattr(_core.TrajectoryKind, t.kind)
+    p.center = tuple(c + o for c, o in zip(t.center, offset))
+    return p
 
 
 def reference_filter_params(scenario: Scenario) -> _core.ReferenceFilterParams:
-    n = scenario.sensors
-    return fill(_core.ReferenceFilterParams(), n, (), analytic=n.analytic_reference,
-                tau=n.reference_filter_tau)
+    return copy_declared(_core.ReferenceFilterParams(), scenario.sensors, "ReferenceFilterParams")
 
 
 def reference_generator(scenario: Scenario, offset=(0.0, 0.0, 0.0)) -> _core.ReferenceGenerator:
@@ -129,29 +113,11 @@ def reference_generator(scenario: Scenario, offset=(0.0, 0.0, 0.0)) -> _core.Ref
 def flight_config(scenario: Scenario, law: str, seed: int | None = None) -> _core.FlightConfig:
     """Translate a scenario into the core's FlightConfig for one law."""
     s = scenario
-    cfg = _core.FlightConfig()
-    cfg.duration = s.duration
-    cfg.physics_hz = s.physics_hz
-    cfg.position_hz = s.position_hz
+    cfg = copy_declared(_core.FlightConfig(), s, "FlightConfig")
     cfg.seed = s.seed if seed is None else seed
-
-    v, n = s.vehicle, s.sensors
-    cfg.vehicle = fill(
-        _core.TricopterParams(), v,
-        ("mass", "drag_torque_ratio", "rotor_time_constant", "servo_time_constant",
-         "rotor_speed_max", "rotor_radius", "linear_drag"),
-        inertia=vec3(v.inertia), quadratic_drag=vec3(v.quadratic_drag),
-        thrust_coefficient=v.thrust_coefficient * (1.0 + v.thrust_model_error),
-    )
-    cfg.mixer_thrust_coefficient = v.thrust_coefficient  # what the mixer believes
-    cfg.attitude = fill(_core.AttitudeControllerParams(), v, ("roll_bias", "pitch_bias"),
-                        rate_hz=s.attitude_hz)
-    cfg.mocap = fill(
-        _core.MotionCaptureParams(), n,
-        ("position_noise", "attitude_noise", "latency", "velocity_filter_tau", "gyro_noise",
-         "fault_probability"),
-        rate_hz=n.mocap_rate_hz,
-    )
+    cfg.vehicle = copy_declared(_core.TricopterParams(), s.vehicle, "TricopterParams")
+    cfg.errors = copy_declared(_core.VehicleErrors(), s.vehicle, "VehicleErrors")
+    cfg.mocap = copy_declared(_core.MotionCaptureParams(), s.sensors, "MotionCaptureParams")
     cfg.reference = reference_filter_params(s)
     cfg.position = position_controller_params(s)
     for i, p in enumerate(axis_params(s, law)):
@@ -159,22 +125,28 @@ def flight_config(scenario: Scenario, law: str, seed: int | None = None) -> _cor
     cfg.trajectory = trajectory_params(s)
 
     d = s.disturbances
-    cfg.disturbances = fill(
-        _core.DisturbanceParams(), d, (),
-        drops=[_core.MassDrop(t, m) for t, m in zip(d.payload_drops.times, d.payload_drops.masses)],
-        ground_effect=fill(_core.GroundEffectParams(), d.ground_effect,
-                           ("enabled", "ground_height", "rotor_plane_offset")),
-        fans=[fill(_core.FanParams(), f, ("speed_at_origin", "outlet_radius", "k_long", "k_lat"),
-                   position=vec3(f.position), direction=vec3(f.direction),
-                   spread=math.tan(math.radians(f.spread_deg)))
-              for f in d.wind.fans],
-        turbulence=fill(_core.TurbulenceParams(), d.wind, (),
-                        intensity=d.wind.turbulence_intensity,
-                        length_scale=d.wind.turbulence_length_scale),
-    )
-    if sum(d.payload_drops.masses) >= v.mass - 0.3:
-        raise InputError("disturbances.payload_drops.masses: must leave at least 0.3 kg of vehicle")
+    cfg.disturbances.drops = [_core.MassDrop(t, m) for t, m in zip(d.payload_drops.times,
+                                                                   d.payload_drops.masses)]
+    cfg.disturbances.ground_effect = copy_declared(_core.GroundEffectParams(), d.ground_effect,
+                                                   "GroundEffectParams")
+    cfg.disturbances.fans = [copy_declared(_core.FanParams(), f, "FanParams") for f in d.wind.fans]
+    cfg.disturbances.turbulence = copy_declared(_core.TurbulenceParams(), d.wind, "TurbulenceParams")
     return cfg
+
+
+def check_scenario(scenario: Scenario) -> str | None:
+    """None if the core accepts ``scenario`` for each of its controllers, else the one-line reason
+    (naming the scenario's key) of the first refusal."""
+    for law in scenario.controllers:
+        try:
+            reason = _core.check_flight_config(flight_config(scenario, law))
+            if reason is None:
+                position_controller(scenario, law)
+        except InputError as exc:
+            return str(exc)
+        if reason is not None:
+            return reason
+    return None
 
 
 def response_from_columns(label: str, columns: dict, exit_status: str, **info) -> Response:

@@ -13,7 +13,10 @@ import sys
 from pathlib import Path
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, create_model, field_validator
+
+from slflc import _core
+from slflc.parameters import schema_fields
 
 from slflc.errors import InputError
 
@@ -41,26 +44,15 @@ class Section(BaseModel):
     model_config = ConfigDict(extra="forbid", validate_assignment=True)
 
 
-class Vehicle(Section):
-    """The simulated tricopter (Table 1) and its trim errors."""
+def _declared(name: str, doc: str, *structs: str, validators=None, **extra) -> type[Section]:
+    """A scenario section whose keys are the core's declared parameters of ``structs``."""
+    fields = {**schema_fields(*structs), **extra}
+    return create_model(name, __base__=Section, __doc__=doc, __validators__=validators, **fields)
 
-    mass: float = Field(1.875, gt=0.3, le=10, description="take-off mass (kg)")
-    inertia: PositiveTriple = (0.028, 0.034, 0.055)
-    thrust_coefficient: float = Field(4.209e-4, gt=0, le=1e-2, description="Kf (N s^2), rev/s")
-    drag_torque_ratio: float = Field(0.02, ge=0, le=0.1, description="Km/Kf (m)")
-    rotor_time_constant: float = Field(0.03, gt=0, le=0.5)
-    servo_time_constant: float = Field(0.04, gt=0, le=0.5)
-    rotor_speed_max: float = Field(170.0, gt=20, le=1000, description="rev/s")
-    rotor_radius: float = Field(0.127, gt=0.01, le=1.0)
-    linear_drag: float = Field(0.2, ge=0, le=5, description="N/(m/s), rotor drag")
-    quadratic_drag: NonNegativeTriple = (0.02, 0.02, 0.03)
-    # Trim errors of the real vehicle that the paper's d_hat(0) compensates (eq. 51):
-    thrust_model_error: float = Field(
-        0.0, ge=-0.5, le=0.5,
-        description="relative error of the true Kf against the mixer's (-0.03 = 3 % weaker)",
-    )
-    roll_bias: float = Field(0.0, ge=-0.2, le=0.2, description="autopilot level error (rad)")
-    pitch_bias: float = Field(0.0, ge=-0.2, le=0.2, description="autopilot level error (rad)")
+
+Vehicle = _declared(
+    "Vehicle", "The simulated tricopter (Table 1) and its trim errors.", "TricopterParams",
+    "VehicleErrors")
 
 
 class Controller(Section):
@@ -89,29 +81,12 @@ class Controller(Section):
     body_rate_terms: bool = True
 
 
-class Trajectory(Section):
-    kind: Literal["hover", "figure_eight", "circle_ground", "vertical_sine"] = "figure_eight"
-    center: Triple = (0.0, 0.0, 1.5)
-    period: float = Field(14.0, gt=0.5, le=3600)
-    ramp_time: float = Field(2.0, ge=0, le=60)
-    size_x: float = Field(2.6, gt=0, le=50)
-    size_y: float = Field(1.3, gt=0, le=50)
-    radius: float = Field(1.0, gt=0, le=50)
-    z_low: float = Field(0.125, gt=0, le=50)
-    transition: float = Field(1.0, gt=0.05, lt=1.5, description="rad of a lap to descend or climb")
-    amplitude: float = Field(0.5, ge=0, le=20)
-
-
-class Sensors(Section):
-    mocap_rate_hz: float = Field(240.0, ge=10, le=1000)
-    position_noise: float = Field(0.0002, ge=0, le=0.5, description="m (OptiTrack: sub-mm)")
-    attitude_noise: float = Field(0.002, ge=0, le=0.5)
-    latency: float = Field(0.008, ge=0, le=0.2)
-    velocity_filter_tau: float = Field(0.03, ge=0, le=1)
-    gyro_noise: float = Field(0.01, ge=0, le=1)
-    fault_probability: float = Field(0.0, ge=0, le=1)
-    reference_filter_tau: float = Field(0.02, ge=0, le=1)
-    analytic_reference: bool = False
+Trajectory = _declared(
+    "Trajectory", "The reference: a shape and its size, period and ramp.", "TrajectoryParams",
+    kind=(Literal[tuple(_core.TrajectoryKind.__members__)], "figure_eight"))
+Sensors = _declared(
+    "Sensors", "Motion capture, rate gyro and the set-point filter.", "MotionCaptureParams",
+    "ReferenceFilterParams")
 
 
 class PayloadDrops(Section):
@@ -129,34 +104,11 @@ class PayloadDrops(Section):
         return masses
 
 
-class GroundEffect(Section):
-    enabled: bool = False
-    ground_height: Finite = 0.0
-    rotor_plane_offset: float = Field(0.0, ge=-0.5, le=0.5)
-
-
-class Fan(Section):
-    position: Triple
-    direction: Triple
-    speed_at_origin: float = Field(4.5, ge=0, le=30, description="m/s on the axis abreast of the origin")
-    outlet_radius: float = Field(0.25, gt=0, le=5)
-    spread_deg: float = Field(10.0, ge=0, lt=60)
-    k_long: float = Field(0.3, ge=0, le=10)
-    k_lat: float = Field(8.0, ge=0, le=100)
-
-    @field_validator("direction")
-    @classmethod
-    def _unit(cls, d):
-        n = math.sqrt(sum(c * c for c in d))
-        if n < 1e-9:
-            raise ValueError("must not be the zero vector")
-        return tuple(c / n for c in d)
-
-
-class Wind(Section):
-    fans: list[Fan] = []
-    turbulence_intensity: float = Field(0.15, ge=0, le=2)
-    turbulence_length_scale: float = Field(1.0, gt=0, le=100)
+GroundEffect = _declared("GroundEffect", "Cheeseman-Bennett ground effect (Case II).",
+                         "GroundEffectParams")
+Fan = _declared("Fan", "One fan's jet (Case III).", "FanParams")
+Wind = _declared("Wind", "Fans and the turbulence they carry.", "TurbulenceParams",
+                 fans=(list[Fan], []))
 
 
 class Disturbances(Section):
@@ -187,15 +139,11 @@ class FlightRuntime(Section):
         return hi
 
 
-class Scenario(Section):
+class ScenarioBase(Section):
     name: str = "flight"
     description: str = ""
-    duration: float = Field(60.0, gt=0, le=36000, description="s")
     seed: int = Field(1, ge=0, lt=2**63)
-    controllers: list[Literal["flc", "flc_i", "sl_flc", "dob_flc"]] = list(LAWS)
-    physics_hz: float = Field(600.0, ge=500, le=20000)
-    attitude_hz: float = Field(300.0, ge=50, le=2000)
-    position_hz: float = Field(100.0, ge=10, le=1000)
+    controllers: list[Literal[LAWS]] = list(LAWS)  # type: ignore[valid-type]
     vehicle: Vehicle = Vehicle()
     controller: Controller = Controller()
     trajectory: Trajectory = Trajectory()
@@ -209,6 +157,11 @@ class Scenario(Section):
         if not v:
             raise ValueError("must name at least one of " + ", ".join(LAWS))
         return v
+
+
+Scenario = create_model(
+    "Scenario", __base__=ScenarioBase, __doc__="One flight: the vehicle, its controller, the "
+    "trajectory, sensors, disturbances and the runtime's settings.", **schema_fields("FlightConfig"))
 
 
 def _printable(text: str) -> str:
@@ -235,12 +188,20 @@ def _error(message: str) -> ScenarioError:
 
 
 def parse_scenario(data: dict, source: str = "scenario") -> Scenario:
+    """Validate ``data`` (a scenario's TOML tables): against the schema, then against the core's
+    own checks of what relates one field to another, so that what loads also flies."""
     try:
-        return Scenario.model_validate(data)
+        scenario = Scenario.model_validate(data)
     except ValidationError as exc:
         raise _error(f"{source}: {_one_line(exc)}") from None
     except RecursionError:
         raise _error(f"{source}: scenario: nested too deeply") from None
+    from slflc.flight import check_scenario  # flight builds on this module
+
+    reason = check_scenario(scenario)
+    if reason is not None:
+        raise _error(f"{source}: {reason}")
+    return scenario
 
 
 def load_scenario(path: str | Path) -> Scenario:

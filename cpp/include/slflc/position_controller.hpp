@@ -75,6 +75,7 @@ inline double desired_force(const BodyRateTerms& b, double a_z, double roll_des,
     return mass * (b.p * b.v - b.q * b.u + g * std::cos(roll_des) * std::cos(pitch_des) + a_z);
 }
 
+inline constexpr double standard_gravity = 9.81;  // m/s^2, the one value of g in the project
 inline constexpr double mass_max = 1e4;      // kg
 inline constexpr double gravity_max = 100.0;  // m/s^2
 inline constexpr double tilt_max_limit = 1.4;  // rad, upper end of tilt_max's range (80 deg)
@@ -82,7 +83,7 @@ inline constexpr double thrust_limit_max = 1e6;  // N
 
 struct PositionControllerParams {
     double mass = 1.875;     // the controller's model mass (kg), (0, mass_max]
-    double gravity = 9.81;   // (0, gravity_max]
+    double gravity = standard_gravity;  // (0, gravity_max]
     double tilt_max = 0.6109;  // rad (35 deg, as the authors' node): total tilt, (0, 1.4)
     double thrust_min = unset;  // N (NaN: 0), [0, thrust_limit_max]
     double thrust_max = unset;  // N (NaN: no bound), (max(thrust_min, 0), thrust_limit_max]

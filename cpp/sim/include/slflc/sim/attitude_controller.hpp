@@ -10,7 +10,6 @@
 namespace slflc::sim {
 
 struct AttitudeControllerParams {
-    double rate_hz = 300.0;  // Hz (Pixhawk-style 250-400 Hz)
     Vec3 attitude_p{6.5, 6.5, 2.8};   // 1/s (PX4 MC_ROLL_P, MC_PITCH_P, MC_YAW_P)
     Vec3 rate_p{18.0, 18.0, 8.0};     // 1/s       (on angular acceleration)
     Vec3 rate_i{12.0, 12.0, 4.0};     // 1/s^2
@@ -18,16 +17,16 @@ struct AttitudeControllerParams {
     Vec3 rate_max{3.8, 3.8, 2.0};     // rad/s
     double integrator_limit = 4.0;    // rad/s^2 per axis
     double derivative_tau = 0.005;    // s
-    // Level-calibration error of the autopilot: it holds the commanded roll and pitch plus these
-    // (rad). A real vehicle's hover trim; zero by default.
-    double roll_bias = 0.0;
-    double pitch_bias = 0.0;
 };
 
 class AttitudeController {
 public:
-    explicit AttitudeController(const AttitudeControllerParams& p = {}, const Vec3& inertia = {0.028, 0.034, 0.055})
-        : p_(p), inertia_(inertia) {}
+    // roll_bias, pitch_bias: the autopilot's level-calibration error (rad): it holds the commanded
+    // roll and pitch plus these, as a real vehicle's hover trim.
+    explicit AttitudeController(const AttitudeControllerParams& p = {},
+                                const Vec3& inertia = {0.028, 0.034, 0.055}, double roll_bias = 0.0,
+                                double pitch_bias = 0.0)
+        : p_(p), inertia_(inertia), roll_bias_(roll_bias), pitch_bias_(pitch_bias) {}
 
     void reset() noexcept {
         integral_ = {};
@@ -41,7 +40,7 @@ public:
                 double dt) noexcept {
         if (roll != last_sp_[0] || pitch != last_sp_[1] || yaw != last_sp_[2]) {
             // the set-point changes at the position rate only: convert it once
-            target_ = from_euler(roll + p_.roll_bias, pitch + p_.pitch_bias, yaw);
+            target_ = from_euler(roll + roll_bias_, pitch + pitch_bias_, yaw);
             last_sp_[0] = roll;
             last_sp_[1] = pitch;
             last_sp_[2] = yaw;
@@ -78,6 +77,7 @@ public:
 private:
     AttitudeControllerParams p_;
     Vec3 inertia_;
+    double roll_bias_, pitch_bias_;
     double last_sp_[3] = {1e300, 1e300, 1e300};
     double blend_dt_ = -1.0, blend_ = 1.0;
     Quat target_{};

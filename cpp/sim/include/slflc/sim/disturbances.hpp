@@ -31,12 +31,14 @@ inline double mass_at(double initial_mass, const std::vector<MassDrop>& drops, d
 // ---- Ground effect (Case II) --------------------------------------------------------------
 // Cheeseman-Bennett: T_IGE / T_OGE = 1 / (1 - (R / 4 z)^2), z the rotor plane's height above the
 // ground, with z held at no less than R / 2 (factor 4/3) where the formula stops being valid.
-struct GroundEffectParams {
-    bool enabled = false;
-    double ground_height = 0.0;  // m
-    double rotor_plane_offset = 0.0;  // m, rotor plane above the centre of mass
-    double min_height_ratio = 0.5;    // z / R below which the factor is held
-};
+#define SLFLC_GROUND_EFFECT_PARAMETERS(P)                                                      \
+    P(bool, enabled, 0, 1, closed, "", "model ground effect", false)                             \
+    P(double, ground_height, -1e4, 1e4, closed, "m", "height of the ground", 0.0)                \
+    P(double, rotor_plane_offset, -0.5, 0.5, closed, "m", "rotor plane above the centre of mass", \
+      0.0)                                                                                       \
+    P(double, min_height_ratio, 0.1, 2.0, closed, "", "z / R below which the factor is held", 0.5)
+SLFLC_PARAMETER_STRUCT(GroundEffectParams, "disturbances.ground_effect",
+                       SLFLC_GROUND_EFFECT_PARAMETERS)
 
 inline double ground_effect_factor(double rotor_height, double rotor_radius,
                                    double min_height_ratio = 0.5) noexcept {
@@ -48,52 +50,69 @@ inline double ground_effect_factor(double rotor_height, double rotor_radius,
 // ---- Fans and turbulence (Case III) -------------------------------------------------------
 // A fan's jet: speed v0_origin at distance `distance_to_origin` along its axis, decaying as
 // exp(-k_long r_par) along the axis, and outside its spreading core (radius outlet_radius +
-// tan(spread) r_par) as exp(-k_lat (r_perp - core)).
-struct FanParams {
-    Vec3 position{2.2, 0.0, 0.9};
-    Vec3 direction{-1.0, 0.0, 0.0};  // unit vector it blows along
-    double speed_at_origin = 4.5;    // m/s where the axis passes the origin's distance
-    double outlet_radius = 0.25;     // m
-    double spread = 0.1763;          // tan of the jet's half angle (10 deg)
-    double k_long = 0.3;             // 1/m
-    double k_lat = 8.0;              // 1/m
-};
+// tan(spread_deg) r_par) as exp(-k_lat (r_perp - core)). position and direction have no default.
+#define SLFLC_FAN_PARAMETERS(P)                                                                  \
+    P(Vec3, position, -1e4, 1e4, closed, "m", "centre of the outlet")                           \
+    P(Vec3, direction, -1e3, 1e3, closed, "", "direction it blows along (any length but 0)")     \
+    P(double, speed_at_origin, 0.0, 30.0, closed, "m/s", "on the axis abreast of the origin", 4.5) \
+    P(double, outlet_radius, 0.0, 5.0, open_below, "m", "radius of the outlet", 0.25)            \
+    P(double, spread_deg, 0.0, 60.0, open_above, "deg", "half angle of the jet", 10.0)           \
+    P(double, k_long, 0.0, 10.0, closed, "1/m", "decay along the axis", 0.3)                     \
+    P(double, k_lat, 0.0, 100.0, closed, "1/m", "decay outside the jet's core", 8.0)
+SLFLC_PARAMETER_STRUCT(FanParams, "disturbances.wind.fans", SLFLC_FAN_PARAMETERS)
+
+inline ConfigCheck check(const FanParams& f) noexcept {
+    if (auto r = check_parameters(f); !r) return r;
+    if (!(norm(f.direction) > 1e-9))
+        return config_error("disturbances.wind.fans.direction", "must not be the zero vector");
+    return {};
+}
+
+// The unit vector a fan blows along.
+inline Vec3 fan_axis(const FanParams& f) noexcept {
+    const double n = std::sqrt(f.direction.x * f.direction.x + f.direction.y * f.direction.y +
+                               f.direction.z * f.direction.z);
+    return {f.direction.x / n, f.direction.y / n, f.direction.z / n};
+}
 
 inline double fan_axis_distance(const FanParams& f) noexcept {
-    return std::fabs(dot(Vec3{0, 0, f.position.z} - f.position, f.direction));
+    return std::fabs(dot(Vec3{0, 0, f.position.z} - f.position, fan_axis(f)));
 }
 
 inline Vec3 fan_wind(const FanParams& f, const Vec3& point) noexcept {
+    const Vec3 axis = fan_axis(f);
     const Vec3 rel = point - f.position;
-    const double r_par = dot(rel, f.direction);
+    const double r_par = dot(rel, axis);
     if (r_par <= 0.0) return {};
-    const Vec3 radial = rel - f.direction * r_par;
+    const Vec3 radial = rel - axis * r_par;
     const double r_perp = norm(radial);
-    const double core = f.outlet_radius + f.spread * r_par;
+    const double spread = std::tan(f.spread_deg * (3.14159265358979323846 / 180.0));
+    const double core = f.outlet_radius + spread * r_par;
     const double v_exit = f.speed_at_origin * std::exp(f.k_long * fan_axis_distance(f));
     const double speed = v_exit * std::exp(-f.k_long * r_par) *
                          std::exp(-f.k_lat * std::max(0.0, r_perp - core));
-    return f.direction * speed;
+    return axis * speed;
 }
 
 // Turbulence: a first-order Gauss-Markov (Dryden-like) velocity per axis with standard deviation
 // intensity * (local mean wind speed) and correlation time length_scale / mean speed.
-struct TurbulenceParams {
-    double intensity = 0.15;     // turbulence intensity (fraction of the local mean speed)
-    double length_scale = 1.0;   // m
-};
+#define SLFLC_TURBULENCE_PARAMETERS(P)                                                          \
+    P(double, turbulence_intensity, 0.0, 2.0, closed, "", "fraction of the local mean wind speed", \
+      0.15)                                                                                       \
+    P(double, turbulence_length_scale, 0.0, 100.0, open_below, "m", "correlation length", 1.0)
+SLFLC_PARAMETER_STRUCT(TurbulenceParams, "disturbances.wind", SLFLC_TURBULENCE_PARAMETERS)
 
 class Turbulence {
 public:
     Turbulence(const TurbulenceParams& p, std::uint64_t seed) : p_(p), rng_(seed) {}
 
     Vec3 update(double mean_speed, double dt) noexcept {
-        if (p_.intensity <= 0.0 || mean_speed <= 1e-6) {
+        if (p_.turbulence_intensity <= 0.0 || mean_speed <= 1e-6) {
             state_ = {};
             return {};
         }
-        const double sigma = p_.intensity * mean_speed;
-        const double tc = p_.length_scale / mean_speed;
+        const double sigma = p_.turbulence_intensity * mean_speed;
+        const double tc = p_.turbulence_length_scale / mean_speed;
         const double a = std::exp(-dt / tc);
         const double b = sigma * std::sqrt(1.0 - a * a);
         state_ = {a * state_.x + b * rng_.normal(), a * state_.y + b * rng_.normal(),

@@ -13,15 +13,18 @@
 
 namespace slflc::sim {
 
-struct MotionCaptureParams {
-    double rate_hz = 240.0;            // OptiTrack cameras at 240 FPS
-    double position_noise = 0.0002;    // m, standard deviation per axis
-    double attitude_noise = 0.002;     // rad, per angle
-    double latency = 0.008;            // s, from exposure to the controller
-    double velocity_filter_tau = 0.03; // s, low-pass on the differenced positions
-    double gyro_noise = 0.01;          // rad/s
-    double fault_probability = 0.0;    // chance that a sample arrives as NaN (fault injection)
-};
+// OptiTrack cameras at 240 FPS with sub-millimetre noise; the velocity is the low-passed
+// difference of the positions.
+#define SLFLC_MOTION_CAPTURE_PARAMETERS(P)                                                        \
+    P(double, mocap_rate_hz, 10.0, 1000.0, closed, "Hz", "motion-capture frame rate", 240.0)      \
+    P(double, position_noise, 0.0, 0.5, closed, "m", "standard deviation per axis", 0.0002)       \
+    P(double, attitude_noise, 0.0, 0.5, closed, "rad", "standard deviation per angle", 0.002)     \
+    P(double, latency, 0.0, 0.2, closed, "s", "from exposure to the controller", 0.008)           \
+    P(double, velocity_filter_tau, 0.0, 1.0, closed, "s", "low-pass on the differenced positions", \
+      0.03)                                                                                       \
+    P(double, gyro_noise, 0.0, 1.0, closed, "rad/s", "rate-gyro noise", 0.01)                     \
+    P(double, fault_probability, 0.0, 1.0, closed, "", "chance that a sample arrives as NaN", 0.0)
+SLFLC_PARAMETER_STRUCT(MotionCaptureParams, "sensors", SLFLC_MOTION_CAPTURE_PARAMETERS)
 
 struct MocapSample {
     double time = 0.0;
@@ -38,13 +41,14 @@ struct MocapEstimate {
 
 class MotionCapture {
 public:
-    static constexpr int capacity = 64;
+    // holds latency_max * rate_max = 0.2 s * 1000 Hz of samples in flight, and then some
+    static constexpr int capacity = 256;
 
     MotionCapture(const MotionCaptureParams& p, std::uint64_t seed) : p_(p), rng_(seed) {}
 
-    double period() const noexcept { return 1.0 / p_.rate_hz; }
+    double period() const noexcept { return 1.0 / p_.mocap_rate_hz; }
 
-    // Take a sample of the true state at time t (called at rate_hz).
+    // Take a sample of the true state at time t (called at mocap_rate_hz).
     void capture(double t, const TricopterState& s) noexcept {
         MocapSample m;
         m.time = t;

@@ -9,6 +9,7 @@
 #include <cmath>
 
 #include "slflc/position_controller.hpp"
+#include "slflc/sim/parameters.hpp"
 #include "slflc/sim/vec.hpp"
 
 namespace slflc::sim {
@@ -20,18 +21,23 @@ enum class TrajectoryKind : int {
     vertical_sine = 3, // Case III: hover at center with z = center.z + amplitude sin(theta)
 };
 
+#define SLFLC_TRAJECTORY_PARAMETERS(P)                                                          \
+    P(Vec3, center, -1e4, 1e4, closed, "m", "where the shape is centred", 0.0, 0.0, 1.5)          \
+    P(double, period, 0.5, 3600.0, open_below, "s", "per lap or cycle", 14.0)                     \
+    P(double, ramp_time, 0.0, 60.0, closed, "s", "for the time warp to reach full speed", 2.0)    \
+    P(double, size_x, 0.0, 50.0, open_below, "m", "figure-eight: full extent along x", 2.6)       \
+    P(double, size_y, 0.0, 50.0, open_below, "m", "figure-eight: full extent along y", 1.3)       \
+    P(double, radius, 0.0, 50.0, open_below, "m", "circle radius", 1.0)                           \
+    P(double, z_low, 0.0, 50.0, open_below, "m", "circle: height of the low half", 0.125)         \
+    P(double, transition, 0.05, 1.5, open, "rad", "circle: angle of a lap to descend or climb", 1.0) \
+    P(double, amplitude, 0.0, 20.0, closed, "m", "vertical sine amplitude", 0.5)
+
+// The shape (`kind`) and its parameters; the kind's names are the enum's, bound once.
 struct TrajectoryParams {
     TrajectoryKind kind = TrajectoryKind::hover;
-    Vec3 center{0.0, 0.0, 1.5};
-    double period = 14.0;     // s per lap / cycle
-    double ramp_time = 2.0;   // s for the time warp to reach full speed
-    double size_x = 2.6;      // figure-eight: full extent along x (m)
-    double size_y = 1.3;      // figure-eight: full extent along y (m)
-    double radius = 1.0;      // circle (m)
-    double z_low = 0.125;     // circle: height of the low half (m); the high part is center.z
-    double transition = 1.0;  // circle: angle (rad) over which it descends or climbs
-    double amplitude = 0.5;   // vertical sine (m)
+    SLFLC_TRAJECTORY_PARAMETERS(SLFLC_PARAMETER_FIELD)
 };
+SLFLC_DECLARE_PARAMETERS(TrajectoryParams, "trajectory", SLFLC_TRAJECTORY_PARAMETERS)
 
 struct ReferenceSample {
     Vec3 position{}, velocity{}, acceleration{};
@@ -117,18 +123,19 @@ inline ReferenceSample evaluate(const TrajectoryParams& p, double t) noexcept {
 
 // Footnote 2: the paper differentiates the position set-points with a filter. Velocity and
 // acceleration references are first-order low-passed backward differences (tau = 0: plain
-// differences); `analytic` uses the trajectory's exact derivatives instead.
-struct ReferenceFilterParams {
-    bool analytic = false;
-    double tau = 0.02;  // s
-};
+// differences); `analytic_reference` uses the trajectory's exact derivatives instead.
+#define SLFLC_REFERENCE_FILTER_PARAMETERS(P)                                                   \
+    P(double, reference_filter_tau, 0.0, 1.0, closed, "s", "footnote-2 filter on the set-points", \
+      0.02)                                                                                      \
+    P(bool, analytic_reference, 0, 1, closed, "", "use the trajectory's exact derivatives", false)
+SLFLC_PARAMETER_STRUCT(ReferenceFilterParams, "sensors", SLFLC_REFERENCE_FILTER_PARAMETERS)
 
 class ReferenceFilter {
 public:
     explicit ReferenceFilter(const ReferenceFilterParams& p = {}) : p_(p) {}
 
     ReferenceSample update(const ReferenceSample& exact, double dt) noexcept {
-        if (p_.analytic) return exact;
+        if (p_.analytic_reference) return exact;
         ReferenceSample out;
         out.position = exact.position;
         if (!started_) {
@@ -136,7 +143,7 @@ public:
             acceleration_ = exact.acceleration;
             started_ = true;
         } else {
-            const double blend = p_.tau > 0 ? 1.0 - std::exp(-dt / p_.tau) : 1.0;
+            const double blend = p_.reference_filter_tau > 0 ? 1.0 - std::exp(-dt / p_.reference_filter_tau) : 1.0;
             const Vec3 v_raw = (exact.position - last_position_) * (1.0 / dt);
             const Vec3 v_new = velocity_ + (v_raw - velocity_) * blend;
             const Vec3 a_raw = (v_new - velocity_) * (1.0 / dt);

@@ -21,31 +21,55 @@
 #include <cmath>
 #include <cstring>
 
+#include "slflc/position_controller.hpp"
+#include "slflc/sim/parameters.hpp"
 #include "slflc/sim/vec.hpp"
 
 namespace slflc::sim {
 
-inline constexpr double standard_gravity = 9.81;
+using slflc::standard_gravity;
 
-struct TricopterParams {
-    double mass = 1.875;         // kg, runtime property (payload drops change it)
-    double arm_rear = 0.284;     // l1 (m)
-    double arm_lateral = 0.212;  // l2 (m)
-    double arm_front = 0.092;    // l3 (m)
-    double thrust_coefficient = 4.209e-4;  // Kf (N s^2): thrust = Kf W^2, W in rev/s
-    double drag_torque_ratio = 0.02;       // Km / Kf (m): rotor drag torque = Km W^2
-    // Inertia (kg m^2) of a 1.9 kg tricopter with 0.3 m arms (documented estimate).
-    Vec3 inertia{0.028, 0.034, 0.055};
-    double rotor_time_constant = 0.03;   // s, first-order
-    double servo_time_constant = 0.04;   // s, first-order
-    double rotor_speed_min = 15.0;       // rev/s (idle)
-    double rotor_speed_max = 170.0;      // rev/s: three rotors at max give about 2 m g
-    double tilt_max = 0.5;               // rad, servo travel
-    double rotor_radius = 0.127;         // m (10-inch propeller; for ground effect)
-    Vec3 quadratic_drag{8e-3, 8e-3, 1.2e-2};  // N / (m/s)^2 per body axis, on air-relative velocity
-    double linear_drag = 0.05;                // N / (m/s), rotor (induced) drag
-    double gravity = standard_gravity;
-};
+inline constexpr double empty_mass_min = 0.3;  // kg: no vehicle (nor payload drop) leaves less
+
+// Table 1's vehicle. Inertia (kg m^2) of a 1.9 kg tricopter with 0.3 m arms is a documented
+// estimate; drag acts on the air-relative velocity.
+#define SLFLC_TRICOPTER_PARAMETERS(P)                                                              \
+    P(double, mass, empty_mass_min, 10.0, open_below, "kg", "take-off mass (payload drops change it)", 1.875) \
+    P(double, arm_rear, 0.02, 2.0, closed, "m", "l1: rear (tilting) rotor behind the centre", 0.284) \
+    P(double, arm_lateral, 0.02, 2.0, closed, "m", "l2: front rotors either side", 0.212)          \
+    P(double, arm_front, 0.0, 2.0, closed, "m", "l3: front rotors ahead of the centre", 0.092)     \
+    P(double, thrust_coefficient, 0.0, 1e-2, open_below, "N s^2", "Kf: thrust = Kf W^2, W in rev/s", \
+      4.209e-4)                                                                                   \
+    P(double, drag_torque_ratio, 0.0, 0.1, closed, "m", "Km/Kf: rotor drag torque = Km W^2", 0.02) \
+    P(Vec3, inertia, 0.005, 1.0, closed, "kg m^2", "principal moments of inertia", 0.028, 0.034,  \
+      0.055)                                                                                      \
+    P(double, rotor_time_constant, 0.005, 0.15, closed, "s", "first-order rotor lag", 0.03)        \
+    P(double, servo_time_constant, 0.005, 0.2, closed, "s", "first-order tilt-servo lag", 0.04)   \
+    P(double, rotor_speed_min, 0.0, 100.0, closed, "rev/s", "idle speed", 15.0)                   \
+    P(double, rotor_speed_max, 20.0, 1000.0, open_below, "rev/s", "full throttle", 170.0)         \
+    P(double, tilt_max, 0.05, 1.2, closed, "rad", "servo travel of the rear rotor", 0.5)          \
+    P(double, rotor_radius, 0.01, 1.0, open_below, "m", "propeller radius (for ground effect)", 0.127) \
+    P(double, linear_drag, 0.0, 5.0, closed, "N/(m/s)", "rotor (induced) drag", 0.2)             \
+    P(Vec3, quadratic_drag, 0.0, 10.0, closed, "N/(m/s)^2", "body drag per body axis", 0.02, 0.02, \
+      0.03)
+SLFLC_PARAMETER_STRUCT(TricopterParams, "vehicle", SLFLC_TRICOPTER_PARAMETERS)
+
+// How the real vehicle differs from the model its autopilot and the controller believe in: the
+// trim errors that the paper's d_hat(0) compensates (eq. 51).
+#define SLFLC_VEHICLE_ERROR_PARAMETERS(P)                                                        \
+    P(double, thrust_model_error, -0.5, 0.5, closed, "",                                          \
+      "relative error of the true Kf against the mixer's (-0.03 = 3 % weaker)", 0.0)             \
+    P(double, roll_bias, -0.2, 0.2, closed, "rad", "autopilot level error in roll", 0.0)         \
+    P(double, pitch_bias, -0.2, 0.2, closed, "rad", "autopilot level error in pitch", 0.0)
+SLFLC_PARAMETER_STRUCT(VehicleErrors, "vehicle", SLFLC_VEHICLE_ERROR_PARAMETERS)
+
+inline ConfigCheck check(const TricopterParams& p) noexcept {
+    if (auto r = check_parameters(p); !r) return r;
+    if (!(p.rotor_speed_min < p.rotor_speed_max))
+        return config_error("vehicle.rotor_speed_min", "must be below rotor_speed_max = %g (got %g)",
+                            p.rotor_speed_max, p.rotor_speed_min);
+    return {};
+}
 
 // The rotors' positions in the body frame.
 inline Vec3 rotor_position(const TricopterParams& p, int i) noexcept {
@@ -146,7 +170,7 @@ inline TricopterDerivative tricopter_derivative(const TricopterParams& p, const 
     d.velocity = {(R[0][0] * f.x + R[0][1] * f.y + R[0][2] * f.z + env.external_force.x) * inv_m,
                   (R[1][0] * f.x + R[1][1] * f.y + R[1][2] * f.z + env.external_force.y) * inv_m,
                   (R[2][0] * f.x + R[2][1] * f.y + R[2][2] * f.z + env.external_force.z) * inv_m -
-                      p.gravity};
+                      standard_gravity};
     d.attitude = quaternion_rate(q, s.rates);
     const Vec3 J = p.inertia;
     const Vec3 net = w.torque - cross(s.rates, hadamard(J, s.rates));
@@ -283,7 +307,7 @@ inline double collective_thrust(const TricopterParams& p, const TricopterState& 
 inline TricopterState hover_state(const TricopterParams& p, const Vec3& position) noexcept {
     TricopterState s;
     s.position = position;
-    const MixerResult m = mix(p, p.mass * p.gravity, {});
+    const MixerResult m = mix(p, p.mass * standard_gravity, {});
     for (int i = 0; i < 3; ++i) s.rotor_speed[i] = m.command.rotor_speed[i];
     s.tilt = m.command.tilt;
     return s;

@@ -1,0 +1,90 @@
+"""The simulator's parameters as the C++ core declares them, once.
+
+Each parameter struct of ``cpp/sim`` is declared by one list (``SLFLC_*_PARAMETERS``): name,
+range, unit, description and default. The core's range checks and its bindings come from that
+list, and so does everything here: the scenario schema's fields (:func:`schema_fields`) and the
+copy of a validated scenario section onto the core's struct (:func:`copy_declared`).
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Any
+
+from pydantic import Field
+
+from slflc import _core
+
+#: {struct name: {"section": scenario section, "parameters": [declaration, ...]}}
+TABLES: dict[str, dict] = _core.parameter_tables()
+
+
+def declarations(struct: str) -> list[dict]:
+    """The declarations of ``struct``'s parameters (name, kind, lo, hi, unit, default, ...)."""
+    return TABLES[struct]["parameters"]
+
+
+def names(struct: str) -> tuple[str, ...]:
+    """The scenario keys of ``struct``'s parameters, in declaration order."""
+    return tuple(p["name"] for p in declarations(struct))
+
+
+def _number(p: dict):
+    bounds = {("gt" if p["lo_open"] else "ge"): p["lo"], ("lt" if p["hi_open"] else "le"): p["hi"]}
+    return Annotated[float, Field(allow_inf_nan=False, **bounds)]
+
+
+def _description(p: dict) -> str:
+    return f"{p['description']} ({p['unit']})" if p["unit"] else p["description"]
+
+
+def schema_field(p: dict) -> tuple[Any, Any]:
+    """A pydantic ``(type, FieldInfo)`` pair for one declaration."""
+    if p["kind"] == "flag":
+        kind: Any = bool
+    elif p["kind"] == "vector":
+        number = _number(p)
+        kind = tuple[number, number, number]
+    else:
+        kind = _number(p)
+    default = ... if p["required"] else p["default"]
+    return kind, Field(default, description=_description(p))
+
+
+def schema_fields(*structs: str) -> dict[str, tuple[Any, Any]]:
+    """The pydantic fields of every parameter of ``structs``, for ``pydantic.create_model``."""
+    return {p["name"]: schema_field(p) for s in structs for p in declarations(s)}
+
+
+def copy_declared(target, source, *structs: str):
+    """Set every declared parameter of ``structs`` on the core struct ``target`` from ``source``
+    (a scenario section holding the same keys); returns ``target``."""
+    for s in structs:
+        for name in names(s):
+            setattr(target, name, getattr(source, name))
+    return target
+
+
+def parameter_table_markdown() -> str:
+    """The declared parameters as Markdown tables, one per scenario section."""
+    lines: list[str] = []
+    for struct, table in TABLES.items():
+        section = table["section"] or "(top level)"
+        lines += [f"### `[{section}]` ({struct})", "", "| key | default | range | unit | meaning |",
+                  "| --- | --- | --- | --- | --- |"]
+        for p in table["parameters"]:
+            if p["kind"] == "flag":
+                allowed = "true / false"
+            else:
+                allowed = f"{'(' if p['lo_open'] else '['}{p['lo']:g}, {p['hi']:g}{')' if p['hi_open'] else ']'}"
+            default = "required" if p["required"] else p["default"]
+            if isinstance(default, tuple):
+                default = ", ".join(f"{v:g}" for v in default)
+            lines.append(f"| `{p['name']}` | {default} | {allowed} | {p['unit']} | {p['description']} |")
+        lines.append("")
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":  # python -m slflc.parameters > docs/parameters.md
+    print("# Scenario parameters\n")
+    print("Generated from the core's declarations by `python -m slflc.parameters`; do not edit.\n")
+    print(parameter_table_markdown(), end="")

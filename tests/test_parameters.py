@@ -1,0 +1,121 @@
+"""One declaration per parameter: the scenario schema and the core's check agree on every range.
+
+The ranges live once, in the core's parameter lists (cpp/sim/include/slflc/sim/*.hpp); these tests
+walk every declared parameter to its range's ends and just past them, and ask both the scenario
+loader and the core whether the value is allowed: they must give the same answer, and a refusal
+must name the scenario key.
+"""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from slflc import _core, flight
+from slflc.parameters import TABLES, parameter_table_markdown
+from slflc.scenario import Scenario, ScenarioError, parse_scenario
+
+FAN = {"position": (2.2, 0.0, 0.9), "direction": (-1.0, 0.0, 0.0)}
+BASE = {"duration": 0.5, "disturbances": {"wind": {"fans": [FAN]}}}
+
+# where each declared struct sits in a FlightConfig
+CORE_PATH = {
+    "TricopterParams": lambda c: c.vehicle, "VehicleErrors": lambda c: c.errors,
+    "MotionCaptureParams": lambda c: c.mocap, "ReferenceFilterParams": lambda c: c.reference,
+    "TrajectoryParams": lambda c: c.trajectory,
+    "GroundEffectParams": lambda c: c.disturbances.ground_effect,
+    "FanParams": lambda c: c.disturbances.fans[0], "TurbulenceParams": lambda c: c.disturbances.turbulence,
+    "FlightConfig": lambda c: c,
+}
+
+
+def scenario_with(section: str, name: str, value) -> dict:
+    data = {"duration": 0.5, "disturbances": {"wind": {"fans": [dict(FAN)]}}}
+    if section == "disturbances.wind.fans":
+        data["disturbances"]["wind"]["fans"][0][name] = value
+        return data
+    target = data
+    for part in [p for p in section.split(".") if p]:
+        target = target.setdefault(part, {})
+    target[name] = value
+    return data
+
+
+def probes(p: dict):
+    """Values at and just past each end of the declared range, with whether each is inside."""
+    lo, hi = p["lo"], p["hi"]
+    yield lo, not p["lo_open"]
+    yield math.nextafter(lo, -math.inf) if lo != 0 else -1e-12, False
+    yield hi, not p["hi_open"]
+    yield math.nextafter(hi, math.inf), False
+    yield (lo + hi) / 2, True
+
+
+CASES = [(struct, p, value, inside) for struct, table in TABLES.items()
+         for p in table["parameters"] if p["kind"] != "flag" for value, inside in probes(p)]
+
+
+def core_accepts(struct: str, name: str, value, kind: str) -> str | None:
+    config = flight.flight_config(parse_scenario(BASE), "flc")
+    setattr(CORE_PATH[struct](config), name, (value,) * 3 if kind == "vector" else value)
+    return _core.check_flight_config(config)
+
+
+@pytest.mark.parametrize("struct, p, value, inside", CASES,
+                         ids=[f"{s}.{p['name']}={v!r}" for s, p, v, _ in CASES])
+def test_schema_and_core_agree_at_the_ends_of_every_range(struct, p, value, inside):
+    section, name = TABLES[struct]["section"], p["name"]
+    given = (value,) * 3 if p["kind"] == "vector" else value
+    core_reason = core_accepts(struct, name, value, p["kind"])
+    try:
+        parse_scenario(scenario_with(section, name, given), "x.toml")
+        schema_reason = None
+    except ScenarioError as exc:
+        schema_reason = str(exc)
+    assert (schema_reason is None) == (core_reason is None), (schema_reason, core_reason)
+    if not inside:  # past the declared range: both refuse, naming the scenario key
+        key = f"{section}.{name}" if section else name
+        assert core_reason is not None and core_reason.startswith(key), core_reason
+        assert schema_reason is not None and key.split(".")[-1] in schema_reason, schema_reason
+
+
+def test_defaults_are_declared_once():
+    """The scenario's defaults are the core's: a default scenario builds the default structs."""
+    config = flight.flight_config(Scenario(), "flc")
+    for struct in ("TricopterParams", "MotionCaptureParams", "ReferenceFilterParams"):
+        core_default = getattr(_core, struct)()
+        for p in TABLES[struct]["parameters"]:
+            assert getattr(CORE_PATH[struct](config), p["name"]) == getattr(core_default, p["name"])
+    assert _core.TricopterParams().linear_drag == Scenario().vehicle.linear_drag
+
+
+def test_cross_field_refusals_name_the_scenario_key():
+    with pytest.raises(ScenarioError, match=r"sensors\.mocap_rate_hz: must not exceed physics_hz"):
+        parse_scenario({"physics_hz": 500, "sensors": {"mocap_rate_hz": 800}})
+    with pytest.raises(ScenarioError, match=r"disturbances\.payload_drops\.masses: must leave"):
+        parse_scenario({"disturbances": {"payload_drops": {"times": [1.0], "masses": [1.7]}}})
+    with pytest.raises(ScenarioError, match=r"fans\.direction: must not be the zero vector"):
+        parse_scenario({"disturbances": {"wind": {"fans": [{"position": (1, 0, 1),
+                                                            "direction": (0, 0, 0)}]}}})
+
+
+def test_the_parameter_tables_render_every_key():
+    text = parameter_table_markdown()
+    for table in TABLES.values():
+        for p in table["parameters"]:
+            assert f"| `{p['name']}` |" in text
+
+
+def test_docs_parameter_tables_are_current():
+    """docs/parameters.md is generated from the declarations (python -m slflc.parameters)."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    docs = Path(__file__).resolve().parent.parent / "docs" / "parameters.md"
+    if not docs.exists():
+        pytest.skip("not run from a source tree")
+    generated = subprocess.run([sys.executable, "-m", "slflc.parameters"], capture_output=True,
+                               text=True, check=True).stdout
+    assert docs.read_text(encoding="utf-8") == generated, "run: python -m slflc.parameters > docs/parameters.md"
