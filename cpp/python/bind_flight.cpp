@@ -7,6 +7,8 @@
 #include <nanobind/stl/variant.h>
 #include <nanobind/stl/vector.h>
 
+#include <type_traits>
+
 #include "bind_common.hpp"
 #include "slflc/sim/flight.hpp"
 
@@ -19,6 +21,62 @@ namespace slflc_bindings {
 namespace {
 
 using Triple = std::tuple<double, double, double>;
+
+Triple as_triple(const Vec3& v) { return {v.x, v.y, v.z}; }
+Vec3 as_vec3(const Triple& t) { return {std::get<0>(t), std::get<1>(t), std::get<2>(t)}; }
+
+// A parameter struct bound field by field from its declaration (vectors as (x, y, z) tuples).
+template <class T>
+nb::class_<T> bind_parameters(nb::module_& m, const char* name) {
+    nb::class_<T> cls(m, name);
+    cls.def(nb::init<>());
+    Parameters<T>::each_member([&](const ParameterInfo& info, auto member) {
+        using Value = std::remove_reference_t<decltype(std::declval<T&>().*member)>;
+        if constexpr (std::is_same_v<Value, Vec3>)
+            cls.def_prop_rw(
+                info.name, [member](const T& p) { return as_triple(p.*member); },
+                [member](T& p, const Triple& t) { p.*member = as_vec3(t); }, info.description);
+        else
+            cls.def_rw(info.name, member, info.description);
+    });
+    return cls;
+}
+
+// The declaration of T's parameters, with the defaults of a default-constructed T.
+template <class T>
+void describe(nb::dict& tables, const char* name) {
+    static const T defaults{};
+    nb::list parameters;
+    Parameters<T>::visit(defaults, [&](const ParameterInfo& info, const auto& value) {
+        using Value = std::decay_t<decltype(value)>;
+        nb::dict p;
+        p["name"] = info.name;
+        const bool lo_open = info.bounds == Bounds::open_below || info.bounds == Bounds::open;
+        const bool hi_open = info.bounds == Bounds::open_above || info.bounds == Bounds::open;
+        p["lo"] = info.lo;
+        p["hi"] = info.hi;
+        p["lo_open"] = lo_open;
+        p["hi_open"] = hi_open;
+        p["unit"] = info.unit;
+        p["description"] = info.description;
+        p["required"] = info.required;
+        if constexpr (std::is_same_v<Value, Vec3>) {
+            p["kind"] = "vector";
+            p["default"] = nb::make_tuple(value.x, value.y, value.z);
+        } else if constexpr (std::is_same_v<Value, bool>) {
+            p["kind"] = "flag";
+            p["default"] = value;
+        } else {
+            p["kind"] = "real";
+            p["default"] = value;
+        }
+        parameters.append(p);
+    });
+    nb::dict table;
+    table["section"] = Parameters<T>::section;
+    table["parameters"] = parameters;
+    tables[name] = table;
+}
 
 Triple triple(const double v[3]) { return {v[0], v[1], v[2]}; }
 void set_triple(double v[3], const Triple& t) {
@@ -129,6 +187,7 @@ void bind_runtime(nb::module_& m) {
         .def_prop_ro("mass", &SimulatedVehicle::mass)
         .def_prop_ro("running", &SimulatedVehicle::running)
         .def_prop_ro("exit_status", &SimulatedVehicle::exit_status)
+        .def_prop_ro("status", &SimulatedVehicle::status)
         .def_prop_ro("position", [](const SimulatedVehicle& v) {
             const Vec3 p = v.state().position;
             return std::make_tuple(p.x, p.y, p.z);
@@ -163,47 +222,17 @@ void bind_flight(nb::module_& m) {
                    std::to_string(v.z) + ")";
         });
 
-    nb::class_<TricopterParams>(m, "TricopterParams")
-        .def(nb::init<>())
-        .def_rw("mass", &TricopterParams::mass)
-        .def_rw("arm_rear", &TricopterParams::arm_rear)
-        .def_rw("arm_lateral", &TricopterParams::arm_lateral)
-        .def_rw("arm_front", &TricopterParams::arm_front)
-        .def_rw("thrust_coefficient", &TricopterParams::thrust_coefficient)
-        .def_rw("drag_torque_ratio", &TricopterParams::drag_torque_ratio)
-        .def_rw("inertia", &TricopterParams::inertia)
-        .def_rw("rotor_time_constant", &TricopterParams::rotor_time_constant)
-        .def_rw("servo_time_constant", &TricopterParams::servo_time_constant)
-        .def_rw("rotor_speed_min", &TricopterParams::rotor_speed_min)
-        .def_rw("rotor_speed_max", &TricopterParams::rotor_speed_max)
-        .def_rw("tilt_max", &TricopterParams::tilt_max)
-        .def_rw("rotor_radius", &TricopterParams::rotor_radius)
-        .def_rw("quadratic_drag", &TricopterParams::quadratic_drag)
-        .def_rw("linear_drag", &TricopterParams::linear_drag)
-        .def_rw("gravity", &TricopterParams::gravity);
+    nb::enum_<ExitStatus>(m, "ExitStatus", "Why a simulated run ended.")
+        .value("running", ExitStatus::running)
+        .value("completed", ExitStatus::completed)
+        .value("crashed", ExitStatus::crashed)
+        .value("diverged", ExitStatus::diverged)
+        .value("invalid_configuration", ExitStatus::invalid_configuration);
 
-    nb::class_<AttitudeControllerParams>(m, "AttitudeControllerParams")
-        .def(nb::init<>())
-        .def_rw("rate_hz", &AttitudeControllerParams::rate_hz)
-        .def_rw("attitude_p", &AttitudeControllerParams::attitude_p)
-        .def_rw("rate_p", &AttitudeControllerParams::rate_p)
-        .def_rw("rate_i", &AttitudeControllerParams::rate_i)
-        .def_rw("rate_d", &AttitudeControllerParams::rate_d)
-        .def_rw("rate_max", &AttitudeControllerParams::rate_max)
-        .def_rw("integrator_limit", &AttitudeControllerParams::integrator_limit)
-        .def_rw("derivative_tau", &AttitudeControllerParams::derivative_tau)
-        .def_rw("roll_bias", &AttitudeControllerParams::roll_bias)
-        .def_rw("pitch_bias", &AttitudeControllerParams::pitch_bias);
-
-    nb::class_<MotionCaptureParams>(m, "MotionCaptureParams")
-        .def(nb::init<>())
-        .def_rw("rate_hz", &MotionCaptureParams::rate_hz)
-        .def_rw("position_noise", &MotionCaptureParams::position_noise)
-        .def_rw("attitude_noise", &MotionCaptureParams::attitude_noise)
-        .def_rw("latency", &MotionCaptureParams::latency)
-        .def_rw("velocity_filter_tau", &MotionCaptureParams::velocity_filter_tau)
-        .def_rw("gyro_noise", &MotionCaptureParams::gyro_noise)
-        .def_rw("fault_probability", &MotionCaptureParams::fault_probability);
+    bind_parameters<TricopterParams>(m, "TricopterParams");
+    bind_parameters<VehicleErrors>(m, "VehicleErrors");
+    nb::class_<AttitudeControllerParams>(m, "AttitudeControllerParams").def(nb::init<>());
+    bind_parameters<MotionCaptureParams>(m, "MotionCaptureParams");
 
     nb::class_<slflc::PositionControllerParams>(m, "PositionControllerParams")
         .def(nb::init<>())
@@ -220,23 +249,8 @@ void bind_flight(nb::module_& m) {
         .value("circle_ground", TrajectoryKind::circle_ground)
         .value("vertical_sine", TrajectoryKind::vertical_sine);
 
-    nb::class_<TrajectoryParams>(m, "TrajectoryParams")
-        .def(nb::init<>())
-        .def_rw("kind", &TrajectoryParams::kind)
-        .def_rw("center", &TrajectoryParams::center)
-        .def_rw("period", &TrajectoryParams::period)
-        .def_rw("ramp_time", &TrajectoryParams::ramp_time)
-        .def_rw("size_x", &TrajectoryParams::size_x)
-        .def_rw("size_y", &TrajectoryParams::size_y)
-        .def_rw("radius", &TrajectoryParams::radius)
-        .def_rw("z_low", &TrajectoryParams::z_low)
-        .def_rw("transition", &TrajectoryParams::transition)
-        .def_rw("amplitude", &TrajectoryParams::amplitude);
-
-    nb::class_<ReferenceFilterParams>(m, "ReferenceFilterParams")
-        .def(nb::init<>())
-        .def_rw("analytic", &ReferenceFilterParams::analytic)
-        .def_rw("tau", &ReferenceFilterParams::tau);
+    bind_parameters<TrajectoryParams>(m, "TrajectoryParams").def_rw("kind", &TrajectoryParams::kind);
+    bind_parameters<ReferenceFilterParams>(m, "ReferenceFilterParams");
 
     nb::class_<MassDrop>(m, "MassDrop")
         .def("__init__", [](MassDrop* d, double time, double mass) { new (d) MassDrop{time, mass}; },
@@ -244,27 +258,9 @@ void bind_flight(nb::module_& m) {
         .def_rw("time", &MassDrop::time)
         .def_rw("mass", &MassDrop::mass);
 
-    nb::class_<GroundEffectParams>(m, "GroundEffectParams")
-        .def(nb::init<>())
-        .def_rw("enabled", &GroundEffectParams::enabled)
-        .def_rw("ground_height", &GroundEffectParams::ground_height)
-        .def_rw("rotor_plane_offset", &GroundEffectParams::rotor_plane_offset)
-        .def_rw("min_height_ratio", &GroundEffectParams::min_height_ratio);
-
-    nb::class_<FanParams>(m, "FanParams")
-        .def(nb::init<>())
-        .def_rw("position", &FanParams::position)
-        .def_rw("direction", &FanParams::direction)
-        .def_rw("speed_at_origin", &FanParams::speed_at_origin)
-        .def_rw("outlet_radius", &FanParams::outlet_radius)
-        .def_rw("spread", &FanParams::spread)
-        .def_rw("k_long", &FanParams::k_long)
-        .def_rw("k_lat", &FanParams::k_lat);
-
-    nb::class_<TurbulenceParams>(m, "TurbulenceParams")
-        .def(nb::init<>())
-        .def_rw("intensity", &TurbulenceParams::intensity)
-        .def_rw("length_scale", &TurbulenceParams::length_scale);
+    bind_parameters<GroundEffectParams>(m, "GroundEffectParams");
+    bind_parameters<FanParams>(m, "FanParams");
+    bind_parameters<TurbulenceParams>(m, "TurbulenceParams");
 
     nb::class_<DisturbanceParams>(m, "DisturbanceParams")
         .def(nb::init<>())
@@ -274,19 +270,15 @@ void bind_flight(nb::module_& m) {
         .def_rw("turbulence", &DisturbanceParams::turbulence)
         .def_rw("constant_force", &DisturbanceParams::constant_force);
 
-    nb::class_<FlightConfig>(m, "FlightConfig")
-        .def(nb::init<>())
+    bind_parameters<FlightConfig>(m, "FlightConfig")
         .def_rw("vehicle", &FlightConfig::vehicle)
-        .def_rw("mixer_thrust_coefficient", &FlightConfig::mixer_thrust_coefficient)
+        .def_rw("errors", &FlightConfig::errors)
         .def_rw("attitude", &FlightConfig::attitude)
         .def_rw("mocap", &FlightConfig::mocap)
         .def_rw("position", &FlightConfig::position)
         .def_rw("trajectory", &FlightConfig::trajectory)
         .def_rw("reference", &FlightConfig::reference)
         .def_rw("disturbances", &FlightConfig::disturbances)
-        .def_rw("duration", &FlightConfig::duration)
-        .def_rw("physics_hz", &FlightConfig::physics_hz)
-        .def_rw("position_hz", &FlightConfig::position_hz)
         .def_rw("seed", &FlightConfig::seed)
         .def("set_axis",
              [](FlightConfig& c, int i, const slflc::AxisParams& p) {
@@ -303,11 +295,42 @@ void bind_flight(nb::module_& m) {
 
     bind_runtime(m);
 
-    m.def("flight_columns", [] {
-        nb::list names;
-        for (const char* n : flight_columns) names.append(n);
-        return names;
-    });
+    m.attr("standard_gravity") = slflc::standard_gravity;
+    m.def("parameter_tables", [] {
+        nb::dict tables;
+        describe<TricopterParams>(tables, "TricopterParams");
+        describe<VehicleErrors>(tables, "VehicleErrors");
+        describe<MotionCaptureParams>(tables, "MotionCaptureParams");
+        describe<ReferenceFilterParams>(tables, "ReferenceFilterParams");
+        describe<TrajectoryParams>(tables, "TrajectoryParams");
+        describe<GroundEffectParams>(tables, "GroundEffectParams");
+        describe<FanParams>(tables, "FanParams");
+        describe<TurbulenceParams>(tables, "TurbulenceParams");
+        describe<FlightConfig>(tables, "FlightConfig");
+        return tables;
+    }, "Every declared parameter: {struct: {'section', 'parameters': [{name, kind, lo, hi, ...}]}}.");
+    m.def("check_flight_config",
+          [](const FlightConfig& config) -> nb::object {
+              const slflc::ConfigCheck c = check(config);
+              if (c.ok) return nb::none();
+              return nb::str(c.message);
+          },
+          "config"_a, "None if the core accepts `config`, else its one-line reason.");
+
+    m.def("flight_record", [] {
+        nb::list fields;
+        const char* who[] = {"both", "simulation", "flight"};
+        for (const RecordField& f : flight_record) {
+            nb::dict d;
+            d["name"] = f.name;
+            d["unit"] = f.unit;
+            d["recorded"] = who[static_cast<int>(f.recorded)];
+            d["description"] = f.description;
+            fields.append(d);
+        }
+        return fields;
+    }, "The flight record's fields: [{name, unit, recorded ('both', 'simulation', 'flight'), description}].");
+    m.def("total_tilt", &total_tilt, "roll"_a, "pitch"_a, "Angle (rad) of the body z axis from the vertical.");
 
     m.def(
         "simulate_flight",
@@ -318,13 +341,15 @@ void bind_flight(nb::module_& m) {
                 nb::gil_scoped_release release;
                 log = simulate_flight(config);
             }
-            if (log.exit_status.rfind("invalid configuration: ", 0) == 0)
-                throw nb::value_error(log.exit_status.substr(23).c_str());
+            if (log.status == ExitStatus::invalid_configuration)
+                throw nb::value_error(log.exit_status.c_str());
             nb::dict columns;
-            for (int i = 0; i < flight_column_count; ++i)
-                columns[flight_columns[i]] = to_numpy(std::move(log.columns[i]));
+            for (int i = 0; i < flight_record_size; ++i)
+                if (flight_record[i].recorded != Recorded::flight)
+                    columns[flight_record[i].name] = to_numpy(std::move(log.record.column(i)));
             nb::dict d;
             d["columns"] = columns;
+            d["exit"] = log.status;
             d["exit_status"] = log.exit_status;
             d["rejected_estimates"] = log.rejected_estimates;
             d["sensor_faults"] = log.sensor_faults;

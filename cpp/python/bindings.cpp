@@ -77,6 +77,7 @@ nb::dict run_dict(slflc::sim::SecondOrderRun&& run) {
     d["disturbance_estimate"] = to_numpy(std::move(run.disturbance_estimate));
     d["disturbance"] = to_numpy(std::move(run.disturbance));
     d["status"] = to_numpy(std::move(run.status));
+    d["exit"] = run.exit;
     d["exit_status"] = run.exit_status;
     return d;
 }
@@ -92,7 +93,8 @@ NB_MODULE(_core, m) {
         .value("rejected_measurement", slflc::StepStatus::rejected_measurement)
         .value("rejected_reference", slflc::StepStatus::rejected_reference)
         .value("rejected_dt", slflc::StepStatus::rejected_dt)
-        .value("rejected_overflow", slflc::StepStatus::rejected_overflow);
+        .value("rejected_overflow", slflc::StepStatus::rejected_overflow)
+        .value("not_configured", slflc::StepStatus::not_configured);
 
     nb::class_<slflc::AxisOutput>(m, "AxisOutput")
         .def_ro("command", &slflc::AxisOutput::command)
@@ -168,6 +170,21 @@ NB_MODULE(_core, m) {
     bind_axis<slflc::SlflcAxis, SlflcParams>(m, "SlflcAxis", "SL-FLC of one axis (eqs. 10-19)");
     bind_axis<slflc::DobFlcAxis, DobFlcParams>(m, "DobFlcAxis",
                                                "FLC with a nonlinear disturbance observer");
+
+    // {name: {"label", "params", "axis"}} in the order of the core's AxisParams
+    nb::dict laws;
+    const nb::handle params_types[] = {nb::type<FlcParams>(), nb::type<FlcIParams>(),
+                                       nb::type<SlflcParams>(), nb::type<DobFlcParams>()};
+    const nb::handle axis_types[] = {nb::type<slflc::FlcAxis>(), nb::type<slflc::FlcIAxis>(),
+                                     nb::type<slflc::SlflcAxis>(), nb::type<slflc::DobFlcAxis>()};
+    for (int i = 0; i < 4; ++i) {
+        nb::dict law;
+        law["label"] = slflc::law_names[i].label;
+        law["params"] = params_types[i];
+        law["axis"] = axis_types[i];
+        laws[slflc::law_names[i].key] = law;
+    }
+    m.attr("laws") = laws;
 
     m.def("stability_margin", &slflc::stability_margin, "k1"_a, "k2"_a, "k1_des"_a, "k2_des"_a,
           "alpha_d"_a, "Eq. 30: b1(0) b2(0) - b3(0); positive means A(0) is Hurwitz.");

@@ -310,4 +310,35 @@ TEST(AxisController, RunsEachLawThroughOneInterface) {
     EXPECT_DOUBLE_EQ(c.k1(), 25);  // unchanged
 }
 
+TEST(AxisController, RefusesToStepBeforeItIsConfigured) {
+    AxisController axis;
+    EXPECT_FALSE(axis.configured());
+    const AxisOutput out = axis.step({1.0, 0.0}, {}, 0.01);
+    EXPECT_EQ(out.status, StepStatus::not_configured);
+    EXPECT_EQ(out.command, 0.0);
+    FlcParams p;
+    p.k1 = 4.0;
+    p.k2 = 3.0;
+    ASSERT_TRUE(axis.configure(p));
+    EXPECT_TRUE(axis.configured());
+    EXPECT_EQ(axis.step({1.0, 0.0}, {}, 0.01).status, StepStatus::ok);
+}
+
+TEST(DobFlcAxis, ObserverStepIsTheExactSolutionOfItsStateEquation) {
+    // z' = -L z + f with f held: z(dt) = e^{-L dt} z0 + (1 - e^{-L dt}) f / L; check against a
+    // fine RK4 integration of observer_state_rate (eq. of Remark 4) over the same step.
+    const double L = 2.5, z0 = 0.7, x2 = -0.3, v = 1.1, dt = 0.05;
+    double z = z0;
+    const int n = 1000;
+    const double h = dt / n;
+    for (int i = 0; i < n; ++i) {
+        const double k1 = observer_state_rate(L, z, x2, v);
+        const double k2 = observer_state_rate(L, z + h / 2 * k1, x2, v);
+        const double k3 = observer_state_rate(L, z + h / 2 * k2, x2, v);
+        const double k4 = observer_state_rate(L, z + h * k3, x2, v);
+        z += h / 6 * (k1 + 2 * k2 + 2 * k3 + k4);
+    }
+    EXPECT_NEAR(observer_state_step(L, z0, x2, v, dt), z, 1e-12);
+}
+
 }  // namespace

@@ -25,8 +25,8 @@ TEST(Tricopter, FallsAtGWithRotorsOff) {
     const ActuatorCommand off{};
     const double h = 1.0 / 600;
     for (int i = 0; i < 600; ++i) s = rk4_step(p, s, off, {}, h);
-    EXPECT_NEAR(s.velocity.z, -p.gravity, 1e-9);
-    EXPECT_NEAR(s.position.z, 100 - 0.5 * p.gravity, 1e-9);
+    EXPECT_NEAR(s.velocity.z, -standard_gravity, 1e-9);
+    EXPECT_NEAR(s.position.z, 100 - 0.5 * standard_gravity, 1e-9);
     EXPECT_NEAR(s.velocity.x, 0, 1e-12);
 }
 
@@ -35,7 +35,7 @@ TEST(Tricopter, HoverNeedsMg) {
     const TricopterState s = hover_state(p, {0, 0, 1.5});
     const double ones[3] = {1, 1, 1};
     const BodyWrench w = rotor_wrench(p, s.rotor_speed, std::sin(s.tilt), std::cos(s.tilt), ones);
-    EXPECT_NEAR(w.force.z, p.mass * p.gravity, 1e-9);
+    EXPECT_NEAR(w.force.z, p.mass * standard_gravity, 1e-9);
     EXPECT_NEAR(w.torque.x, 0, 1e-9);
     EXPECT_NEAR(w.torque.y, 0, 1e-9);
     EXPECT_NEAR(w.torque.z, 0, 1e-9);
@@ -96,7 +96,7 @@ TEST(Tricopter, EnergyAndMomentumAreConservedWithoutInputs) {
     const ActuatorCommand off{};
     const auto energy = [&](const TricopterState& x) {
         const Vec3 J = p.inertia;
-        return 0.5 * p.mass * dot(x.velocity, x.velocity) + p.mass * p.gravity * x.position.z +
+        return 0.5 * p.mass * dot(x.velocity, x.velocity) + p.mass * standard_gravity * x.position.z +
                0.5 * (J.x * x.rates.x * x.rates.x + J.y * x.rates.y * x.rates.y +
                       J.z * x.rates.z * x.rates.z);
     };
@@ -119,6 +119,8 @@ TEST(Disturbances, GroundEffectRatio) {
 
 TEST(Disturbances, JetSpeedAtTheOriginAndDecay) {
     FanParams f;  // 2.2 m along +x, blowing -x
+    f.position = {2.2, 0.0, 0.9};
+    f.direction = {-1.0, 0.0, 0.0};
     const Vec3 at_origin = fan_wind(f, {0, 0, f.position.z});
     EXPECT_NEAR(at_origin.x, -4.5, 1e-9);
     EXPECT_GT(std::fabs(fan_wind(f, {1.0, 0, f.position.z}).x), 4.5);  // stronger nearer the fan
@@ -164,11 +166,11 @@ FlightConfig eight_shape(slflc::AxisParams x, slflc::AxisParams y, slflc::AxisPa
 
 double mean_euclidean(const FlightLog& log) {
     double sum = 0;
-    const auto n = log.columns[0].size();
+    const auto n = log.record.column("time").size();
     for (std::size_t i = 0; i < n; ++i) {
-        const double dx = log.columns[1][i] - log.columns[4][i];
-        const double dy = log.columns[2][i] - log.columns[5][i];
-        const double dz = log.columns[3][i] - log.columns[6][i];
+        const double dx = log.record.column("x")[i] - log.record.column("x_ref")[i];
+        const double dy = log.record.column("y")[i] - log.record.column("y_ref")[i];
+        const double dz = log.record.column("z")[i] - log.record.column("z_ref")[i];
         sum += std::sqrt(dx * dx + dy * dy + dz * dz);
     }
     return sum / n;
@@ -191,9 +193,9 @@ TEST(Flight, FlcHoverOffsetIsTheTiltSideForceOverK1) {
     const double side = c.vehicle.thrust_coefficient * trim.rotor_speed[0] * trim.rotor_speed[0] *
                         std::sin(trim.tilt) / c.vehicle.mass;
     const double k_y = std::get<slflc::FlcParams>(c.axes[1]).k1;
-    EXPECT_NEAR(tail_mean(log.columns[2], 500), side / k_y, 0.1 * std::fabs(side / k_y));
-    EXPECT_NEAR(tail_mean(log.columns[1], 500), 0.0, 0.003);
-    EXPECT_NEAR(tail_mean(log.columns[3], 500), 1.5, 0.003);
+    EXPECT_NEAR(tail_mean(log.record.column("y"), 500), side / k_y, 0.1 * std::fabs(side / k_y));
+    EXPECT_NEAR(tail_mean(log.record.column("x"), 500), 0.0, 0.003);
+    EXPECT_NEAR(tail_mean(log.record.column("z"), 500), 1.5, 0.003);
     EXPECT_LT(mean_euclidean(log), 0.05);  // the bound we state for FLC's hover
 }
 
@@ -212,7 +214,7 @@ TEST(Flight, SlflcHoverLearnsTheSideForce) {
     }
     const FlightLog log = simulate_flight(c);
     ASSERT_EQ(log.exit_status, "completed: reached the end time");
-    EXPECT_NEAR(tail_mean(log.columns[2], 1000), 0.0, 0.005);  // offset learnt away
+    EXPECT_NEAR(tail_mean(log.record.column("y"), 1000), 0.0, 0.005);  // offset learnt away
 }
 
 TEST(Flight, SensorFaultsAreRejectedAndCounted) {
@@ -223,7 +225,7 @@ TEST(Flight, SensorFaultsAreRejectedAndCounted) {
     EXPECT_EQ(log.exit_status, "completed: reached the end time");
     EXPECT_GT(log.sensor_faults, 0u);
     EXPECT_GT(log.rejected_estimates, 0u);
-    for (double thrust : log.columns[19]) ASSERT_TRUE(std::isfinite(thrust));
+    for (double thrust : log.record.column("thrust_cmd")) ASSERT_TRUE(std::isfinite(thrust));
     EXPECT_LT(mean_euclidean(log), 0.05);
 }
 
@@ -231,7 +233,8 @@ TEST(Flight, InvalidAxisConfigurationIsReportedNotFlown) {
     FlightConfig c = eight_shape(slflc::FlcParams{-1, 1, 0, {}}, slflc::FlcParams{},
                                  slflc::FlcParams{});
     const FlightLog log = simulate_flight(c);
-    EXPECT_EQ(log.exit_status.rfind("invalid configuration: x.k1", 0), 0u) << log.exit_status;
+    EXPECT_EQ(log.status, ExitStatus::invalid_configuration);
+    EXPECT_EQ(log.exit_status.rfind("x.k1", 0), 0u) << log.exit_status;
 }
 
 }  // namespace

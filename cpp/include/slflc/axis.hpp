@@ -56,6 +56,7 @@ enum class StepStatus : std::uint8_t {
     rejected_reference,    // NaN or Inf in the reference
     rejected_dt,           // dt outside [dt_min, dt_max] (or not finite)
     rejected_overflow,     // the step's arithmetic would leave the finite range (or state_max)
+    not_configured,        // a run-time-chosen controller (AxisController) that has no law yet
 };
 
 inline const char* to_string(StepStatus status) noexcept {
@@ -65,6 +66,7 @@ inline const char* to_string(StepStatus status) noexcept {
         case StepStatus::rejected_reference: return "rejected_reference";
         case StepStatus::rejected_dt: return "rejected_dt";
         case StepStatus::rejected_overflow: return "rejected_overflow";
+        case StepStatus::not_configured: return "not_configured";
     }
     return "unknown";
 }
@@ -322,5 +324,62 @@ inline bool winds_up(const AxisOutput& out, double delta, double effect_sign) no
     const double raw = out.feedback + out.feedforward;
     return (raw > out.command && push > 0.0) || (raw < out.command && push < 0.0);
 }
+
+// What the four laws share, written once: configuration (the law's check; on failure the old
+// parameters stay), reset, and the frame of every step -- screen the inputs, form the errors and
+// the acceleration estimate, let the law compute its feedback and update what it learns, then
+// reject the step as an overflow (restoring everything) if any of it left its range.
+//
+// A law derives from AxisBase<Law, Params, State> (CRTP) and supplies
+//   static State initial_state(const Params&)   what reset() starts from;
+//   bool advance(const AxisMeasurement&, const AxisOutput& previous, double dt)
+//        the law's part of a step: call finish_step() with its feedback, update state_, and
+//        return false if the state left its range;
+//   k1(), k2(), disturbance_estimate()          its gains and estimate as the paper names them.
+template <class Law, class Params, class State>
+class AxisBase {
+public:
+    // Returns the check; the axis keeps its previous parameters when it fails.
+    ConfigCheck configure(const Params& params) noexcept {
+        ConfigCheck c = check(params);
+        if (c) {
+            params_ = params;
+            acceleration_.set_time_constant(params.limits.acceleration_filter_tau);
+            reset();
+        }
+        return c;
+    }
+
+    void reset() noexcept {
+        acceleration_.reset();
+        out_ = AxisOutput{};
+        out_.command = initial_command(params_.limits);
+        counters_ = AxisCounters{};
+        state_ = Law::initial_state(params_);
+    }
+
+    AxisOutput step(const AxisMeasurement& m, const AxisReference& r, double dt) noexcept {
+        const AxisOutput previous = out_;  // its saturation decides the anti-windup of a step
+        const AccelerationEstimator saved_acceleration = acceleration_;
+        const State saved_state = state_;
+        if (!begin_step(m, r, dt, acceleration_, out_, counters_)) return out_;
+        const bool state_ok = static_cast<Law*>(this)->advance(m, previous, dt);
+        if (!accept_step(state_ok, previous, saved_acceleration, out_, acceleration_, counters_))
+            state_ = saved_state;
+        return out_;
+    }
+
+    const Params& params() const noexcept { return params_; }
+    const AxisCounters& counters() const noexcept { return counters_; }
+
+protected:
+    AxisBase() noexcept : state_(Law::initial_state(params_)) {}
+
+    Params params_{};
+    AccelerationEstimator acceleration_{};
+    AxisOutput out_{};
+    AxisCounters counters_{};
+    State state_;
+};
 
 }  // namespace slflc

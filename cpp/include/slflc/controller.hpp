@@ -13,16 +13,36 @@ namespace slflc {
 
 using AxisParams = std::variant<FlcParams, FlcIParams, SlflcParams, DobFlcParams>;
 
+// Each law's name (its key in scenarios and on the command line) and label (in tables and
+// figures), declared once, in the order of AxisParams' alternatives.
+struct LawName {
+    const char* key;
+    const char* label;
+};
+inline constexpr LawName law_names[] = {
+    {"flc", "FLC"}, {"flc_i", "FLC-I"}, {"sl_flc", "SL-FLC"}, {"dob_flc", "DOB-FLC"}};
+static_assert(sizeof(law_names) / sizeof(law_names[0]) == std::variant_size_v<AxisParams>,
+              "one name per law");
+
 class AxisController {
 public:
     // On failure the controller keeps its previous law and parameters.
     ConfigCheck configure(const AxisParams& params) noexcept {
-        return std::visit([this](const auto& p) { return configure_law(p); }, params);
+        ConfigCheck c = std::visit([this](const auto& p) { return configure_law(p); }, params);
+        if (c) configured_ = true;
+        return c;
     }
 
+    // Before a successful configure() every step is refused (status not_configured, command 0).
     AxisOutput step(const AxisMeasurement& m, const AxisReference& r, double dt) noexcept {
+        if (!configured_) {
+            AxisOutput out;
+            out.status = StepStatus::not_configured;
+            return out;
+        }
         return std::visit([&](auto& axis) { return axis.step(m, r, dt); }, law_);
     }
+    bool configured() const noexcept { return configured_; }
     void reset() noexcept {
         std::visit([](auto& axis) { axis.reset(); }, law_);
     }
@@ -58,6 +78,7 @@ private:
     }
 
     Law law_{};
+    bool configured_ = false;
 };
 
 }  // namespace slflc

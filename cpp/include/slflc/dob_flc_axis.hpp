@@ -38,71 +38,37 @@ inline ConfigCheck check(const DobFlcParams& p) noexcept {
     return check_limits(p.limits);
 }
 
-class DobFlcAxis {
+struct DobFlcState {
+    double z = 0.0;                     // the observer's auxiliary state
+    double disturbance_estimate = 0.0;  // d_hat
+    bool started = false;               // z chosen from the first measurement
+};
+
+class DobFlcAxis : public AxisBase<DobFlcAxis, DobFlcParams, DobFlcState> {
 public:
-    ConfigCheck configure(const DobFlcParams& params) noexcept {
-        ConfigCheck c = check(params);
-        if (c) {
-            params_ = params;
-            acceleration_.set_time_constant(params.limits.acceleration_filter_tau);
-            reset();
-        }
-        return c;
+    static DobFlcState initial_state(const DobFlcParams& p) noexcept {
+        return {0.0, p.disturbance_estimate_initial, false};
     }
 
-    void reset() noexcept {
-        acceleration_.reset();
-        out_ = AxisOutput{};
-        out_.command = initial_command(params_.limits);
-        counters_ = AxisCounters{};
-        z_ = 0.0;
-        started_ = false;
-        disturbance_estimate_ = params_.disturbance_estimate_initial;
-    }
-
-    AxisOutput step(const AxisMeasurement& m, const AxisReference& r, double dt) noexcept {
-        const AxisOutput saved = out_;
-        const AccelerationEstimator saved_acceleration = acceleration_;
-        const double saved_z = z_, saved_estimate = disturbance_estimate_;
-        const bool saved_started = started_;
-        if (!begin_step(m, r, dt, acceleration_, out_, counters_)) return out_;
+    bool advance(const AxisMeasurement& m, const AxisOutput&, double dt) noexcept {
+        DobFlcState& s = state_;
         const double L = params_.observer_gain;
-        if (!started_) {  // choose z so that the first estimate equals d_hat(0)
-            z_ = params_.disturbance_estimate_initial - L * m.velocity;
-            started_ = true;
+        if (!s.started) {  // choose z so that the first estimate equals d_hat(0)
+            s.z = params_.disturbance_estimate_initial - L * m.velocity;
+            s.started = true;
         }
-        disturbance_estimate_ = clamp_to(observer_estimate(L, z_, m.velocity),
-                                         params_.disturbance_estimate_min,
-                                         params_.disturbance_estimate_max);
-        finish_step(slflc_feedback(params_.k1, params_.k2, out_.e1, out_.e2, disturbance_estimate_),
+        s.disturbance_estimate = clamp_to(observer_estimate(L, s.z, m.velocity),
+                                          params_.disturbance_estimate_min,
+                                          params_.disturbance_estimate_max);
+        finish_step(slflc_feedback(params_.k1, params_.k2, out_.e1, out_.e2, s.disturbance_estimate),
                     params_.limits, out_, counters_);
-        // Exact step of z' = -L z + f with f = -L (L x2 + v) held over dt.
-        const double forcing = -L * (L * m.velocity + out_.command);
-        const double decay = std::exp(-L * dt);
-        z_ = decay * z_ + (1.0 - decay) * forcing / L;
-        if (!accept_step(in_state_range(z_) && in_state_range(disturbance_estimate_), saved,
-                         saved_acceleration, out_, acceleration_, counters_)) {
-            z_ = saved_z;
-            disturbance_estimate_ = saved_estimate;
-            started_ = saved_started;
-        }
-        return out_;
+        s.z = observer_state_step(L, s.z, m.velocity, out_.command, dt);
+        return in_state_range(s.z) && in_state_range(s.disturbance_estimate);
     }
 
     double k1() const noexcept { return params_.k1; }
     double k2() const noexcept { return params_.k2; }
-    double disturbance_estimate() const noexcept { return disturbance_estimate_; }
-    const DobFlcParams& params() const noexcept { return params_; }
-    const AxisCounters& counters() const noexcept { return counters_; }
-
-private:
-    DobFlcParams params_{};
-    AccelerationEstimator acceleration_{};
-    AxisOutput out_{};
-    AxisCounters counters_{};
-    double z_ = 0.0;
-    double disturbance_estimate_ = 0.0;
-    bool started_ = false;
+    double disturbance_estimate() const noexcept { return state_.disturbance_estimate; }
 };
 
 }  // namespace slflc

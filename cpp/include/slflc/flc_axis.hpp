@@ -22,48 +22,22 @@ inline ConfigCheck check(const FlcParams& p) noexcept {
     return check_limits(p.limits);
 }
 
-class FlcAxis {
+struct FlcState {};  // FLC learns and integrates nothing
+
+class FlcAxis : public AxisBase<FlcAxis, FlcParams, FlcState> {
 public:
-    // Returns the check; the axis keeps its previous parameters when it fails.
-    ConfigCheck configure(const FlcParams& params) noexcept {
-        ConfigCheck c = check(params);
-        if (c) {
-            params_ = params;
-            acceleration_.set_time_constant(params.limits.acceleration_filter_tau);
-            reset();
-        }
-        return c;
-    }
+    static FlcState initial_state(const FlcParams&) noexcept { return {}; }
 
-    void reset() noexcept {
-        acceleration_.reset();
-        out_ = AxisOutput{};
-        out_.command = initial_command(params_.limits);
-        counters_ = AxisCounters{};
-    }
-
-    AxisOutput step(const AxisMeasurement& m, const AxisReference& r, double dt) noexcept {
-        const AxisOutput saved = out_;
-        const AccelerationEstimator saved_acceleration = acceleration_;
-        if (!begin_step(m, r, dt, acceleration_, out_, counters_)) return out_;
+    bool advance(const AxisMeasurement&, const AxisOutput&, double) noexcept {
         finish_step(flc_feedback(params_.k1, params_.k2, out_.e1, out_.e2) -
                         params_.disturbance_offset,
                     params_.limits, out_, counters_);
-        accept_step(true, saved, saved_acceleration, out_, acceleration_, counters_);
-        return out_;
+        return true;
     }
 
     double k1() const noexcept { return params_.k1; }
     double k2() const noexcept { return params_.k2; }
     double disturbance_estimate() const noexcept { return params_.disturbance_offset; }
-    const FlcParams& params() const noexcept { return params_; }
-    const AxisCounters& counters() const noexcept { return counters_; }
-
-private:
-    FlcParams params_{};
-    AccelerationEstimator acceleration_{};
-    AxisOutput out_{};
-    AxisCounters counters_{};
 };
 
 }  // namespace slflc

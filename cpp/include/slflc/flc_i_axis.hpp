@@ -32,59 +32,32 @@ inline ConfigCheck check(const FlcIParams& p) noexcept {
     return check_limits(p.limits);
 }
 
-class FlcIAxis {
+struct FlcIState {
+    double integral = 0.0;  // integral of e1
+};
+
+class FlcIAxis : public AxisBase<FlcIAxis, FlcIParams, FlcIState> {
 public:
-    ConfigCheck configure(const FlcIParams& params) noexcept {
-        ConfigCheck c = check(params);
-        if (c) {
-            params_ = params;
-            acceleration_.set_time_constant(params.limits.acceleration_filter_tau);
-            reset();
-        }
-        return c;
-    }
+    static FlcIState initial_state(const FlcIParams&) noexcept { return {}; }
 
-    void reset() noexcept {
-        acceleration_.reset();
-        out_ = AxisOutput{};
-        out_.command = initial_command(params_.limits);
-        counters_ = AxisCounters{};
-        integral_ = 0.0;
-    }
-
-    AxisOutput step(const AxisMeasurement& m, const AxisReference& r, double dt) noexcept {
-        const AxisOutput saved = out_;
-        const AccelerationEstimator saved_acceleration = acceleration_;
-        const double saved_integral = integral_;
-        if (!begin_step(m, r, dt, acceleration_, out_, counters_)) return out_;
+    bool advance(const AxisMeasurement&, const AxisOutput&, double dt) noexcept {
+        double& integral = state_.integral;
         finish_step(flc_i_feedback(params_.k1, params_.k2, params_.k_int, out_.e1, out_.e2,
-                                   integral_),
+                                   integral),
                     params_.limits, out_, counters_);
         const double delta = out_.e1 * dt;
         if (!winds_up(out_, delta, +1.0)) {
             const double limit = params_.integral_limit;
-            integral_ = is_set(limit) ? clamp_to(integral_ + delta, -limit, limit) : integral_ + delta;
+            integral = is_set(limit) ? clamp_to(integral + delta, -limit, limit) : integral + delta;
         }
-        if (!accept_step(in_state_range(integral_), saved, saved_acceleration, out_,
-                         acceleration_, counters_))
-            integral_ = saved_integral;
-        return out_;
+        return in_state_range(integral);
     }
 
     double k1() const noexcept { return params_.k1; }
     double k2() const noexcept { return params_.k2; }
-    double integral() const noexcept { return integral_; }
+    double integral() const noexcept { return state_.integral; }
     // The integral action expressed as an equivalent disturbance estimate (-k_int * integral).
-    double disturbance_estimate() const noexcept { return -params_.k_int * integral_; }
-    const FlcIParams& params() const noexcept { return params_; }
-    const AxisCounters& counters() const noexcept { return counters_; }
-
-private:
-    FlcIParams params_{};
-    AccelerationEstimator acceleration_{};
-    AxisOutput out_{};
-    AxisCounters counters_{};
-    double integral_ = 0.0;
+    double disturbance_estimate() const noexcept { return -params_.k_int * state_.integral; }
 };
 
 }  // namespace slflc

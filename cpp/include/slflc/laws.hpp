@@ -55,5 +55,12 @@ constexpr double observer_state_rate(double gain, double z, double x2, double v)
 constexpr double observer_estimate(double gain, double z, double x2) noexcept {
     return z + gain * x2;
 }
+// The observer over one step of length dt with x2 and v held: the exact solution of the linear
+// ODE z' = observer_state_rate(L, z, x2, v) = -L z + f, f its value at z = 0 (stable for any L dt).
+inline double observer_state_step(double gain, double z, double x2, double v, double dt) noexcept {
+    const double forcing = observer_state_rate(gain, 0.0, x2, v);
+    const double decay = std::exp(-gain * dt);
+    return decay * z + (1.0 - decay) * forcing / gain;
+}
 
 }  // namespace slflc

@@ -86,56 +86,32 @@ inline ConfigCheck check(const SlflcParams& p) noexcept {
     return {};
 }
 
-class SlflcAxis {
+// What SL-FLC learns: the gains of eq. 17 and d_hat of eq. 19, and the last c of eq. 12.
+struct SlflcState {
+    double k1 = 1.0;
+    double k2 = 1.0;
+    double disturbance_estimate = 0.0;
+    double c = 0.0;
+};
+
+class SlflcAxis : public AxisBase<SlflcAxis, SlflcParams, SlflcState> {
 public:
-    ConfigCheck configure(const SlflcParams& params) noexcept {
-        ConfigCheck c = check(params);
-        if (c) {
-            params_ = params;
-            acceleration_.set_time_constant(params.limits.acceleration_filter_tau);
-            reset();
-        }
-        return c;
+    static SlflcState initial_state(const SlflcParams& p) noexcept {
+        return {p.k1_initial, p.k2_initial, p.disturbance_estimate_initial, 0.0};
     }
 
-    void reset() noexcept {
-        acceleration_.reset();
-        out_ = AxisOutput{};
-        out_.command = initial_command(params_.limits);
-        counters_ = AxisCounters{};
-        k1_ = params_.k1_initial;
-        k2_ = params_.k2_initial;
-        disturbance_estimate_ = params_.disturbance_estimate_initial;
-        c_ = 0.0;
-    }
-
-    AxisOutput step(const AxisMeasurement& m, const AxisReference& r, double dt) noexcept {
-        // The previous step's saturation decides the anti-windup of d_hat below.
-        const AxisOutput previous = out_;
-        const AccelerationEstimator saved_acceleration = acceleration_;
-        const double saved[4] = {k1_, k2_, disturbance_estimate_, c_};
-        if (!begin_step(m, r, dt, acceleration_, out_, counters_)) return out_;
+    bool advance(const AxisMeasurement&, const AxisOutput& previous, double dt) noexcept {
+        SlflcState& s = state_;
         if (acceleration_.valid()) learn(previous, dt);
-        finish_step(slflc_feedback(k1_, k2_, out_.e1, out_.e2, disturbance_estimate_),
+        finish_step(slflc_feedback(s.k1, s.k2, out_.e1, out_.e2, s.disturbance_estimate),
                     params_.limits, out_, counters_);
-        const bool state_ok = in_state_range(k1_) && in_state_range(k2_) &&
-                              in_state_range(disturbance_estimate_) && std::isfinite(c_);
-        if (!accept_step(state_ok, previous, saved_acceleration, out_, acceleration_,
-                         counters_)) {
-            k1_ = saved[0];
-            k2_ = saved[1];
-            disturbance_estimate_ = saved[2];
-            c_ = saved[3];
-        }
-        return out_;
+        return in_state_range(s.k1) && in_state_range(s.k2) &&
+               in_state_range(s.disturbance_estimate) && std::isfinite(s.c);
     }
 
-    double k1() const noexcept { return k1_; }
-    double k2() const noexcept { return k2_; }
-    double disturbance_estimate() const noexcept { return disturbance_estimate_; }
-    double closed_loop_error_value() const noexcept { return c_; }
-    const SlflcParams& params() const noexcept { return params_; }
-    const AxisCounters& counters() const noexcept { return counters_; }
+    double k1() const noexcept { return state_.k1; }
+    double k2() const noexcept { return state_.k2; }
+    double disturbance_estimate() const noexcept { return state_.disturbance_estimate; }
 
 private:
     // Remark 6: errors inside the dead zone do not drive the gain updates.
@@ -145,25 +121,18 @@ private:
 
     void learn(const AxisOutput& previous, double dt) noexcept {
         const SlflcParams& p = params_;
-        c_ = closed_loop_error(out_.e2_dot, out_.e1, out_.e2, p.k1_des, p.k2_des);
+        SlflcState& s = state_;
+        s.c = closed_loop_error(out_.e2_dot, out_.e1, out_.e2, p.k1_des, p.k2_des);
         const double e1 = outside_dead_zone(out_.e1, p.dead_zone_e1);
         const double e2 = outside_dead_zone(out_.e2, p.dead_zone_e2);
-        k1_ = clamp_to(k1_ + dt * gain_rate(p.alpha1, c_, e1), p.k1_min, p.k1_max);
-        k2_ = clamp_to(k2_ + dt * gain_rate(p.alpha2, c_, e2), p.k2_min, p.k2_max);
-        const double delta = dt * disturbance_estimate_rate(p.alpha_d, c_);
+        s.k1 = clamp_to(s.k1 + dt * gain_rate(p.alpha1, s.c, e1), p.k1_min, p.k1_max);
+        s.k2 = clamp_to(s.k2 + dt * gain_rate(p.alpha2, s.c, e2), p.k2_min, p.k2_max);
+        const double delta = dt * disturbance_estimate_rate(p.alpha_d, s.c);
         if (!winds_up(previous, delta, -1.0))
-            disturbance_estimate_ = clamp_to(disturbance_estimate_ + delta,
-                                             p.disturbance_estimate_min, p.disturbance_estimate_max);
+            s.disturbance_estimate = clamp_to(s.disturbance_estimate + delta,
+                                              p.disturbance_estimate_min,
+                                              p.disturbance_estimate_max);
     }
-
-    SlflcParams params_{};
-    AccelerationEstimator acceleration_{};
-    AxisOutput out_{};
-    AxisCounters counters_{};
-    double k1_ = 1.0;
-    double k2_ = 1.0;
-    double disturbance_estimate_ = 0.0;
-    double c_ = 0.0;
 };
 
 }  // namespace slflc

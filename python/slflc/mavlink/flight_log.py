@@ -11,19 +11,13 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from slflc import flight
+from slflc import _core, flight
 from slflc.errors import InputError
 
-COLUMNS = (
-    "wall_time", "time", "phase", "mode",
-    "x", "y", "z", "vx", "vy", "vz", "roll", "pitch", "yaw",
-    "x_ref", "y_ref", "z_ref", "vx_ref", "vy_ref", "vz_ref",
-    "roll_cmd", "pitch_cmd", "yaw_cmd", "thrust_cmd", "thrust_normalised",
-    "k_x", "k_y", "k_z", "k_u", "k_v", "k_w", "d_hat_u", "d_hat_v", "d_hat_w",
-    "tilt_cmd", "controller_dt",
-    "loop_period", "loop_jitter", "compute_time", "overruns", "skipped", "held", "rejected",
-    "estimate_age",
-)
+#: The log's columns: the wall clock, the runtime's phase and the autopilot's mode, then every
+#: field of the core's flight record that a flight fills (declared once, in flight.hpp).
+COLUMNS = ("wall_time", "phase", "mode") + tuple(
+    f["name"] for f in _core.flight_record() if f["recorded"] in ("both", "flight"))
 TEXT_COLUMNS = {"phase", "mode"}
 
 
@@ -33,15 +27,14 @@ class FlightLogWriter:
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._file = open(self.path, "w", buffering=1, newline="")  # line-buffered
         self._file.write(",".join(COLUMNS) + "\n")
-        self.rows = 0
 
     def write(self, row: dict) -> None:
+        """Append one cycle; ``row`` maps column names to values (missing ones are NaN)."""
         values = []
         for name in COLUMNS:
             v = row.get(name, math.nan)
             values.append(str(v) if name in TEXT_COLUMNS else repr(float(v)))
         self._file.write(",".join(values) + "\n")
-        self.rows += 1
 
     def close(self) -> None:
         if not self._file.closed:

@@ -6,23 +6,34 @@
 
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <string>
 #include <vector>
 
 #include "slflc/position_controller.hpp"
 #include "slflc/sim/attitude_controller.hpp"
 #include "slflc/sim/disturbances.hpp"
+#include "slflc/sim/exit_status.hpp"
 #include "slflc/sim/sensors.hpp"
 #include "slflc/sim/trajectory.hpp"
 #include "slflc/sim/tricopter.hpp"
 
 namespace slflc::sim {
 
+// The flight's clocks: duration and the rates of the physics, the attitude loop (every second
+// physics step by default) and the position controller.
+#define SLFLC_FLIGHT_PARAMETERS(P)                                                          \
+    P(double, duration, 0.0, 36000.0, open_below, "s", "flight time", 60.0)                  \
+    P(double, physics_hz, 500.0, 20000.0, closed, "Hz", "RK4 integration rate", 600.0)       \
+    P(double, attitude_hz, 50.0, 2000.0, closed, "Hz", "low-level attitude loop rate", 300.0) \
+    P(double, position_hz, 10.0, 1000.0, closed, "Hz", "position controller rate", 100.0)
+
 struct FlightConfig {
+    SLFLC_FLIGHT_PARAMETERS(SLFLC_PARAMETER_FIELD)
+    // The vehicle as its mixer, autopilot and controller believe it to be, and how the real one
+    // differs (a smaller true Kf than believed needs more command to hover).
     TricopterParams vehicle{};
-    // The thrust coefficient the low-level mixer believes in; NaN = the true one. A smaller true
-    // Kf than believed is a thrust-model error (the vehicle needs more command to hover).
-    double mixer_thrust_coefficient = unset;
+    VehicleErrors errors{};
     AttitudeControllerParams attitude{};
     MotionCaptureParams mocap{};
     PositionControllerParams position{};
@@ -31,25 +42,131 @@ struct FlightConfig {
     TrajectoryParams trajectory{};
     ReferenceFilterParams reference{};
     DisturbanceParams disturbances{};
-    double duration = 60.0;      // s
-    double physics_hz = 600.0;   // RK4 rate (Hz); the attitude loop runs every second step
-    double position_hz = 100.0;  // position controller rate
     std::uint64_t seed = 1;
 };
+SLFLC_DECLARE_PARAMETERS(FlightConfig, "", SLFLC_FLIGHT_PARAMETERS)
 
-// Column order of FlightLog::columns.
-inline const char* const flight_columns[] = {
-    "time",   "x",      "y",      "z",      "x_ref",  "y_ref",  "z_ref",  "vx",     "vy",
-    "vz",     "vx_ref", "vy_ref", "vz_ref", "vx_est", "vy_est", "vz_est", "roll_cmd",
-    "pitch_cmd", "yaw_cmd", "thrust_cmd", "roll", "pitch", "yaw", "thrust", "k_x", "k_y",
-    "k_z",    "k_u",    "k_v",    "k_w",    "d_hat_u", "d_hat_v", "d_hat_w", "a_cmd_x", "a_cmd_y",
-    "a_cmd_z", "rotor1", "rotor2", "rotor3", "tilt",  "mass",   "wind_x", "wind_y", "wind_z",
-    "ground_effect", "rejected"};
-inline constexpr int flight_column_count = sizeof(flight_columns) / sizeof(flight_columns[0]);
+// One flight record, declared once: F(name, unit, recorded, description). `recorded` says who
+// fills the field: the simulation and the flight runtime (`both`), or only one of them. The
+// simulator's columns and the flight log's (`slflc fly`) both come from this list; in a flight,
+// positions and velocities are the autopilot's estimate, in simulation the truth (with the
+// estimate beside it as *_est).
+#define SLFLC_FLIGHT_RECORD(F)                                                              \
+    F(time, "s", both, "time since the start of the trajectory")                           \
+    F(x, "m", both, "position x (world, z up)")                                            \
+    F(y, "m", both, "position y")                                                          \
+    F(z, "m", both, "position z")                                                          \
+    F(x_ref, "m", both, "reference position x")                                            \
+    F(y_ref, "m", both, "reference position y")                                            \
+    F(z_ref, "m", both, "reference position z")                                            \
+    F(vx, "m/s", both, "velocity x")                                                       \
+    F(vy, "m/s", both, "velocity y")                                                       \
+    F(vz, "m/s", both, "velocity z")                                                       \
+    F(vx_ref, "m/s", both, "reference velocity x")                                         \
+    F(vy_ref, "m/s", both, "reference velocity y")                                         \
+    F(vz_ref, "m/s", both, "reference velocity z")                                         \
+    F(vx_est, "m/s", simulation, "estimated velocity x (motion capture)")                  \
+    F(vy_est, "m/s", simulation, "estimated velocity y")                                   \
+    F(vz_est, "m/s", simulation, "estimated velocity z")                                   \
+    F(roll_cmd, "rad", both, "commanded roll (eq. 40)")                                    \
+    F(pitch_cmd, "rad", both, "commanded pitch (eq. 39)")                                  \
+    F(yaw_cmd, "rad", both, "commanded yaw")                                               \
+    F(thrust_cmd, "N", both, "commanded collective thrust (eq. 41)")                       \
+    F(tilt_cmd, "rad", both, "commanded total tilt")                                       \
+    F(tilt_limited, "", both, "1 where the total tilt limit was active")                   \
+    F(thrust_limited, "", both, "1 where a thrust limit was active")                       \
+    F(thrust_normalised, "", flight, "the thrust set-point sent, in [0, 1]")               \
+    F(roll, "rad", both, "roll")                                                           \
+    F(pitch, "rad", both, "pitch")                                                         \
+    F(yaw, "rad", both, "yaw")                                                             \
+    F(thrust, "N", simulation, "collective rotor thrust")                                  \
+    F(k_x, "1/s^2", both, "position gain k1, x axis")                                      \
+    F(k_y, "1/s^2", both, "position gain k1, y axis")                                      \
+    F(k_z, "1/s^2", both, "position gain k1, z axis")                                      \
+    F(k_u, "1/s", both, "velocity gain k2, x axis")                                        \
+    F(k_v, "1/s", both, "velocity gain k2, y axis")                                        \
+    F(k_w, "1/s", both, "velocity gain k2, z axis")                                        \
+    F(d_hat_u, "m/s^2", both, "disturbance estimate, x axis")                              \
+    F(d_hat_v, "m/s^2", both, "disturbance estimate, y axis")                              \
+    F(d_hat_w, "m/s^2", both, "disturbance estimate, z axis")                              \
+    F(a_cmd_x, "m/s^2", simulation, "virtual control (desired acceleration), x")          \
+    F(a_cmd_y, "m/s^2", simulation, "virtual control, y")                                  \
+    F(a_cmd_z, "m/s^2", simulation, "virtual control, z")                                  \
+    F(rotor1, "rev/s", simulation, "rear (tilting) rotor speed")                           \
+    F(rotor2, "rev/s", simulation, "front right rotor speed")                              \
+    F(rotor3, "rev/s", simulation, "front left rotor speed")                               \
+    F(tilt, "rad", simulation, "rear rotor tilt")                                          \
+    F(mass, "kg", simulation, "vehicle mass")                                              \
+    F(wind_x, "m/s", simulation, "wind x")                                                 \
+    F(wind_y, "m/s", simulation, "wind y")                                                 \
+    F(wind_z, "m/s", simulation, "wind z")                                                 \
+    F(ground_effect, "", simulation, "mean ground-effect thrust factor")                   \
+    F(controller_dt, "s", flight, "dt given to the core")                                  \
+    F(loop_period, "s", flight, "wall time since the previous cycle")                      \
+    F(loop_jitter, "s", flight, "lateness of the cycle against its deadline")              \
+    F(compute_time, "s", flight, "time spent computing the set-point")                     \
+    F(overruns, "", flight, "cycles that ran past their period, so far")                   \
+    F(skipped, "", flight, "deadlines skipped, so far")                                    \
+    F(held, "", flight, "cycles without a fresh estimate, so far")                         \
+    F(estimate_age, "s", flight, "age of the estimate used")                               \
+    F(rejected, "", both, "estimates the core rejected, so far")
+
+enum class Recorded : std::uint8_t { both, simulation, flight };
+
+struct RecordField {
+    const char* name;
+    const char* unit;
+    Recorded recorded;
+    const char* description;
+};
+
+#define SLFLC_RECORD_MEMBER(NAME, UNIT, RECORDED, DESCRIPTION) double NAME = unset;
+#define SLFLC_RECORD_INFO(NAME, UNIT, RECORDED, DESCRIPTION) \
+    RecordField{#NAME, UNIT, Recorded::RECORDED, DESCRIPTION},
+#define SLFLC_RECORD_VALUE(NAME, UNIT, RECORDED, DESCRIPTION) s.NAME,
+
+// One sample of the flight record (NaN: not recorded).
+struct FlightSample {
+    SLFLC_FLIGHT_RECORD(SLFLC_RECORD_MEMBER)
+};
+
+inline constexpr RecordField flight_record[] = {SLFLC_FLIGHT_RECORD(SLFLC_RECORD_INFO)};
+inline constexpr int flight_record_size = sizeof(flight_record) / sizeof(flight_record[0]);
+
+// The record as columns: one vector per field that the simulation fills (others stay empty).
+class FlightRecorder {
+public:
+    void reserve(std::size_t rows) {
+        for (int i = 0; i < flight_record_size; ++i)
+            if (flight_record[i].recorded != Recorded::flight) columns_[i].reserve(rows);
+    }
+    void record(const FlightSample& s) {
+        const double values[flight_record_size] = {SLFLC_FLIGHT_RECORD(SLFLC_RECORD_VALUE)};
+        for (int i = 0; i < flight_record_size; ++i)
+            if (flight_record[i].recorded != Recorded::flight) columns_[i].push_back(values[i]);
+    }
+    std::vector<double>& column(int i) noexcept { return columns_[i]; }
+    // The column of the field called `name` (an empty one for an unknown name).
+    const std::vector<double>& column(const char* name) const noexcept {
+        for (int i = 0; i < flight_record_size; ++i)
+            if (std::strcmp(flight_record[i].name, name) == 0) return columns_[i];
+        return none_;
+    }
+
+private:
+    std::vector<double> columns_[flight_record_size];
+    std::vector<double> none_;
+};
+
+// The total tilt of a commanded attitude: the angle between the body z axis and the vertical.
+inline double total_tilt(double roll, double pitch) noexcept {
+    return std::acos(std::clamp(std::cos(roll) * std::cos(pitch), -1.0, 1.0));
+}
 
 struct FlightLog {
-    std::vector<double> columns[flight_column_count];
-    std::string exit_status;
+    FlightRecorder record;
+    ExitStatus status = ExitStatus::running;
+    std::string exit_status;  // the status in words, with its detail
     std::uint64_t rejected_estimates = 0;
     std::uint64_t sensor_faults = 0;
     std::uint64_t mixer_saturations = 0;
@@ -57,21 +174,39 @@ struct FlightLog {
 };
 
 inline ConfigCheck check(const FlightConfig& c) noexcept {
-    if (auto r = require_positive("duration", c.duration); !r) return r;
-    if (!(c.physics_hz >= 500.0 && c.physics_hz <= 20000.0))
-        return config_error("physics_hz", "must be in [500, 20000] (got %g)", c.physics_hz);
-    if (!(c.position_hz > 0.0 && c.position_hz <= c.physics_hz))
-        return config_error("position_hz", "must be in (0, physics_hz] (got %g)", c.position_hz);
-    if (!(c.attitude.rate_hz > 0.0 && c.attitude.rate_hz <= c.physics_hz))
-        return config_error("attitude.rate_hz", "must be in (0, physics_hz] (got %g)",
-                            c.attitude.rate_hz);
-    if (!(c.mocap.rate_hz > 0.0 && c.mocap.rate_hz <= c.physics_hz))
-        return config_error("mocap.rate_hz", "must be in (0, physics_hz] (got %g)", c.mocap.rate_hz);
-    if (!(c.mocap.latency >= 0.0 && c.mocap.latency * c.mocap.rate_hz < MotionCapture::capacity - 1))
-        return config_error("mocap.latency", "must be >= 0 and below %g s at this rate (got %g)",
-                            (MotionCapture::capacity - 1) / c.mocap.rate_hz, c.mocap.latency);
-    if (auto r = require_positive("vehicle.mass", c.vehicle.mass); !r) return r;
-    if (auto r = require_positive("trajectory.period", c.trajectory.period); !r) return r;
+    if (auto r = check_parameters(c); !r) return r;
+    if (auto r = check(c.vehicle); !r) return r;
+    if (auto r = check_parameters(c.errors); !r) return r;
+    if (auto r = check_parameters(c.mocap); !r) return r;
+    if (auto r = check_parameters(c.reference); !r) return r;
+    if (auto r = check_parameters(c.trajectory); !r) return r;
+    if (auto r = check_parameters(c.disturbances.ground_effect); !r) return r;
+    if (auto r = check_parameters(c.disturbances.turbulence); !r) return r;
+    for (const FanParams& f : c.disturbances.fans)
+        if (auto r = check(f); !r) return r;
+    if (!(c.position_hz <= c.physics_hz))
+        return config_error("position_hz", "must not exceed physics_hz = %g (got %g)", c.physics_hz,
+                            c.position_hz);
+    if (!(c.attitude_hz <= c.physics_hz))
+        return config_error("attitude_hz", "must not exceed physics_hz = %g (got %g)", c.physics_hz,
+                            c.attitude_hz);
+    if (!(c.mocap.mocap_rate_hz <= c.physics_hz))
+        return config_error("sensors.mocap_rate_hz", "must not exceed physics_hz = %g (got %g)",
+                            c.physics_hz, c.mocap.mocap_rate_hz);
+    double released = 0.0;
+    for (const MassDrop& d : c.disturbances.drops) {
+        if (!(std::isfinite(d.time) && d.time >= 0.0))
+            return config_error("disturbances.payload_drops.times", "must be finite and >= 0 (got %g)",
+                                d.time);
+        if (!(std::isfinite(d.mass) && d.mass > 0.0))
+            return config_error("disturbances.payload_drops.masses", "must be finite and > 0 (got %g)",
+                                d.mass);
+        released += d.mass;
+    }
+    if (!(released < c.vehicle.mass - empty_mass_min))
+        return config_error("disturbances.payload_drops.masses",
+                            "must leave at least %g kg of vehicle (%g kg released of %g kg)",
+                            empty_mass_min, released, c.vehicle.mass);
     return {};
 }
 
@@ -96,14 +231,13 @@ public:
         : cfg_(cfg),
           truth_(cfg.vehicle),
           belief_(cfg.vehicle),
-          attitude_(cfg.attitude, cfg.vehicle.inertia),
+          attitude_(cfg.attitude, cfg.vehicle.inertia, cfg.errors.roll_bias, cfg.errors.pitch_bias),
           mocap_(cfg.mocap, cfg.seed * 0x9E3779B97F4A7C15ull + 1),
           turbulence_(cfg.disturbances.turbulence, cfg.seed * 0xBF58476D1CE4E5B9ull + 2),
           h_(1.0 / cfg.physics_hz),
-          attitude_task_{1.0 / cfg.attitude.rate_hz},
-          mocap_task_{1.0 / cfg.mocap.rate_hz} {
-        if (is_set(cfg.mixer_thrust_coefficient))
-            belief_.thrust_coefficient = cfg.mixer_thrust_coefficient;
+          attitude_task_{1.0 / cfg.attitude_hz},
+          mocap_task_{1.0 / cfg.mocap.mocap_rate_hz} {
+        truth_.thrust_coefficient = cfg.vehicle.thrust_coefficient * (1.0 + cfg.errors.thrust_model_error);
         start_ = evaluate(cfg.trajectory, 0.0).position;
         // start hovering at the trajectory's first point with the mixer's own trim
         state_ = hover_state(belief_, start_);
@@ -171,6 +305,7 @@ public:
     double mass() const noexcept { return truth_.mass; }
     bool running() const noexcept { return running_; }
     const std::string& exit_status() const noexcept { return exit_status_; }
+    ExitStatus status() const noexcept { return status_; }
     std::uint64_t sensor_faults() const noexcept { return mocap_.faults(); }
     std::uint64_t mixer_saturations() const noexcept { return mixer_saturations_; }
     std::uint64_t physics_steps() const noexcept { return steps_; }
@@ -197,18 +332,19 @@ private:
         const TricopterState& s = state_;
         if (!std::isfinite(s.position.x + s.position.y + s.position.z + s.velocity.x +
                            s.velocity.y + s.velocity.z))
-            return stop("diverged: the state became non-finite");
+            return stop(ExitStatus::diverged, "diverged: the state became non-finite");
         if (s.position.z < cfg_.disturbances.ground_effect.ground_height)
-            return stop("crashed: hit the ground");
+            return stop(ExitStatus::crashed, "crashed: hit the ground");
         // |roll| or |pitch| > 80 deg <=> the body z axis is within 10 deg of horizontal or below
         if (rotate(s.attitude, {0.0, 0.0, 1.0}).z < std::cos(1.4))
-            return stop("diverged: tilted past 80 deg");
-        if (norm(s.position - start_) > 50.0) return stop("diverged: flew 50 m from the start");
+            return stop(ExitStatus::diverged, "diverged: tilted past 80 deg");
+        if (norm(s.position - start_) > 50.0) return stop(ExitStatus::diverged, "diverged: flew 50 m from the start");
         return true;
     }
 
-    bool stop(const char* why) {
+    bool stop(ExitStatus status, const char* why) {
         running_ = false;
+        status_ = status;
         exit_status_ = std::string(why) + " at t = " + std::to_string(t_) + " s";
         return false;
     }
@@ -227,6 +363,7 @@ private:
     double t_ = 0.0;
     bool running_ = true;
     std::string exit_status_ = "running";
+    ExitStatus status_ = ExitStatus::running;
     std::uint64_t mixer_saturations_ = 0, steps_ = 0;
 };
 
@@ -234,18 +371,19 @@ inline FlightLog simulate_flight(const FlightConfig& cfg) {
     FlightLog log;
     PositionController controller;
     if (auto c = controller.configure(cfg.position, cfg.axes[0], cfg.axes[1], cfg.axes[2]); !c) {
-        log.exit_status = std::string("invalid configuration: ") + c.message;
+        log.status = ExitStatus::invalid_configuration;
+        log.exit_status = c.message;
         return log;
     }
     const long steps = std::lround(cfg.duration * cfg.physics_hz);
-    const auto rows = static_cast<std::size_t>(cfg.duration * cfg.position_hz) + 2;
-    for (auto& col : log.columns) col.reserve(rows);
+    log.record.reserve(static_cast<std::size_t>(cfg.duration * cfg.position_hz) + 2);
 
     SimulatedVehicle vehicle(cfg);
     ReferenceGenerator reference(cfg.trajectory, cfg.reference);
     Schedule position_task{1.0 / cfg.position_hz};
     AttitudeThrustCommand command{};
     command.thrust = cfg.position.mass * cfg.position.gravity;
+    log.status = ExitStatus::completed;
     log.exit_status = "completed: reached the end time";
 
     for (long k = 0; k <= steps; ++k) {
@@ -258,24 +396,40 @@ inline FlightLog simulate_flight(const FlightConfig& cfg) {
             const TricopterState& s = vehicle.state();
             const Environment& env = vehicle.environment();
             const Euler att = to_euler(s.attitude);
-            const double values[flight_column_count] = {
-                t, s.position.x, s.position.y, s.position.z, ref.position[0], ref.position[1],
-                ref.position[2], s.velocity.x, s.velocity.y, s.velocity.z, ref.velocity[0],
-                ref.velocity[1], ref.velocity[2], est.velocity[0], est.velocity[1], est.velocity[2],
-                command.roll, command.pitch, command.yaw, command.thrust, att.roll, att.pitch,
-                att.yaw, collective_thrust(vehicle.truth(), s), controller.axis(0).k1(),
-                controller.axis(1).k1(), controller.axis(2).k1(), controller.axis(0).k2(),
-                controller.axis(1).k2(), controller.axis(2).k2(),
-                controller.axis(0).disturbance_estimate(), controller.axis(1).disturbance_estimate(),
-                controller.axis(2).disturbance_estimate(), command.axis[0].command,
-                command.axis[1].command, command.axis[2].command, s.rotor_speed[0],
-                s.rotor_speed[1], s.rotor_speed[2], s.tilt, vehicle.mass(), env.wind.x, env.wind.y,
-                env.wind.z, (env.thrust_factor[0] + env.thrust_factor[1] + env.thrust_factor[2]) / 3,
-                static_cast<double>(controller.rejected())};
-            for (int i = 0; i < flight_column_count; ++i) log.columns[i].push_back(values[i]);
+            const Vec3 position = s.position, velocity = s.velocity;
+            FlightSample r;
+            r.time = t;
+            r.x = position.x, r.y = position.y, r.z = position.z;
+            r.x_ref = ref.position[0], r.y_ref = ref.position[1], r.z_ref = ref.position[2];
+            r.vx = velocity.x, r.vy = velocity.y, r.vz = velocity.z;
+            r.vx_ref = ref.velocity[0], r.vy_ref = ref.velocity[1], r.vz_ref = ref.velocity[2];
+            r.vx_est = est.velocity[0], r.vy_est = est.velocity[1], r.vz_est = est.velocity[2];
+            r.roll_cmd = command.roll, r.pitch_cmd = command.pitch, r.yaw_cmd = command.yaw;
+            r.thrust_cmd = command.thrust;
+            r.tilt_cmd = total_tilt(command.roll, command.pitch);
+            r.tilt_limited = command.tilt_limited, r.thrust_limited = command.thrust_limited;
+            r.roll = att.roll, r.pitch = att.pitch, r.yaw = att.yaw;
+            r.thrust = collective_thrust(vehicle.truth(), s);
+            r.k_x = controller.axis(0).k1(), r.k_y = controller.axis(1).k1();
+            r.k_z = controller.axis(2).k1();
+            r.k_u = controller.axis(0).k2(), r.k_v = controller.axis(1).k2();
+            r.k_w = controller.axis(2).k2();
+            r.d_hat_u = controller.axis(0).disturbance_estimate();
+            r.d_hat_v = controller.axis(1).disturbance_estimate();
+            r.d_hat_w = controller.axis(2).disturbance_estimate();
+            r.a_cmd_x = command.axis[0].command, r.a_cmd_y = command.axis[1].command;
+            r.a_cmd_z = command.axis[2].command;
+            r.rotor1 = s.rotor_speed[0], r.rotor2 = s.rotor_speed[1], r.rotor3 = s.rotor_speed[2];
+            r.tilt = s.tilt;
+            r.mass = vehicle.mass();
+            r.wind_x = env.wind.x, r.wind_y = env.wind.y, r.wind_z = env.wind.z;
+            r.ground_effect = (env.thrust_factor[0] + env.thrust_factor[1] + env.thrust_factor[2]) / 3;
+            r.rejected = static_cast<double>(controller.rejected());
+            log.record.record(r);
         }
         if (k == steps) break;
         if (!vehicle.step(command)) {
+            log.status = vehicle.status();
             log.exit_status = vehicle.exit_status();
             break;
         }

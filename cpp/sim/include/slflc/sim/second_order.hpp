@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "slflc/sim/exit_status.hpp"
 #include "slflc/controller.hpp"
 
 namespace slflc::sim {
@@ -70,6 +71,7 @@ inline SecondOrderState rk4_step(const SecondOrderPlant& p, const SecondOrderSta
 struct SecondOrderRun {
     std::vector<double> time, x1, x2, u, v, k1, k2, disturbance_estimate, disturbance;
     std::vector<std::uint8_t> status;
+    ExitStatus exit = ExitStatus::running;
     std::string exit_status;  // says in words why the run ended
 };
 
@@ -90,6 +92,7 @@ inline SecondOrderRun simulate_second_order(AxisController& controller,
     SecondOrderState s = x0;
     const AxisReference reference{reference_position, 0.0, 0.0};
     const double h = Ts / substeps;
+    run.exit = ExitStatus::completed;
     run.exit_status = "completed: reached the end time";
     for (long k = 0; k <= steps; ++k) {
         const AxisOutput out = controller.step({s.x1, s.x2}, reference, Ts);
@@ -108,6 +111,7 @@ inline SecondOrderRun simulate_second_order(AxisController& controller,
         for (int i = 0; i < substeps; ++i) s = rk4_step(plant, s, u, h);
         if (!std::isfinite(s.x1) || !std::isfinite(s.x2) || std::fabs(s.x1) > 1e6 ||
             std::fabs(s.x2) > 1e6) {
+            run.exit = ExitStatus::diverged;
             run.exit_status = "diverged: the state left |x| <= 1e6 at t = " +
                               std::to_string((k + 1) * Ts) + " s";
             break;
