@@ -40,6 +40,7 @@ from dataclasses import dataclass, field
 
 from slflc import _core, flight
 from slflc.errors import InputError
+from slflc.exit_codes import COMPLETED, flight_exit_code
 from slflc.mavlink import frames, modes
 from slflc.mavlink.link import MAV, Link
 from slflc.scenario import Scenario
@@ -48,6 +49,7 @@ LOCKSTEP_IDLE = 0.05   # s of wall time after which a silent lockstep simulation
 REST_HEIGHT = 0.06     # m: the centre of mass above the ground, standing on the landing gear
 TAKEOFF_SPEED = 1.0    # m/s
 CRUISE_SPEED = 2.0     # m/s horizontally, to a far hold target (return, reposition)
+CRASH_SPEED = 3.5      # m/s: a touchdown faster than the fastest landing either autopilot allows
 SETPOINT_STREAM = 0.5  # s: offboard needs a set-point at least this recent (PX4: > 2 Hz)
 FORCED_DISARM = 21196  # MAV_CMD_COMPONENT_ARM_DISARM param2 that disarms in the air
 ORIGIN = (47.397742, 8.545594, 488.0)  # lat, lon (deg), altitude AMSL (m) of the local origin
@@ -378,6 +380,10 @@ class SimulatedAutopilot:
             self.vehicle.place_at_rest(x, y, REST_HEIGHT)
             self.hold_controller.reset()
         elif z < REST_HEIGHT and self.vehicle.velocity[2] <= 0.0:  # touched down
+            if -self.vehicle.velocity[2] > CRASH_SPEED:  # fell: a crash, not a landing
+                self.crashed = (f"crashed: hit the ground at {-self.vehicle.velocity[2]:.1f} m/s "
+                                f"at t = {self.vehicle.time:.2f} s")
+                return False
             self.landed = True
             self.vehicle.place_at_rest(x, y, REST_HEIGHT)
             self.event("landed")
@@ -773,7 +779,7 @@ class SimulatedAutopilot:
         try:
             while self.vehicle.time < end:
                 if stopped:
-                    return f"stopped by {stopped[0]} at t = {self.vehicle.time:.2f} s", 0
+                    return f"stopped by {stopped[0]} at t = {self.vehicle.time:.2f} s", COMPLETED
                 if o.lockstep:
                     deadline = time.monotonic() + LOCKSTEP_IDLE
                     stepped = False
@@ -792,9 +798,9 @@ class SimulatedAutopilot:
                         next_wall = time.monotonic()
                 if not self.advance():
                     self.publish()
-                    return self.crashed, 1
+                    return self.crashed, flight_exit_code(self.crashed)
                 self.publish()
-            return f"completed: reached {end:g} s", 0
+            return f"completed: reached {end:g} s", COMPLETED
         finally:
             for sig, handler in handlers.items():
                 signal.signal(sig, handler)
