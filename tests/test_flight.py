@@ -90,7 +90,7 @@ def test_trajectories_have_the_papers_shapes():
 
 def test_cli_simulate_writes_table_panels_and_summary(tmp_path):
     result = CliRunner().invoke(
-        main, ["simulate", "--controller", "sl_flc", "--controller", "flc", "--time", "8",
+        main, ["simulate", "--controller", "sl_flc", "--controller", "flc", "--duration", "8",
                "--trajectory", "hover", "--out", str(tmp_path)])
     assert result.exit_code == 0, result.output
     summary = json.loads((tmp_path / "summary.json").read_text())

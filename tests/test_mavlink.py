@@ -81,7 +81,7 @@ def processes():
 def test_case_I_through_mavlink_tracks_the_in_process_flight(tmp_path, processes):
     log = tmp_path / "case_I.csv"
     _, fly, _ = start_pair(processes, CASE_I, log, ("--lockstep", "--duration", "90"),
-                           ("--clock", "vehicle"))
+                           ("--clock", "vehicle", "--controller", "sl_flc"))
     out, _ = fly.communicate(timeout=120)
     assert fly.returncode == 0, out
     assert "completed" in out

@@ -8,23 +8,37 @@ from pathlib import Path
 
 import click
 
+from slflc.exit_codes import BAD_INPUT, COMPLETED, FAILED, flight_exit_code
+
 SECTIONS = ("second-order", "cases", "statistics")
+# the control laws, as slflc.scenario.LAWS (a test checks), here so that --help imports nothing
+LAWS = ("flc", "flc_i", "sl_flc", "dob_flc")
+FLY_DEFAULT_LAW = "sl_flc"  # what `slflc fly` flies when neither --controller nor the scenario says
 
 
 class ConfigurationError(click.ClickException):
-    """A one-line error about the user's configuration; exits with code 2."""
+    """A one-line error about the user's input; exits with code 2."""
 
-    exit_code = 2
+    exit_code = BAD_INPUT
 
     def show(self, file=None) -> None:
         click.echo(f"error: {self.message}", err=True)
+
+
+class FlightFailed(click.ClickException):
+    """A flight that crashed, diverged or ended in a failsafe; exits with code 1."""
+
+    exit_code = FAILED
+
+    def show(self, file=None) -> None:
+        click.echo(f"failed: {self.message}", err=True)
 
 
 class UnexpectedError(click.ClickException):
     """A bug, not the user's input: shown as such in one line (SLFLC_DEBUG=1 shows the
     traceback); exits with code 1."""
 
-    exit_code = 1
+    exit_code = FAILED
 
     def show(self, file=None) -> None:
         click.echo(f"internal error: {self.message} (please report it; SLFLC_DEBUG=1 shows "
@@ -47,9 +61,37 @@ def _one_line(text: str) -> str:
     return " ".join(str(text).split()) or "(no message)"
 
 
+def _on_user_path(exc: OSError, user_paths) -> bool:
+    """Whether ``exc`` is about one of the paths the user gave (or a file inside one)."""
+    import os
+
+    given = [os.path.abspath(p) for p in user_paths]
+    for name in (exc.filename, exc.filename2):
+        if name is None or isinstance(name, int):
+            continue
+        path = os.path.abspath(os.fsdecode(name))
+        if any(path == g or path.startswith(g.rstrip(os.sep) + os.sep) for g in given):
+            return True
+    return False
+
+
 def fail_on_value_error(fn):
-    """Bad input (InputError, an unreadable or unwritable path) becomes one line and exit code 2;
-    anything else is reported as an internal error, never as a configuration error."""
+    """Run a command so that no traceback reaches the user.
+
+    Bad input (:class:`slflc.errors.InputError`, or an ``OSError`` about a path the user gave)
+    becomes one line and exit code 2. Any other exception, a ``ValueError`` included, is a bug:
+    one line saying "internal error" and exit code 1 (``SLFLC_DEBUG=1`` shows its traceback).
+
+    Parameters
+    ----------
+    fn : callable
+        The command's function; its ``pathlib.Path`` arguments are the user's paths.
+
+    Returns
+    -------
+    callable
+        ``fn`` wrapped.
+    """
     import functools
     import os
 
@@ -63,15 +105,82 @@ def fail_on_value_error(fn):
             raise
         except InputError as exc:
             raise ConfigurationError(_one_line(exc)) from None
-        except OSError as exc:
-            where = f"{exc.filename}: " if exc.filename else ""
-            raise ConfigurationError(f"{where}{exc.strerror or _one_line(exc)}") from None
         except Exception as exc:
+            user_paths = [v for v in (*args, *kwargs.values()) if isinstance(v, Path)]
+            if isinstance(exc, OSError) and _on_user_path(exc, user_paths):
+                raise ConfigurationError(f"{exc.filename}: {exc.strerror or _one_line(exc)}") from None
             if os.environ.get("SLFLC_DEBUG"):
                 raise
             raise UnexpectedError(f"{type(exc).__name__}: {_one_line(exc)}") from None
 
     return wrapper
+
+
+def exit_for_flights(statuses: dict[str, str]) -> None:
+    """End the command with the exit code of its flights: 1 if any failed, 2 if any was refused
+    as bad input, else return (exit code 0).
+
+    Parameters
+    ----------
+    statuses : dict of str to str
+        Each flight's exit status by name (a law, say).
+
+    Raises
+    ------
+    FlightFailed
+        When a flight crashed, diverged or ended in a failsafe (exit code 1).
+    ConfigurationError
+        When a flight's configuration was refused (exit code 2).
+    """
+    codes = {name: flight_exit_code(status) for name, status in statuses.items()}
+    worst = max(codes.values(), default=COMPLETED)
+    if worst == COMPLETED:
+        return
+    message = "; ".join(f"{name}: {statuses[name]}" for name, code in codes.items() if code == worst)
+    raise (FlightFailed if worst == FAILED else ConfigurationError)(message)
+
+
+# ---- options shared by several commands: one name, one meaning ------------------------------
+
+def scenario_argument(fn):
+    return click.argument("scenario_file", required=False,
+                          type=click.Path(dir_okay=False, path_type=Path))(fn)
+
+
+def out_option(default: str, help: str):
+    return click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path),
+                        default=Path(default), show_default=True, callback=writable_dir, help=help)
+
+
+def duration_option(help: str, **limits):
+    return click.option("--duration", type=FiniteFloat(**limits), help=help)
+
+
+def seed_option(fn):
+    return click.option("--seed", type=click.IntRange(min=0),
+                        help="Seed of noise and turbulence (default: the scenario's).")(fn)
+
+
+def connection_option(default: str, help: str):
+    return click.option("--connection", default=default, show_default=True, help=help)
+
+
+def signing_key_option(fn):
+    return click.option("--signing-key", "signing_key",
+                        type=click.Path(dir_okay=False, path_type=Path),
+                        help="Sign MAVLink 2 frames with this key (32 bytes or 64 hex digits) and "
+                             "accept only frames signed with it.")(fn)
+
+
+def hover_thrust_option(help: str, low: float, high: float):
+    return click.option("--hover-thrust", type=FiniteFloat(low, high), help=help)
+
+
+def deprecated_time(ctx, param, value):
+    """``simulate --time``: the old name of ``--duration``, hidden; it warns and still works."""
+    if value is not None:
+        click.echo("warning: --time is deprecated; use --duration", err=True)
+    return value
 
 
 def writable_dir(ctx, param, value: Path) -> Path:
@@ -107,9 +216,7 @@ def main() -> None:
 
 
 @main.command()
-@click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path),
-              default=Path("results"), show_default=True, callback=writable_dir,
-              help="Folder for figures, data, summary.")
+@out_option("results", "Folder for figures, data, summary.")
 @click.option("--only", type=click.Choice(SECTIONS), multiple=True,
               help="Run only these studies (repeatable). Default: all.")
 @click.option("--workers", type=click.IntRange(min=1, max=256), default=None,
@@ -138,84 +245,168 @@ def reproduce(out_dir: Path, only: tuple[str, ...], workers: int | None, progres
                f"{out_dir / 'report.md'}, {out_dir / 'summary.json'}")
 
 
-@main.command()
-@click.argument("scenario_file", required=False, type=click.Path(dir_okay=False, path_type=Path))
-@click.option("--controller", "laws", multiple=True,
-              type=click.Choice(["flc", "flc_i", "sl_flc", "dob_flc"]),
-              help="Laws to fly (repeatable). Default: the scenario's list.")
-@click.option("--trajectory", type=click.Choice(["hover", "figure_eight", "circle_ground", "vertical_sine"]),
-              help="Override the scenario's trajectory kind.")
-@click.option("--time", "duration", type=FiniteFloat(min=0.01, max=36000), help="Flight time (s).")
-@click.option("--seed", type=click.IntRange(min=0), help="Seed of noise and turbulence.")
-@click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path),
-              default=Path("flight"), show_default=True, callback=writable_dir)
-@fail_on_value_error
-def simulate(scenario_file, laws, trajectory, duration, seed, out_dir) -> None:
-    """Fly the simulated tricopter through a scenario (TOML) or the default 8-shape.
+def scenario_from(path: Path | None):
+    """The scenario of the file ``path``, or the default one (the 8-shape) for None.
 
-    Writes DIR/flight.parquet (every signal of every law), DIR/figures/*.png (the paper's panel
-    set) and DIR/summary.json (mean Euclidean and |z| errors).
+    Parameters
+    ----------
+    path : pathlib.Path or None
+        A scenario file (TOML).
+
+    Returns
+    -------
+    slflc.scenario.Scenario
+        The validated scenario (a bad file is an InputError naming it).
     """
-    from slflc import runs
-    from slflc.scenario import Scenario, load_scenario, parse_scenario
-
-    scenario = load_scenario(scenario_file) if scenario_file else Scenario()
-    overrides = scenario.model_dump()
-    if trajectory:
-        overrides["trajectory"]["kind"] = trajectory
-    if duration:
-        overrides["duration"] = duration
-    if seed is not None:
-        overrides["seed"] = seed
-    scenario = parse_scenario(overrides, str(scenario_file or "scenario"))
-    summary = runs.simulate_to(scenario, out_dir, laws or None)
-    click.echo(f"{scenario.name}: {scenario.trajectory.kind}, {scenario.duration:g} s")
-    click.echo(runs.format_table(summary["controllers"]))
-    click.echo(f"wrote {out_dir}/flight.parquet, {out_dir}/figures/, {out_dir}/summary.json")
-
-
-def _scenario_or_default(path):
     from slflc.scenario import Scenario, load_scenario
 
     return load_scenario(path) if path else Scenario()
 
 
+def with_overrides(scenario, source: str = "scenario", **overrides):
+    """``scenario`` with the command-line options that override its values.
+
+    Parameters
+    ----------
+    scenario : slflc.scenario.Scenario
+        The scenario to start from.
+    source : str
+        Its name in messages (the file's path).
+    **overrides
+        ``trajectory`` (the trajectory's kind), ``hover_thrust`` (of ``[flight]``) and top-level
+        fields (``duration``, ``seed``); None leaves the scenario's value.
+
+    Returns
+    -------
+    slflc.scenario.Scenario
+        The scenario validated again with the overrides (an InputError names a bad one), or
+        ``scenario`` itself when nothing is overridden.
+    """
+    from slflc.scenario import parse_scenario
+
+    given = {k: v for k, v in overrides.items() if v is not None}
+    if not given:
+        return scenario
+    data = scenario.model_dump()
+    if "trajectory" in given:
+        data["trajectory"]["kind"] = given.pop("trajectory")
+    if "hover_thrust" in given:
+        data["flight"]["hover_thrust"] = given.pop("hover_thrust")
+    data.update(given)
+    return parse_scenario(data, source)
+
+
+def fly_law(scenario, controller: str | None, source: str = "scenario") -> str:
+    """The one law ``slflc fly`` flies.
+
+    ``--controller`` wins; else the scenario's ``controllers`` if it names exactly one; else, when
+    the scenario does not set ``controllers`` (or there is no scenario), SL-FLC. A scenario that
+    names several laws is ambiguous for a flight of one: bad input.
+
+    Parameters
+    ----------
+    scenario : slflc.scenario.Scenario
+        The scenario as loaded from its file (before any override).
+    controller : str or None
+        The ``--controller`` option.
+    source : str
+        The scenario's name in messages (its path).
+
+    Returns
+    -------
+    str
+        One of :data:`LAWS`.
+
+    Raises
+    ------
+    slflc.errors.InputError
+        When the scenario names several laws and ``--controller`` does not choose one.
+    """
+    from slflc.errors import InputError
+
+    if controller:
+        return controller
+    if "controllers" not in scenario.model_fields_set:
+        return FLY_DEFAULT_LAW
+    if len(scenario.controllers) == 1:
+        return scenario.controllers[0]
+    raise InputError(f"{source}: controllers: names {len(scenario.controllers)} laws "
+                     f"({', '.join(scenario.controllers)}) and fly flies one; choose it with "
+                     "--controller")
+
+
 @main.command()
-@click.argument("scenario_file", required=False, type=click.Path(dir_okay=False, path_type=Path))
-@click.option("--connection", default="udpin:0.0.0.0:14540", show_default=True,
-              help="udpin:HOST:PORT, udpout:HOST:PORT or serial:DEVICE[:BAUD].")
-@click.option("--controller", "law", default="sl_flc", show_default=True,
-              type=click.Choice(["flc", "flc_i", "sl_flc", "dob_flc"]))
+@scenario_argument
+@click.option("--controller", "laws", multiple=True, type=click.Choice(LAWS),
+              help="Laws to fly (repeatable). Default: the scenario's controllers.")
+@click.option("--trajectory", type=click.Choice(["hover", "figure_eight", "circle_ground", "vertical_sine"]),
+              help="Override the scenario's trajectory kind.")
+@duration_option("Flight time in s (default: the scenario's).", min=0.01, max=36000)
+@click.option("--time", "old_duration", type=FiniteFloat(min=0.01, max=36000), hidden=True,
+              callback=deprecated_time, help="Deprecated name of --duration.")
+@seed_option
+@out_option("flight", "Folder for the flight data, figures and summary.")
+@fail_on_value_error
+def simulate(scenario_file, laws, trajectory, duration, old_duration, seed, out_dir) -> None:
+    """Fly the simulated tricopter through a scenario (TOML) or the default 8-shape.
+
+    Flies each law of the scenario's controllers (or of --controller), with the same seed.
+    Writes DIR/flight.parquet (every signal of every law), DIR/figures/*.png (the paper's panel
+    set) and DIR/summary.json (mean Euclidean and |z| errors). Exits 1 if a flight crashed or
+    diverged.
+    """
+    from slflc import runs
+
+    scenario = with_overrides(scenario_from(scenario_file), str(scenario_file or "scenario"),
+                              trajectory=trajectory, seed=seed,
+                              duration=duration if duration is not None else old_duration)
+    summary = runs.simulate_to(scenario, out_dir, laws or None)
+    click.echo(f"{scenario.name}: {scenario.trajectory.kind}, {scenario.duration:g} s")
+    click.echo(runs.format_table(summary["controllers"]))
+    click.echo(f"wrote {out_dir}/flight.parquet, {out_dir}/figures/, {out_dir}/summary.json")
+    exit_for_flights({law: m["exit_status"] for law, m in summary["controllers"].items()
+                      if law != "improvement_pct"})
+
+
+@main.command()
+@scenario_argument
+@connection_option("udpin:0.0.0.0:14540",
+                   "The autopilot's link: udpin:HOST:PORT, udpout:HOST:PORT or serial:DEVICE[:BAUD].")
+@click.option("--controller", "law", type=click.Choice(LAWS),
+              help="The law to fly. Default: the scenario's controllers if they name one, else "
+                   f"{FLY_DEFAULT_LAW} when the scenario names none.")
 @click.option("--log", "log_path", default="flight.csv", show_default=True,
-              type=click.Path(dir_okay=False, path_type=Path), callback=writable_file)
+              type=click.Path(dir_okay=False, path_type=Path), callback=writable_file,
+              help="The flight log (CSV) to write.")
 @click.option("--clock", type=click.Choice(["wall", "vehicle"]), default="wall", show_default=True,
               help="'vehicle': one cycle per estimate (lockstep with `slflc sitl --lockstep`).")
-@click.option("--duration", type=FiniteFloat(min=0.1), help="Seconds of trajectory (default: the scenario's).")
-@click.option("--target-system", default=1, show_default=True, type=click.IntRange(1, 255))
-@click.option("--hover-thrust", type=FiniteFloat(0.05, 0.95), help="Overrides [flight] hover_thrust.")
+@duration_option("Seconds of trajectory (default: the scenario's).", min=0.1)
+@click.option("--target-system", default=1, show_default=True, type=click.IntRange(1, 255),
+              help="The autopilot's MAVLink system id (`slflc sitl --system-id`).")
+@hover_thrust_option("Overrides [flight] hover_thrust.", 0.05, 0.95)
 @click.option("--mocap", "mocap_connection", default=None,
               help="A motion-capture stream (ODOMETRY, ATT_POS_MOCAP or VISION_POSITION_ESTIMATE) "
                    "on its own link, e.g. udpin:0.0.0.0:14550; it replaces the autopilot's estimate.")
-@click.option("--signing-key", "signing_key", type=click.Path(dir_okay=False, path_type=Path),
-              help="Sign MAVLink 2 frames with this key (32 bytes or 64 hex digits) and accept only "
-                   "frames signed with it.")
+@signing_key_option
 @fail_on_value_error
 def fly(scenario_file, connection, law, log_path, clock, duration, target_system, hover_thrust,
         mocap_connection, signing_key) -> None:
     """Fly a real (or MAVLink-simulated) vehicle: attitude and thrust set-points at 100 Hz.
 
-    The trajectory and controller come from SCENARIO_FILE (default: the 8-shape). See the README
-    section "Flying a real vehicle" before using it on hardware.
+    The trajectory comes from SCENARIO_FILE (default: the 8-shape). It flies one law:
+    --controller, else the scenario's `controllers` if it names exactly one, else SL-FLC if the
+    scenario names none; a scenario that names several needs --controller (exit code 2). Exits 0
+    when the trajectory was flown (or the flight was ended by a signal or the pilot), 1 on a
+    failsafe, 2 on bad input or a refusal to start. See the README section "Flying a real
+    vehicle" before using it on hardware.
     """
     from slflc.mavlink.link import read_signing_key
     from slflc.mavlink.runtime import OffboardRuntime, RuntimeOptions
-    from slflc.scenario import parse_scenario
 
-    scenario = _scenario_or_default(scenario_file)
-    if hover_thrust is not None:
-        data = scenario.model_dump()
-        data["flight"]["hover_thrust"] = hover_thrust
-        scenario = parse_scenario(data)
+    source = str(scenario_file or "scenario")
+    scenario = scenario_from(scenario_file)
+    law = fly_law(scenario, law, source)
+    scenario = with_overrides(scenario, source, hover_thrust=hover_thrust)
     result = OffboardRuntime(scenario, RuntimeOptions(
         connection=connection, law=law, log_path=str(log_path), clock=clock, duration=duration,
         target_system=target_system, mocap_connection=mocap_connection,
@@ -224,25 +415,28 @@ def fly(scenario_file, connection, law, log_path, clock, duration, target_system
 
 
 @main.command()
-@click.argument("scenario_file", required=False, type=click.Path(dir_okay=False, path_type=Path))
-@click.option("--connection", default="udpout:127.0.0.1:14540", show_default=True)
+@scenario_argument
+@connection_option("udpout:127.0.0.1:14540",
+                   "Where the MAVLink client is: udpout:HOST:PORT, udpin:HOST:PORT or "
+                   "serial:DEVICE[:BAUD].")
 @click.option("--autopilot", type=click.Choice(["px4", "ardupilot"]), default="px4", show_default=True)
 @click.option("--lockstep", is_flag=True, help="Advance one estimate period per received set-point.")
 @click.option("--speed", type=FiniteFloat(0.01, 100), default=1.0, show_default=True,
               help="Simulated seconds per wall second (without --lockstep).")
-@click.option("--duration", type=FiniteFloat(min=0.1), help="Stop after this much simulated time.")
+@duration_option("Stop after this much simulated time in s (default: run until stopped).", min=0.1)
+@seed_option
 @click.option("--guid-options", type=click.IntRange(0, 255), default=8, show_default=True,
               help="ArduPilot GUID_OPTIONS the simulator reports.")
 @click.option("--mocap", "mocap_connection", default=None,
               help="Also stream ATT_POS_MOCAP to this link (udpout:HOST:PORT), as a mocap bridge.")
 @click.option("--on-ground", is_flag=True, help="Start standing on the ground, disarmed.")
-@click.option("--hover-thrust", type=FiniteFloat(0.1, 0.8),
-              help="Initial MPC_THR_HOVER / MOT_THST_HOVER (default: the scenario's [flight] hover_thrust).")
-@click.option("--system-id", default=1, show_default=True, type=click.IntRange(1, 255))
-@click.option("--signing-key", "signing_key", type=click.Path(dir_okay=False, path_type=Path),
-              help="Sign MAVLink 2 frames with this key and accept only frames signed with it.")
+@hover_thrust_option("Initial MPC_THR_HOVER / MOT_THST_HOVER (default: the scenario's [flight] "
+                     "hover_thrust).", 0.1, 0.8)
+@click.option("--system-id", default=1, show_default=True, type=click.IntRange(1, 255),
+              help="The simulated autopilot's MAVLink system id (`slflc fly --target-system`).")
+@signing_key_option
 @fail_on_value_error
-def sitl(scenario_file, connection, autopilot, lockstep, speed, duration, guid_options,
+def sitl(scenario_file, connection, autopilot, lockstep, speed, duration, seed, guid_options,
          mocap_connection, on_ground, hover_thrust, system_id, signing_key) -> None:
     """Run the simulated tricopter as a MAVLink autopilot (PX4 or ArduPilot flavour).
 
@@ -250,28 +444,29 @@ def sitl(scenario_file, connection, autopilot, lockstep, speed, duration, guid_o
     --on-ground), with the scenario's disturbances, and behaves towards MAVLink clients as the
     autopilot would: telemetry, parameters, modes, arming, takeoff and landing, and offboard
     set-points (SET_ATTITUDE_TARGET, SET_POSITION_TARGET_LOCAL_NED) in OFFBOARD (PX4) or
-    GUIDED / GUIDED_NOGPS (ArduPilot). Exits 1 if the vehicle crashes.
+    GUIDED / GUIDED_NOGPS (ArduPilot). Exits 0 at the end of --duration or on a signal, 1 if
+    the vehicle crashes (a touchdown faster than 3.5 m/s included), 2 on bad input.
     """
     from slflc.mavlink.link import read_signing_key
     from slflc.mavlink.sitl import SimulatedAutopilot, SitlOptions
 
-    scenario = _scenario_or_default(scenario_file)
+    scenario = with_overrides(scenario_from(scenario_file), str(scenario_file or "scenario"),
+                              seed=seed)
     sim = SimulatedAutopilot(scenario, SitlOptions(
         connection=connection, autopilot=autopilot, lockstep=lockstep, speed=speed,
         duration=duration, guid_options=guid_options, mocap_connection=mocap_connection,
         on_ground=on_ground, hover_thrust=hover_thrust, system_id=system_id,
         signing_key=read_signing_key(signing_key) if signing_key else None))
-    status, code = sim.run()
+    status, _ = sim.run()
     for event in sim.events:
         click.echo(event)
     click.echo(status)
-    sys.exit(code)
+    exit_for_flights({"vehicle": status})
 
 
 @main.command()
 @click.argument("log_file", type=click.Path(exists=True, dir_okay=False, path_type=Path))
-@click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path),
-              default=Path("flight_report"), show_default=True, callback=writable_dir)
+@out_option("flight_report", "Folder for the figures and summary.")
 @fail_on_value_error
 def report(log_file, out_dir) -> None:
     """Panels and summary numbers of a flight log written by `slflc fly`."""
@@ -302,6 +497,7 @@ def report(log_file, out_dir) -> None:
 @main.command()
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")
 @click.option("--quick", is_flag=True, help="Fewer repetitions (for smoke tests).")
+@fail_on_value_error
 def bench(as_json: bool, quick: bool) -> None:
     """Measure the speed of the core, the binding and the studies."""
     from slflc import bench as benchmarks
