@@ -328,37 +328,59 @@ class OffboardRuntime:
                 self.mocap.close()
 
     def fly(self) -> FlightResult:
+        """The fixed-rate loop: each cycle reads the inputs, steps the supervisor and does what
+        it decides, until the supervisor ends the flight."""
         flight_state = _ControlledFlight(self)
-        deadline = time.monotonic()
-        last_start = None
+        self._deadline = time.monotonic()
+        self._last_start: float | None = None
         while True:
-            scheduled = self.options.clock == "wall" or self.supervisor.phase == Phase.waiting
-            if scheduled:
-                self.read_until(deadline)
-            else:
-                self.read_for_estimate(self.config.estimate_timeout)
-            started = time.monotonic()
-            if scheduled:
-                late = started - deadline
-                if late >= self.period:  # deadlines passed while we were away: skip them
-                    missed = int(late // self.period)
-                    self.loop.skipped += missed
-                    deadline += missed * self.period
-                if late > 0.5 * self.period:
-                    self.loop.overruns += 1
-                deadline += self.period
-            self.loop.cycles += 1
-            period = started - last_start if last_start is not None else self.period
-            last_start = started
-            self.send_heartbeat(started)
-
-            before = self.supervisor.phase
-            decision = self.supervisor.step(self.inputs(started, flight_state))
-            if before == Phase.waiting and decision.phase != Phase.waiting:
-                flight_state.announce_connection()
+            started, period = self.start_cycle()
+            decision = self.step_supervisor(started, flight_state)
             flight_state.act(decision, started, period)
             if decision.exit_code is not None:
                 return self.finish(decision)
+
+    def start_cycle(self) -> tuple[float, float]:
+        """Read the inputs until the cycle starts and keep the schedule; returns the cycle's
+        start (monotonic s) and the time since the last cycle's start."""
+        scheduled = self.options.clock == "wall" or self.supervisor.phase == Phase.waiting
+        self.read_inputs(scheduled)
+        started = time.monotonic()
+        if scheduled:
+            self.keep_schedule(started)
+        self.loop.cycles += 1
+        period = started - self._last_start if self._last_start is not None else self.period
+        self._last_start = started
+        self.send_heartbeat(started)
+        return started, period
+
+    def read_inputs(self, scheduled: bool) -> None:
+        """On the fixed-rate schedule, read until the next deadline within the cycle's budget;
+        on the vehicle's clock, until a fresh estimate arrives."""
+        if scheduled:
+            self.read_until(self._deadline)
+        else:
+            self.read_for_estimate(self.config.estimate_timeout)
+
+    def keep_schedule(self, started: float) -> None:
+        """Count a late start (overrun) and the deadlines it passed (skipped, never replayed);
+        then set the next deadline."""
+        late = started - self._deadline
+        if late >= self.period:  # deadlines passed while we were away: skip them
+            missed = int(late // self.period)
+            self.loop.skipped += missed
+            self._deadline += missed * self.period
+        if late > 0.5 * self.period:
+            self.loop.overruns += 1
+        self._deadline += self.period
+
+    def step_supervisor(self, now: float, state: "_ControlledFlight") -> Decision:
+        """The supervisor's decision for this cycle; says so once the autopilot is connected."""
+        before = self.supervisor.phase
+        decision = self.supervisor.step(self.inputs(now, state))
+        if before == Phase.waiting and decision.phase != Phase.waiting:
+            state.announce_connection()
+        return decision
 
     def inputs(self, now: float, state: "_ControlledFlight") -> SupervisorInputs:
         ready, refusal = self.preconditions(now)
@@ -406,13 +428,26 @@ class _ControlledFlight:
         return self.t0 is not None and clock - self.t0 >= self.duration
 
     def act(self, decision: Decision, started: float, period: float) -> None:
+        """Do what the supervisor decided: hand back, nothing, neutral set-points or control."""
         rt = self.rt
-        e = rt.estimate
         if decision.action == Action.hand_back:
             rt.hand_back(decision.status, decision.handback)
             return
         if decision.action in (Action.stop, Action.wait):
             return
+        row = self.log_row(decision, period)
+        clock = rt.estimate.stamp if rt.options.clock == "vehicle" else started
+        if decision.action == Action.stream_neutral:
+            self.stream_neutral(decision, row)
+            return
+        if decision.entered_offboard:
+            self.start(clock)
+        self.control(row, clock, started)
+
+    def log_row(self, decision: Decision, period: float) -> dict:
+        """The log row's fields that every streaming cycle has: phase, estimate, loop counters."""
+        rt = self.rt
+        e = rt.estimate
         row = {"wall_time": time.time(), "mode": rt.mode, "phase": decision.phase.value,
                "estimate_age": rt.estimate_age(),
                "rejected": e.rejected + rt.controller.rejected, "loop_period": period,
@@ -421,18 +456,16 @@ class _ControlledFlight:
         row.update(zip(("x", "y", "z"), e.position))
         row.update(zip(("vx", "vy", "vz"), e.velocity))
         row.update(zip(("roll", "pitch", "yaw"), e.attitude))
-        clock = e.stamp if rt.options.clock == "vehicle" else started
-        if decision.action == Action.stream_neutral:
-            # neutral set-points: level at the current heading, hover thrust; nothing adapts
-            rt.send_setpoint(0.0, 0.0, e.attitude[2], rt.config.hover_thrust)
-            if decision.request_mode:
-                rt.request_mode("offboard")
-            row["time"] = 0.0
-            rt.log.write(row)
-            return
-        if decision.entered_offboard:
-            self.start(clock)
-        self.control(row, clock, started)
+        return row
+
+    def stream_neutral(self, decision: Decision, row: dict) -> None:
+        """Neutral set-points: level at the current heading, hover thrust; nothing adapts."""
+        rt = self.rt
+        rt.send_setpoint(0.0, 0.0, rt.estimate.attitude[2], rt.config.hover_thrust)
+        if decision.request_mode:
+            rt.request_mode("offboard")
+        row["time"] = 0.0
+        rt.log.write(row)
 
     def start(self, clock: float) -> None:
         rt = self.rt
@@ -458,19 +491,31 @@ class _ControlledFlight:
         return min(max(gap, 0.25 * self.rt.period), self.rt.config.estimate_timeout)
 
     def control(self, row: dict, clock: float, started: float) -> None:
-        rt = self.rt
+        """One controlled cycle: the reference at the trajectory's time, the set-point, the log."""
         t = clock - self.t0
-        ref = self.reference.update(t, rt.period)
+        ref = self.reference.update(t, self.rt.period)
         dt = self.controller_dt()
+        command, thrust = self.setpoint(ref, dt)
+        self.rt.send_setpoint(command.roll, command.pitch, command.yaw, thrust)
+        self.log_control(row, t, ref, command, thrust, dt, started)
+
+    def setpoint(self, ref, dt: float | None) -> tuple:
+        """The core's (command, normalised thrust) for a fresh estimate; without one, the last
+        set-point again (counted as held)."""
+        rt = self.rt
         if dt is None and self.last_setpoint is not None:
             rt.loop.held += 1
-            command, thrust = self.last_setpoint
-        else:
-            command = rt.controller.update(self.core_estimate(), ref, dt or rt.period)
-            thrust = frames.normalised_thrust(command.thrust, rt.mass, flight.GRAVITY,
-                                              rt.config.hover_thrust)
-            self.last_setpoint = (command, thrust)
-        rt.send_setpoint(command.roll, command.pitch, command.yaw, thrust)
+            return self.last_setpoint
+        command = rt.controller.update(self.core_estimate(), ref, dt or rt.period)
+        thrust = frames.normalised_thrust(command.thrust, rt.mass, flight.GRAVITY,
+                                          rt.config.hover_thrust)
+        self.last_setpoint = (command, thrust)
+        return self.last_setpoint
+
+    def log_control(self, row: dict, t: float, ref, command, thrust: float, dt: float | None,
+                    started: float) -> None:
+        """Write the cycle's row: commands, reference, gains, estimates and timing."""
+        rt = self.rt
         row.update(time=t, roll_cmd=command.roll, pitch_cmd=command.pitch, yaw_cmd=command.yaw,
                    thrust_cmd=command.thrust, thrust_normalised=thrust,
                    tilt_cmd=math.acos(max(-1.0, min(1.0, math.cos(command.roll) * math.cos(command.pitch)))),
