@@ -1,4 +1,5 @@
-"""The paper's panel set for flights (Figs. 7, 10, 11): one PNG per panel, one line per law."""
+"""Every figure: the paper's panel set of flights (Figs. 7, 10, 11), one PNG per panel and one line
+per law; Fig. 2 of the second-order example; the statistics' box plots."""
 
 from __future__ import annotations
 
@@ -31,6 +32,31 @@ def _color(name: str) -> str | None:
     return COLORS.get(name)
 
 
+class _PanelFiles:
+    """Where a panel set goes, and how each figure is finished and saved."""
+
+    def __init__(self, plt, out_dir: Path, title: str = "", events: Sequence[float] = (),
+                 prefix: str = "", dpi: int = 100):
+        self.plt, self.out_dir, self.title, self.events = plt, Path(out_dir), title, events
+        self.prefix, self.dpi = prefix, dpi
+        self.paths: list[Path] = []
+        self.out_dir.mkdir(parents=True, exist_ok=True)
+
+    def save(self, name: str, fig, axes=()) -> None:
+        """Event lines and grid on ``axes``, the title, a tight layout; then the PNG."""
+        for ax in axes:
+            for t in self.events:
+                ax.axvline(t, color="magenta", lw=0.8, alpha=0.6)
+            ax.grid(True, alpha=0.3)
+        if self.title:
+            fig.suptitle(self.title, fontsize=10)
+        fig.tight_layout()
+        path = self.out_dir / f"{self.prefix}{name}"
+        fig.savefig(path, dpi=self.dpi)
+        self.plt.close(fig)
+        self.paths.append(path)
+
+
 def flight_panels(
     responses: Mapping[str, Response],
     out_dir: str | Path,
@@ -38,30 +64,46 @@ def flight_panels(
     events: Sequence[float] = (),
     prefix: str = "",
 ) -> list[Path]:
-    """Write the panel set for ``responses`` (label -> Response) into ``out_dir``.
+    """Write the paper's panel set of flights (Figs. 7, 10, 11), one PNG per panel.
 
-    ``events`` are times drawn as vertical lines (payload drops, ground-effect transitions).
+    Parameters
+    ----------
+    responses : mapping of str to Response
+        The flights by label (a law's name gets its colour and label), one line each.
+    out_dir : str or pathlib.Path
+        The folder for the PNG files (made if missing).
+    title : str
+        Each figure's title.
+    events : sequence of float
+        Times drawn as vertical lines (payload drops, ground-effect transitions).
+    prefix : str
+        Prepended to each file name.
+
+    Returns
+    -------
+    list of pathlib.Path
+        The files written: a_path_3d, b_tracking, c_errors, d_velocities, e_commands_LAW per
+        flight, g_gains (when a law learns), i_disturbance_estimates.
     """
     plt = _pyplot()
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    paths: list[Path] = []
+    files = _PanelFiles(plt, Path(out_dir), title, events, prefix)
     first = next(iter(responses.values()))
+    files.save("a_path_3d.png", _path_3d(plt, responses, first))
+    files.save("b_tracking.png", *_reference_and_states(plt, responses, first, "", "m"))
+    files.save("c_errors.png", *_tracking_errors(plt, responses))
+    files.save("d_velocities.png", *_reference_and_states(plt, responses, first, "v", "m/s"))
+    for name, r in responses.items():
+        files.save(f"e_commands_{name}.png", *_commands(plt, name, r))
+    learning = {n: r for n, r in responses.items()
+                if n == "sl_flc" or np.ptp(r.gains, axis=1).max() > 0}
+    if learning:
+        files.save("g_gains.png", *_gains(plt, learning))
+    files.save("i_disturbance_estimates.png", *_disturbance_estimates(plt, responses))
+    return files.paths
 
-    def finish(fig, name, axes=()):
-        for ax in axes:
-            for t in events:
-                ax.axvline(t, color="magenta", lw=0.8, alpha=0.6)
-            ax.grid(True, alpha=0.3)
-        if title:
-            fig.suptitle(title, fontsize=10)
-        fig.tight_layout()
-        path = out_dir / f"{prefix}{name}.png"
-        fig.savefig(path, dpi=100)
-        plt.close(fig)
-        paths.append(path)
 
-    # (a) 3-D path
+def _path_3d(plt, responses: Mapping[str, Response], first: Response):
+    """(a) The 3-D path of each flight and the reference."""
     fig = plt.figure(figsize=(6.5, 5))
     ax = fig.add_subplot(projection="3d")
     ax.plot(first.extra["x_ref"], first.extra["y_ref"], first.extra["z_ref"], "k--", lw=1,
@@ -70,20 +112,25 @@ def flight_panels(
         ax.plot(r.state("x"), r.state("y"), r.state("z"), color=_color(name), lw=1, label=_label(name))
     ax.set(xlabel="x (m)", ylabel="y (m)", zlabel="z (m)")
     ax.legend(fontsize=8)
-    finish(fig, "a_path_3d")
+    return fig
 
-    # (b) per-axis tracking
+
+def _reference_and_states(plt, responses: Mapping[str, Response], first: Response, prefix: str,
+                          unit: str):
+    """(b) Position or (d) velocity (``prefix`` "v") per axis against the reference."""
     fig, axes = plt.subplots(3, 1, figsize=(7, 6), sharex=True)
     for ax, a in zip(axes, ("x", "y", "z")):
-        ax.plot(first.time, first.extra[f"{a}_ref"], "k--", lw=1, label="reference")
+        ax.plot(first.time, first.extra[f"{prefix}{a}_ref"], "k--", lw=1, label="reference")
         for name, r in responses.items():
-            ax.plot(r.time, r.state(a), color=_color(name), lw=1, label=_label(name))
-        ax.set_ylabel(f"{a} (m)")
+            ax.plot(r.time, r.state(f"{prefix}{a}"), color=_color(name), lw=1, label=_label(name))
+        ax.set_ylabel(f"{prefix}{a} ({unit})")
     axes[0].legend(fontsize=8, ncol=5)
     axes[-1].set_xlabel("time (s)")
-    finish(fig, "b_tracking", axes)
+    return fig, axes
 
-    # (c) Euclidean and |z| error
+
+def _tracking_errors(plt, responses: Mapping[str, Response]):
+    """(c) Euclidean and |z| error over time."""
     fig, axes = plt.subplots(2, 1, figsize=(7, 5), sharex=True)
     for name, r in responses.items():
         axes[0].plot(r.time, euclidean_error(r), color=_color(name), lw=1, label=_label(name))
@@ -92,53 +139,44 @@ def flight_panels(
     axes[1].set_ylabel("|z error| (m)")
     axes[1].set_xlabel("time (s)")
     axes[0].legend(fontsize=8, ncol=4)
-    finish(fig, "c_errors", axes)
+    return fig, axes
 
-    # (d) velocities
+
+def _commands(plt, name: str, r: Response):
+    """(e, f) Commanded against actual roll, pitch and thrust of one flight."""
     fig, axes = plt.subplots(3, 1, figsize=(7, 6), sharex=True)
-    for ax, a in zip(axes, ("x", "y", "z")):
-        ax.plot(first.time, first.extra[f"v{a}_ref"], "k--", lw=1, label="reference")
-        for name, r in responses.items():
-            ax.plot(r.time, r.state(f"v{a}"), color=_color(name), lw=1, label=_label(name))
-        ax.set_ylabel(f"v{a} (m/s)")
-    axes[0].legend(fontsize=8, ncol=5)
+    for ax, (cmd, act, unit, scale) in zip(
+        axes,
+        (("roll_cmd", "roll", "roll (deg)", 180 / np.pi),
+         ("pitch_cmd", "pitch", "pitch (deg)", 180 / np.pi),
+         ("thrust_cmd", "thrust", "thrust (N)", 1.0)),
+    ):
+        series = r.inputs[list(r.input_names).index(cmd)]
+        ax.plot(r.time, series * scale, color="k", lw=1, label="command")
+        ax.plot(r.time, r.extra[act] * scale, color=_color(name), lw=1, alpha=0.8, label="actual")
+        ax.set_ylabel(unit)
+    axes[0].legend(fontsize=8, ncol=2)
+    axes[0].set_title(f"{_label(name)}: commands and response", fontsize=9)
     axes[-1].set_xlabel("time (s)")
-    finish(fig, "d_velocities", axes)
+    return fig, axes
 
-    # (e, f) commanded vs actual attitude and thrust, one figure per law
-    for name, r in responses.items():
-        fig, axes = plt.subplots(3, 1, figsize=(7, 6), sharex=True)
-        for ax, (cmd, act, unit, scale) in zip(
-            axes,
-            (("roll_cmd", "roll", "roll (deg)", 180 / np.pi),
-             ("pitch_cmd", "pitch", "pitch (deg)", 180 / np.pi),
-             ("thrust_cmd", "thrust", "thrust (N)", 1.0)),
-        ):
-            series = r.inputs[list(r.input_names).index(cmd)]
-            ax.plot(r.time, series * scale, color="k", lw=1, label="command")
-            ax.plot(r.time, r.extra[act] * scale, color=_color(name), lw=1, alpha=0.8, label="actual")
-            ax.set_ylabel(unit)
-        axes[0].legend(fontsize=8, ncol=2)
-        axes[0].set_title(f"{_label(name)}: commands and response", fontsize=9)
-        axes[-1].set_xlabel("time (s)")
-        finish(fig, f"e_commands_{name}", axes)
 
-    # (g, h) gains of the laws that learn
-    learning = {n: r for n, r in responses.items()
-                if n == "sl_flc" or np.ptp(r.gains, axis=1).max() > 0}
-    if learning:
-        fig, axes = plt.subplots(2, 3, figsize=(10, 5), sharex=True)
-        for j, g in enumerate(("k_x", "k_y", "k_z", "k_u", "k_v", "k_w")):
-            ax = axes.flat[j]
-            for name, r in learning.items():
-                ax.plot(r.time, r.gains[j], color=_color(name), lw=1, label=_label(name))
-            ax.set_title(g, fontsize=9)
-        axes.flat[0].legend(fontsize=8)
-        for ax in axes[1]:
-            ax.set_xlabel("time (s)")
-        finish(fig, "g_gains", axes.flat)
+def _gains(plt, learning: Mapping[str, Response]):
+    """(g, h) The six gains of the laws that learn."""
+    fig, axes = plt.subplots(2, 3, figsize=(10, 5), sharex=True)
+    for j, g in enumerate(("k_x", "k_y", "k_z", "k_u", "k_v", "k_w")):
+        ax = axes.flat[j]
+        for name, r in learning.items():
+            ax.plot(r.time, r.gains[j], color=_color(name), lw=1, label=_label(name))
+        ax.set_title(g, fontsize=9)
+    axes.flat[0].legend(fontsize=8)
+    for ax in axes[1]:
+        ax.set_xlabel("time (s)")
+    return fig, axes.flat
 
-    # (i) disturbance estimates
+
+def _disturbance_estimates(plt, responses: Mapping[str, Response]):
+    """(i) The disturbance estimates of the three axes."""
     fig, axes = plt.subplots(3, 1, figsize=(7, 6), sharex=True)
     for ax, j, lbl in zip(axes, range(3), (r"$\hat d_u$", r"$\hat d_v$", r"$\hat d_w$")):
         for name, r in responses.items():
@@ -146,8 +184,117 @@ def flight_panels(
         ax.set_ylabel(lbl + r" (m/s$^2$)")
     axes[0].legend(fontsize=8, ncol=4)
     axes[-1].set_xlabel("time (s)")
-    finish(fig, "i_disturbance_estimates", axes)
-    return paths
+    return fig, axes
+
+
+# ---- Section IV: the second-order example (Fig. 2) -------------------------------------------
+
+SECOND_ORDER_COLORS = {"ncp": "black", "flc": "tab:blue", "flc_i": "tab:green", "sl_flc": "tab:red"}
+
+
+def second_order_panels(responses: Mapping[str, Response], out_dir: str | Path) -> list[Path]:
+    """Write the six panels of Fig. 2 (the second-order example of Section IV) as PNG files.
+
+    Parameters
+    ----------
+    responses : mapping of str to Response
+        The study's runs by controller ('ncp', 'flc', 'flc_i', 'sl_flc'); 'sl_flc' is required.
+    out_dir : str or pathlib.Path
+        The folder for the PNG files (made if missing).
+
+    Returns
+    -------
+    list of pathlib.Path
+        fig2a_e1, fig2b_e2, fig2c_abs_errors, fig2d_phase_portrait, fig2e_gains and
+        fig2f_control_input, in that order.
+    """
+    plt = _pyplot()
+    files = _PanelFiles(plt, Path(out_dir), dpi=110)
+    for panel, index, symbol in (("a", 0, "e_1"), ("b", 1, "e_2")):
+        files.save(f"fig2{panel}_{symbol.replace('_', '')}.png",
+                   _fig2_error(plt, responses, panel, index, symbol))
+    files.save("fig2c_abs_errors.png", _fig2_abs_errors(plt, responses))
+    files.save("fig2d_phase_portrait.png", _fig2_phase_portrait(plt, responses))
+    files.save("fig2e_gains.png", _fig2_gains(plt, responses["sl_flc"]))
+    files.save("fig2f_control_input.png", _fig2_control_input(plt, responses))
+    return files.paths
+
+
+def _fig2_label(name: str) -> str:
+    from slflc.studies.second_order import LABELS
+
+    return LABELS[name]
+
+
+def _tracking_error_states(r: Response):
+    """e1, e2 of the second-order example (the reference is 0, so e = -x)."""
+    return -r.state("x1"), -r.state("x2")
+
+
+def _fig2_error(plt, responses: Mapping[str, Response], panel: str, index: int, symbol: str):
+    """Fig. 2a or 2b: e1 or e2 over time."""
+    fig, ax = plt.subplots(figsize=(6, 3.6))
+    for name, r in responses.items():
+        ax.plot(r.time, _tracking_error_states(r)[index], color=SECOND_ORDER_COLORS[name],
+                label=_fig2_label(name))
+    ax.set(xlabel="time (s)", ylabel=f"${symbol}$", title=f"Fig. 2{panel}: ${symbol}$")
+    ax.grid(True, alpha=0.3)
+    ax.legend()
+    return fig
+
+
+def _fig2_abs_errors(plt, responses: Mapping[str, Response]):
+    """Fig. 2c: |e1| and |e2| on a log scale."""
+    fig, axes = plt.subplots(2, 1, figsize=(6, 5), sharex=True)
+    for name, r in responses.items():
+        e1, e2 = _tracking_error_states(r)
+        color, label = SECOND_ORDER_COLORS[name], _fig2_label(name)
+        axes[0].semilogy(r.time, np.abs(e1) + 1e-12, color=color, label=label)
+        axes[1].semilogy(r.time, np.abs(e2) + 1e-12, color=color, label=label)
+    axes[0].set(ylabel="$|e_1|$", title="Fig. 2c: absolute errors")
+    axes[1].set(ylabel="$|e_2|$", xlabel="time (s)")
+    for ax in axes:
+        ax.set_ylim(1e-4, 20)
+        ax.grid(True, alpha=0.3)
+    axes[0].legend()
+    return fig
+
+
+def _fig2_phase_portrait(plt, responses: Mapping[str, Response]):
+    """Fig. 2d: e2 against e1."""
+    fig, ax = plt.subplots(figsize=(5, 4.5))
+    for name, r in responses.items():
+        e1, e2 = _tracking_error_states(r)
+        ax.plot(e1, e2, color=SECOND_ORDER_COLORS[name], label=_fig2_label(name))
+    ax.set(xlabel="$e_1$", ylabel="$e_2$", title="Fig. 2d: phase portrait")
+    ax.grid(True, alpha=0.3)
+    ax.legend()
+    return fig
+
+
+def _fig2_gains(plt, sl: Response):
+    """Fig. 2e: SL-FLC's learnt gains and disturbance estimate against the true d = 5."""
+    fig, ax = plt.subplots(figsize=(6, 3.6))
+    ax.plot(sl.time, sl.gains[0], label="$k_1$")
+    ax.plot(sl.time, sl.gains[1], label="$k_2$")
+    ax.plot(sl.time, sl.disturbance_estimate[0], label=r"$\hat d$")
+    ax.axhline(5.0, color="gray", ls=":", lw=1, label="d = 5")
+    ax.set(xlabel="time (s)", title=r"Fig. 2e: SL-FLC gains and $\hat d$")
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="center right")
+    return fig
+
+
+def _fig2_control_input(plt, responses: Mapping[str, Response]):
+    """Fig. 2f: the control input u, its axis cut to the 0.5-99.5 percentiles."""
+    fig, ax = plt.subplots(figsize=(6, 3.6))
+    for name, r in responses.items():
+        ax.plot(r.time, r.inputs[0], color=SECOND_ORDER_COLORS[name], label=_fig2_label(name))
+    ax.set(xlabel="time (s)", ylabel="u", title="Fig. 2f: control input")
+    ax.set_ylim(np.percentile(np.concatenate([r.inputs[0] for r in responses.values()]), [0.5, 99.5]))
+    ax.grid(True, alpha=0.3)
+    ax.legend()
+    return fig
 
 
 def box_plot(

@@ -11,14 +11,13 @@ from pathlib import Path
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from slflc import _core
+from slflc import _core, plots
 from slflc.controllers import make_params
 from slflc.response import Response
 from slflc.errors import InputError
 
 CONTROLLERS = ("ncp", "flc", "flc_i", "sl_flc")
 LABELS = {"ncp": "NCP", "flc": "FLC", "flc_i": "FLC-I", "sl_flc": "SL-FLC"}
-COLORS = {"ncp": "black", "flc": "tab:blue", "flc_i": "tab:green", "sl_flc": "tab:red"}
 
 
 class SecondOrderStudy(BaseModel):
@@ -141,83 +140,10 @@ def format_table(summary: dict) -> str:
     return "\n".join(lines)
 
 
-def plot_figure_2(responses: dict[str, Response], out_dir: Path) -> list[Path]:
-    """The six panels of Fig. 2 as PNG files; returns their paths."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    out_dir.mkdir(parents=True, exist_ok=True)
-    paths: list[Path] = []
-
-    def save(fig, name):
-        path = out_dir / name
-        fig.tight_layout()
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
-        paths.append(path)
-
-    def errors(r):  # r = 0, so e = -x
-        return -r.state("x1"), -r.state("x2")
-
-    for panel, index, symbol in (("a", 0, "e_1"), ("b", 1, "e_2")):
-        fig, ax = plt.subplots(figsize=(6, 3.6))
-        for name, r in responses.items():
-            ax.plot(r.time, errors(r)[index], color=COLORS[name], label=LABELS[name])
-        ax.set(xlabel="time (s)", ylabel=f"${symbol}$", title=f"Fig. 2{panel}: ${symbol}$")
-        ax.grid(True, alpha=0.3)
-        ax.legend()
-        save(fig, f"fig2{panel}_{symbol.replace('_', '')}.png")
-
-    fig, axes = plt.subplots(2, 1, figsize=(6, 5), sharex=True)
-    for name, r in responses.items():
-        e1, e2 = errors(r)
-        axes[0].semilogy(r.time, np.abs(e1) + 1e-12, color=COLORS[name], label=LABELS[name])
-        axes[1].semilogy(r.time, np.abs(e2) + 1e-12, color=COLORS[name], label=LABELS[name])
-    axes[0].set(ylabel="$|e_1|$", title="Fig. 2c: absolute errors")
-    axes[1].set(ylabel="$|e_2|$", xlabel="time (s)")
-    for ax in axes:
-        ax.set_ylim(1e-4, 20)
-        ax.grid(True, alpha=0.3)
-    axes[0].legend()
-    save(fig, "fig2c_abs_errors.png")
-
-    fig, ax = plt.subplots(figsize=(5, 4.5))
-    for name, r in responses.items():
-        e1, e2 = errors(r)
-        ax.plot(e1, e2, color=COLORS[name], label=LABELS[name])
-    ax.set(xlabel="$e_1$", ylabel="$e_2$", title="Fig. 2d: phase portrait")
-    ax.grid(True, alpha=0.3)
-    ax.legend()
-    save(fig, "fig2d_phase_portrait.png")
-
-    sl = responses["sl_flc"]
-    fig, ax = plt.subplots(figsize=(6, 3.6))
-    ax.plot(sl.time, sl.gains[0], label="$k_1$")
-    ax.plot(sl.time, sl.gains[1], label="$k_2$")
-    ax.plot(sl.time, sl.disturbance_estimate[0], label=r"$\hat d$")
-    ax.axhline(5.0, color="gray", ls=":", lw=1, label="d = 5")
-    ax.set(xlabel="time (s)", title=r"Fig. 2e: SL-FLC gains and $\hat d$")
-    ax.grid(True, alpha=0.3)
-    ax.legend(loc="center right")
-    save(fig, "fig2e_gains.png")
-
-    fig, ax = plt.subplots(figsize=(6, 3.6))
-    for name, r in responses.items():
-        ax.plot(r.time, r.inputs[0], color=COLORS[name], label=LABELS[name])
-    ax.set(xlabel="time (s)", ylabel="u", title="Fig. 2f: control input")
-    ax.set_ylim(np.percentile(np.concatenate([r.inputs[0] for r in responses.values()]), [0.5, 99.5]))
-    ax.grid(True, alpha=0.3)
-    ax.legend()
-    save(fig, "fig2f_control_input.png")
-    return paths
-
-
 def write_outputs(responses: dict[str, Response], out_dir: Path) -> dict:
     """Write the panels and the time series (Parquet); return the summary object."""
     out_dir = Path(out_dir)
-    plot_figure_2(responses, out_dir / "figures" / "second_order")
+    plots.second_order_panels(responses, out_dir / "figures" / "second_order")
     data_dir = out_dir / "data"
     data_dir.mkdir(parents=True, exist_ok=True)
     import pandas as pd
