@@ -36,10 +36,10 @@ def test_learning_keeps_the_nominal_performance(eight_shape):
 
 def test_the_path_is_the_papers_eight_shape(eight_shape):
     r = eight_shape["flc"]
-    x, y = r.extra["x_ref"], r.extra["y_ref"]
+    x, y = r.signal("x_ref"), r.signal("y_ref")
     assert np.ptp(x) == pytest.approx(2.6, abs=0.01)
     assert np.ptp(y) == pytest.approx(1.3, abs=0.01)
-    assert np.allclose(r.extra["z_ref"], 1.5)
+    assert np.allclose(r.signal("z_ref"), 1.5)
 
 
 def test_commands_stay_inside_their_limits(eight_shape):
@@ -65,7 +65,7 @@ def test_sensor_faults_are_caught_and_reported():
     assert r.completed
     assert r.info["sensor_faults"] > 0
     assert r.info["rejected_estimates"] > 0
-    assert r.extra["rejected"][-1] == r.info["rejected_estimates"]
+    assert r.signal("rejected")[-1] == r.info["rejected_estimates"]
     assert np.all(np.isfinite(r.inputs))
 
 
@@ -80,12 +80,12 @@ def test_same_seed_same_flight_other_seed_other_noise():
 def test_trajectories_have_the_papers_shapes():
     circle = flight.simulate(parse_scenario(
         {"duration": 30, "trajectory": {"kind": "circle_ground", "center": [0, 0, 0.8]}}), "flc")
-    z = circle.extra["z_ref"]
+    z = circle.signal("z_ref")
     assert z.max() == pytest.approx(0.8) and z.min() == pytest.approx(0.125, abs=1e-6)
     sine = flight.simulate(parse_scenario(
         {"duration": 30, "trajectory": {"kind": "vertical_sine", "center": [0, 0, 1.3]}}), "flc")
-    assert sine.extra["z_ref"].max() == pytest.approx(1.8, abs=1e-3)
-    assert sine.extra["z_ref"].min() == pytest.approx(0.8, abs=1e-3)
+    assert sine.signal("z_ref").max() == pytest.approx(1.8, abs=1e-3)
+    assert sine.signal("z_ref").min() == pytest.approx(0.8, abs=1e-3)
 
 
 def test_cli_simulate_writes_table_panels_and_summary(tmp_path):

@@ -12,7 +12,7 @@ import numpy as np
 
 from slflc import _core
 from slflc.controllers import make_params
-from slflc.response import Response
+from slflc.response import Response, ResponseSet
 from slflc.scenario import LAW_LABELS, Scenario
 from slflc.errors import InputError
 from slflc.parameters import copy_declared
@@ -149,12 +149,24 @@ def check_scenario(scenario: Scenario) -> str | None:
     return None
 
 
-def response_from_columns(label: str, columns: dict, exit_status: str, **info) -> Response:
-    """A Response from the flight log's columns (simulation and real flights alike)."""
-    used = set(STATE_NAMES) | set(INPUT_NAMES) | set(GAIN_NAMES) | set(DISTURBANCE_NAMES) | {"time"}
-    response = Response(
+REFERENCE_NAMES = ("x_ref", "y_ref", "z_ref")
+#: each recorded signal's unit, from the core's flight record
+UNITS = {f["name"]: f["unit"] for f in _core.flight_record()}
+
+
+def response_from_columns(label: str, columns: dict, exit_status: str, status: str | None = None,
+                          **info) -> Response:
+    """A Response from flight-record columns (simulation and real flights alike).
+
+    ``status`` is the core's ExitStatus name; by default it is read from ``exit_status``'s first
+    word (for logs of real flights, which end in words)."""
+    grouped = set(STATE_NAMES) | set(INPUT_NAMES) | set(GAIN_NAMES) | set(DISTURBANCE_NAMES)
+    grouped |= set(REFERENCE_NAMES) | {"time"}
+    if status is None:
+        status = "completed" if exit_status.startswith("completed") else "failed"
+    return Response(
         label=label,
-        time=np.asarray(columns["time"]),
+        time=columns["time"],
         states=np.vstack([columns[n] for n in STATE_NAMES]),
         state_names=STATE_NAMES,
         inputs=np.vstack([columns[n] for n in INPUT_NAMES]),
@@ -163,32 +175,55 @@ def response_from_columns(label: str, columns: dict, exit_status: str, **info) -
         gain_names=GAIN_NAMES,
         disturbance_estimate=np.vstack([columns[n] for n in DISTURBANCE_NAMES]),
         disturbance_names=DISTURBANCE_NAMES,
+        reference=np.vstack([columns[n] for n in REFERENCE_NAMES]),
+        reference_names=REFERENCE_NAMES,
+        signals={k: np.asarray(v) for k, v in columns.items() if k not in grouped},
+        status=status,
         exit_status=exit_status,
-        extra={k: np.asarray(v) for k, v in columns.items() if k not in used},
+        info=info,
+        units=UNITS,
     )
-    response.info = info
-    return response
 
 
 def simulate(scenario: Scenario, law: str, seed: int | None = None) -> Response:
-    """Fly ``law`` through ``scenario`` in the C++ simulation."""
+    """Fly ``law`` through ``scenario`` in the C++ simulation.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        A validated scenario (see :func:`slflc.scenario.load_scenario`).
+    law : str
+        One of :data:`slflc.scenario.LAWS`.
+    seed : int, optional
+        Overrides the scenario's seed (noise, turbulence).
+
+    Returns
+    -------
+    Response
+        The whole record at the position controller's rate; ``info`` holds the run's counters.
+    """
     run = _core.simulate_flight(flight_config(scenario, law, seed))
     return response_from_columns(
-        law, run["columns"], run["exit_status"],
+        law, run["columns"], run["exit_status"], status=run["exit"].name,
         rejected_estimates=run["rejected_estimates"], sensor_faults=run["sensor_faults"],
         mixer_saturations=run["mixer_saturations"],
     )
 
 
+def simulate_all(scenario: Scenario, laws=None, seed: int | None = None) -> ResponseSet:
+    """Fly each of ``laws`` (default: the scenario's controllers) with the same seed."""
+    return ResponseSet({law: simulate(scenario, law, seed) for law in (laws or scenario.controllers)})
+
+
 # ---- metrics (the paper's measures) ---------------------------------------------------------
 
 def euclidean_error(r: Response) -> np.ndarray:
-    e = np.vstack([r.extra[f"{a}_ref"] - r.state(a) for a in POSITION])
+    e = np.vstack([r.signal(f"{a}_ref") - r.state(a) for a in POSITION])
     return np.sqrt((e**2).sum(axis=0))
 
 
 def abs_z_error(r: Response) -> np.ndarray:
-    return np.abs(r.extra["z_ref"] - r.state("z"))
+    return np.abs(r.signal("z_ref") - r.state("z"))
 
 
 def metrics(r: Response, start: float = 0.0) -> dict:

@@ -106,7 +106,7 @@ def _path_3d(plt, responses: Mapping[str, Response], first: Response):
     """(a) The 3-D path of each flight and the reference."""
     fig = plt.figure(figsize=(6.5, 5))
     ax = fig.add_subplot(projection="3d")
-    ax.plot(first.extra["x_ref"], first.extra["y_ref"], first.extra["z_ref"], "k--", lw=1,
+    ax.plot(first.signal("x_ref"), first.signal("y_ref"), first.signal("z_ref"), "k--", lw=1,
             label="reference")
     for name, r in responses.items():
         ax.plot(r.state("x"), r.state("y"), r.state("z"), color=_color(name), lw=1, label=_label(name))
@@ -120,7 +120,7 @@ def _reference_and_states(plt, responses: Mapping[str, Response], first: Respons
     """(b) Position or (d) velocity (``prefix`` "v") per axis against the reference."""
     fig, axes = plt.subplots(3, 1, figsize=(7, 6), sharex=True)
     for ax, a in zip(axes, ("x", "y", "z")):
-        ax.plot(first.time, first.extra[f"{prefix}{a}_ref"], "k--", lw=1, label="reference")
+        ax.plot(first.time, first.signal(f"{prefix}{a}_ref"), "k--", lw=1, label="reference")
         for name, r in responses.items():
             ax.plot(r.time, r.state(f"{prefix}{a}"), color=_color(name), lw=1, label=_label(name))
         ax.set_ylabel(f"{prefix}{a} ({unit})")
@@ -153,7 +153,7 @@ def _commands(plt, name: str, r: Response):
     ):
         series = r.inputs[list(r.input_names).index(cmd)]
         ax.plot(r.time, series * scale, color="k", lw=1, label="command")
-        ax.plot(r.time, r.extra[act] * scale, color=_color(name), lw=1, alpha=0.8, label="actual")
+        ax.plot(r.time, r.signal(act) * scale, color=_color(name), lw=1, alpha=0.8, label="actual")
         ax.set_ylabel(unit)
     axes[0].legend(fontsize=8, ncol=2)
     axes[0].set_title(f"{_label(name)}: commands and response", fontsize=9)

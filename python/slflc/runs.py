@@ -9,13 +9,13 @@ from typing import Iterable
 import pandas as pd
 
 from slflc import flight, plots
-from slflc.response import Response
+from slflc.response import Response, ResponseSet
 from slflc.scenario import LAW_LABELS, Scenario
 
 
-def fly_all(scenario: Scenario, laws: Iterable[str] | None = None, seed: int | None = None) -> dict[str, Response]:
+def fly_all(scenario: Scenario, laws: Iterable[str] | None = None, seed: int | None = None) -> ResponseSet:
     """Fly each law through the scenario with the same seed."""
-    return {law: flight.simulate(scenario, law, seed) for law in (laws or scenario.controllers)}
+    return flight.simulate_all(scenario, laws, seed)
 
 
 def event_times(scenario: Scenario) -> list[float]:
@@ -23,7 +23,7 @@ def event_times(scenario: Scenario) -> list[float]:
 
 
 def summarize(responses: dict[str, Response], start: float = 0.0) -> dict:
-    out = {law: {**flight.metrics(r, start), **getattr(r, "info", {})} for law, r in responses.items()}
+    out = {law: {**flight.metrics(r, start), **r.info} for law, r in responses.items()}
     if "flc" in out and "sl_flc" in out:
         out["improvement_pct"] = improvement(out["flc"], out["sl_flc"])
     return out
@@ -40,10 +40,7 @@ def improvement(baseline: dict, learner: dict) -> dict:
 
 def write_responses(responses: dict[str, Response], path: Path) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
-    frame = pd.concat(
-        [r.to_dataframe().assign(controller=law) for law, r in responses.items()], ignore_index=True
-    )
-    frame.to_parquet(path, index=False)
+    ResponseSet(responses).to_pandas().to_parquet(path, index=False)
     return path
 
 

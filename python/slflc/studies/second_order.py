@@ -95,8 +95,9 @@ def simulate(study: SecondOrderStudy, name: str) -> Response:
         gain_names=("k1", "k2"),
         disturbance_estimate=run["disturbance_estimate"][None, :],
         disturbance_names=("d_hat",),
+        status=run["exit"].name,
         exit_status=run["exit_status"],
-        extra={"d": run["disturbance"], "status": run["status"]},
+        signals={"d": run["disturbance"], "step_status": run["status"]},
     )
 
 
