@@ -2,6 +2,7 @@
 // ValueError with the core's one-line message naming the field; nothing here re-implements a law.
 #include <nanobind/nanobind.h>
 #include <nanobind/ndarray.h>
+#include <nanobind/stl/array.h>
 #include <nanobind/stl/string.h>
 #include <nanobind/stl/tuple.h>
 #include <nanobind/stl/variant.h>
@@ -13,6 +14,7 @@
 #include "slflc/slflc.hpp"
 #include "slflc/sim/second_order.hpp"
 #include "slflc/sim/timing.hpp"
+#include "slflc/sim/vec.hpp"
 
 namespace nb = nanobind;
 using namespace nb::literals;
@@ -168,6 +170,22 @@ NB_MODULE(_core, m) {
     bind_axis<slflc::SlflcAxis, SlflcParams>(m, "SlflcAxis", "SL-FLC of one axis (eqs. 10-19)");
     bind_axis<slflc::DobFlcAxis, DobFlcParams>(m, "DobFlcAxis",
                                                "FLC with a nonlinear disturbance observer");
+
+    m.def(
+        "quaternion_from_euler",
+        [](double roll, double pitch, double yaw) {
+            const slflc::Quaternion q = slflc::quaternion_from_euler(roll, pitch, yaw);
+            return std::make_tuple(q.w, q.x, q.y, q.z);
+        },
+        "roll"_a, "pitch"_a, "yaw"_a,
+        "(w, x, y, z) of R = Rz(yaw) Ry(pitch) Rx(roll) (the core's slflc/attitude.hpp).");
+    m.def(
+        "euler_from_quaternion",
+        [](const std::array<double, 4>& q) {
+            const slflc::sim::Euler e = slflc::sim::to_euler({q[0], q[1], q[2], q[3]});
+            return std::make_tuple(e.roll, e.pitch, e.yaw);
+        },
+        "q"_a, "(roll, pitch, yaw) of q = (w, x, y, z), R = Rz(yaw) Ry(pitch) Rx(roll).");
 
     m.def("stability_margin", &slflc::stability_margin, "k1"_a, "k2"_a, "k1_des"_a, "k2_des"_a,
           "alpha_d"_a, "Eq. 30: b1(0) b2(0) - b3(0); positive means A(0) is Hurwitz.");

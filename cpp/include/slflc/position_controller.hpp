@@ -10,6 +10,7 @@
 
 #include <cmath>
 
+#include "slflc/attitude.hpp"
 #include "slflc/axis.hpp"
 #include "slflc/controller.hpp"
 

@@ -1,6 +1,7 @@
 // Umbrella header of the slflc control core (header-only, C++17, standard library only).
 #pragma once
 
+#include "slflc/attitude.hpp"
 #include "slflc/axis.hpp"
 #include "slflc/controller.hpp"
 #include "slflc/dob_flc_axis.hpp"

@@ -8,7 +8,7 @@ pitch_core = -pitch_ned, yaw_core = -yaw_ned; body rates (p, -q, -r).
 
 from __future__ import annotations
 
-import math
+from slflc import _core
 
 
 def ned_to_core(v):
@@ -18,20 +18,10 @@ def ned_to_core(v):
 core_to_ned = ned_to_core  # the map is its own inverse
 
 
-def quaternion_from_euler(roll: float, pitch: float, yaw: float) -> tuple[float, float, float, float]:
-    """(w, x, y, z) of R = Rz(yaw) Ry(pitch) Rx(roll)."""
-    cr, sr = math.cos(roll / 2), math.sin(roll / 2)
-    cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
-    cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
-    return (cr * cp * cy + sr * sp * sy, sr * cp * cy - cr * sp * sy,
-            cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy)
-
-
-def euler_from_quaternion(q) -> tuple[float, float, float]:
-    w, x, y, z = q
-    sinp = max(-1.0, min(1.0, 2.0 * (w * y - z * x)))
-    return (math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y)), math.asin(sinp),
-            math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z)))
+# Z-Y-X Euler angles <-> quaternion (w, x, y, z) of R = Rz(yaw) Ry(pitch) Rx(roll): the core's one
+# implementation of each conversion, through the binding.
+quaternion_from_euler = _core.quaternion_from_euler
+euler_from_quaternion = _core.euler_from_quaternion
 
 
 def attitude_core_to_ned(roll: float, pitch: float, yaw: float) -> tuple[float, float, float]:

@@ -41,7 +41,7 @@ public:
                 double dt) noexcept {
         if (roll != last_sp_[0] || pitch != last_sp_[1] || yaw != last_sp_[2]) {
             // the set-point changes at the position rate only: convert it once
-            target_ = from_euler(roll + p_.roll_bias, pitch + p_.pitch_bias, yaw);
+            target_ = quaternion_from_euler(roll + p_.roll_bias, pitch + p_.pitch_bias, yaw);
             last_sp_[0] = roll;
             last_sp_[1] = pitch;
             last_sp_[2] = yaw;

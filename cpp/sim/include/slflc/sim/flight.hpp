@@ -156,7 +156,7 @@ public:
     void place_at_rest(const Vec3& position) noexcept {
         const double yaw = to_euler(state_.attitude).yaw;
         state_ = hover_state(belief_, position);
-        state_.attitude = from_euler(0.0, 0.0, yaw);
+        state_.attitude = quaternion_from_euler(0.0, 0.0, yaw);
         mocap_.initialise(position);
         for (int i = 0; i < 3; ++i) actuators_.rotor_speed[i] = state_.rotor_speed[i];
         actuators_.tilt = state_.tilt;

@@ -3,6 +3,8 @@
 
 #include <cmath>
 
+#include "slflc/attitude.hpp"
+
 namespace slflc::sim {
 
 struct Vec3 {
@@ -33,10 +35,8 @@ constexpr Vec3 hadamard(const Vec3& a, const Vec3& b) noexcept {
     return {a.x * b.x, a.y * b.y, a.z * b.z};
 }
 
-// Unit quaternion (w, x, y, z) rotating body vectors into the world frame.
-struct Quat {
-    double w = 1.0, x = 0.0, y = 0.0, z = 0.0;
-};
+// Unit quaternion (w, x, y, z) rotating body vectors into the world frame: the core's.
+using Quat = slflc::Quaternion;
 
 constexpr Quat operator*(const Quat& a, const Quat& b) noexcept {
     return {a.w * b.w - a.x * b.x - a.y * b.y - a.z * b.z,
@@ -68,15 +68,8 @@ constexpr Quat quaternion_rate(const Quat& q, const Vec3& omega) noexcept {
     return {0.5 * r.w, 0.5 * r.x, 0.5 * r.y, 0.5 * r.z};
 }
 
-// Z-Y-X (yaw, pitch, roll) Euler angles <-> quaternion, R = Rz(yaw) Ry(pitch) Rx(roll).
-inline Quat from_euler(double roll, double pitch, double yaw) noexcept {
-    const double cr = std::cos(roll / 2), sr = std::sin(roll / 2);
-    const double cp = std::cos(pitch / 2), sp = std::sin(pitch / 2);
-    const double cy = std::cos(yaw / 2), sy = std::sin(yaw / 2);
-    return {cr * cp * cy + sr * sp * sy, sr * cp * cy - cr * sp * sy, cr * sp * cy + sr * cp * sy,
-            cr * cp * sy - sr * sp * cy};
-}
-
+// Z-Y-X (yaw, pitch, roll) Euler angles of a quaternion, R = Rz(yaw) Ry(pitch) Rx(roll): the
+// inverse of the core's slflc::quaternion_from_euler (slflc/attitude.hpp).
 struct Euler {
     double roll = 0.0, pitch = 0.0, yaw = 0.0;
 };
