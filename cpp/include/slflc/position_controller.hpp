@@ -39,8 +39,10 @@ inline double protected_asin(double arg, double tilt_max, bool& limited) noexcep
 // Total tilt limit, as PX4 applies it (ControlMath::limitTilt, PX4-Autopilot
 // src/modules/mc_pos_control/PositionControl/ControlMath.cpp): the angle between the body thrust
 // axis and the vertical is at most tilt_max, and the horizontal direction is kept. With eqs.
-// 39-40 the thrust axis's horizontal part is (h_x, -h_y) / g, h_x = q w - r v + a_x,
-// h_y = p w - r u - a_y, and the tilt is asin(|h| / g); so h is scaled to |h| <= g sin(tilt_max).
+// 39-40 the horizontal part of gravity in the body axes, g (sin(theta), -sin(phi) cos(theta)),
+// is (h_x, -h_y), h_x = q w - r v + a_x, h_y = p w - r u - a_y, and the tilt is asin(|h| / g);
+// so h is scaled to |h| <= g sin(tilt_max), its direction kept in the body axes. (The world
+// direction of the thrust axis differs from it by a second-order twist on a diagonal.)
 // When it limits, the body-rate terms are folded into the returned a_x, a_y and zeroed in
 // `terms` (exact, without cancellation); returns true then.
 inline bool limit_total_tilt(BodyRateTerms& terms, double& a_x, double& a_y, double g,
