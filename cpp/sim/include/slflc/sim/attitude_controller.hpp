@@ -40,7 +40,7 @@ public:
                 double dt) noexcept {
         if (roll != last_sp_[0] || pitch != last_sp_[1] || yaw != last_sp_[2]) {
             // the set-point changes at the position rate only: convert it once
-            target_ = from_euler(roll + roll_bias_, pitch + pitch_bias_, yaw);
+            target_ = quaternion_from_euler(roll + roll_bias_, pitch + pitch_bias_, yaw);
             last_sp_[0] = roll;
             last_sp_[1] = pitch;
             last_sp_[2] = yaw;
