@@ -59,7 +59,7 @@ def cases(d):
         "fly a scenario with several controllers": (
             ["fly", str(d / "two_laws.toml"), "--log", str(d / "l.csv")], "controllers"),
         "learning rate beyond the core's range": (
-            ["simulate", str(d / "rates.toml"), "--duration", "1", "--out", str(d / "o")], "alpha1"),
+            ["simulate", str(d / "rates.toml"), "--duration", "1", "--out", str(d / "o")], "controller.position_learning_rates"),
     } | ({} if os.geteuid() == 0 else {
         "simulate --out unwritable": (["simulate", "--duration", "1", "--out", str(locked / "x")], "--out"),
     })

@@ -57,8 +57,15 @@ CASES = [(struct, p, value, inside) for struct, table in TABLES.items()
 
 
 def core_accepts(struct: str, name: str, value, kind: str) -> str | None:
-    config = flight.flight_config(parse_scenario(BASE), "flc")
-    setattr(CORE_PATH[struct](config), name, (value,) * 3 if kind == "vector" else value)
+    given = (value,) * 3 if kind == "vector" else value
+    scenario = parse_scenario(BASE)
+    if struct == "ControllerSettings":  # checked law by law, as each law configures it
+        settings = flight.controller_settings(scenario)
+        setattr(settings, name, given)
+        reasons = [_core.check_controller(settings, law) for law in scenario.controllers]
+        return next((r for r in reasons if r is not None), None)
+    config = flight.flight_config(scenario, "flc")
+    setattr(CORE_PATH[struct](config), name, given)
     return _core.check_flight_config(config)
 
 

@@ -7,6 +7,8 @@
 #include <nanobind/stl/variant.h>
 #include <nanobind/stl/vector.h>
 
+#include <cmath>
+#include <iterator>
 #include <type_traits>
 
 #include "bind_common.hpp"
@@ -51,24 +53,29 @@ void describe(nb::dict& tables, const char* name) {
         using Value = std::decay_t<decltype(value)>;
         nb::dict p;
         p["name"] = info.name;
-        const bool lo_open = info.bounds == Bounds::open_below || info.bounds == Bounds::open;
-        const bool hi_open = info.bounds == Bounds::open_above || info.bounds == Bounds::open;
         p["lo"] = info.lo;
         p["hi"] = info.hi;
-        p["lo_open"] = lo_open;
-        p["hi_open"] = hi_open;
+        p["lo_open"] = open_below(info.bounds);
+        p["hi_open"] = open_above(info.bounds);
+        p["optional"] = may_be_unset(info.bounds);
         p["unit"] = info.unit;
         p["description"] = info.description;
         p["required"] = info.required;
         if constexpr (std::is_same_v<Value, Vec3>) {
             p["kind"] = "vector";
-            p["default"] = nb::make_tuple(value.x, value.y, value.z);
+            if (std::isnan(value.x))
+                p["default"] = nb::none();
+            else
+                p["default"] = nb::make_tuple(value.x, value.y, value.z);
         } else if constexpr (std::is_same_v<Value, bool>) {
             p["kind"] = "flag";
             p["default"] = value;
         } else {
             p["kind"] = "real";
-            p["default"] = value;
+            if (std::isnan(value))
+                p["default"] = nb::none();
+            else
+                p["default"] = value;
         }
         parameters.append(p);
     });
@@ -229,6 +236,7 @@ void bind_flight(nb::module_& m) {
         .value("diverged", ExitStatus::diverged)
         .value("invalid_configuration", ExitStatus::invalid_configuration);
 
+    bind_parameters<ControllerSettings>(m, "ControllerSettings");
     bind_parameters<TricopterParams>(m, "TricopterParams");
     bind_parameters<VehicleErrors>(m, "VehicleErrors");
     nb::class_<AttitudeControllerParams>(m, "AttitudeControllerParams").def(nb::init<>());
@@ -298,6 +306,7 @@ void bind_flight(nb::module_& m) {
     m.attr("standard_gravity") = slflc::standard_gravity;
     m.def("parameter_tables", [] {
         nb::dict tables;
+        describe<ControllerSettings>(tables, "ControllerSettings");
         describe<TricopterParams>(tables, "TricopterParams");
         describe<VehicleErrors>(tables, "VehicleErrors");
         describe<MotionCaptureParams>(tables, "MotionCaptureParams");
@@ -309,6 +318,26 @@ void bind_flight(nb::module_& m) {
         describe<FlightConfig>(tables, "FlightConfig");
         return tables;
     }, "Every declared parameter: {struct: {'section', 'parameters': [{name, kind, lo, hi, ...}]}}.");
+    const auto law_index = [](const std::string& law) {
+        for (int i = 0; i < static_cast<int>(std::size(slflc::law_names)); ++i)
+            if (law == slflc::law_names[i].key) return i;
+        throw nb::value_error(("controller: unknown law " + law).c_str());
+    };
+    m.def("axis_params",
+          [law_index](const ControllerSettings& s, const std::string& law, int axis) {
+              if (axis < 0 || axis > 2) throw nb::index_error("axis: must be 0 (x), 1 (y) or 2 (z)");
+              return axis_params(s, law_index(law), axis);
+          },
+          "settings"_a, "law"_a, "axis"_a, "The core's parameters of `law` on `axis` from [controller].");
+    m.def("position_controller_params", &position_controller_params, "settings"_a, "vehicle_mass"_a,
+          "Eqs. 39-41's parameters from [controller] (model mass: the vehicle's unless set).");
+    m.def("check_controller",
+          [law_index](const ControllerSettings& s, const std::string& law) -> nb::object {
+              const slflc::ConfigCheck c = check_controller(s, law_index(law));
+              if (c.ok) return nb::none();
+              return nb::str(c.message);
+          },
+          "settings"_a, "law"_a, "None if the core accepts [controller] for `law`, else why not.");
     m.def("check_flight_config",
           [](const FlightConfig& config) -> nb::object {
               const slflc::ConfigCheck c = check(config);

@@ -3,6 +3,8 @@
 
 #include <cmath>
 #include <limits>
+#include <string>
+#include <variant>
 
 #include "slflc/sim/flight.hpp"
 
@@ -262,6 +264,29 @@ TEST(Random, ZigguratNormalsHaveTheNormalMomentsAndTails) {
     EXPECT_NEAR(beyond2 / double(n), 0.0455003, 0.0006);   // P(|X| > 2)
     EXPECT_NEAR(beyond3 / double(n), 0.0026998, 0.0001);   // P(|X| > 3)
     EXPECT_NEAR(beyond_r / double(n), 0.000576, 0.00006);  // the tail beyond the base layer
+}
+
+TEST(ControllerSettings, RefusalsNameTheScenarioKeyAndTheAxis) {
+    ControllerSettings s;
+    EXPECT_TRUE(check_controller(s, 2));
+    s.integral_gains = {1.0, 1.0, 100.0};  // z: k_int above k1 k2 = 8 * 3.8 (eq. 9)
+    const slflc::ConfigCheck c = check_controller(s, 1);
+    EXPECT_FALSE(c);
+    EXPECT_EQ(std::string(c.message).rfind("controller.integral_gains (z, flc_i): must be below", 0), 0u)
+        << c.message;
+    ControllerSettings r;
+    r.disturbance_learning_rates = {0.2, 0.0, 0.25};  // y: b3 = k1_des alpha_d = 0 (eq. 29)
+    EXPECT_EQ(std::string(check_controller(r, 2).message).rfind("controller.disturbance_learning_rates (y, sl_flc)", 0), 0u);
+    EXPECT_TRUE(check_controller(r, 0));  // FLC does not use it
+}
+
+TEST(ControllerSettings, DefaultFlightConfigFliesTheScenarioDefaults) {
+    const FlightConfig cfg;
+    const double m = TricopterParams{}.mass;
+    EXPECT_DOUBLE_EQ(cfg.position.thrust_max, 1.95 * m * standard_gravity);
+    EXPECT_DOUBLE_EQ(cfg.position.thrust_min, 0.1 * m * standard_gravity);
+    EXPECT_DOUBLE_EQ(std::get<slflc::FlcParams>(cfg.axes[2]).k1, 8.0);  // eq. 45, z
+    EXPECT_DOUBLE_EQ(std::get<slflc::FlcParams>(cfg.axes[0]).limits.acceleration_filter_tau, 0.05);
 }
 
 }  // namespace

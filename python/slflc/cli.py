@@ -8,11 +8,12 @@ from pathlib import Path
 
 import click
 
+from slflc import _core
 from slflc.exit_codes import BAD_INPUT, COMPLETED, FAILED, flight_exit_code
 
 SECTIONS = ("second-order", "cases", "statistics")
-# the control laws, as slflc.scenario.LAWS (a test checks), here so that --help imports nothing
-LAWS = ("flc", "flc_i", "sl_flc", "dob_flc")
+# the control laws' names, as the core declares them (slflc/controller.hpp)
+LAWS = tuple(_core.laws)
 FLY_DEFAULT_LAW = "sl_flc"  # what `slflc fly` flies when neither --controller nor the scenario says
 
 

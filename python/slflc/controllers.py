@@ -12,18 +12,9 @@ from typing import Any, Mapping
 from slflc import _core
 from slflc.errors import InputError
 
-LAWS = {
-    "flc": _core.FlcParams,
-    "flc_i": _core.FlcIParams,
-    "sl_flc": _core.SlflcParams,
-    "dob_flc": _core.DobFlcParams,
-}
-AXES = {
-    "flc": _core.FlcAxis,
-    "flc_i": _core.FlcIAxis,
-    "sl_flc": _core.SlflcAxis,
-    "dob_flc": _core.DobFlcAxis,
-}
+#: each law's parameter struct and axis class, as the core declares them (slflc/controller.hpp)
+LAWS = {name: law["params"] for name, law in _core.laws.items()}
+AXES = {name: law["axis"] for name, law in _core.laws.items()}
 LIMIT_FIELDS = ("command_min", "command_max", "acceleration_filter_tau")
 
 

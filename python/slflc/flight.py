@@ -11,7 +11,6 @@ import math
 import numpy as np
 
 from slflc import _core
-from slflc.controllers import make_params
 from slflc.response import Response, ResponseSet
 from slflc.scenario import LAW_LABELS, Scenario
 from slflc.errors import InputError
@@ -25,62 +24,28 @@ GAIN_NAMES = ("k_x", "k_y", "k_z", "k_u", "k_v", "k_w")
 DISTURBANCE_NAMES = ("d_hat_u", "d_hat_v", "d_hat_w")
 
 
-def default_integral_gains(c) -> tuple[float, float, float]:
-    """FLC-I: 10 % of each axis' Routh bound k1 k2 (the fraction Section IV uses)."""
-    return tuple(0.1 * k1 * k2 for k1, k2 in zip(c.position_gains_desired, c.velocity_gains_desired))
+def controller_settings(scenario: Scenario) -> _core.ControllerSettings:
+    """The scenario's [controller] section as the core's struct."""
+    return copy_declared(_core.ControllerSettings(), scenario.controller, "ControllerSettings")
 
 
 def axis_params(scenario: Scenario, law: str) -> list:
     """The core's parameters of the three axes (x, y, z) for ``law``."""
-    c = scenario.controller
-    limits = {"acceleration_filter_tau": c.acceleration_filter_tau}
-    axes = []
-    for i in range(3):
-        k1, k2 = c.position_gains_desired[i], c.velocity_gains_desired[i]
-        d0 = c.disturbance_estimate_initial[i]
-        if law == "flc":
-            # the paper's fixed d_hat(0) is FLC's constant offset (its offset-free hover trim)
-            p = make_params("flc", k1=k1, k2=k2, disturbance_offset=d0, **limits)
-        elif law == "flc_i":
-            k_int = (c.integral_gains or default_integral_gains(c))[i]
-            p = make_params("flc_i", k1=k1, k2=k2, k_int=k_int, **limits)
-        elif law == "sl_flc":
-            p = make_params(
-                "sl_flc",
-                k1_des=k1, k2_des=k2,
-                k1_initial=c.position_gains_initial[i], k2_initial=c.velocity_gains_initial[i],
-                disturbance_estimate_initial=d0,
-                alpha1=c.position_learning_rates[i], alpha2=c.velocity_learning_rates[i],
-                alpha_d=c.disturbance_learning_rates[i],
-                dead_zone_e1=c.dead_zone_position[i], dead_zone_e2=c.dead_zone_velocity[i],
-                **limits,
-            )
-        elif law == "dob_flc":
-            p = make_params("dob_flc", k1=k1, k2=k2, observer_gain=c.observer_gains[i],
-                            disturbance_estimate_initial=d0, **limits)
-        else:
-            raise InputError(f"controller: must be one of {', '.join(LAW_LABELS)} (got {law!r})")
-        axes.append(p)
-    return axes
+    if law not in LAW_LABELS:
+        raise InputError(f"controller: must be one of {', '.join(LAW_LABELS)} (got {law!r})")
+    settings = controller_settings(scenario)
+    return [_core.axis_params(settings, law, axis) for axis in range(3)]
 
 
 def model_mass(scenario: Scenario) -> float:
+    """The controller's model mass: [controller] mass, else the vehicle's."""
     c = scenario.controller
     return c.mass if c.mass is not None else scenario.vehicle.mass
 
 
 def position_controller_params(scenario: Scenario) -> _core.PositionControllerParams:
     """Eqs. 39-41's parameters: model mass, tilt and thrust limits."""
-    c = scenario.controller
-    mass = model_mass(scenario)
-    position = _core.PositionControllerParams()
-    position.mass = mass
-    position.gravity = GRAVITY
-    position.tilt_max = math.radians(c.tilt_max_deg)
-    position.thrust_min = c.thrust_min_ratio * mass * GRAVITY
-    position.thrust_max = c.thrust_max_ratio * mass * GRAVITY
-    position.body_rate_terms = c.body_rate_terms
-    return position
+    return _core.position_controller_params(controller_settings(scenario), scenario.vehicle.mass)
 
 
 def position_controller(scenario: Scenario, law: str) -> _core.PositionController:
@@ -138,6 +103,9 @@ def check_scenario(scenario: Scenario) -> str | None:
     """None if the core accepts ``scenario`` for each of its controllers, else the one-line reason
     (naming the scenario's key) of the first refusal."""
     for law in scenario.controllers:
+        reason = _core.check_controller(controller_settings(scenario), law)
+        if reason is not None:
+            return reason
         try:
             reason = _core.check_flight_config(flight_config(scenario, law))
             if reason is None:

@@ -8,7 +8,8 @@ copy of a validated scenario section onto the core's struct (:func:`copy_declare
 
 from __future__ import annotations
 
-from typing import Annotated, Any
+import math
+from typing import Annotated, Any, Optional
 
 from pydantic import Field
 
@@ -46,6 +47,8 @@ def schema_field(p: dict) -> tuple[Any, Any]:
         kind = tuple[number, number, number]
     else:
         kind = _number(p)
+    if p["optional"]:  # unset (None here, NaN in the core) is allowed and the default
+        kind = Optional[kind]
     default = ... if p["required"] else p["default"]
     return kind, Field(default, description=_description(p))
 
@@ -59,8 +62,11 @@ def copy_declared(target, source, *structs: str):
     """Set every declared parameter of ``structs`` on the core struct ``target`` from ``source``
     (a scenario section holding the same keys); returns ``target``."""
     for s in structs:
-        for name in names(s):
-            setattr(target, name, getattr(source, name))
+        for p in declarations(s):
+            value = getattr(source, p["name"])
+            if value is None:  # unset
+                value = (math.nan,) * 3 if p["kind"] == "vector" else math.nan
+            setattr(target, p["name"], value)
     return target
 
 
@@ -76,7 +82,7 @@ def parameter_table_markdown() -> str:
                 allowed = "true / false"
             else:
                 allowed = f"{'(' if p['lo_open'] else '['}{p['lo']:g}, {p['hi']:g}{')' if p['hi_open'] else ']'}"
-            default = "required" if p["required"] else p["default"]
+            default = "required" if p["required"] else "unset" if p["default"] is None else p["default"]
             if isinstance(default, tuple):
                 default = ", ".join(f"{v:g}" for v in default)
             lines.append(f"| `{p['name']}` | {default} | {allowed} | {p['unit']} | {p['description']} |")

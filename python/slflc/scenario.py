@@ -25,8 +25,9 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-LAWS = ("flc", "flc_i", "sl_flc", "dob_flc")
-LAW_LABELS = {"flc": "FLC", "flc_i": "FLC-I", "sl_flc": "SL-FLC", "dob_flc": "DOB-FLC"}
+#: the control laws' names and labels, as the core declares them (slflc/controller.hpp)
+LAWS = tuple(_core.laws)
+LAW_LABELS = {name: law["label"] for name, law in _core.laws.items()}
 
 Positive = Annotated[float, Field(gt=0, allow_inf_nan=False)]
 NonNegative = Annotated[float, Field(ge=0, allow_inf_nan=False)]
@@ -55,32 +56,9 @@ Vehicle = _declared(
     "VehicleErrors")
 
 
-class Controller(Section):
-    """Gains of the three axes (x, y, z) for every law; the paper's eqs. 45-52 by default."""
-
-    position_gains_desired: PositiveTriple = (4.5, 4.7, 8.0)  # eq. 45 (FLC's gains)
-    velocity_gains_desired: PositiveTriple = (4.0, 4.1, 3.8)  # eq. 46
-    position_gains_initial: PositiveTriple = (4.3, 4.5, 7.7)  # eq. 47
-    velocity_gains_initial: PositiveTriple = (3.8, 3.9, 3.6)  # eq. 48
-    position_learning_rates: NonNegativeTriple = (0.02, 0.02, 0.03)  # eq. 49
-    velocity_learning_rates: NonNegativeTriple = (0.02, 0.02, 0.03)  # eq. 50
-    disturbance_estimate_initial: Triple = (0.0, 0.0, 0.0)  # eq. 51
-    disturbance_learning_rates: NonNegativeTriple = (0.2, 0.2, 0.25)  # eq. 52
-    # Remark 6 dead zone; the authors' node uses 0.2 / 0.15 / 0.15 m and 0.07 m/s
-    dead_zone_position: NonNegativeTriple = (0.2, 0.15, 0.15)
-    dead_zone_velocity: NonNegativeTriple = (0.07, 0.07, 0.07)
-    # FLC-I: 10 % of each axis' Routh bound k1 k2 (the same fraction as in Section IV)
-    integral_gains: PositiveTriple | None = None
-    # DOB-FLC: observer bandwidth L (1/s); 2/s is four to ten times SL-FLC's alpha_d
-    observer_gains: PositiveTriple = (2.0, 2.0, 2.0)
-    acceleration_filter_tau: float = Field(0.05, ge=0, le=1, description="s")
-    tilt_max_deg: float = Field(35.0, gt=1, lt=80)
-    mass: float | None = Field(None, gt=0.3, le=10, description="model mass (kg); default: vehicle's")
-    thrust_max_ratio: float = Field(1.95, gt=1.0, le=5.0, description="thrust limit / (m g)")
-    thrust_min_ratio: float = Field(0.1, ge=0, lt=1.0)
-    body_rate_terms: bool = True
-
-
+Controller = _declared(
+    "Controller", "Gains of the three axes (x, y, z) for every law and the outer loop's limits; "
+    "the paper's eqs. 45-52 by default.", "ControllerSettings")
 Trajectory = _declared(
     "Trajectory", "The reference: a shape and its size, period and ramp.", "TrajectoryParams",
     kind=(Literal[tuple(_core.TrajectoryKind.__members__)], "figure_eight"))

@@ -12,6 +12,7 @@
 
 #include "slflc/position_controller.hpp"
 #include "slflc/sim/attitude_controller.hpp"
+#include "slflc/sim/controller_settings.hpp"
 #include "slflc/sim/disturbances.hpp"
 #include "slflc/sim/exit_status.hpp"
 #include "slflc/sim/sensors.hpp"
@@ -36,9 +37,12 @@ struct FlightConfig {
     VehicleErrors errors{};
     AttitudeControllerParams attitude{};
     MotionCaptureParams mocap{};
-    PositionControllerParams position{};
-    AxisParams axes[3] = {FlcParams{4.5, 4.0, 0.0, {}}, FlcParams{4.7, 4.1, 0.0, {}},
-                          FlcParams{8.0, 3.8, 0.0, {}}};
+    // by default FLC with the scenario's default [controller] settings, as a scenario flies it
+    PositionControllerParams position = position_controller_params(ControllerSettings{},
+                                                                   TricopterParams{}.mass);
+    AxisParams axes[3] = {axis_params(ControllerSettings{}, 0, 0),
+                          axis_params(ControllerSettings{}, 0, 1),
+                          axis_params(ControllerSettings{}, 0, 2)};
     TrajectoryParams trajectory{};
     ReferenceFilterParams reference{};
     DisturbanceParams disturbances{};

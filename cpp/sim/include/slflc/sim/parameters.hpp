@@ -19,8 +19,17 @@ namespace slflc::sim {
 
 enum class ParameterKind : std::uint8_t { real, vector, flag };
 
-// Which ends of [lo, hi] are allowed.
-enum class Bounds : std::uint8_t { closed, open_below, open_above, open };
+// Which ends of [lo, hi] are allowed; the *_or_unset kinds also allow NaN ("unset", the
+// declared default of such a parameter).
+enum class Bounds : std::uint8_t { closed, open_below, open_above, open, closed_or_unset, open_below_or_unset };
+
+inline bool open_below(Bounds b) noexcept {
+    return b == Bounds::open_below || b == Bounds::open || b == Bounds::open_below_or_unset;
+}
+inline bool open_above(Bounds b) noexcept { return b == Bounds::open_above || b == Bounds::open; }
+inline bool may_be_unset(Bounds b) noexcept {
+    return b == Bounds::closed_or_unset || b == Bounds::open_below_or_unset;
+}
 
 struct ParameterInfo {
     const char* name;  // the field and the scenario key
@@ -48,21 +57,19 @@ struct parameter_kind_of<bool> {
 };
 
 inline bool in_range(const ParameterInfo& p, double v) noexcept {
+    if (std::isnan(v) && may_be_unset(p.bounds)) return true;
     if (!std::isfinite(v)) return false;
-    const bool lo_open = p.bounds == Bounds::open_below || p.bounds == Bounds::open;
-    const bool hi_open = p.bounds == Bounds::open_above || p.bounds == Bounds::open;
-    if (lo_open ? !(v > p.lo) : !(v >= p.lo)) return false;
-    return hi_open ? v < p.hi : v <= p.hi;
+    if (open_below(p.bounds) ? !(v > p.lo) : !(v >= p.lo)) return false;
+    return open_above(p.bounds) ? v < p.hi : v <= p.hi;
 }
 
 inline ConfigCheck range_error(const char* section, const ParameterInfo& p, double v) noexcept {
-    const bool lo_open = p.bounds == Bounds::open_below || p.bounds == Bounds::open;
-    const bool hi_open = p.bounds == Bounds::open_above || p.bounds == Bounds::open;
     ConfigCheck c;
     c.ok = false;
-    std::snprintf(c.message, sizeof(c.message), "%s%s%s: must be in %c%g, %g%c (got %g)", section,
-                  *section ? "." : "", p.name, lo_open ? '(' : '[', p.lo, p.hi, hi_open ? ')' : ']',
-                  v);
+    std::snprintf(c.field, sizeof(c.field), "%s%s%s", section, *section ? "." : "", p.name);
+    std::snprintf(c.message, sizeof(c.message), "%s: must be in %c%g, %g%c%s (got %g)", c.field,
+                  open_below(p.bounds) ? '(' : '[', p.lo, p.hi, open_above(p.bounds) ? ')' : ']',
+                  may_be_unset(p.bounds) ? " or unset" : "", v);
     return c;
 }
 

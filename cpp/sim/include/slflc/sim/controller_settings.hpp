@@ -1,0 +1,185 @@
+// The scenario's [controller] section: the gains of every law on the three axes (x, y, z) and the
+// outer loop's limits, declared once; defaults are the paper's eqs. 45-52. axis_params() and
+// position_controller_params() turn them into the core's structs, and check_controller() checks
+// them through the core's own checks, naming the scenario key of whatever it refuses.
+#pragma once
+
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <type_traits>
+
+#include "slflc/controller.hpp"
+#include "slflc/position_controller.hpp"
+#include "slflc/sim/parameters.hpp"
+#include "slflc/sim/tricopter.hpp"
+
+namespace slflc::sim {
+
+// Remark 6's dead zone: the authors' node uses 0.2 / 0.15 / 0.15 m and 0.07 m/s. FLC-I's k_int
+// defaults to 10 % of each axis' Routh bound k1 k2 (the fraction of Section IV); DOB-FLC's
+// observer bandwidth of 2/s is four to ten times SL-FLC's alpha_d.
+#define SLFLC_CONTROLLER_PARAMETERS(P)                                                            \
+    P(Vec3, position_gains_desired, 0.0, gain_max, open_below, "1/s^2",                           \
+      "k1_des (eq. 45): FLC's gain and SL-FLC's desired one", 4.5, 4.7, 8.0)                      \
+    P(Vec3, velocity_gains_desired, 0.0, gain_max, open_below, "1/s", "k2_des (eq. 46)", 4.0, 4.1, \
+      3.8)                                                                                        \
+    P(Vec3, position_gains_initial, 0.0, gain_max, open_below, "1/s^2", "SL-FLC's k1(0) (eq. 47)", \
+      4.3, 4.5, 7.7)                                                                              \
+    P(Vec3, velocity_gains_initial, 0.0, gain_max, open_below, "1/s", "SL-FLC's k2(0) (eq. 48)",  \
+      3.8, 3.9, 3.6)                                                                              \
+    P(Vec3, position_learning_rates, 0.0, learning_rate_max, closed, "", "alpha_1 (eq. 49)", 0.02, \
+      0.02, 0.03)                                                                                 \
+    P(Vec3, velocity_learning_rates, 0.0, learning_rate_max, closed, "", "alpha_2 (eq. 50)", 0.02, \
+      0.02, 0.03)                                                                                 \
+    P(Vec3, disturbance_estimate_initial, -value_max, value_max, closed, "m/s^2",                 \
+      "d_hat(0) (eq. 51); FLC's constant offset", 0.0, 0.0, 0.0)                                  \
+    P(Vec3, disturbance_learning_rates, 0.0, learning_rate_max, closed, "", "alpha_d (eq. 52)",   \
+      0.2, 0.2, 0.25)                                                                             \
+    P(Vec3, dead_zone_position, 0.0, value_max, closed, "m", "Remark 6 dead zone on e1", 0.2,     \
+      0.15, 0.15)                                                                                 \
+    P(Vec3, dead_zone_velocity, 0.0, value_max, closed, "m/s", "Remark 6 dead zone on e2", 0.07,  \
+      0.07, 0.07)                                                                                 \
+    P(Vec3, integral_gains, 0.0, gain_max, open_below_or_unset, "1/s^3",                          \
+      "FLC-I's k_int; unset: 10 % of k1 k2", unset, unset, unset)                                 \
+    P(Vec3, observer_gains, 0.0, observer_gain_max, open_below, "1/s", "DOB-FLC's bandwidth L",   \
+      2.0, 2.0, 2.0)                                                                              \
+    P(double, acceleration_filter_tau, 0.0, 1.0, closed, "s", "low-pass on the x2' difference",  \
+      0.05)                                                                                       \
+    P(double, tilt_max_deg, 1.0, 80.0, open, "deg", "total tilt limit (eqs. 39-40)", 35.0)        \
+    P(double, mass, empty_mass_min, 10.0, open_below_or_unset, "kg",                              \
+      "the controller's model mass; unset: the vehicle's", unset)                                 \
+    P(double, thrust_max_ratio, 1.0, 5.0, open_below, "", "thrust limit / (m g)", 1.95)           \
+    P(double, thrust_min_ratio, 0.0, 1.0, open_above, "", "thrust floor / (m g)", 0.1)            \
+    P(bool, body_rate_terms, 0, 1, closed, "", "keep eqs. 39-41's body-rate terms", true)
+SLFLC_PARAMETER_STRUCT(ControllerSettings, "controller", SLFLC_CONTROLLER_PARAMETERS)
+
+inline double component(const Vec3& v, int axis) noexcept { return axis == 0 ? v.x : axis == 1 ? v.y : v.z; }
+
+// Which scenario key fills which field of a law's parameters: the one place that says it, used
+// both to fill the struct and to name the key when the core refuses the field.
+template <class Params>
+struct SettingsField {
+    const char* field;  // the core's name (as its check reports it)
+    double Params::*target;
+    Vec3 ControllerSettings::*source;
+};
+
+inline constexpr SettingsField<FlcParams> flc_fields[] = {
+    {"k1", &FlcParams::k1, &ControllerSettings::position_gains_desired},
+    {"k2", &FlcParams::k2, &ControllerSettings::velocity_gains_desired},
+    // the paper's fixed d_hat(0) is FLC's constant offset (its offset-free hover trim)
+    {"disturbance_offset", &FlcParams::disturbance_offset,
+     &ControllerSettings::disturbance_estimate_initial}};
+inline constexpr SettingsField<FlcIParams> flc_i_fields[] = {
+    {"k1", &FlcIParams::k1, &ControllerSettings::position_gains_desired},
+    {"k2", &FlcIParams::k2, &ControllerSettings::velocity_gains_desired},
+    {"k_int", &FlcIParams::k_int, &ControllerSettings::integral_gains}};
+inline constexpr SettingsField<SlflcParams> slflc_fields[] = {
+    {"k1_des", &SlflcParams::k1_des, &ControllerSettings::position_gains_desired},
+    {"k2_des", &SlflcParams::k2_des, &ControllerSettings::velocity_gains_desired},
+    {"k1_initial", &SlflcParams::k1_initial, &ControllerSettings::position_gains_initial},
+    {"k2_initial", &SlflcParams::k2_initial, &ControllerSettings::velocity_gains_initial},
+    {"disturbance_estimate_initial", &SlflcParams::disturbance_estimate_initial,
+     &ControllerSettings::disturbance_estimate_initial},
+    {"alpha1", &SlflcParams::alpha1, &ControllerSettings::position_learning_rates},
+    {"alpha2", &SlflcParams::alpha2, &ControllerSettings::velocity_learning_rates},
+    {"alpha_d", &SlflcParams::alpha_d, &ControllerSettings::disturbance_learning_rates},
+    {"dead_zone_e1", &SlflcParams::dead_zone_e1, &ControllerSettings::dead_zone_position},
+    {"dead_zone_e2", &SlflcParams::dead_zone_e2, &ControllerSettings::dead_zone_velocity}};
+inline constexpr SettingsField<DobFlcParams> dob_flc_fields[] = {
+    {"k1", &DobFlcParams::k1, &ControllerSettings::position_gains_desired},
+    {"k2", &DobFlcParams::k2, &ControllerSettings::velocity_gains_desired},
+    {"observer_gain", &DobFlcParams::observer_gain, &ControllerSettings::observer_gains},
+    {"disturbance_estimate_initial", &DobFlcParams::disturbance_estimate_initial,
+     &ControllerSettings::disturbance_estimate_initial}};
+
+namespace detail {
+template <class Params, std::size_t N>
+Params fill(const ControllerSettings& s, int axis, const SettingsField<Params> (&fields)[N]) noexcept {
+    Params p{};
+    for (const auto& f : fields) p.*(f.target) = component(s.*(f.source), axis);
+    p.limits.acceleration_filter_tau = s.acceleration_filter_tau;
+    return p;
+}
+
+// The scenario key that fills the core's `field`, or nullptr.
+template <class Params, std::size_t N>
+const char* key_of(const char* field, const SettingsField<Params> (&fields)[N]) noexcept {
+    if (std::strcmp(field, "acceleration_filter_tau") == 0) return "acceleration_filter_tau";
+    for (const auto& f : fields) {
+        if (std::strcmp(f.field, field) != 0) continue;
+        const char* key = nullptr;
+        Parameters<ControllerSettings>::each_member([&](const ParameterInfo& info, auto member) {
+            if constexpr (std::is_same_v<decltype(member), Vec3 ControllerSettings::*>)
+                if (member == f.source) key = info.name;
+        });
+        return key;
+    }
+    return nullptr;
+}
+}  // namespace detail
+
+// FLC-I's default k_int: 10 % of the axis' Routh bound k1 k2.
+inline double default_integral_gain(const ControllerSettings& s, int axis) noexcept {
+    return 0.1 * component(s.position_gains_desired, axis) * component(s.velocity_gains_desired, axis);
+}
+
+// The core's parameters of `law` (an index into law_names) on `axis` (0 x, 1 y, 2 z).
+inline AxisParams axis_params(const ControllerSettings& s, int law, int axis) noexcept {
+    switch (law) {
+        case 1: {
+            FlcIParams p = detail::fill(s, axis, flc_i_fields);
+            if (std::isnan(p.k_int)) p.k_int = default_integral_gain(s, axis);
+            return p;
+        }
+        case 2: return detail::fill(s, axis, slflc_fields);
+        case 3: return detail::fill(s, axis, dob_flc_fields);
+        default: return detail::fill(s, axis, flc_fields);
+    }
+}
+
+// Eqs. 39-41's parameters: the model mass (the vehicle's unless set), tilt and thrust limits.
+inline PositionControllerParams position_controller_params(const ControllerSettings& s,
+                                                           double vehicle_mass) noexcept {
+    PositionControllerParams p;
+    p.mass = std::isnan(s.mass) ? vehicle_mass : s.mass;
+    p.gravity = standard_gravity;
+    p.tilt_max = s.tilt_max_deg * (3.14159265358979323846 / 180.0);
+    p.thrust_min = s.thrust_min_ratio * p.mass * standard_gravity;
+    p.thrust_max = s.thrust_max_ratio * p.mass * standard_gravity;
+    p.body_rate_terms = s.body_rate_terms;
+    return p;
+}
+
+// The settings' ranges, then `law` as the core configures it on each axis; a refusal names the
+// scenario key and the axis ("controller.integral_gains (z): must be below k1*k2 = ...").
+inline ConfigCheck check_controller(const ControllerSettings& s, int law) noexcept {
+    if (auto r = check_parameters(s); !r) return r;
+    if (!(s.thrust_min_ratio < s.thrust_max_ratio))
+        return config_error("controller.thrust_min_ratio", "must be below thrust_max_ratio = %g (got %g)",
+                            s.thrust_max_ratio, s.thrust_min_ratio);
+    static const char* axes[3] = {"x", "y", "z"};
+    for (int axis = 0; axis < 3; ++axis) {
+        AxisController trial;
+        ConfigCheck c = trial.configure(axis_params(s, law, axis));
+        if (c) continue;
+        const char* key = nullptr;
+        switch (law) {
+            case 1: key = detail::key_of(c.field, flc_i_fields); break;
+            case 2: key = detail::key_of(c.field, slflc_fields); break;
+            case 3: key = detail::key_of(c.field, dob_flc_fields); break;
+            default: key = detail::key_of(c.field, flc_fields); break;
+        }
+        const char* detail = c.message + std::strlen(c.field);  // ": must be ..."
+        ConfigCheck named;
+        named.ok = false;
+        std::snprintf(named.field, sizeof named.field, "controller.%.36s", key ? key : c.field);
+        std::snprintf(named.message, sizeof named.message, "%s (%s, %s)%s", named.field, axes[axis],
+                      law_names[law].key, detail);
+        return named;
+    }
+    return {};
+}
+
+}  // namespace slflc::sim
