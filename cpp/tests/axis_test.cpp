@@ -341,4 +341,28 @@ TEST(DobFlcAxis, ObserverStepIsTheExactSolutionOfItsStateEquation) {
     EXPECT_NEAR(observer_state_step(L, z0, x2, v, dt), z, 1e-12);
 }
 
+TEST(FilteredDifference, LowPassesTheBackwardDifferenceAsItsEquationSays) {
+    // x = 3 t: the raw difference is 3 from the second sample on; seeded at 0 the filter
+    // approaches it as 1 - (1 - b)^k, unseeded it starts at the raw value.
+    const double dt = 0.01, tau = 0.05, b = low_pass_blend(dt, tau);
+    EXPECT_DOUBLE_EQ(b, 1.0 - std::exp(-dt / tau));
+    EXPECT_EQ(low_pass_blend(dt, 0.0), 1.0);
+    FilteredDifference<double> seeded, unseeded;
+    seeded.seed(0.0);
+    EXPECT_FALSE(seeded.update(0.0, dt, b));
+    EXPECT_FALSE(unseeded.update(0.0, dt, b));
+    EXPECT_FALSE(unseeded.valid());
+    for (int k = 1; k <= 20; ++k) {
+        ASSERT_TRUE(seeded.update(3.0 * k * dt, dt, b));
+        unseeded.update(3.0 * k * dt, dt, b);
+        EXPECT_NEAR(seeded.value(), 3.0 * (1.0 - std::pow(1.0 - b, k)), 1e-9);
+        EXPECT_NEAR(unseeded.value(), 3.0, 1e-9);
+    }
+    FilteredDifference<double> raw;
+    raw.seed(100.0);
+    raw.update(1.0, dt, 1.0);
+    raw.update(1.5, dt, 1.0);  // tau = 0: the raw difference, whatever the seed
+    EXPECT_NEAR(raw.value(), 50.0, 1e-9);
+}
+
 }  // namespace

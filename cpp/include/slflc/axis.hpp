@@ -12,6 +12,7 @@
 #include <cstdio>
 #include <limits>
 
+#include "slflc/filtered_difference.hpp"
 #include "slflc/laws.hpp"
 
 namespace slflc {
@@ -192,40 +193,26 @@ inline double initial_command(const AxisLimits& limits) noexcept {
 class AccelerationEstimator {
 public:
     void set_time_constant(double tau) noexcept { tau_ = tau; }
-    void reset() noexcept {
-        has_previous_ = false;
-        has_estimate_ = false;
-        estimate_ = 0.0;
-    }
+    void reset() noexcept { filter_.reset(); }
 
+    // x2' from the measured acceleration when it is finite, else the filtered difference of
+    // the velocity (nothing on the very first sample).
     double update(double velocity, double measured_acceleration, double dt) noexcept {
         if (std::isfinite(measured_acceleration)) {
-            estimate_ = measured_acceleration;
-            has_estimate_ = true;
-        } else if (has_previous_) {
-            const double raw = (velocity - previous_velocity_) / dt;
-            if (!has_estimate_ || tau_ <= 0.0) {
-                estimate_ = raw;
-            } else {
-                const double blend = 1.0 - std::exp(-dt / tau_);
-                estimate_ += blend * (raw - estimate_);
-            }
-            has_estimate_ = true;
+            filter_.assign(measured_acceleration);
+            filter_.hold(velocity);
+        } else {
+            filter_.update(velocity, dt, low_pass_blend(dt, tau_));
         }
-        previous_velocity_ = velocity;
-        has_previous_ = true;
-        return estimate_;
+        return filter_.value();
     }
 
-    bool valid() const noexcept { return has_estimate_; }
-    double value() const noexcept { return estimate_; }
+    bool valid() const noexcept { return filter_.valid(); }
+    double value() const noexcept { return filter_.value(); }
 
 private:
     double tau_ = 0.0;
-    double previous_velocity_ = 0.0;
-    double estimate_ = 0.0;
-    bool has_previous_ = false;
-    bool has_estimate_ = false;
+    FilteredDifference<double> filter_{};
 };
 
 // Finite and |value| <= input_max (false for NaN and Inf).

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "slflc/filtered_difference.hpp"
 #include "slflc/sim/vec.hpp"
 
 namespace slflc::sim {
@@ -30,9 +31,8 @@ public:
 
     void reset() noexcept {
         integral_ = {};
-        last_rates_ = {};
-        rate_derivative_ = {};
-        started_ = false;
+        rate_derivative_.reset();
+        rate_derivative_.seed({});
     }
 
     // Returns the body torque (N m) that tracks (roll, pitch, yaw) from attitude q and gyro rates.
@@ -53,22 +53,17 @@ public:
                    std::clamp(rate_sp.y, -p_.rate_max.y, p_.rate_max.y),
                    std::clamp(rate_sp.z, -p_.rate_max.z, p_.rate_max.z)};
         const Vec3 error = rate_sp - rates;
-        if (started_) {
-            const Vec3 raw = (rates - last_rates_) * (1.0 / dt);
-            if (dt != blend_dt_) {  // the loop runs at a fixed rate: one exp per rate change
-                blend_dt_ = dt;
-                blend_ = 1.0 - std::exp(-dt / p_.derivative_tau);
-            }
-            rate_derivative_ += (raw - rate_derivative_) * blend_;
+        if (dt != blend_dt_) {  // the loop runs at a fixed rate: one exp per rate change
+            blend_dt_ = dt;
+            blend_ = low_pass_blend(dt, p_.derivative_tau);
         }
-        started_ = true;
-        last_rates_ = rates;
+        rate_derivative_.update(rates, dt, blend_);
         const double lim = p_.integrator_limit;
         integral_ += hadamard(p_.rate_i, error) * dt;
         integral_ = {std::clamp(integral_.x, -lim, lim), std::clamp(integral_.y, -lim, lim),
                      std::clamp(integral_.z, -lim, lim)};
         const Vec3 alpha =
-            hadamard(p_.rate_p, error) + integral_ - hadamard(p_.rate_d, rate_derivative_);
+            hadamard(p_.rate_p, error) + integral_ - hadamard(p_.rate_d, rate_derivative_.value());
         return hadamard(inertia_, alpha) + cross(rates, hadamard(inertia_, rates));
     }
 
@@ -82,9 +77,13 @@ private:
     double blend_dt_ = -1.0, blend_ = 1.0;
     Quat target_{};
     Vec3 integral_{};
-    Vec3 last_rates_{};
-    Vec3 rate_derivative_{};
-    bool started_ = false;
+    FilteredDifference<Vec3> rate_derivative_ = started_at_rest();  // of the gyro rates
+
+    static FilteredDifference<Vec3> started_at_rest() noexcept {
+        FilteredDifference<Vec3> f;
+        f.seed({});
+        return f;
+    }
 };
 
 }  // namespace slflc::sim

@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <limits>
 
+#include "slflc/filtered_difference.hpp"
 #include "slflc/sim/random.hpp"
 
 #include "slflc/sim/tricopter.hpp"
@@ -44,9 +45,9 @@ public:
     // holds latency_max * rate_max = 0.2 s * 1000 Hz of samples in flight, and then some
     static constexpr int capacity = 256;
 
-    MotionCapture(const MotionCaptureParams& p, std::uint64_t seed) : p_(p), rng_(seed) {}
-
-    double period() const noexcept { return 1.0 / p_.mocap_rate_hz; }
+    MotionCapture(const MotionCaptureParams& p, std::uint64_t seed) : p_(p), rng_(seed) {
+        velocity_.seed({});  // the velocity filter starts at rest
+    }
 
     // Take a sample of the true state at time t (called at mocap_rate_hz).
     void capture(double t, const TricopterState& s) noexcept {
@@ -75,21 +76,14 @@ public:
             --count_;
             const bool finite = std::isfinite(m.position.x) && std::isfinite(m.position.y) &&
                                 std::isfinite(m.position.z);
-            if (finite && has_last_) {
-                const double dt = m.time - last_.time;
-                const Vec3 raw = (m.position - last_.position) * (1.0 / dt);
-                const double blend = p_.velocity_filter_tau > 0
-                                         ? 1.0 - std::exp(-dt / p_.velocity_filter_tau)
-                                         : 1.0;
-                velocity_ += (raw - velocity_) * blend;
-            }
             if (finite) {
-                last_ = m;
-                has_last_ = true;
+                const double dt = m.time - last_time_;
+                velocity_.update(m.position, dt, low_pass_blend(dt, p_.velocity_filter_tau));
+                last_time_ = m.time;
             }
             estimate_.position = m.position;
             estimate_.attitude = m.attitude;
-            estimate_.velocity = velocity_;
+            estimate_.velocity = velocity_.value();
             estimate_.valid = true;
         }
         return estimate_;
@@ -102,9 +96,9 @@ public:
 
     // Start the velocity filter at rest at a known position (the vehicle is already hovering).
     void initialise(const Vec3& position) noexcept {
-        last_ = {-1.0, position, {}};
-        has_last_ = false;
-        velocity_ = {};
+        last_time_ = -1.0;
+        velocity_.reset();
+        velocity_.seed({});
         estimate_ = {position, {}, {}, true};
     }
 
@@ -117,9 +111,8 @@ private:
     Random rng_;
     MocapSample buffer_[capacity];
     int head_ = 0, count_ = 0;
-    MocapSample last_{};
-    bool has_last_ = false;
-    Vec3 velocity_{};
+    double last_time_ = -1.0;                // of the last finite sample
+    FilteredDifference<Vec3> velocity_{};  // of the finite samples' positions
     MocapEstimate estimate_{};
     std::uint64_t faults_ = 0;
 };

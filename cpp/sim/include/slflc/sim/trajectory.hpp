@@ -8,6 +8,7 @@
 
 #include <cmath>
 
+#include "slflc/filtered_difference.hpp"
 #include "slflc/position_controller.hpp"
 #include "slflc/sim/parameters.hpp"
 #include "slflc/sim/vec.hpp"
@@ -138,28 +139,26 @@ public:
         if (p_.analytic_reference) return exact;
         ReferenceSample out;
         out.position = exact.position;
-        if (!started_) {
-            velocity_ = exact.velocity;
-            acceleration_ = exact.acceleration;
+        if (!started_) {  // start both filters at the trajectory's exact derivatives
+            velocity_.seed(exact.velocity);
+            velocity_.hold(exact.position);
+            acceleration_.seed(exact.acceleration);
+            acceleration_.hold(exact.velocity);
             started_ = true;
         } else {
-            const double blend = p_.reference_filter_tau > 0 ? 1.0 - std::exp(-dt / p_.reference_filter_tau) : 1.0;
-            const Vec3 v_raw = (exact.position - last_position_) * (1.0 / dt);
-            const Vec3 v_new = velocity_ + (v_raw - velocity_) * blend;
-            const Vec3 a_raw = (v_new - velocity_) * (1.0 / dt);
-            acceleration_ += (a_raw - acceleration_) * blend;
-            velocity_ = v_new;
+            const double blend = low_pass_blend(dt, p_.reference_filter_tau);
+            velocity_.update(exact.position, dt, blend);
+            acceleration_.update(velocity_.value(), dt, blend);  // of the filtered velocity
         }
-        last_position_ = exact.position;
-        out.velocity = velocity_;
-        out.acceleration = acceleration_;
+        out.velocity = velocity_.value();
+        out.acceleration = acceleration_.value();
         return out;
     }
 
 private:
     ReferenceFilterParams p_;
     bool started_ = false;
-    Vec3 last_position_{}, velocity_{}, acceleration_{};
+    FilteredDifference<Vec3> velocity_{}, acceleration_{};
 };
 
 // The reference the position controller follows: the trajectory sampled at the controller's rate
@@ -180,8 +179,6 @@ public:
         out.yaw = 0.0;
         return out;
     }
-
-    const TrajectoryParams& trajectory() const noexcept { return trajectory_; }
 
 private:
     TrajectoryParams trajectory_;
