@@ -52,8 +52,10 @@ def probes(p: dict):
     yield (lo + hi) / 2, True
 
 
-CASES = [(struct, p, value, inside) for struct, table in TABLES.items()
-         for p in table["parameters"] if p["kind"] != "flag" for value, inside in probes(p)]
+SCENARIO_STRUCTS = set(CORE_PATH) | {"ControllerSettings"}
+CASES = [(struct, p, value, inside) for struct, table in TABLES.items() if struct in SCENARIO_STRUCTS
+         for p in table["parameters"] if p["kind"] not in ("flag", "integer")
+         for value, inside in probes(p)]
 
 
 def core_accepts(struct: str, name: str, value, kind: str) -> str | None:

@@ -13,6 +13,7 @@
 
 #include "bind_common.hpp"
 #include "slflc/sim/flight.hpp"
+#include "slflc/sim/second_order.hpp"
 
 namespace nb = nanobind;
 using namespace nb::literals;
@@ -69,6 +70,9 @@ void describe(nb::dict& tables, const char* name) {
                 p["default"] = nb::make_tuple(value.x, value.y, value.z);
         } else if constexpr (std::is_same_v<Value, bool>) {
             p["kind"] = "flag";
+            p["default"] = value;
+        } else if constexpr (std::is_same_v<Value, int>) {
+            p["kind"] = "integer";
             p["default"] = value;
         } else {
             p["kind"] = "real";
@@ -238,6 +242,7 @@ void bind_flight(nb::module_& m) {
 
     bind_parameters<ControllerSettings>(m, "ControllerSettings");
     bind_parameters<TricopterParams>(m, "TricopterParams");
+    bind_parameters<SecondOrderStudy>(m, "SecondOrderStudy");
     bind_parameters<VehicleErrors>(m, "VehicleErrors");
     nb::class_<AttitudeControllerParams>(m, "AttitudeControllerParams").def(nb::init<>());
     bind_parameters<MotionCaptureParams>(m, "MotionCaptureParams");
@@ -316,6 +321,7 @@ void bind_flight(nb::module_& m) {
         describe<FanParams>(tables, "FanParams");
         describe<TurbulenceParams>(tables, "TurbulenceParams");
         describe<FlightConfig>(tables, "FlightConfig");
+        describe<SecondOrderStudy>(tables, "SecondOrderStudy");
         return tables;
     }, "Every declared parameter: {struct: {'section', 'parameters': [{name, kind, lo, hi, ...}]}}.");
     const auto law_index = [](const std::string& law) {
@@ -329,6 +335,7 @@ void bind_flight(nb::module_& m) {
               return axis_params(s, law_index(law), axis);
           },
           "settings"_a, "law"_a, "axis"_a, "The core's parameters of `law` on `axis` from [controller].");
+    m.def("second_order_slflc_params", &slflc_params, "study"_a, "The Section IV study's SL-FLC.");
     m.def("position_controller_params", &position_controller_params, "settings"_a, "vehicle_mass"_a,
           "Eqs. 39-41's parameters from [controller] (model mass: the vehicle's unless set).");
     m.def("check_controller",

@@ -42,6 +42,8 @@ def schema_field(p: dict) -> tuple[Any, Any]:
     """A pydantic ``(type, FieldInfo)`` pair for one declaration."""
     if p["kind"] == "flag":
         kind: Any = bool
+    elif p["kind"] == "integer":
+        kind = Annotated[int, Field(ge=int(p["lo"]), le=int(p["hi"]))]
     elif p["kind"] == "vector":
         number = _number(p)
         kind = tuple[number, number, number]

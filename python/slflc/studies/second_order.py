@@ -9,10 +9,11 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, create_model, model_validator
 
 from slflc import _core, plots
 from slflc.controllers import make_params
+from slflc.parameters import copy_declared, schema_fields
 from slflc.response import Response
 from slflc.errors import InputError
 
@@ -20,30 +21,8 @@ CONTROLLERS = ("ncp", "flc", "flc_i", "sl_flc")
 LABELS = {"ncp": "NCP", "flc": "FLC", "flc_i": "FLC-I", "sl_flc": "SL-FLC"}
 
 
-class SecondOrderStudy(BaseModel):
-    """The Section IV set-up; defaults are the paper's."""
-
+class _StudyBase(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
-
-    duration: float = Field(5.0, gt=0, le=3600, description="simulated time (s)")
-    sample_time: float = Field(0.01, gt=0, le=1, description="controller sample time Ts (s)")
-    substeps: int = Field(10, ge=1, le=10000, description="RK4 steps per sample")
-    x1_0: float = Field(5.0, ge=-100, le=100)
-    x2_0: float = Field(0.0, ge=-100, le=100)
-    k1_des: float = Field(25.0, gt=0)
-    k2_des: float = Field(10.0, gt=0)
-    k1_initial: float = Field(9.0, gt=0)
-    k2_initial: float = Field(3.0, gt=0)
-    disturbance_estimate_initial: float = 0.0
-    alpha_gains: float = Field(0.75, ge=0, description="alpha_1 = alpha_2")
-    alpha_d: float = Field(3.0, ge=0)
-    # FLC-I's integral gain is not given by the paper. k_int = k1_des = 25 keeps the error
-    # dynamics s^3 + 10 s^2 + 25 s + 25 well inside their Routh bound (k_int < k1 k2 = 250):
-    # the nominal double pole at -5 moves to -6.9 and the integrator adds a slow, lightly damped
-    # pair at -1.55 +- 1.1j -- the overshoot and long settling the paper describes (Remark 3).
-    k_int: float = Field(25.0, gt=0)
-    w: float = Field(5.0, description="external disturbance w")
-    delta_gain: float = Field(1.0, description="modelling error Delta(x) = delta_gain * x1^2")
 
     @model_validator(mode="after")
     def _sample_fits(self):
@@ -57,18 +36,26 @@ class SecondOrderStudy(BaseModel):
         if name == "flc_i":
             return make_params("flc_i", k1=self.k1_des, k2=self.k2_des, k_int=self.k_int)
         if name == "sl_flc":
-            return make_params(
-                "sl_flc",
-                k1_des=self.k1_des,
-                k2_des=self.k2_des,
-                k1_initial=self.k1_initial,
-                k2_initial=self.k2_initial,
-                disturbance_estimate_initial=self.disturbance_estimate_initial,
-                alpha1=self.alpha_gains,
-                alpha2=self.alpha_gains,
-                alpha_d=self.alpha_d,
-            )
+            params = _core.second_order_slflc_params(
+                copy_declared(_core.SecondOrderStudy(), self, "SecondOrderStudy"))
+            return _checked(params)
         raise InputError(f"controller: must be one of {', '.join(CONTROLLERS)} (got {name!r})")
+
+
+def _checked(params):
+    """``params`` if the core accepts them, else an InputError naming the field."""
+    try:
+        _core.check_params(params)
+    except ValueError as exc:
+        raise InputError(str(exc)) from None
+    return params
+
+
+#: The Section IV set-up; fields, ranges and defaults (the paper's) are the core's declaration
+#: (SLFLC_SECTION_IV_PARAMETERS in cpp/sim/include/slflc/sim/second_order.hpp).
+SecondOrderStudy = create_model("SecondOrderStudy", __base__=_StudyBase,
+                                __doc__="The Section IV set-up; defaults are the paper's.",
+                                **schema_fields("SecondOrderStudy"))
 
 
 def simulate(study: SecondOrderStudy, name: str) -> Response:

@@ -17,7 +17,7 @@
 
 namespace slflc::sim {
 
-enum class ParameterKind : std::uint8_t { real, vector, flag };
+enum class ParameterKind : std::uint8_t { real, vector, flag, integer };
 
 // Which ends of [lo, hi] are allowed; the *_or_unset kinds also allow NaN ("unset", the
 // declared default of such a parameter).
@@ -52,6 +52,10 @@ struct parameter_kind_of<Vec3> {
     static constexpr ParameterKind value = ParameterKind::vector;
 };
 template <>
+struct parameter_kind_of<int> {
+    static constexpr ParameterKind value = ParameterKind::integer;
+};
+template <>
 struct parameter_kind_of<bool> {
     static constexpr ParameterKind value = ParameterKind::flag;
 };
@@ -82,6 +86,10 @@ inline ConfigCheck check_value(const char* section, const ParameterInfo& p, cons
     for (double c : {v.x, v.y, v.z})
         if (!in_range(p, c)) return range_error(section, p, c);
     return {};
+}
+
+inline ConfigCheck check_value(const char* section, const ParameterInfo& p, int v) noexcept {
+    return check_value(section, p, static_cast<double>(v));
 }
 
 inline ConfigCheck check_value(const char*, const ParameterInfo&, bool) noexcept { return {}; }

@@ -13,21 +13,49 @@
 
 #include "slflc/sim/exit_status.hpp"
 #include "slflc/controller.hpp"
+#include "slflc/sim/parameters.hpp"
 
 namespace slflc::sim {
 
-// The SL-FLC of the Section IV study: k_des = [25, 10], k(0) = [9, 3], alpha_i = 0.75,
-// alpha_d = 3, d_hat(0) = 0.
-inline SlflcParams section_iv_slflc_params() noexcept {
+// The Section IV study, declared once; defaults are the paper's: k_des = [25, 10], k(0) = [9, 3],
+// alpha_i = 0.75, alpha_d = 3, d_hat(0) = 0, x(0) = (5, 0), Delta = x1^2, w = 5, Ts = 0.01 s.
+// FLC-I's integral gain is not given by the paper: k_int = 25 keeps s^3 + 10 s^2 + 25 s + 25
+// well inside its Routh bound (k_int < k1 k2 = 250); the nominal double pole at -5 moves to
+// -6.9 and the integrator adds a slow, lightly damped pair at -1.55 +- 1.1j, the overshoot and
+// long settling the paper describes (Remark 3).
+#define SLFLC_SECTION_IV_PARAMETERS(P)                                                            \
+    P(double, duration, 0.0, 3600.0, open_below, "s", "simulated time", 5.0)                      \
+    P(double, sample_time, 0.0, 1.0, open_below, "s", "controller sample time Ts", 0.01)          \
+    P(int, substeps, 1, 10000, closed, "", "RK4 steps per sample", 10)                            \
+    P(double, x1_0, -100.0, 100.0, closed, "", "initial x1", 5.0)                                 \
+    P(double, x2_0, -100.0, 100.0, closed, "", "initial x2", 0.0)                                 \
+    P(double, k1_des, 0.0, gain_max, open_below, "", "desired k1 (NCP's and FLC's gain)", 25.0)  \
+    P(double, k2_des, 0.0, gain_max, open_below, "", "desired k2", 10.0)                         \
+    P(double, k1_initial, 0.0, gain_max, open_below, "", "SL-FLC's k1(0)", 9.0)                  \
+    P(double, k2_initial, 0.0, gain_max, open_below, "", "SL-FLC's k2(0)", 3.0)                  \
+    P(double, disturbance_estimate_initial, -value_max, value_max, closed, "", "d_hat(0)", 0.0)  \
+    P(double, alpha_gains, 0.0, learning_rate_max, closed, "", "alpha_1 = alpha_2", 0.75)        \
+    P(double, alpha_d, 0.0, learning_rate_max, closed, "", "alpha_d", 3.0)                       \
+    P(double, k_int, 0.0, gain_max, open_below, "", "FLC-I's integral gain", 25.0)               \
+    P(double, w, -1e3, 1e3, closed, "", "external disturbance w", 5.0)                           \
+    P(double, delta_gain, -1e3, 1e3, closed, "", "modelling error Delta(x) = delta_gain x1^2", 1.0)
+SLFLC_PARAMETER_STRUCT(SecondOrderStudy, "second_order", SLFLC_SECTION_IV_PARAMETERS)
+
+// The study's SL-FLC.
+inline SlflcParams slflc_params(const SecondOrderStudy& s) noexcept {
     SlflcParams p;
-    p.k1_des = 25;
-    p.k2_des = 10;
-    p.k1_initial = 9;
-    p.k2_initial = 3;
-    p.alpha1 = p.alpha2 = 0.75;
-    p.alpha_d = 3;
+    p.k1_des = s.k1_des;
+    p.k2_des = s.k2_des;
+    p.k1_initial = s.k1_initial;
+    p.k2_initial = s.k2_initial;
+    p.disturbance_estimate_initial = s.disturbance_estimate_initial;
+    p.alpha1 = p.alpha2 = s.alpha_gains;
+    p.alpha_d = s.alpha_d;
     return p;
 }
+
+// The SL-FLC of the paper's Section IV study.
+inline SlflcParams section_iv_slflc_params() noexcept { return slflc_params(SecondOrderStudy{}); }
 
 struct SecondOrderPlant {
     double delta_gain = 0.0;  // Delta(x) = delta_gain * x1^2 (the paper: 1)
