@@ -217,74 +217,19 @@ void bind_runtime(nb::module_& m) {
         });
 }
 
-}  // namespace
+// Every struct whose parameters are declared once (SLFLC_*_PARAMETERS): bound field by field
+// and described by parameter_tables(), from this one list.
+#define SLFLC_DECLARED_STRUCTS(X)                                                           \
+    X(ControllerSettings) X(TricopterParams) X(VehicleErrors) X(MotionCaptureParams)        \
+    X(ReferenceFilterParams) X(TrajectoryParams) X(GroundEffectParams) X(FanParams)         \
+    X(TurbulenceParams) X(FlightConfig) X(SecondOrderStudy)
 
-void bind_flight(nb::module_& m) {
-    nb::class_<Vec3>(m, "Vec3")
-        .def(nb::init<>())
-        .def("__init__", [](Vec3* v, double x, double y, double z) { new (v) Vec3{x, y, z}; },
-             "x"_a, "y"_a, "z"_a)
-        .def_rw("x", &Vec3::x)
-        .def_rw("y", &Vec3::y)
-        .def_rw("z", &Vec3::z)
-        .def("__iter__", [](const Vec3& v) { return nb::iter(nb::make_tuple(v.x, v.y, v.z)); })
-        .def("__repr__", [](const Vec3& v) {
-            return "Vec3(" + std::to_string(v.x) + ", " + std::to_string(v.y) + ", " +
-                   std::to_string(v.z) + ")";
-        });
-
-    nb::enum_<ExitStatus>(m, "ExitStatus", "Why a simulated run ended.")
-        .value("running", ExitStatus::running)
-        .value("completed", ExitStatus::completed)
-        .value("crashed", ExitStatus::crashed)
-        .value("diverged", ExitStatus::diverged)
-        .value("invalid_configuration", ExitStatus::invalid_configuration);
-
-    bind_parameters<ControllerSettings>(m, "ControllerSettings");
-    bind_parameters<TricopterParams>(m, "TricopterParams");
-    bind_parameters<SecondOrderStudy>(m, "SecondOrderStudy");
-    bind_parameters<VehicleErrors>(m, "VehicleErrors");
-    nb::class_<AttitudeControllerParams>(m, "AttitudeControllerParams").def(nb::init<>());
-    bind_parameters<MotionCaptureParams>(m, "MotionCaptureParams");
-
-    nb::class_<slflc::PositionControllerParams>(m, "PositionControllerParams")
-        .def(nb::init<>())
-        .def_rw("mass", &slflc::PositionControllerParams::mass)
-        .def_rw("gravity", &slflc::PositionControllerParams::gravity)
-        .def_rw("tilt_max", &slflc::PositionControllerParams::tilt_max)
-        .def_rw("thrust_min", &slflc::PositionControllerParams::thrust_min)
-        .def_rw("thrust_max", &slflc::PositionControllerParams::thrust_max)
-        .def_rw("body_rate_terms", &slflc::PositionControllerParams::body_rate_terms);
-
-    nb::enum_<TrajectoryKind>(m, "TrajectoryKind")
-        .value("hover", TrajectoryKind::hover)
-        .value("figure_eight", TrajectoryKind::figure_eight)
-        .value("circle_ground", TrajectoryKind::circle_ground)
-        .value("vertical_sine", TrajectoryKind::vertical_sine);
-
-    bind_parameters<TrajectoryParams>(m, "TrajectoryParams").def_rw("kind", &TrajectoryParams::kind);
-    bind_parameters<ReferenceFilterParams>(m, "ReferenceFilterParams");
-
-    nb::class_<MassDrop>(m, "MassDrop")
-        .def("__init__", [](MassDrop* d, double time, double mass) { new (d) MassDrop{time, mass}; },
-             "time"_a, "mass"_a)
-        .def_rw("time", &MassDrop::time)
-        .def_rw("mass", &MassDrop::mass);
-
-    bind_parameters<GroundEffectParams>(m, "GroundEffectParams");
-    bind_parameters<FanParams>(m, "FanParams");
-    bind_parameters<TurbulenceParams>(m, "TurbulenceParams");
-
-    nb::class_<DisturbanceParams>(m, "DisturbanceParams")
-        .def(nb::init<>())
-        .def_rw("drops", &DisturbanceParams::drops)
-        .def_rw("ground_effect", &DisturbanceParams::ground_effect)
-        .def_rw("fans", &DisturbanceParams::fans)
-        .def_rw("turbulence", &DisturbanceParams::turbulence)
-        .def_rw("constant_force", &DisturbanceParams::constant_force);
-
-    bind_parameters<FlightConfig>(m, "FlightConfig")
-        .def_rw("vehicle", &FlightConfig::vehicle)
+// What a declared struct has besides its declared parameters.
+template <class T>
+void bind_extra(nb::class_<T>&) {}
+void bind_extra(nb::class_<TrajectoryParams>& cls) { cls.def_rw("kind", &TrajectoryParams::kind); }
+void bind_extra(nb::class_<FlightConfig>& cls) {
+    cls.def_rw("vehicle", &FlightConfig::vehicle)
         .def_rw("errors", &FlightConfig::errors)
         .def_rw("attitude", &FlightConfig::attitude)
         .def_rw("mocap", &FlightConfig::mocap)
@@ -305,25 +250,82 @@ void bind_flight(nb::module_& m) {
                  return c.axes[i];
              },
              "axis"_a);
+}
 
-    bind_runtime(m);
-
-    m.attr("standard_gravity") = slflc::standard_gravity;
+void bind_declared_structs(nb::module_& m) {
+#define SLFLC_BIND(T)                               \
+    {                                               \
+        nb::class_<T> cls = bind_parameters<T>(m, #T); \
+        bind_extra(cls);                            \
+    }
+    SLFLC_DECLARED_STRUCTS(SLFLC_BIND)
+#undef SLFLC_BIND
     m.def("parameter_tables", [] {
         nb::dict tables;
-        describe<ControllerSettings>(tables, "ControllerSettings");
-        describe<TricopterParams>(tables, "TricopterParams");
-        describe<VehicleErrors>(tables, "VehicleErrors");
-        describe<MotionCaptureParams>(tables, "MotionCaptureParams");
-        describe<ReferenceFilterParams>(tables, "ReferenceFilterParams");
-        describe<TrajectoryParams>(tables, "TrajectoryParams");
-        describe<GroundEffectParams>(tables, "GroundEffectParams");
-        describe<FanParams>(tables, "FanParams");
-        describe<TurbulenceParams>(tables, "TurbulenceParams");
-        describe<FlightConfig>(tables, "FlightConfig");
-        describe<SecondOrderStudy>(tables, "SecondOrderStudy");
+#define SLFLC_DESCRIBE(T) describe<T>(tables, #T);
+        SLFLC_DECLARED_STRUCTS(SLFLC_DESCRIBE)
+#undef SLFLC_DESCRIBE
         return tables;
     }, "Every declared parameter: {struct: {'section', 'parameters': [{name, kind, lo, hi, ...}]}}.");
+}
+
+// The plain value types the parameter structs and the runs are made of.
+void bind_value_types(nb::module_& m) {
+    nb::class_<Vec3>(m, "Vec3")
+        .def(nb::init<>())
+        .def("__init__", [](Vec3* v, double x, double y, double z) { new (v) Vec3{x, y, z}; },
+             "x"_a, "y"_a, "z"_a)
+        .def_rw("x", &Vec3::x)
+        .def_rw("y", &Vec3::y)
+        .def_rw("z", &Vec3::z)
+        .def("__iter__", [](const Vec3& v) { return nb::iter(nb::make_tuple(v.x, v.y, v.z)); })
+        .def("__repr__", [](const Vec3& v) {
+            return "Vec3(" + std::to_string(v.x) + ", " + std::to_string(v.y) + ", " +
+                   std::to_string(v.z) + ")";
+        });
+
+    nb::enum_<ExitStatus>(m, "ExitStatus", "Why a simulated run ended.")
+        .value("running", ExitStatus::running)
+        .value("completed", ExitStatus::completed)
+        .value("crashed", ExitStatus::crashed)
+        .value("diverged", ExitStatus::diverged)
+        .value("invalid_configuration", ExitStatus::invalid_configuration);
+
+    nb::enum_<TrajectoryKind>(m, "TrajectoryKind")
+        .value("hover", TrajectoryKind::hover)
+        .value("figure_eight", TrajectoryKind::figure_eight)
+        .value("circle_ground", TrajectoryKind::circle_ground)
+        .value("vertical_sine", TrajectoryKind::vertical_sine);
+
+    nb::class_<MassDrop>(m, "MassDrop")
+        .def("__init__", [](MassDrop* d, double time, double mass) { new (d) MassDrop{time, mass}; },
+             "time"_a, "mass"_a)
+        .def_rw("time", &MassDrop::time)
+        .def_rw("mass", &MassDrop::mass);
+
+    nb::class_<slflc::PositionControllerParams>(m, "PositionControllerParams")
+        .def(nb::init<>())
+        .def_rw("mass", &slflc::PositionControllerParams::mass)
+        .def_rw("gravity", &slflc::PositionControllerParams::gravity)
+        .def_rw("tilt_max", &slflc::PositionControllerParams::tilt_max)
+        .def_rw("thrust_min", &slflc::PositionControllerParams::thrust_min)
+        .def_rw("thrust_max", &slflc::PositionControllerParams::thrust_max)
+        .def_rw("body_rate_terms", &slflc::PositionControllerParams::body_rate_terms);
+
+    nb::class_<AttitudeControllerParams>(m, "AttitudeControllerParams").def(nb::init<>());
+
+    nb::class_<DisturbanceParams>(m, "DisturbanceParams")
+        .def(nb::init<>())
+        .def_rw("drops", &DisturbanceParams::drops)
+        .def_rw("ground_effect", &DisturbanceParams::ground_effect)
+        .def_rw("fans", &DisturbanceParams::fans)
+        .def_rw("turbulence", &DisturbanceParams::turbulence)
+        .def_rw("constant_force", &DisturbanceParams::constant_force);
+}
+
+// From a scenario's settings to the core's structs, and the core's checks of them.
+void bind_configuration(nb::module_& m) {
+    m.attr("standard_gravity") = slflc::standard_gravity;
     const auto law_index = [](const std::string& law) {
         for (int i = 0; i < static_cast<int>(std::size(slflc::law_names)); ++i)
             if (law == slflc::law_names[i].key) return i;
@@ -352,7 +354,10 @@ void bind_flight(nb::module_& m) {
               return nb::str(c.message);
           },
           "config"_a, "None if the core accepts `config`, else its one-line reason.");
+}
 
+// The flight record and the closed loop that fills it.
+void bind_simulation(nb::module_& m) {
     m.def("flight_record", [] {
         nb::list fields;
         const char* who[] = {"both", "simulation", "flight"};
@@ -394,25 +399,16 @@ void bind_flight(nb::module_& m) {
             return d;
         },
         "config"_a, "Fly the closed loop; returns {'columns': {name: array}, 'exit_status': ...}.");
+}
 
-    m.def("ground_effect_factor", &ground_effect_factor, "rotor_height"_a, "rotor_radius"_a,
-          "min_height_ratio"_a = 0.5, "Cheeseman-Bennett T_IGE / T_OGE.");
-    m.def("fan_wind",
-          [](const FanParams& f, double x, double y, double z) {
-              const Vec3 w = fan_wind(f, {x, y, z});
-              return std::make_tuple(w.x, w.y, w.z);
-          },
-          "fan"_a, "x"_a, "y"_a, "z"_a, "Mean wind (m/s) of one fan at a point.");
-    m.def("mass_at", &mass_at, "initial_mass"_a, "drops"_a, "t"_a);
-    m.def("evaluate_trajectory",
-          [](const TrajectoryParams& p, double t) {
-              const ReferenceSample r = evaluate(p, t);
-              return std::make_tuple(std::make_tuple(r.position.x, r.position.y, r.position.z),
-                                     std::make_tuple(r.velocity.x, r.velocity.y, r.velocity.z),
-                                     std::make_tuple(r.acceleration.x, r.acceleration.y,
-                                                     r.acceleration.z));
-          },
-          "params"_a, "t"_a, "(position, velocity, acceleration) of a trajectory at time t.");
+}  // namespace
+
+void bind_flight(nb::module_& m) {
+    bind_value_types(m);
+    bind_declared_structs(m);
+    bind_configuration(m);
+    bind_simulation(m);
+    bind_runtime(m);
 }
 
 }  // namespace slflc_bindings
