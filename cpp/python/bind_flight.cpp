@@ -337,6 +337,8 @@ void bind_configuration(nb::module_& m) {
               return axis_params(s, law_index(law), axis);
           },
           "settings"_a, "law"_a, "axis"_a, "The core's parameters of `law` on `axis` from [controller].");
+    m.def("robust_learning", &robust_learning, "settings"_a,
+          "The settings with the named robust preset filled in where they leave it unset.");
     m.def("second_order_slflc_params", &slflc_params, "study"_a, "The Section IV study's SL-FLC.");
     m.def("position_controller_params", &position_controller_params, "settings"_a, "vehicle_mass"_a,
           "Eqs. 39-41's parameters from [controller] (model mass: the vehicle's unless set).");

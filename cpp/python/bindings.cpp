@@ -105,6 +105,7 @@ NB_MODULE(_core, m) {
         .def_ro("e1", &slflc::AxisOutput::e1)
         .def_ro("e2", &slflc::AxisOutput::e2)
         .def_ro("e2_dot", &slflc::AxisOutput::e2_dot)
+        .def_ro("c", &slflc::AxisOutput::c)
         .def_ro("saturated", &slflc::AxisOutput::saturated)
         .def_ro("status", &slflc::AxisOutput::status)
         .def_prop_ro("rejected",
@@ -148,6 +149,10 @@ NB_MODULE(_core, m) {
         .def_rw("k2_max", &SlflcParams::k2_max)
         .def_rw("disturbance_estimate_min", &SlflcParams::disturbance_estimate_min)
         .def_rw("disturbance_estimate_max", &SlflcParams::disturbance_estimate_max)
+        .def_rw("gain_leakage", &SlflcParams::gain_leakage)
+        .def_rw("e_modification", &SlflcParams::e_modification)
+        .def_rw("disturbance_leakage", &SlflcParams::disturbance_leakage)
+        .def_rw("projection_width", &SlflcParams::projection_width)
         .def_rw("allow_unstable", &SlflcParams::allow_unstable)
         .def_rw("limits", &SlflcParams::limits);
     nb::class_<DobFlcParams>(m, "DobFlcParams", "FLC with a nonlinear disturbance observer")

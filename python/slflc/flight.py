@@ -25,8 +25,10 @@ DISTURBANCE_NAMES = ("d_hat_u", "d_hat_v", "d_hat_w")
 
 
 def controller_settings(scenario: Scenario) -> _core.ControllerSettings:
-    """The scenario's [controller] section as the core's struct."""
-    return copy_declared(_core.ControllerSettings(), scenario.controller, "ControllerSettings")
+    """The scenario's [controller] section as the core's struct (with the robust preset applied
+    when ``learning = "robust"``)."""
+    settings = copy_declared(_core.ControllerSettings(), scenario.controller, "ControllerSettings")
+    return _core.robust_learning(settings) if scenario.controller.learning == "robust" else settings
 
 
 def axis_params(scenario: Scenario, law: str) -> list:

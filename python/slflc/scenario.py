@@ -58,7 +58,10 @@ Vehicle = _declared(
 
 Controller = _declared(
     "Controller", "Gains of the three axes (x, y, z) for every law and the outer loop's limits; "
-    "the paper's eqs. 45-52 by default.", "ControllerSettings")
+    "the paper's eqs. 45-52 by default.", "ControllerSettings",
+    learning=(Literal["paper", "robust"], Field(
+        "paper", description="SL-FLC's learning as the paper has it, or the named robust preset "
+        "(bounds, projection and leakage filled in where unset; see slflc._core.robust_learning)")))
 Trajectory = _declared(
     "Trajectory", "The reference: a shape and its size, period and ramp.", "TrajectoryParams",
     kind=(Literal[tuple(_core.TrajectoryKind.__members__)], "figure_eight"))

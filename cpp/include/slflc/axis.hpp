@@ -81,6 +81,7 @@ struct AxisOutput {
     double e1 = 0.0;
     double e2 = 0.0;
     double e2_dot = 0.0;  // the estimate used this step
+    double c = unset;     // SL-FLC's learning signal c of eq. 12 (NaN for the other laws)
     bool saturated = false;
     StepStatus status = StepStatus::ok;
 };

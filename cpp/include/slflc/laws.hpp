@@ -5,6 +5,8 @@
 // x2' = u_b + u_f + d, so the closed loop is e2' = -u_b - d (eq. 6 for FLC).
 #pragma once
 
+#include <cmath>
+
 namespace slflc {
 
 // Eq. 3: traditional FLC feedback, u_b = k1 e1 + k2 e2.
@@ -44,6 +46,33 @@ constexpr double gain_rate(double alpha_i, double c, double e_i) noexcept {
 // Eq. 19: disturbance-estimate learning rule, d_hat' = -alpha_d c.
 constexpr double disturbance_estimate_rate(double alpha_d, double c) noexcept {
     return -alpha_d * c;
+}
+
+// ---- Robust modifications of the learning rules (none in the paper) -----------------------
+// sigma-modification (Ioannou and Kokotovic, 1983): leakage of an adapted parameter theta toward
+// its nominal value, -sigma (theta - theta_0). Bounds theta whenever its driving signal is
+// bounded, at the price of a bias of (drive / sigma).
+constexpr double leakage_rate(double sigma, double theta, double nominal) noexcept {
+    return -sigma * (theta - nominal);
+}
+
+// e-modification (Narendra and Annaswamy, 1987): the leakage scaled by the size of the error that
+// drives the learning, -nu |c| (theta - theta_0); it vanishes as the error does.
+inline double e_modification_rate(double nu, double c, double theta, double nominal) noexcept {
+    return -nu * std::fabs(c) * (theta - nominal);
+}
+
+// Smooth parameter projection onto [lo, hi] (Pomet and Praly, 1992, in its scalar form): inside
+// [lo + w, hi - w] the rate is left alone; in the boundary layer of width w the part of the rate
+// that points outward is scaled down linearly, to nothing at the bound. Continuous in theta, so
+// the projected update is Lipschitz; w = 0 (or an unset bound) leaves the rate unchanged.
+inline double projected_rate(double rate, double theta, double lo, double hi, double w) noexcept {
+    if (!(w > 0.0)) return rate;
+    if (rate > 0.0 && hi == hi && theta > hi - w)
+        return rate * std::fmax(0.0, (hi - theta) / w);
+    if (rate < 0.0 && lo == lo && theta < lo + w)
+        return rate * std::fmax(0.0, (theta - lo) / w);
+    return rate;
 }
 
 // Nonlinear disturbance observer (Remark 4, Chen et al. 2000 [40]) for x2' = v + d, with the

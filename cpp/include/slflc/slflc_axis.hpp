@@ -35,9 +35,20 @@ struct SlflcParams {
     double k1_min = unset, k1_max = unset;
     double k2_min = unset, k2_max = unset;
     double disturbance_estimate_min = unset, disturbance_estimate_max = unset;
+    // Robust modifications (none by default, as in the paper): sigma-modification of the gains
+    // toward k(0) and of d_hat toward d_hat(0), e-modification of the gains, and smooth projection
+    // onto the bounds above over a boundary layer of this fraction of each [min, max] (0: the
+    // bounds clamp).
+    double gain_leakage = 0.0;         // sigma (1/s)
+    double e_modification = 0.0;       // nu
+    double disturbance_leakage = 0.0;  // sigma_d (1/s)
+    double projection_width = 0.0;     // [0, 0.5]
     bool allow_unstable = false;  // skip the eq. 30 check (explicit override)
     AxisLimits limits{};
 };
+
+inline constexpr double leakage_max = 100.0;         // gain_leakage, disturbance_leakage (1/s)
+inline constexpr double e_modification_max = 1000.0;  // e_modification
 
 inline const char* describe(StabilityVerdict v) noexcept {
     switch (v) {
@@ -71,6 +82,16 @@ inline ConfigCheck check(const SlflcParams& p) noexcept {
                                 "disturbance_estimate_max", p.disturbance_estimate_max);
         !c)
         return c;
+    if (auto c = require_nonnegative_up_to("gain_leakage", p.gain_leakage, leakage_max); !c)
+        return c;
+    if (auto c = require_nonnegative_up_to("e_modification", p.e_modification, e_modification_max);
+        !c)
+        return c;
+    if (auto c = require_nonnegative_up_to("disturbance_leakage", p.disturbance_leakage, leakage_max);
+        !c)
+        return c;
+    if (auto c = require_nonnegative_up_to("projection_width", p.projection_width, 0.5); !c)
+        return c;
     if (auto c = check_limits(p.limits); !c) return c;
     if (!p.allow_unstable) {
         const StabilityVerdict v =
@@ -103,6 +124,7 @@ public:
     bool advance(const AxisMeasurement&, const AxisOutput& previous, double dt) noexcept {
         SlflcState& s = state_;
         if (acceleration_.valid()) learn(previous, dt);
+        out_.c = s.c;
         finish_step(slflc_feedback(s.k1, s.k2, out_.e1, out_.e2, s.disturbance_estimate),
                     params_.limits, out_, counters_);
         return in_state_range(s.k1) && in_state_range(s.k2) &&
@@ -119,15 +141,36 @@ private:
         return std::fabs(e) < threshold ? 0.0 : e;
     }
 
+    // The boundary layer of the projection onto [lo, hi] (0 unless both bounds are set).
+    double layer(double lo, double hi) const noexcept {
+        return is_set(lo) && is_set(hi) ? params_.projection_width * (hi - lo) : 0.0;
+    }
+
+    // Eq. 17 for one gain, with the modifications that are switched on, then projected/bounded.
+    double learnt_gain(double k, double alpha, double e, double k_initial, double lo,
+                       double hi, double dt) const noexcept {
+        const SlflcParams& p = params_;
+        const double c = state_.c;
+        double rate = gain_rate(alpha, c, e);
+        if (p.gain_leakage > 0.0) rate += leakage_rate(p.gain_leakage, k, k_initial);
+        if (p.e_modification > 0.0) rate += e_modification_rate(p.e_modification, c, k, k_initial);
+        return clamp_to(k + dt * projected_rate(rate, k, lo, hi, layer(lo, hi)), lo, hi);
+    }
+
     void learn(const AxisOutput& previous, double dt) noexcept {
         const SlflcParams& p = params_;
         SlflcState& s = state_;
         s.c = closed_loop_error(out_.e2_dot, out_.e1, out_.e2, p.k1_des, p.k2_des);
         const double e1 = outside_dead_zone(out_.e1, p.dead_zone_e1);
         const double e2 = outside_dead_zone(out_.e2, p.dead_zone_e2);
-        s.k1 = clamp_to(s.k1 + dt * gain_rate(p.alpha1, s.c, e1), p.k1_min, p.k1_max);
-        s.k2 = clamp_to(s.k2 + dt * gain_rate(p.alpha2, s.c, e2), p.k2_min, p.k2_max);
-        const double delta = dt * disturbance_estimate_rate(p.alpha_d, s.c);
+        s.k1 = learnt_gain(s.k1, p.alpha1, e1, p.k1_initial, p.k1_min, p.k1_max, dt);
+        s.k2 = learnt_gain(s.k2, p.alpha2, e2, p.k2_initial, p.k2_min, p.k2_max, dt);
+        double rate = disturbance_estimate_rate(p.alpha_d, s.c);
+        if (p.disturbance_leakage > 0.0)
+            rate += leakage_rate(p.disturbance_leakage, s.disturbance_estimate,
+                                 p.disturbance_estimate_initial);
+        const double lo = p.disturbance_estimate_min, hi = p.disturbance_estimate_max;
+        const double delta = dt * projected_rate(rate, s.disturbance_estimate, lo, hi, layer(lo, hi));
         if (!winds_up(previous, delta, -1.0))
             s.disturbance_estimate = clamp_to(s.disturbance_estimate + delta,
                                               p.disturbance_estimate_min,

@@ -13,6 +13,7 @@
 #include "slflc/position_controller.hpp"
 #include "slflc/sim/parameters.hpp"
 #include "slflc/sim/tricopter.hpp"
+#include "slflc/slflc_axis.hpp"
 
 namespace slflc::sim {
 
@@ -44,6 +45,29 @@ namespace slflc::sim {
       "FLC-I's k_int; unset: 10 % of k1 k2", unset, unset, unset)                                 \
     P(Vec3, observer_gains, 0.0, observer_gain_max, open_below, "1/s", "DOB-FLC's bandwidth L",   \
       2.0, 2.0, 2.0)                                                                              \
+    P(Vec3, position_gain_min, -value_max, value_max, closed_or_unset, "1/s^2",                    \
+      "SL-FLC's lower bound on k1", unset, unset, unset)                                          \
+    P(Vec3, position_gain_max, -value_max, value_max, closed_or_unset, "1/s^2",                    \
+      "SL-FLC's upper bound on k1", unset, unset, unset)                                          \
+    P(Vec3, velocity_gain_min, -value_max, value_max, closed_or_unset, "1/s",                      \
+      "SL-FLC's lower bound on k2", unset, unset, unset)                                          \
+    P(Vec3, velocity_gain_max, -value_max, value_max, closed_or_unset, "1/s",                      \
+      "SL-FLC's upper bound on k2", unset, unset, unset)                                          \
+    P(Vec3, disturbance_estimate_min, -value_max, value_max, closed_or_unset, "m/s^2",             \
+      "lower bound on d_hat (SL-FLC, DOB-FLC)", unset, unset, unset)                              \
+    P(Vec3, disturbance_estimate_max, -value_max, value_max, closed_or_unset, "m/s^2",             \
+      "upper bound on d_hat (SL-FLC, DOB-FLC)", unset, unset, unset)                              \
+    P(Vec3, gain_leakage, 0.0, leakage_max, closed, "1/s",                                        \
+      "sigma-modification of k1, k2 toward k(0) (Ioannou and Kokotovic)", 0.0, 0.0, 0.0)          \
+    P(Vec3, e_modification, 0.0, e_modification_max, closed, "",                                  \
+      "e-modification of k1, k2 toward k(0) (Narendra and Annaswamy)", 0.0, 0.0, 0.0)             \
+    P(Vec3, disturbance_leakage, 0.0, leakage_max, closed, "1/s",                                 \
+      "sigma-modification of d_hat toward d_hat(0)", 0.0, 0.0, 0.0)                               \
+    P(double, projection_width, 0.0, 0.5, closed, "",                                             \
+      "smooth projection onto the bounds (Pomet and Praly): layer as a fraction of [min, max]",   \
+      0.0)                                                                                        \
+    P(bool, allow_unstable, 0, 1, closed, "", "fly SL-FLC even where its stability check fails",  \
+      false)                                                                                      \
     P(double, acceleration_filter_tau, 0.0, 1.0, closed, "s", "low-pass on the x2' difference",  \
       0.05)                                                                                       \
     P(double, tilt_max_deg, 1.0, 80.0, open, "deg", "total tilt limit (eqs. 39-40)", 35.0)        \
@@ -86,13 +110,29 @@ inline constexpr SettingsField<SlflcParams> slflc_fields[] = {
     {"alpha2", &SlflcParams::alpha2, &ControllerSettings::velocity_learning_rates},
     {"alpha_d", &SlflcParams::alpha_d, &ControllerSettings::disturbance_learning_rates},
     {"dead_zone_e1", &SlflcParams::dead_zone_e1, &ControllerSettings::dead_zone_position},
-    {"dead_zone_e2", &SlflcParams::dead_zone_e2, &ControllerSettings::dead_zone_velocity}};
+    {"dead_zone_e2", &SlflcParams::dead_zone_e2, &ControllerSettings::dead_zone_velocity},
+    {"k1_min", &SlflcParams::k1_min, &ControllerSettings::position_gain_min},
+    {"k1_max", &SlflcParams::k1_max, &ControllerSettings::position_gain_max},
+    {"k2_min", &SlflcParams::k2_min, &ControllerSettings::velocity_gain_min},
+    {"k2_max", &SlflcParams::k2_max, &ControllerSettings::velocity_gain_max},
+    {"disturbance_estimate_min", &SlflcParams::disturbance_estimate_min,
+     &ControllerSettings::disturbance_estimate_min},
+    {"disturbance_estimate_max", &SlflcParams::disturbance_estimate_max,
+     &ControllerSettings::disturbance_estimate_max},
+    {"gain_leakage", &SlflcParams::gain_leakage, &ControllerSettings::gain_leakage},
+    {"e_modification", &SlflcParams::e_modification, &ControllerSettings::e_modification},
+    {"disturbance_leakage", &SlflcParams::disturbance_leakage,
+     &ControllerSettings::disturbance_leakage}};
 inline constexpr SettingsField<DobFlcParams> dob_flc_fields[] = {
     {"k1", &DobFlcParams::k1, &ControllerSettings::position_gains_desired},
     {"k2", &DobFlcParams::k2, &ControllerSettings::velocity_gains_desired},
     {"observer_gain", &DobFlcParams::observer_gain, &ControllerSettings::observer_gains},
     {"disturbance_estimate_initial", &DobFlcParams::disturbance_estimate_initial,
-     &ControllerSettings::disturbance_estimate_initial}};
+     &ControllerSettings::disturbance_estimate_initial},
+    {"disturbance_estimate_min", &DobFlcParams::disturbance_estimate_min,
+     &ControllerSettings::disturbance_estimate_min},
+    {"disturbance_estimate_max", &DobFlcParams::disturbance_estimate_max,
+     &ControllerSettings::disturbance_estimate_max}};
 
 namespace detail {
 template <class Params, std::size_t N>
@@ -106,7 +146,8 @@ Params fill(const ControllerSettings& s, int axis, const SettingsField<Params> (
 // The scenario key that fills the core's `field`, or nullptr.
 template <class Params, std::size_t N>
 const char* key_of(const char* field, const SettingsField<Params> (&fields)[N]) noexcept {
-    if (std::strcmp(field, "acceleration_filter_tau") == 0) return "acceleration_filter_tau";
+    for (const char* same : {"acceleration_filter_tau", "projection_width", "allow_unstable"})
+        if (std::strcmp(field, same) == 0) return same;
     for (const auto& f : fields) {
         if (std::strcmp(f.field, field) != 0) continue;
         const char* key = nullptr;
@@ -119,6 +160,30 @@ const char* key_of(const char* field, const SettingsField<Params> (&fields)[N]) 
     return nullptr;
 }
 }  // namespace detail
+
+// The named robust preset: every learnt quantity bounded by construction, the paper's learning
+// otherwise. Where the settings leave them unset, gains are projected onto [k(0) / 2, 2 k_des] and
+// d_hat onto +-g/2 (a payload of a third of the vehicle's mass needs g/3) with a boundary layer
+// of a tenth of each interval; the gains leak toward k(0) at 0.01/s, a time constant of 100 s
+// that is long beside a flight's manoeuvres and short beside the drift it stops.
+inline ControllerSettings robust_learning(ControllerSettings s) noexcept {
+    const auto fill_unset = [](Vec3& v, const Vec3& value) {
+        if (std::isnan(v.x)) v.x = value.x;
+        if (std::isnan(v.y)) v.y = value.y;
+        if (std::isnan(v.z)) v.z = value.z;
+    };
+    fill_unset(s.position_gain_min, s.position_gains_initial * 0.5);
+    fill_unset(s.position_gain_max, s.position_gains_desired * 2.0);
+    fill_unset(s.velocity_gain_min, s.velocity_gains_initial * 0.5);
+    fill_unset(s.velocity_gain_max, s.velocity_gains_desired * 2.0);
+    const double d = 0.5 * standard_gravity;
+    fill_unset(s.disturbance_estimate_min, {-d, -d, -d});
+    fill_unset(s.disturbance_estimate_max, {d, d, d});
+    if (s.projection_width == 0.0) s.projection_width = 0.1;
+    if (s.gain_leakage.x == 0.0 && s.gain_leakage.y == 0.0 && s.gain_leakage.z == 0.0)
+        s.gain_leakage = {0.01, 0.01, 0.01};
+    return s;
+}
 
 // FLC-I's default k_int: 10 % of the axis' Routh bound k1 k2.
 inline double default_integral_gain(const ControllerSettings& s, int axis) noexcept {
@@ -133,7 +198,12 @@ inline AxisParams axis_params(const ControllerSettings& s, int law, int axis) no
             if (std::isnan(p.k_int)) p.k_int = default_integral_gain(s, axis);
             return p;
         }
-        case 2: return detail::fill(s, axis, slflc_fields);
+        case 2: {
+            SlflcParams p = detail::fill(s, axis, slflc_fields);
+            p.projection_width = s.projection_width;
+            p.allow_unstable = s.allow_unstable;
+            return p;
+        }
         case 3: return detail::fill(s, axis, dob_flc_fields);
         default: return detail::fill(s, axis, flc_fields);
     }

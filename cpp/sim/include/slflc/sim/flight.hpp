@@ -93,6 +93,9 @@ SLFLC_DECLARE_PARAMETERS(FlightConfig, "", SLFLC_FLIGHT_PARAMETERS)
     F(d_hat_u, "m/s^2", both, "disturbance estimate, x axis")                              \
     F(d_hat_v, "m/s^2", both, "disturbance estimate, y axis")                              \
     F(d_hat_w, "m/s^2", both, "disturbance estimate, z axis")                              \
+    F(c_x, "m/s^2", both, "SL-FLC's learning signal c of eq. 12, x axis (NaN: other laws)")  \
+    F(c_y, "m/s^2", both, "learning signal c, y axis")                                     \
+    F(c_z, "m/s^2", both, "learning signal c, z axis")                                     \
     F(a_cmd_x, "m/s^2", simulation, "virtual control (desired acceleration), x")          \
     F(a_cmd_y, "m/s^2", simulation, "virtual control, y")                                  \
     F(a_cmd_z, "m/s^2", simulation, "virtual control, z")                                  \
@@ -421,6 +424,7 @@ inline FlightLog simulate_flight(const FlightConfig& cfg) {
             r.d_hat_u = controller.axis(0).disturbance_estimate();
             r.d_hat_v = controller.axis(1).disturbance_estimate();
             r.d_hat_w = controller.axis(2).disturbance_estimate();
+            r.c_x = command.axis[0].c, r.c_y = command.axis[1].c, r.c_z = command.axis[2].c;
             r.a_cmd_x = command.axis[0].command, r.a_cmd_y = command.axis[1].command;
             r.a_cmd_z = command.axis[2].command;
             r.rotor1 = s.rotor_speed[0], r.rotor2 = s.rotor_speed[1], r.rotor3 = s.rotor_speed[2];
