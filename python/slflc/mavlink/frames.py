@@ -8,6 +8,10 @@ pitch_core = -pitch_ned, yaw_core = -yaw_ned; body rates (p, -q, -r).
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
+from pymavlink.dialects.v20 import common as mavlink
+
 from slflc import _core
 
 
@@ -53,3 +57,73 @@ def rotate_body_to_ned(q, v):
     return (v[0] + w * tx + (y * tz - z * ty),
             v[1] + w * ty + (z * tx - x * tz),
             v[2] + w * tz + (x * ty - y * tx))
+
+
+def attitude_to_mavlink(roll: float, pitch: float, yaw: float, rates) -> tuple[tuple, tuple]:
+    """The core's attitude and body rates as MAVLink sends them (ATTITUDE, ATTITUDE_QUATERNION).
+
+    Parameters
+    ----------
+    roll, pitch, yaw : float
+        Z-Y-X Euler angles of the core (rad).
+    rates : sequence of float
+        The core's body rates (p, q, r) (rad/s).
+
+    Returns
+    -------
+    euler : tuple of float
+        (roll, pitch, yaw) of the body FRD in NED (rad).
+    rates : tuple of float
+        FRD body rates (rad/s).
+    """
+    # both maps are their own inverse
+    return attitude_core_to_ned(roll, pitch, yaw), rates_frd_to_core(*rates)
+
+
+#: The messages :func:`decode_estimate` reads.
+ESTIMATE_MESSAGES = ("LOCAL_POSITION_NED", "ODOMETRY", "ATT_POS_MOCAP", "VISION_POSITION_ESTIMATE")
+
+
+class EstimateMessage(NamedTuple):
+    """An estimate message of MAVLink decoded into the core's frames."""
+
+    position: tuple            # m, world (z up)
+    velocity: tuple | None     # m/s, world (z up); None where the message carries none
+    quaternion: tuple | None   # (w, x, y, z) rotating NED into FRD; None where none
+    rates: tuple | None        # rad/s, FRD body rates as sent; None where none
+    stamp: float               # s, the message's own timestamp
+
+
+def decode_estimate(msg) -> EstimateMessage | None:
+    """Decode LOCAL_POSITION_NED, ODOMETRY, ATT_POS_MOCAP or VISION_POSITION_ESTIMATE.
+
+    Parameters
+    ----------
+    msg : pymavlink message
+        Any received message.
+
+    Returns
+    -------
+    EstimateMessage or None
+        Position and velocity in the core's frame (ODOMETRY's body-frame velocity rotated into
+        the world first); None for any other kind of message. Values are passed on as they are,
+        NaN included: judging them is the caller's business.
+    """
+    kind = msg.get_type()
+    if kind not in ESTIMATE_MESSAGES:
+        return None
+    position = ned_to_core((msg.x, msg.y, msg.z))
+    if kind == "LOCAL_POSITION_NED":
+        return EstimateMessage(position, ned_to_core((msg.vx, msg.vy, msg.vz)), None, None,
+                               msg.time_boot_ms / 1e3)
+    if kind == "ODOMETRY":
+        velocity = (msg.vx, msg.vy, msg.vz)
+        if msg.child_frame_id == mavlink.MAV_FRAME_BODY_FRD:
+            velocity = rotate_body_to_ned(msg.q, velocity)
+        return EstimateMessage(position, ned_to_core(velocity), tuple(msg.q),
+                               (msg.rollspeed, msg.pitchspeed, msg.yawspeed), msg.time_usec / 1e6)
+    if kind == "ATT_POS_MOCAP":
+        return EstimateMessage(position, None, tuple(msg.q), None, msg.time_usec / 1e6)
+    return EstimateMessage(position, None, quaternion_from_euler(msg.roll, msg.pitch, msg.yaw),
+                           None, msg.time_usec / 1e6)  # VISION_POSITION_ESTIMATE
+

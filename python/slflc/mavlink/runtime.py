@@ -32,6 +32,8 @@ COMPANION_COMPONENT = MAV.MAV_COMP_ID_ONBOARD_COMPUTER
 READ_DATAGRAMS_PER_CYCLE = 256   # datagrams read from a link between two deadlines at most
 READ_TIME_FRACTION = 0.5         # of the period spent reading at most
 READ_CHUNK = 16                  # datagrams per poll, between two looks at the budget
+AUTOPILOT_ESTIMATES = ("LOCAL_POSITION_NED", "ODOMETRY")   # what the autopilot's link may give
+MOCAP_ESTIMATES = ("ODOMETRY", "ATT_POS_MOCAP", "VISION_POSITION_ESTIMATE")  # the mocap link's
 
 
 @dataclass
@@ -168,13 +170,9 @@ class OffboardRuntime:
                 self.mode = modes.mode_name(msg.autopilot, msg.custom_mode)
             elif kind == "COMMAND_ACK" and msg.command == MAV.MAV_CMD_DO_SET_MODE:
                 self.mode_denied = msg.result != MAV.MAV_RESULT_ACCEPTED
-            elif self.mocap is not None and kind in ("LOCAL_POSITION_NED", "ODOMETRY"):
-                continue  # the external stream is the estimate
-            elif kind == "LOCAL_POSITION_NED":
-                self.accept(frames.ned_to_core((msg.x, msg.y, msg.z)),
-                            frames.ned_to_core((msg.vx, msg.vy, msg.vz)), msg.time_boot_ms / 1e3)
-            elif kind == "ODOMETRY":
-                self.take_odometry(msg, rates=True)
+            elif kind in AUTOPILOT_ESTIMATES:
+                if self.mocap is None:  # else the external stream is the estimate
+                    self.take_estimate(frames.decode_estimate(msg), rates=True)
             elif kind == "ATTITUDE_QUATERNION":
                 rates = (msg.rollspeed, msg.pitchspeed, msg.yawspeed)
                 if self.mocap is not None:
@@ -186,31 +184,21 @@ class OffboardRuntime:
                 if pid.rstrip("\x00") == "GUID_OPTIONS":
                     self.guid_options = msg.param_value
 
-    def take_odometry(self, msg, rates: bool) -> None:
-        velocity = (msg.vx, msg.vy, msg.vz)
-        if msg.child_frame_id == MAV.MAV_FRAME_BODY_FRD:
-            velocity = frames.rotate_body_to_ned(msg.q, velocity)
-        self.take_attitude(msg.q, (msg.rollspeed, msg.pitchspeed, msg.yawspeed) if rates else None)
-        self.accept(frames.ned_to_core((msg.x, msg.y, msg.z)), frames.ned_to_core(velocity),
-                    msg.time_usec / 1e6)
-
     def take_mocap(self, messages) -> None:
         """ODOMETRY (with velocity) or ATT_POS_MOCAP / VISION_POSITION_ESTIMATE (velocity from a
         filtered difference of positions) from the motion-capture link."""
         for msg in messages:
-            kind = msg.get_type()
-            if kind == "ODOMETRY":
-                self.take_odometry(msg, rates=False)
-            elif kind in ("ATT_POS_MOCAP", "VISION_POSITION_ESTIMATE"):
-                if kind == "ATT_POS_MOCAP":
-                    self.take_attitude(msg.q, None)
-                else:
-                    self.take_attitude(frames.quaternion_from_euler(msg.roll, msg.pitch, msg.yaw), None)
-                t = msg.time_usec / 1e6
-                position = frames.ned_to_core((msg.x, msg.y, msg.z))
-                velocity = self.differentiate(t, position)
-                if velocity is not None:
-                    self.accept(position, velocity, t)
+            if msg.get_type() in MOCAP_ESTIMATES:
+                self.take_estimate(frames.decode_estimate(msg), rates=False)
+
+    def take_estimate(self, m: frames.EstimateMessage, rates: bool) -> None:
+        """Attitude (and, with ``rates``, body rates) first, then position and velocity; a message
+        without velocity gets the filtered difference of its positions."""
+        if m.quaternion is not None:
+            self.take_attitude(m.quaternion, m.rates if rates else None)
+        velocity = m.velocity if m.velocity is not None else self.differentiate(m.stamp, m.position)
+        if velocity is not None:
+            self.accept(m.position, velocity, m.stamp)
 
     def differentiate(self, t: float, position) -> tuple | None:
         """First-order low-passed backward difference of the mocap positions."""

@@ -720,9 +720,8 @@ class SimulatedAutopilot:
         e = self.finite_estimate()
         if e is None:
             return None
-        roll, pitch, yaw = frames.attitude_core_to_ned(e.roll, e.pitch, e.yaw)
-        p, q, r = frames.rates_frd_to_core(*e.rates)
-        return self.link.mav.attitude_encode(self.boot_ms(), roll, pitch, yaw, p, q, r)
+        euler, rates = frames.attitude_to_mavlink(e.roll, e.pitch, e.yaw, e.rates)
+        return self.link.mav.attitude_encode(self.boot_ms(), *euler, *rates)
 
     def battery(self):
         voltage, current, remaining = self.battery_state()
@@ -760,9 +759,9 @@ class SimulatedAutopilot:
         if not all(math.isfinite(v) for v in pos + vel):
             pos = vel = (math.nan,) * 3  # a sensor fault travels on as NaN, as a real link would
         self.link.send(self.link.mav.local_position_ned_encode(boot_ms, *pos, *vel))
-        q = frames.quaternion_from_euler(*frames.attitude_core_to_ned(e.roll, e.pitch, e.yaw))
-        p, qr, r = frames.rates_frd_to_core(*e.rates)  # the map is its own inverse
-        self.link.send(self.link.mav.attitude_quaternion_encode(boot_ms, *q, p, qr, r))
+        euler, rates = frames.attitude_to_mavlink(e.roll, e.pitch, e.yaw, e.rates)
+        q = frames.quaternion_from_euler(*euler)
+        self.link.send(self.link.mav.attitude_quaternion_encode(boot_ms, *q, *rates))
         if self.mocap is not None:
             self.mocap.send(self.mocap.mav.att_pos_mocap_encode(boot_ms * 1000, q, *pos))
 
