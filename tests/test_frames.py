@@ -40,6 +40,13 @@ def test_local_position_and_mocap_poses():
     assert m.quaternion == pytest.approx(YAW_EAST) and m.stamp == 3.0
 
 
+def test_vision_position_estimate():
+    m = frames.decode_estimate(mav.vision_position_estimate_encode(4_000_000, 1.0, 2.0, -3.0,
+                                                                   0.0, 0.0, math.pi / 2))
+    assert m.position == (1.0, -2.0, 3.0) and m.velocity is None and m.stamp == 4.0
+    assert m.quaternion == pytest.approx(YAW_EAST)
+
+
 def test_other_messages_are_not_estimates():
     assert frames.decode_estimate(mav.heartbeat_encode(2, 12, 0, 0, 0)) is None
 
@@ -100,3 +107,11 @@ def test_with_a_mocap_link_the_autopilots_estimate_is_ignored(runtime):
     runtime.mocap = None
     runtime.take_autopilot([mav.local_position_ned_encode(1500, 1.0, 2.0, -3.0, 0.0, 0.0, 0.0)])
     assert runtime.estimate.position == (1.0, -2.0, 3.0)
+
+
+def test_vision_position_estimates_fly_the_mocap_path(runtime):
+    """VISION_POSITION_ESTIMATE stamps its time in `usec` (not `time_usec`, as ATT_POS_MOCAP)."""
+    for usec, x in ((1_000_000, 0.0), (1_010_000, 0.01)):
+        runtime.take_mocap([mav.vision_position_estimate_encode(usec, x, 0.0, -1.0, 0.0, 0.0, 0.0)])
+    assert runtime.estimate.position == (0.01, 0.0, 1.0)
+    assert runtime.estimate.stamp == pytest.approx(1.01)

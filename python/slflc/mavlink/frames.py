@@ -124,6 +124,7 @@ def decode_estimate(msg) -> EstimateMessage | None:
                                (msg.rollspeed, msg.pitchspeed, msg.yawspeed), msg.time_usec / 1e6)
     if kind == "ATT_POS_MOCAP":
         return EstimateMessage(position, None, tuple(msg.q), None, msg.time_usec / 1e6)
+    # VISION_POSITION_ESTIMATE, whose timestamp field is `usec`
     return EstimateMessage(position, None, quaternion_from_euler(msg.roll, msg.pitch, msg.yaw),
-                           None, msg.time_usec / 1e6)  # VISION_POSITION_ESTIMATE
+                           None, msg.usec / 1e6)
 
