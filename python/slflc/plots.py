@@ -303,7 +303,22 @@ def box_plot(
     title: str,
     ylabel: str = "mean Euclidean error (m)",
 ) -> Path:
-    """Box plot of per-run values: groups is level -> law -> values."""
+    """Box plot of per-run values, one box per level and law.
+
+    Parameters
+    ----------
+    groups : mapping
+        level -> law -> per-run values; every level names the laws of the first.
+    path : str or pathlib.Path
+        The PNG file to write (its folder made if missing).
+    title, ylabel : str
+        The figure's title and the y axis' label.
+
+    Returns
+    -------
+    pathlib.Path
+        The file written.
+    """
     plt = _pyplot()
     levels = list(groups)
     laws = list(next(iter(groups.values())))

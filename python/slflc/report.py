@@ -9,27 +9,96 @@ from pathlib import Path
 
 
 class Report:
+    """An outline of headings, paragraphs, bullets, tables and figures, written as Markdown and
+    as self-contained HTML.
+
+    Parameters
+    ----------
+    title : str
+        The report's first heading and the HTML page's title.
+
+    Notes
+    -----
+    Text may hold `code` spans in backquotes. Table cells: None prints as '-', floats with
+    four decimals.
+    """
+
     def __init__(self, title: str):
         self.title = title
         self.blocks: list[tuple] = []
 
     def heading(self, text: str, level: int = 2) -> None:
+        """Add a heading.
+
+        Parameters
+        ----------
+        text : str
+        level : int
+            1 is the title's; sections are 2.
+        """
         self.blocks.append(("heading", level, text))
 
     def paragraph(self, text: str) -> None:
+        """Add a paragraph.
+
+        Parameters
+        ----------
+        text : str
+        """
         self.blocks.append(("paragraph", text))
 
     def bullets(self, items: list[str]) -> None:
+        """Add a bulleted list.
+
+        Parameters
+        ----------
+        items : list of str
+            One string an item.
+        """
         self.blocks.append(("bullets", items))
 
     def table(self, header: list[str], rows: list[list]) -> None:
+        """Add a table.
+
+        Parameters
+        ----------
+        header : list of str
+            The column names.
+        rows : list of list
+            The rows, as many cells each as ``header`` has names.
+        """
         self.blocks.append(("table", header, rows))
 
     def figures(self, paths: list[Path], caption: str = "") -> None:
+        """Add PNG figures side by side, with an optional caption.
+
+        Parameters
+        ----------
+        paths : list of pathlib.Path
+            The images; they are read when the HTML is written.
+        caption : str
+            Printed under them; none when empty.
+        """
         self.blocks.append(("figures", [Path(p) for p in paths], caption))
 
     # ---- writers -----------------------------------------------------------------------------
     def markdown(self, base: Path) -> str:
+        """The report as Markdown.
+
+        Parameters
+        ----------
+        base : pathlib.Path
+            The folder the Markdown file will be in; figures are linked relative to it.
+
+        Returns
+        -------
+        str
+
+        Raises
+        ------
+        ValueError
+            When a figure is not under ``base``.
+        """
         out = [f"# {self.title}", ""]
         for block in self.blocks:
             kind = block[0]
@@ -54,6 +123,17 @@ class Report:
         return "\n".join(out)
 
     def html(self) -> str:
+        """The report as one HTML page with every figure embedded (base64 PNG).
+
+        Returns
+        -------
+        str
+
+        Raises
+        ------
+        OSError
+            When a figure cannot be read.
+        """
         body = [f"<h1>{html.escape(self.title)}</h1>"]
         for block in self.blocks:
             kind = block[0]
@@ -94,6 +174,23 @@ class Report:
         )
 
     def write(self, out_dir: Path) -> tuple[Path, Path]:
+        """Write DIR/report.md and DIR/report.html.
+
+        Parameters
+        ----------
+        out_dir : pathlib.Path
+            An existing folder that holds the figures.
+
+        Returns
+        -------
+        tuple of pathlib.Path
+            The Markdown and the HTML file.
+
+        Raises
+        ------
+        OSError, ValueError
+            As :meth:`html` and :meth:`markdown`, or when a file cannot be written.
+        """
         out_dir = Path(out_dir)
         md, page = out_dir / "report.md", out_dir / "report.html"
         md.write_text(self.markdown(out_dir))

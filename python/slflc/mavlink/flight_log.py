@@ -22,6 +22,19 @@ TEXT_COLUMNS = {"phase", "mode"}
 
 
 class FlightLogWriter:
+    """Writes the log of ``slflc fly``: the header at once, then one line-buffered row a cycle.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The CSV file, created (with its folder) or overwritten.
+
+    Raises
+    ------
+    OSError
+        When the file cannot be created.
+    """
+
     def __init__(self, path: str | Path):
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
@@ -29,7 +42,22 @@ class FlightLogWriter:
         self._file.write(",".join(COLUMNS) + "\n")
 
     def write(self, row: dict) -> None:
-        """Append one cycle; ``row`` maps column names to values (missing ones are NaN)."""
+        """Append one cycle.
+
+        Parameters
+        ----------
+        row : dict
+            Column name -> value; missing columns are written as NaN, names not in
+            :data:`COLUMNS` are ignored.
+
+        Raises
+        ------
+        ValueError
+            When the writer is closed, or a numeric column's value is a string that is not a
+            number.
+        TypeError
+            When a numeric column's value cannot be made a float at all (None, say).
+        """
         values = []
         for name in COLUMNS:
             v = row.get(name, math.nan)
@@ -37,12 +65,31 @@ class FlightLogWriter:
         self._file.write(",".join(values) + "\n")
 
     def close(self) -> None:
+        """Close the file; closing again does nothing."""
         if not self._file.closed:
             self._file.close()
 
 
 def read_log(path: str | Path) -> pd.DataFrame:
-    """The log as a table; a final line cut short by a kill is dropped."""
+    """The log as a table; a final line cut short by a kill is dropped.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        A log written by :class:`FlightLogWriter`.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row a cycle, the columns of :data:`COLUMNS` (and any others the file has).
+
+    Raises
+    ------
+    OSError
+        When the file cannot be read.
+    InputError
+        When it is not UTF-8 text, not CSV, or lacks a column of :data:`COLUMNS`.
+    """
     try:
         text = Path(path).read_text(encoding="utf-8")
     except UnicodeDecodeError:
@@ -61,7 +108,25 @@ def read_log(path: str | Path) -> pd.DataFrame:
 
 
 def response_from_log(frame: pd.DataFrame, label: str = "flight"):
-    """The controlled part of a flight (phase 'offboard') as a Response, for panels and metrics."""
+    """The controlled part of a flight (phase 'offboard') as a Response, for panels and metrics.
+
+    Parameters
+    ----------
+    frame : pandas.DataFrame
+        As returned by :func:`read_log`.
+    label : str
+        The response's label.
+
+    Returns
+    -------
+    Response
+        Status 'completed'; the rotor thrust, which the autopilot does not report, is NaN.
+
+    Raises
+    ------
+    InputError
+        When no cycle was under offboard control.
+    """
     active = frame[frame["phase"] == "offboard"]
     if active.empty:
         raise InputError("log: no cycle under offboard control")
@@ -71,6 +136,20 @@ def response_from_log(frame: pd.DataFrame, label: str = "flight"):
 
 
 def timing_summary(frame: pd.DataFrame) -> dict:
+    """The control loop's timing over the offboard cycles of a log.
+
+    Parameters
+    ----------
+    frame : pandas.DataFrame
+        As returned by :func:`read_log`.
+
+    Returns
+    -------
+    dict
+        Cycles, mean period, jitter (standard deviation and largest), overruns, skipped and held
+        cycles, largest compute time (s) and commanded tilt (deg); empty when no offboard cycle
+        has a finite period.
+    """
     active = frame[frame["phase"] == "offboard"]
     period = active["loop_period"].to_numpy(dtype=float)
     period = period[np.isfinite(period)]

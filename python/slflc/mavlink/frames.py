@@ -16,6 +16,18 @@ from slflc import _core
 
 
 def ned_to_core(v):
+    """A NED vector in the core's world frame (z up), or back: the map is its own inverse.
+
+    Parameters
+    ----------
+    v : sequence of float
+        (x, y, z).
+
+    Returns
+    -------
+    tuple of float
+        (x, -y, -z).
+    """
     return (v[0], -v[1], -v[2])
 
 
@@ -29,6 +41,18 @@ euler_from_quaternion = _core.euler_from_quaternion
 
 
 def attitude_core_to_ned(roll: float, pitch: float, yaw: float) -> tuple[float, float, float]:
+    """Z-Y-X Euler angles of the core (FLU in z-up world) as NED/FRD ones, or back.
+
+    Parameters
+    ----------
+    roll, pitch, yaw : float
+        rad.
+
+    Returns
+    -------
+    tuple of float
+        (roll, -pitch, -yaw).
+    """
     return (roll, -pitch, -yaw)
 
 
@@ -36,20 +60,73 @@ attitude_ned_to_core = attitude_core_to_ned
 
 
 def rates_frd_to_core(p: float, q: float, r: float) -> tuple[float, float, float]:
+    """FRD body rates as the core's FLU ones, or back.
+
+    Parameters
+    ----------
+    p, q, r : float
+        rad/s.
+
+    Returns
+    -------
+    tuple of float
+        (p, -q, -r).
+    """
     return (p, -q, -r)
 
 
 def normalised_thrust(force: float, mass: float, gravity: float, hover_thrust: float) -> float:
-    """PX4's linear map: hover_thrust at m g, clamped to [0, 1]."""
+    """PX4's linear map from force to normalised thrust: hover_thrust at m g, clamped to [0, 1].
+
+    Parameters
+    ----------
+    force : float
+        Collective thrust (N).
+    mass, gravity : float
+        kg and m/s^2.
+    hover_thrust : float
+        The normalised thrust that holds m g.
+
+    Returns
+    -------
+    float
+    """
     return min(1.0, max(0.0, hover_thrust * force / (mass * gravity)))
 
 
 def force_from_thrust(thrust: float, mass: float, gravity: float, hover_thrust: float) -> float:
+    """The inverse of :func:`normalised_thrust`, without its clamp.
+
+    Parameters
+    ----------
+    thrust : float
+        Normalised thrust.
+    mass, gravity, hover_thrust : float
+        As for :func:`normalised_thrust`.
+
+    Returns
+    -------
+    float
+        Collective thrust (N).
+    """
     return thrust / hover_thrust * mass * gravity
 
 
 def rotate_body_to_ned(q, v):
-    """Rotate a body (FRD) vector into NED by the unit quaternion q = (w, x, y, z)."""
+    """Rotate a body (FRD) vector into NED by the unit quaternion q = (w, x, y, z).
+
+    Parameters
+    ----------
+    q : sequence of float
+        The attitude, rotating NED into FRD (as MAVLink sends it).
+    v : sequence of float
+        The body-frame vector.
+
+    Returns
+    -------
+    tuple of float
+        The vector in NED.
+    """
     w, x, y, z = q
     tx = 2 * (y * v[2] - z * v[1])
     ty = 2 * (z * v[0] - x * v[2])
@@ -85,13 +162,27 @@ ESTIMATE_MESSAGES = ("LOCAL_POSITION_NED", "ODOMETRY", "ATT_POS_MOCAP", "VISION_
 
 
 class EstimateMessage(NamedTuple):
-    """An estimate message of MAVLink decoded into the core's frames."""
+    """An estimate message of MAVLink decoded into the core's frames.
 
-    position: tuple            # m, world (z up)
-    velocity: tuple | None     # m/s, world (z up); None where the message carries none
-    quaternion: tuple | None   # (w, x, y, z) rotating NED into FRD; None where none
-    rates: tuple | None        # rad/s, FRD body rates as sent; None where none
-    stamp: float               # s, the message's own timestamp
+    Parameters
+    ----------
+    position : tuple of float
+        m, world frame (z up).
+    velocity : tuple of float or None
+        m/s, world frame (z up); None where the message carries none.
+    quaternion : tuple of float or None
+        (w, x, y, z) rotating NED into FRD, as sent; None where the message carries none.
+    rates : tuple of float or None
+        FRD body rates as sent (rad/s); None where the message carries none.
+    stamp : float
+        The message's own timestamp (s).
+    """
+
+    position: tuple
+    velocity: tuple | None
+    quaternion: tuple | None
+    rates: tuple | None
+    stamp: float
 
 
 def decode_estimate(msg) -> EstimateMessage | None:

@@ -18,6 +18,8 @@ from enum import Enum
 
 
 class Phase(str, Enum):
+    """Where the flight is: see the module's description."""
+
     waiting = "waiting"
     streaming = "streaming"
     requesting = "requesting"
@@ -26,6 +28,8 @@ class Phase(str, Enum):
 
 
 class Action(str, Enum):
+    """What the runtime does this cycle."""
+
     wait = "wait"                      # send nothing but the heartbeat
     stream_neutral = "stream_neutral"  # level, hover-thrust set-points; nothing adapts
     control = "control"                # the controller's set-points
@@ -35,6 +39,21 @@ class Action(str, Enum):
 
 @dataclass(frozen=True)
 class SupervisorConfig:
+    """The supervisor's timeouts, failsafe and geofence.
+
+    Parameters
+    ----------
+    connect_timeout, stream_before_switch, mode_timeout, mode_retry : float
+        s: to see an autopilot, an estimate and the preconditions; of neutral set-points before
+        asking for the mode; for the mode to be granted; between two requests.
+    estimate_timeout, link_timeout : float
+        s without a fresh estimate, or without any autopilot message, before the failsafe.
+    failsafe : str
+        What a lost estimate or link asks the autopilot for: 'hold' or 'land'.
+    geofence_min, geofence_max : tuple of float
+        The box (m, core frame) the vehicle must stay in; leaving it lands.
+    """
+
     connect_timeout: float = 10.0       # s for heartbeat, estimate and preconditions
     stream_before_switch: float = 1.0   # s of neutral set-points before the mode request
     mode_timeout: float = 5.0           # s for the autopilot to grant the mode
@@ -48,6 +67,33 @@ class SupervisorConfig:
 
 @dataclass(frozen=True)
 class SupervisorInputs:
+    """What the runtime knows at one cycle.
+
+    Parameters
+    ----------
+    now : float
+        Monotonic time (s), for ages and timeouts.
+    clock : float
+        The flight's clock (s, wall or vehicle), for durations.
+    autopilot_seen, attitude_known, ready : bool
+        An autopilot heartbeat has arrived; an attitude is known; the preconditions are
+        confirmed.
+    last_autopilot_message, estimate_time : float
+        ``now`` of the autopilot's last message and of the last valid estimate.
+    position : tuple of float or None
+        The latest position (core frame), None before the first.
+    refusal : str or None
+        A precondition that failed.
+    mode, offboard_mode : str
+        The autopilot's mode and the name of the one to fly in.
+    mode_denied : bool
+        The autopilot denied the last mode request.
+    signal : str or None
+        The signal received (SIGINT, SIGTERM), if any.
+    trajectory_done : bool
+        The trajectory has been flown to its end.
+    """
+
     now: float                           # s, monotonic: ages and timeouts
     clock: float                         # s, the flight's clock (wall or vehicle): durations
     autopilot_seen: bool = False
@@ -66,6 +112,25 @@ class SupervisorInputs:
 
 @dataclass(frozen=True)
 class Decision:
+    """What to do this cycle.
+
+    Parameters
+    ----------
+    action : Action
+    phase : Phase
+        The phase after this step.
+    request_mode : bool
+        Send the offboard mode request this cycle.
+    entered_offboard : bool
+        This is the first controlled cycle.
+    handback : str or None
+        With ``Action.hand_back``: 'hold' or 'land'.
+    status : str
+        Why the flight ends, when it does.
+    exit_code : int or None
+        Set when the flight ends: 0, 1 (failsafe) or 2 (refused).
+    """
+
     action: Action
     phase: Phase
     request_mode: bool = False           # send the offboard mode request this cycle
@@ -76,6 +141,13 @@ class Decision:
 
 
 class FlightSupervisor:
+    """The decisions of ``slflc fly``, stepped once a cycle.
+
+    Parameters
+    ----------
+    config : SupervisorConfig
+    """
+
     def __init__(self, config: SupervisorConfig):
         self.config = config
         self.phase = Phase.waiting
@@ -85,6 +157,18 @@ class FlightSupervisor:
         self._final: Decision | None = None
 
     def step(self, i: SupervisorInputs) -> Decision:
+        """Decide this cycle's action from the inputs.
+
+        Parameters
+        ----------
+        i : SupervisorInputs
+
+        Returns
+        -------
+        Decision
+            The decision that ends the flight carries its ``exit_code``; every step after it
+            returns ``Action.stop`` in phase ``done`` with the same status and code.
+        """
         if self._final is not None:
             return self._final
         handler = {Phase.waiting: self._waiting, Phase.streaming: self._streaming,

@@ -35,10 +35,42 @@ STEADY_STATE_WINDOW_S = 8.0
 
 
 def scenario_path(case: str):
+    """The packaged scenario file of a case.
+
+    Parameters
+    ----------
+    case : str
+        A key of :data:`CASES`.
+
+    Returns
+    -------
+    importlib.resources.abc.Traversable
+
+    Raises
+    ------
+    KeyError
+        For a case that is not in :data:`CASES`.
+    """
     return resources.files("slflc") / "scenarios" / CASES[case]
 
 
 def load_case(case: str) -> Scenario:
+    """The validated scenario of a case.
+
+    Parameters
+    ----------
+    case : str
+        A key of :data:`CASES`.
+
+    Returns
+    -------
+    Scenario
+
+    Raises
+    ------
+    InputError
+        For a case that is not in :data:`CASES`.
+    """
     if case not in CASES:
         raise InputError(f"case: must be one of {', '.join(CASES)} (got {case!r})")
     with resources.as_file(scenario_path(case)) as path:
@@ -47,7 +79,21 @@ def load_case(case: str) -> Scenario:
 
 @dataclass(frozen=True)
 class StatisticsRun:
-    """One run of a statistics campaign: a level, a seed and the scenario it flies."""
+    """One run of a statistics campaign: a level, a seed and the scenario it flies.
+
+    Parameters
+    ----------
+    study : str
+        'mass_drop' or 'wind'.
+    level : str
+        The level as printed, e.g. '86 g' or '4.5 m/s'.
+    run : int
+        The run's number within its level.
+    scenario : dict
+        The scenario as a plain dict (cheap to send to a worker process).
+    drop_time : float, optional
+        The payload drop's time (s), for mass-drop runs.
+    """
 
     study: str      # "mass_drop" or "wind"
     level: str      # e.g. "86 g" or "4.5 m/s"
@@ -57,7 +103,20 @@ class StatisticsRun:
 
 
 def mass_drop_runs(runs: int = RUNS_PER_LEVEL, seed: int = 100) -> list[StatisticsRun]:
-    """Figs. 8 and 9: hover at [0, 0, 1.5] and release one block of each level at a random time."""
+    """Figs. 8 and 9: hover at [0, 0, 1.5] and release one block of each level at a random time.
+
+    Parameters
+    ----------
+    runs : int
+        Runs per level (:data:`MASS_DROP_LEVELS_G`).
+    seed : int
+        Seeds the drop times and, offset per level and run, each run's scenario.
+
+    Returns
+    -------
+    list of StatisticsRun
+        Level by level, runs in order; 30 s each, the drop at a time in [8, 12) s.
+    """
     base = load_case("case_I").model_dump()
     rng = np.random.default_rng(seed)
     jobs = []
@@ -78,7 +137,20 @@ def mass_drop_runs(runs: int = RUNS_PER_LEVEL, seed: int = 100) -> list[Statisti
 
 
 def wind_runs(runs: int = RUNS_PER_LEVEL, seed: int = 200) -> list[StatisticsRun]:
-    """Fig. 12: the Case III flight at three fan speeds."""
+    """Fig. 12: the Case III flight at three fan speeds.
+
+    Parameters
+    ----------
+    runs : int
+        Runs per fan speed (:data:`FAN_SPEED_LEVELS`).
+    seed : int
+        The base of each run's scenario seed (offset by speed and run).
+
+    Returns
+    -------
+    list of StatisticsRun
+        Speed by speed, runs in order; 41 s each.
+    """
     base = load_case("case_III").model_dump()
     jobs = []
     for speed in FAN_SPEED_LEVELS:
@@ -96,7 +168,21 @@ def wind_runs(runs: int = RUNS_PER_LEVEL, seed: int = 200) -> list[StatisticsRun
 
 
 def fly_statistics_run(job: StatisticsRun, law: str) -> dict:
-    """Fly one law on one statistics run; returns its mean and steady-state Euclidean errors."""
+    """Fly one law on one statistics run.
+
+    Parameters
+    ----------
+    job : StatisticsRun
+    law : str
+        One of :data:`slflc.scenario.LAWS`.
+
+    Returns
+    -------
+    dict
+        The run's study, level, run and law; ``mean_euclidean_error_m``,
+        ``steady_state_mean_euclidean_error_m`` (the last :data:`STEADY_STATE_WINDOW_S` s) and
+        ``exit_status``.
+    """
     scenario = parse_scenario(job.scenario, job.scenario["name"])
     r = flight.simulate(scenario, law)
     e = flight.euclidean_error(r)
@@ -111,7 +197,27 @@ def fly_statistics_run(job: StatisticsRun, law: str) -> dict:
 
 def group_statistics(results: list[dict], levels: list[str], laws: list[str],
                      key: str = "mean_euclidean_error_m") -> dict:
-    """level -> law -> per-run values, levels and laws in the given order, runs in run order."""
+    """Group per-run results by level and law.
+
+    Parameters
+    ----------
+    results : list of dict
+        As returned by :func:`fly_statistics_run`.
+    levels, laws : list of str
+        The levels and laws to group by, in the order wanted.
+    key : str
+        The value to collect.
+
+    Returns
+    -------
+    dict
+        level -> law -> per-run values, runs in run order.
+
+    Raises
+    ------
+    KeyError
+        For a result whose level or law is not among ``levels`` and ``laws``.
+    """
     grouped = {level: {law: [] for law in laws} for level in levels}
     for r in sorted(results, key=lambda r: r["run"]):
         grouped[r["level"]][r["law"]].append(r[key])
@@ -119,6 +225,18 @@ def group_statistics(results: list[dict], levels: list[str], laws: list[str],
 
 
 def growth(grouped: dict, law: str) -> float:
-    """Rise of the median per-run error from the lowest to the highest level (m)."""
+    """Rise of the median per-run error from the lowest to the highest level (m).
+
+    Parameters
+    ----------
+    grouped : dict
+        As returned by :func:`group_statistics`, levels from the lowest to the highest.
+    law : str
+
+    Returns
+    -------
+    float
+        The highest level's median minus the lowest's.
+    """
     levels = list(grouped)
     return float(np.median(grouped[levels[-1]][law]) - np.median(grouped[levels[0]][law]))

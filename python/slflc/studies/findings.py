@@ -27,12 +27,33 @@ ABS_Z = "mean_abs_z_error_m"
 # ---- words ------------------------------------------------------------------------------------
 
 def label(law: str) -> str:
-    """The printed name of a law ('sl_flc' -> 'SL-FLC'); unknown names pass through."""
+    """The printed name of a law.
+
+    Parameters
+    ----------
+    law : str
+        E.g. 'sl_flc'.
+
+    Returns
+    -------
+    str
+        E.g. 'SL-FLC'; a name that is not a law is returned as it is.
+    """
     return LAW_LABELS.get(law, law)
 
 
 def listing(items: Sequence[str]) -> str:
-    """``items`` joined as in prose: 'a', 'a and b', 'a, b and c'."""
+    """Words joined as in prose.
+
+    Parameters
+    ----------
+    items : sequence of str
+
+    Returns
+    -------
+    str
+        '', 'a', 'a and b', 'a, b and c', ...
+    """
     items = list(items)
     if len(items) <= 1:
         return "".join(items)
@@ -40,7 +61,20 @@ def listing(items: Sequence[str]) -> str:
 
 
 def every(count: int, noun: str = "case") -> str:
-    """'the one case', 'both cases', 'all three cases', ... for ``count`` of them."""
+    """All of ``count`` things, in words.
+
+    Parameters
+    ----------
+    count : int
+        At least 1.
+    noun : str
+        The thing, singular.
+
+    Returns
+    -------
+    str
+        'the one case', 'both cases', 'all three cases', ...
+    """
     if count == 1:
         return f"the one {noun}"
     if count == 2:
@@ -49,15 +83,39 @@ def every(count: int, noun: str = "case") -> str:
 
 
 def span(values: Sequence[float], unit: str = "") -> str:
-    """'0.07 m/s', or '0.15-0.2 m' when the values differ."""
+    """The range of some values, printed.
+
+    Parameters
+    ----------
+    values : sequence of float
+        At least one.
+    unit : str
+        Printed after the numbers.
+
+    Returns
+    -------
+    str
+        '0.07 m/s' when all are equal, else the lowest and the highest: '0.15-0.2 m'.
+    """
     lo, hi = min(values), max(values)
     suffix = f" {unit}" if unit else ""
     return f"{lo:g}{suffix}" if lo == hi else f"{lo:g}-{hi:g}{suffix}"
 
 
 def relative_span(changes: Sequence[float]) -> str:
-    """Signed percent changes as '1.8 % to 37.6 % below', '5.0 % above' or
-    'from 3.0 % below to 4.0 % above'."""
+    """The range of signed percent changes, in words.
+
+    Parameters
+    ----------
+    changes : sequence of float
+        At least one; negative is below.
+
+    Returns
+    -------
+    str
+        E.g. '1.8 % to 37.6 % below', '5.0 % above', 'from 3.0 % below to 4.0 % above' or
+        'equal to'; it reads before "the paper's" or the like.
+    """
     lo, hi = min(changes), max(changes)
     if hi < 0:
         a, b = sorted((-lo, -hi))
@@ -70,7 +128,17 @@ def relative_span(changes: Sequence[float]) -> str:
 
 
 def percent_below(value: float, reference: float) -> float:
-    """How far ``value`` lies below ``reference``, in % of ``reference`` (negative: above)."""
+    """How far ``value`` lies below ``reference``.
+
+    Parameters
+    ----------
+    value, reference : float
+
+    Returns
+    -------
+    float
+        100 (reference - value) / reference (negative when above); 0 for a zero reference.
+    """
     return 100.0 * (reference - value) / reference if reference else 0.0
 
 
@@ -146,6 +214,11 @@ def lower_in_every_case(summary: Mapping, cases: Sequence[str], laws: Sequence[s
                         key: str = EUCLIDEAN) -> list[tuple[str, str]]:
     """Every pair (a, b) of ``laws`` where a's ``key`` is lower than b's in each of ``cases``.
 
+    Parameters
+    ----------
+    summary, cases, laws, key
+        As for :func:`lowest`.
+
     Returns
     -------
     list of (str, str)
@@ -158,6 +231,11 @@ def lower_in_every_case(summary: Mapping, cases: Sequence[str], laws: Sequence[s
 def dominance_sentence(summary: Mapping, cases: Sequence[str], laws: Sequence[str],
                        key: str = EUCLIDEAN, measure: str = "mean Euclidean error") -> str:
     """One sentence: which laws have a lower ``measure`` than which others in every case.
+
+    Parameters
+    ----------
+    summary, cases, laws, key, measure
+        As for :func:`lowest_sentence`.
 
     Returns
     -------
@@ -231,6 +309,10 @@ def against_paper(summary: Mapping, paper: Mapping, cases: Sequence[str], index:
         0 for the Euclidean error, 1 for |z|.
     key : str
         The matching metric of ``summary``.
+
+    Returns
+    -------
+    list of (str, str, float, float)
     """
     rows = []
     for case in cases:
@@ -242,6 +324,11 @@ def against_paper(summary: Mapping, paper: Mapping, cases: Sequence[str], index:
 
 def horizontal_against_paper(summary: Mapping, paper: Mapping, cases: Sequence[str]) -> str:
     """The report's sentences on our Euclidean and |z| errors beside the paper's.
+
+    Parameters
+    ----------
+    summary, paper, cases
+        As for :func:`against_paper`.
 
     Returns
     -------
@@ -289,6 +376,12 @@ def ground_effect_sentence(ours: float, theirs: float, thrust_gain_pct: float, h
         The modelled thrust gain at the lowest point of the flight (%).
     height : float
         The rotors' height above the ground there (m).
+
+    Returns
+    -------
+    str
+        The reason (the only vertical disturbance modelled) is given as a reason only when our
+        error is the lower.
     """
     model = (f"the only vertical disturbance modelled is the Cheeseman-Bennett ground effect "
              f"(+{thrust_gain_pct:.1f} % thrust at {height:g} m)")
@@ -312,6 +405,12 @@ def baselines_sentence(summary: Mapping, paper: Mapping, cases: Sequence[str],
         The laws flown.
     observer_bandwidth : str
         DOB-FLC's observer bandwidth as printed, e.g. '2 /s'.
+
+    Returns
+    -------
+    str
+        Calls DOB-FLC a strong baseline only when its mean Euclidean error is lower than
+        SL-FLC's in every case.
     """
     absent = [label(law) for law in laws if all(law not in paper[c] for c in cases)]
     comparison, always = head_to_head(summary, cases, "dob_flc", "sl_flc",
@@ -371,6 +470,13 @@ def learning_sentence(facts: Mapping[str, Mapping], dead_zone_position: str,
         case -> :func:`learning` of that case's SL-FLC flight.
     dead_zone_position, dead_zone_velocity : str
         The dead zone as printed, e.g. '0.15-0.2 m' and '0.07 m/s'.
+
+    Returns
+    -------
+    str
+        Says the gains "hardly change" only below :data:`HARDLY_CHANGE_PCT`, and that d_hat
+        carries the learning only then and when an estimate moved more than
+        :data:`D_HAT_MOVES`.
     """
     def most(key):
         case = max(facts, key=lambda c: facts[c][key])
@@ -404,6 +510,11 @@ def second_order_sentence(second_order: Mapping, labels: Mapping[str, str]) -> s
         summary.json's ``second_order``: controller -> {'rms_deviation_from_ncp': ...}.
     labels : mapping
         controller -> printed name.
+
+    Returns
+    -------
+    str
+        Empty when there is no law but NCP.
     """
     laws = sorted((n for n in second_order if n != "ncp"),
                   key=lambda n: second_order[n]["rms_deviation_from_ncp"])
@@ -426,6 +537,10 @@ def growth_sentence(growth: Mapping[str, Mapping[str, float]], a: str = "sl_flc"
         summary.json's ``stats_growth_m``: campaign -> law -> growth (m).
     a, b : str
         The laws compared (SL-FLC and FLC, as in the paper).
+
+    Returns
+    -------
+    str
     """
     campaigns = list(growth)
     less = [c for c in campaigns if growth[c][a] < growth[c][b]]

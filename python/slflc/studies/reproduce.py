@@ -47,6 +47,24 @@ def _second_order(out_dir: Path):
 
 def reproduce(out_dir: Path, sections=SECTIONS, workers: int | None = None,
               progress: bool = True) -> dict:
+    """Run the paper's studies in a process pool; write the report, summary, figures and data.
+
+    Parameters
+    ----------
+    out_dir : pathlib.Path
+        The folder (made if missing): report.md, report.html, summary.json, figures/, data/.
+    sections : sequence of str
+        Some of :data:`SECTIONS`.
+    workers : int, optional
+        Processes to use; default: all cores.
+    progress : bool
+        Show a progress bar.
+
+    Returns
+    -------
+    dict
+        What summary.json holds (one object a study), plus ``elapsed_s``.
+    """
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     started = time.perf_counter()

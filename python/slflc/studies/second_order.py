@@ -21,7 +21,30 @@ LABELS = {"ncp": "NCP", "flc": "FLC", "flc_i": "FLC-I", "sl_flc": "SL-FLC"}
 
 
 class SecondOrderStudy(BaseModel):
-    """The Section IV set-up; defaults are the paper's."""
+    """The Section IV set-up; defaults are the paper's.
+
+    Parameters
+    ----------
+    duration, sample_time : float
+        Simulated time and the controller's sample time Ts (s); Ts may not exceed the duration.
+    substeps : int
+        RK4 steps per sample.
+    x1_0, x2_0 : float
+        The initial state.
+    k1_des, k2_des, k1_initial, k2_initial : float
+        The desired (FLC's, NCP's) and SL-FLC's initial gains.
+    disturbance_estimate_initial, alpha_gains, alpha_d : float
+        SL-FLC's initial d_hat and learning rates (alpha_1 = alpha_2 = ``alpha_gains``).
+    k_int : float
+        FLC-I's integral gain (not given by the paper).
+    w, delta_gain : float
+        The external disturbance w and the modelling error Delta(x) = delta_gain x1^2.
+
+    Raises
+    ------
+    pydantic.ValidationError
+        For a value out of its range, or a sample time longer than the duration.
+    """
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
@@ -52,6 +75,22 @@ class SecondOrderStudy(BaseModel):
         return self
 
     def controller_params(self, name: str):
+        """The core's parameters of one controller of the study.
+
+        Parameters
+        ----------
+        name : str
+            One of :data:`CONTROLLERS`; 'ncp' and 'flc' are both FLC with the desired gains.
+
+        Returns
+        -------
+        FlcParams, FlcIParams or SlflcParams
+
+        Raises
+        ------
+        InputError
+            For any other name.
+        """
         if name in ("ncp", "flc"):
             return make_params("flc", k1=self.k1_des, k2=self.k2_des)
         if name == "flc_i":
@@ -72,7 +111,24 @@ class SecondOrderStudy(BaseModel):
 
 
 def simulate(study: SecondOrderStudy, name: str) -> Response:
-    """Fly one controller of the study through the C++ closed loop."""
+    """Fly one controller of the study through the C++ closed loop.
+
+    Parameters
+    ----------
+    study : SecondOrderStudy
+    name : str
+        One of :data:`CONTROLLERS`; 'ncp' flies the undisturbed plant.
+
+    Returns
+    -------
+    Response
+        States x1, x2; inputs u, v; gains k1, k2; d_hat; signals d and step_status.
+
+    Raises
+    ------
+    InputError
+        For a name not in :data:`CONTROLLERS`.
+    """
     disturbed = name != "ncp"
     run = _core.simulate_second_order(
         study.controller_params(name),
@@ -102,12 +158,35 @@ def simulate(study: SecondOrderStudy, name: str) -> Response:
 
 
 def run_study(study: SecondOrderStudy | None = None) -> dict[str, Response]:
+    """Fly every controller of :data:`CONTROLLERS`.
+
+    Parameters
+    ----------
+    study : SecondOrderStudy, optional
+        Default: the paper's set-up.
+
+    Returns
+    -------
+    dict of str to Response
+    """
     study = study or SecondOrderStudy()
     return {name: simulate(study, name) for name in CONTROLLERS}
 
 
 def summarize(responses: dict[str, Response]) -> dict:
-    """The ``second_order`` object of summary.json."""
+    """The ``second_order`` object of summary.json.
+
+    Parameters
+    ----------
+    responses : dict of str to Response
+        The study's runs; 'ncp' and 'sl_flc' are required.
+
+    Returns
+    -------
+    dict
+        controller -> final x1 and x2, RMS of x1 minus NCP's x1, exit status; SL-FLC's entry
+        also has its final k1, k2 and d_hat.
+    """
     ncp_x1 = responses["ncp"].state("x1")
     summary = {}
     for name, r in responses.items():
@@ -127,6 +206,17 @@ def summarize(responses: dict[str, Response]) -> dict:
 
 
 def format_table(summary: dict) -> str:
+    """A plain-text table of a :func:`summarize` object, for the terminal.
+
+    Parameters
+    ----------
+    summary : dict
+        As returned by :func:`summarize`.
+
+    Returns
+    -------
+    str
+    """
     lines = [f"{'controller':<10} {'final x1':>10} {'final x2':>10} {'RMS vs NCP':>11}"]
     for name, s in summary.items():
         lines.append(
@@ -142,7 +232,20 @@ def format_table(summary: dict) -> str:
 
 
 def write_outputs(responses: dict[str, Response], out_dir: Path) -> dict:
-    """Write the panels and the time series (Parquet); return the summary object."""
+    """Write the Fig. 2 panels and the time series.
+
+    Parameters
+    ----------
+    responses : dict of str to Response
+        The study's runs.
+    out_dir : pathlib.Path
+        Panels go to DIR/figures/second_order/, the series to DIR/data/second_order.parquet.
+
+    Returns
+    -------
+    dict
+        As :func:`summarize`.
+    """
     out_dir = Path(out_dir)
     plots.second_order_panels(responses, out_dir / "figures" / "second_order")
     data_dir = out_dir / "data"
@@ -157,5 +260,18 @@ def write_outputs(responses: dict[str, Response], out_dir: Path) -> dict:
 
 
 def reproduce(out_dir: Path, study: SecondOrderStudy | None = None) -> dict:
+    """Fly the study and write its outputs (see :func:`write_outputs`).
+
+    Parameters
+    ----------
+    out_dir : pathlib.Path
+    study : SecondOrderStudy, optional
+        Default: the paper's set-up.
+
+    Returns
+    -------
+    dict
+        As :func:`summarize`.
+    """
     responses = run_study(study)
     return write_outputs(responses, Path(out_dir))
