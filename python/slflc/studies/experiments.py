@@ -35,12 +35,7 @@ STEADY_STATE_WINDOW_S = 8.0
 
 
 def scenario_path(case: str):
-    """The packaged scenario file of a case.
-
-    Parameters
-    ----------
-    case : str
-        A key of :data:`CASES`.
+    """The packaged scenario file of ``case`` (a key of :data:`CASES`).
 
     Returns
     -------
@@ -49,7 +44,7 @@ def scenario_path(case: str):
     Raises
     ------
     KeyError
-        For a case that is not in :data:`CASES`.
+        For any other case (:func:`load_case` says which are known).
     """
     return resources.files("slflc") / "scenarios" / CASES[case]
 

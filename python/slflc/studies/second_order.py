@@ -206,16 +206,18 @@ def summarize(responses: dict[str, Response]) -> dict:
 
 
 def format_table(summary: dict) -> str:
-    """A plain-text table of a :func:`summarize` object, for the terminal.
+    """The study's summary for the terminal.
 
     Parameters
     ----------
     summary : dict
-        As returned by :func:`summarize`.
+        As returned by :func:`summarize`; 'sl_flc' is required.
 
     Returns
     -------
     str
+        One line per controller (final x1 and x2, RMS against NCP), then SL-FLC's final gains
+        and d_hat.
     """
     lines = [f"{'controller':<10} {'final x1':>10} {'final x2':>10} {'RMS vs NCP':>11}"]
     for name, s in summary.items():
