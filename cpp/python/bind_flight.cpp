@@ -373,6 +373,8 @@ void bind_simulation(nb::module_& m) {
         }
         return fields;
     }, "The flight record's fields: [{name, unit, recorded ('both', 'simulation', 'flight'), description}].");
+    m.def("ground_effect_factor", &ground_effect_factor, "rotor_height"_a, "rotor_radius"_a,
+          "min_height_ratio"_a = 0.5, "Cheeseman-Bennett T_IGE / T_OGE.");
     m.def("total_tilt", &total_tilt, "roll"_a, "pitch"_a, "Angle (rad) of the body z axis from the vertical.");
 
     m.def(

@@ -31,6 +31,22 @@ class _StudyBase(BaseModel):
         return self
 
     def controller_params(self, name: str):
+        """The core's parameters of one controller of the study.
+
+        Parameters
+        ----------
+        name : str
+            One of :data:`CONTROLLERS`; 'ncp' and 'flc' are both FLC with the desired gains.
+
+        Returns
+        -------
+        FlcParams, FlcIParams or SlflcParams
+
+        Raises
+        ------
+        InputError
+            For any other name.
+        """
         if name in ("ncp", "flc"):
             return make_params("flc", k1=self.k1_des, k2=self.k2_des)
         if name == "flc_i":
@@ -54,12 +70,40 @@ def _checked(params):
 #: The Section IV set-up; fields, ranges and defaults (the paper's) are the core's declaration
 #: (SLFLC_SECTION_IV_PARAMETERS in cpp/sim/include/slflc/sim/second_order.hpp).
 SecondOrderStudy = create_model("SecondOrderStudy", __base__=_StudyBase,
-                                __doc__="The Section IV set-up; defaults are the paper's.",
+                                __doc__="""The Section IV set-up; defaults are the paper's.
+
+    Fields (see docs/parameters.md): duration and sample_time Ts (s; Ts may not exceed the
+    duration), substeps (RK4 steps per sample), x1_0 and x2_0, the desired (NCP's, FLC's) and
+    SL-FLC's initial gains, d_hat(0), alpha_gains (alpha_1 = alpha_2), alpha_d, FLC-I's k_int,
+    w and delta_gain (Delta(x) = delta_gain x1^2).
+
+    Raises
+    ------
+    pydantic.ValidationError
+        For a value out of its range, or a sample time longer than the duration.
+    """,
                                 **schema_fields("SecondOrderStudy"))
 
 
 def simulate(study: SecondOrderStudy, name: str) -> Response:
-    """Fly one controller of the study through the C++ closed loop."""
+    """Fly one controller of the study through the C++ closed loop.
+
+    Parameters
+    ----------
+    study : SecondOrderStudy
+    name : str
+        One of :data:`CONTROLLERS`; 'ncp' flies the undisturbed plant.
+
+    Returns
+    -------
+    Response
+        States x1, x2; inputs u, v; gains k1, k2; d_hat; signals d and step_status.
+
+    Raises
+    ------
+    InputError
+        For a name not in :data:`CONTROLLERS`.
+    """
     disturbed = name != "ncp"
     run = _core.simulate_second_order(
         study.controller_params(name),
@@ -89,12 +133,35 @@ def simulate(study: SecondOrderStudy, name: str) -> Response:
 
 
 def run_study(study: SecondOrderStudy | None = None) -> dict[str, Response]:
+    """Fly every controller of :data:`CONTROLLERS`.
+
+    Parameters
+    ----------
+    study : SecondOrderStudy, optional
+        Default: the paper's set-up.
+
+    Returns
+    -------
+    dict of str to Response
+    """
     study = study or SecondOrderStudy()
     return {name: simulate(study, name) for name in CONTROLLERS}
 
 
 def summarize(responses: dict[str, Response]) -> dict:
-    """The ``second_order`` object of summary.json."""
+    """The ``second_order`` object of summary.json.
+
+    Parameters
+    ----------
+    responses : dict of str to Response
+        The study's runs; 'ncp' and 'sl_flc' are required.
+
+    Returns
+    -------
+    dict
+        controller -> final x1 and x2, RMS of x1 minus NCP's x1, exit status; SL-FLC's entry
+        also has its final k1, k2 and d_hat.
+    """
     ncp_x1 = responses["ncp"].state("x1")
     summary = {}
     for name, r in responses.items():
@@ -114,6 +181,19 @@ def summarize(responses: dict[str, Response]) -> dict:
 
 
 def format_table(summary: dict) -> str:
+    """The study's summary for the terminal.
+
+    Parameters
+    ----------
+    summary : dict
+        As returned by :func:`summarize`; 'sl_flc' is required.
+
+    Returns
+    -------
+    str
+        One line per controller (final x1 and x2, RMS against NCP), then SL-FLC's final gains
+        and d_hat.
+    """
     lines = [f"{'controller':<10} {'final x1':>10} {'final x2':>10} {'RMS vs NCP':>11}"]
     for name, s in summary.items():
         lines.append(
@@ -129,7 +209,20 @@ def format_table(summary: dict) -> str:
 
 
 def write_outputs(responses: dict[str, Response], out_dir: Path) -> dict:
-    """Write the panels and the time series (Parquet); return the summary object."""
+    """Write the Fig. 2 panels and the time series.
+
+    Parameters
+    ----------
+    responses : dict of str to Response
+        The study's runs.
+    out_dir : pathlib.Path
+        Panels go to DIR/figures/second_order/, the series to DIR/data/second_order.parquet.
+
+    Returns
+    -------
+    dict
+        As :func:`summarize`.
+    """
     out_dir = Path(out_dir)
     plots.second_order_panels(responses, out_dir / "figures" / "second_order")
     data_dir = out_dir / "data"
@@ -144,5 +237,18 @@ def write_outputs(responses: dict[str, Response], out_dir: Path) -> dict:
 
 
 def reproduce(out_dir: Path, study: SecondOrderStudy | None = None) -> dict:
+    """Fly the study and write its outputs (see :func:`write_outputs`).
+
+    Parameters
+    ----------
+    out_dir : pathlib.Path
+    study : SecondOrderStudy, optional
+        Default: the paper's set-up.
+
+    Returns
+    -------
+    dict
+        As :func:`summarize`.
+    """
     responses = run_study(study)
     return write_outputs(responses, Path(out_dir))
