@@ -143,7 +143,24 @@ void bind_runtime(nb::module_& m) {
         .def_ro("status", &AttitudeThrustCommand::status)
         .def_prop_ro("axis_commands", [](const AttitudeThrustCommand& c) {
             return std::make_tuple(c.axis[0].command, c.axis[1].command, c.axis[2].command);
-        });
+        })
+        .def_prop_ro("learning_signals", [](const AttitudeThrustCommand& c) {
+            return std::make_tuple(c.axis[0].c, c.axis[1].c, c.axis[2].c);
+        }, "SL-FLC's c of eq. 12 on x, y, z (NaN for the other laws).");
+
+    using Filter3 = slflc::FilteredDifference<Vec3>;
+    nb::class_<Filter3>(m, "FilteredDifference3",
+                        "The core's low-passed backward difference of a 3-vector")
+        .def(nb::init<>())
+        .def("seed", [](Filter3& f, const Triple& v) { f.seed(as_vec3(v)); }, "value"_a)
+        .def("hold", [](Filter3& f, const Triple& x) { f.hold(as_vec3(x)); }, "x"_a)
+        .def("update", [](Filter3& f, const Triple& x, double dt, double blend) {
+            return f.update(as_vec3(x), dt, blend);
+        }, "x"_a, "dt"_a, "blend"_a)
+        .def_prop_ro("value", [](const Filter3& f) { return as_triple(f.value()); })
+        .def_prop_ro("valid", &Filter3::valid);
+    m.def("low_pass_blend", &slflc::low_pass_blend, "dt"_a, "tau"_a,
+          "The gain 1 - exp(-dt / tau) of one low-pass step (1 for tau = 0).");
 
     nb::class_<PositionController>(m, "PositionController",
                                    "Three axes combined by eqs. 39-41 (the core's outer loop)")

@@ -100,7 +100,9 @@ class OffboardRuntime:
         except ValueError:
             self.log.close()
             raise
-        self._mocap_last = None  # (time s, position, velocity) of the last mocap sample
+        self._mocap_time = None  # of the last mocap sample (s)
+        self._mocap_velocity = _core.FilteredDifference3()  # the core's filter, started at rest
+        self._mocap_velocity.seed((0.0, 0.0, 0.0))
         self.estimate = Estimate()
         self.autopilot: int | None = None
         self.mode = "unknown"
@@ -205,16 +207,15 @@ class OffboardRuntime:
         if not all(math.isfinite(v) for v in position):
             self.estimate.rejected += 1
             return None
-        last = self._mocap_last
-        self._mocap_last = (t, position, last[2] if last else (0.0, 0.0, 0.0))
-        if last is None or t <= last[0]:
-            return None if last is None else last[2]
-        dt = t - last[0]
-        raw = tuple((p - q) / dt for p, q in zip(position, last[1]))
-        blend = 1.0 - math.exp(-dt / self.options.mocap_velocity_tau)
-        velocity = tuple(v + blend * (r - v) for v, r in zip(last[2], raw))
-        self._mocap_last = (t, position, velocity)
-        return velocity
+        velocity, last = self._mocap_velocity, self._mocap_time
+        if last is None or t <= last:  # nothing to difference against (yet): keep the sample
+            velocity.hold(tuple(position))
+            self._mocap_time = t if last is None else last
+            return None if last is None else velocity.value
+        dt = t - last
+        velocity.update(tuple(position), dt, _core.low_pass_blend(dt, self.options.mocap_velocity_tau))
+        self._mocap_time = t
+        return velocity.value
 
     def take_rates(self, rates) -> None:
         if all(math.isfinite(v) for v in rates):
@@ -506,13 +507,15 @@ class _ControlledFlight:
         rt = self.rt
         row.update(time=t, roll_cmd=command.roll, pitch_cmd=command.pitch, yaw_cmd=command.yaw,
                    thrust_cmd=command.thrust, thrust_normalised=thrust,
-                   tilt_cmd=math.acos(max(-1.0, min(1.0, math.cos(command.roll) * math.cos(command.pitch)))),
+                   tilt_cmd=_core.total_tilt(command.roll, command.pitch),
+                   tilt_limited=float(command.tilt_limited), thrust_limited=float(command.thrust_limited),
                    controller_dt=dt if dt is not None else math.nan,
                    compute_time=time.monotonic() - started)
         row.update(zip(("x_ref", "y_ref", "z_ref"), ref.position))
         row.update(zip(("vx_ref", "vy_ref", "vz_ref"), ref.velocity))
         row.update(zip(flight.GAIN_NAMES, rt.controller.gains))
         row.update(zip(flight.DISTURBANCE_NAMES, rt.controller.disturbance_estimates))
+        row.update(zip(("c_x", "c_y", "c_z"), command.learning_signals))
         rt.log.write(row)
 
     def core_estimate(self):
