@@ -78,7 +78,7 @@ def test_schema_and_core_agree_at_the_ends_of_every_range(struct, p, value, insi
     given = (value,) * 3 if p["kind"] == "vector" else value
     core_reason = core_accepts(struct, name, value, p["kind"])
     try:
-        parse_scenario(scenario_with(section, name, given), "x.toml")
+        parse_scenario(scenario_with(section, name, given), "x.toml", sampled_check=False)
         schema_reason = None
     except ScenarioError as exc:
         schema_reason = str(exc)

@@ -356,6 +356,9 @@ void bind_configuration(nb::module_& m) {
           "settings"_a, "law"_a, "axis"_a, "The core's parameters of `law` on `axis` from [controller].");
     m.def("robust_learning", &robust_learning, "settings"_a,
           "The settings with the named robust preset filled in where they leave it unset.");
+    m.def("acceleration_response_time_constants",
+          [](const FlightConfig& c) { return as_triple(acceleration_response_time_constants(c)); },
+          "config"_a, "First-order time constants (s) of the vehicle's response on x, y, z.");
     m.def("second_order_slflc_params", &slflc_params, "study"_a, "The Section IV study's SL-FLC.");
     m.def("position_controller_params", &position_controller_params, "settings"_a, "vehicle_mass"_a,
           "Eqs. 39-41's parameters from [controller] (model mass: the vehicle's unless set).");

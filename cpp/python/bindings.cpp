@@ -228,6 +228,39 @@ NB_MODULE(_core, m) {
         "'stable' or the Routh-Hurwitz inequality of eqs. 28-30 that fails.");
 
     m.def(
+        "sampled_slflc_loop",
+        [](double k1, double k2, double k1_des, double k2_des, double alpha_d, double tau_a,
+           double dt, double lag) {
+            const slflc::SampledLoop loop =
+                slflc::sampled_slflc_loop(k1, k2, k1_des, k2_des, alpha_d, tau_a, dt, lag);
+            const auto matrices = [](const slflc::SampledSystem& s) {
+                nb::list A, B, C, D;
+                for (int i = 0; i < s.states; ++i) {
+                    nb::list a, b;
+                    for (int j = 0; j < s.states; ++j) a.append(s.A[i][j]);
+                    for (int j = 0; j < s.inputs; ++j) b.append(s.B[i][j]);
+                    A.append(a);
+                    B.append(b);
+                }
+                for (int i = 0; i < s.outputs; ++i) {
+                    nb::list c, d;
+                    for (int j = 0; j < s.states; ++j) c.append(s.C[i][j]);
+                    for (int j = 0; j < s.inputs; ++j) d.append(s.D[i][j]);
+                    C.append(c);
+                    D.append(d);
+                }
+                return nb::make_tuple(A, B, C, D);
+            };
+            nb::dict d;
+            d["plant"] = matrices(loop.plant);
+            d["controller"] = matrices(loop.controller);
+            return d;
+        },
+        "k1"_a, "k2"_a, "k1_des"_a, "k2_des"_a, "alpha_d"_a, "acceleration_filter_tau"_a, "dt"_a,
+        "lag"_a = 0.0,
+        "The sampled SL-FLC loop's (A, B, C, D) of plant (inputs v, d) and controller (inputs x1, x2).");
+
+    m.def(
         "simulate_second_order",
         [](const slflc::AxisParams& params, double delta_gain, double w, double x1_0, double x2_0,
            double duration, double sample_time, int substeps) {

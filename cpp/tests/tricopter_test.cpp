@@ -275,9 +275,9 @@ TEST(ControllerSettings, RefusalsNameTheScenarioKeyAndTheAxis) {
     EXPECT_EQ(std::string(c.message).rfind("controller.integral_gains (z, flc_i): must be below", 0), 0u)
         << c.message;
     ControllerSettings r;
-    r.disturbance_learning_rates = {0.2, 0.0, 0.25};  // y: b3 = k1_des alpha_d = 0 (eq. 29)
+    r.position_gains_desired = {4.5, 1e4, 8.0};  // y: b1 b2 = 21.8 < b3 = k1_des alpha_d (eq. 30)
     EXPECT_EQ(std::string(check_controller(r, 2).message).rfind("controller.disturbance_learning_rates (y, sl_flc)", 0), 0u);
-    EXPECT_TRUE(check_controller(r, 0));  // FLC does not use it
+    EXPECT_TRUE(check_controller(r, 0));  // FLC flies k1 = 1e4 (no eq. 30)
 }
 
 TEST(ControllerSettings, DefaultFlightConfigFliesTheScenarioDefaults) {

@@ -496,6 +496,30 @@ def report(log_file, out_dir) -> None:
 
 
 @main.command()
+@scenario_argument
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")
+@fail_on_value_error
+def analyze(scenario_file, as_json: bool) -> None:
+    """SL-FLC's stability per axis: eq. 30, the equivalent PID and the sampled loop's poles.
+
+    The scenario is analysed even when its sampled loop is unstable (which `simulate` refuses).
+    """
+    import warnings
+
+    from slflc import analysis
+    from slflc.scenario import Scenario, load_scenario
+
+    scenario = load_scenario(scenario_file, sampled_check=False) if scenario_file else Scenario()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # python-control's notes on its numerical method
+        result = analysis.analyze(scenario)
+    if as_json:
+        click.echo(json.dumps({axis: a.as_dict() for axis, a in result.items()}))
+    else:
+        click.echo(analysis.format_analysis(result))
+
+
+@main.command()
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")
 @click.option("--quick", is_flag=True, help="Fewer repetitions (for smoke tests).")
 @fail_on_value_error

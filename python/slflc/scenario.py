@@ -168,9 +168,25 @@ def _error(message: str) -> ScenarioError:
     return ScenarioError(_printable(message))
 
 
-def parse_scenario(data: dict, source: str = "scenario") -> Scenario:
+def parse_scenario(data: dict, source: str = "scenario", sampled_check: bool = True) -> Scenario:
     """Validate ``data`` (a scenario's TOML tables): against the schema, then against the core's
-    own checks of what relates one field to another, so that what loads also flies."""
+    own checks of what relates one field to another, so that what loads also flies.
+
+    Parameters
+    ----------
+    data : dict
+        The scenario's tables, as TOML gives them.
+    source : str
+        What to name in error messages (the file).
+    sampled_check : bool
+        Also refuse an SL-FLC whose sampled loop is unstable (:func:`slflc.analysis.sampled_refusal`)
+        unless the scenario sets ``controller.allow_unstable``.
+
+    Raises
+    ------
+    ScenarioError
+        One line naming the scenario key.
+    """
     try:
         scenario = Scenario.model_validate(data)
     except ValidationError as exc:
@@ -180,12 +196,17 @@ def parse_scenario(data: dict, source: str = "scenario") -> Scenario:
     from slflc.flight import check_scenario  # flight builds on this module
 
     reason = check_scenario(scenario)
+    if reason is None and sampled_check:
+        from slflc.analysis import sampled_refusal
+
+        reason = sampled_refusal(scenario)
     if reason is not None:
         raise _error(f"{source}: {reason}")
     return scenario
 
 
-def load_scenario(path: str | Path) -> Scenario:
+def load_scenario(path: str | Path, sampled_check: bool = True) -> Scenario:
+    """The scenario of the TOML file ``path`` (see :func:`parse_scenario`)."""
     path = Path(path)
     try:
         text = path.read_text(encoding="utf-8")
@@ -199,4 +220,4 @@ def load_scenario(path: str | Path) -> Scenario:
         raise _error(f"{path}: not valid TOML ({exc})") from None
     except RecursionError:
         raise _error(f"{path}: not valid TOML (nested too deeply)") from None
-    return parse_scenario(data, str(path))
+    return parse_scenario(data, str(path), sampled_check)

@@ -93,7 +93,9 @@ inline ConfigCheck check(const SlflcParams& p) noexcept {
     if (auto c = require_nonnegative_up_to("projection_width", p.projection_width, 0.5); !c)
         return c;
     if (auto c = check_limits(p.limits); !c) return c;
-    if (!p.allow_unstable) {
+    // alpha_d = 0 learns no disturbance: d_hat stays d_hat(0) and the loop is s^2 + k2 s + k1,
+    // Hurwitz for positive gains; eq. 30 (which needs b3 = k1_des alpha_d > 0) applies otherwise.
+    if (!p.allow_unstable && p.alpha_d > 0.0) {
         const StabilityVerdict v =
             stability_verdict(p.k1_initial, p.k2_initial, p.k1_des, p.k2_des, p.alpha_d);
         if (v != StabilityVerdict::stable) {

@@ -180,6 +180,18 @@ struct FlightLog {
     std::uint64_t physics_steps = 0;
 };
 
+// First-order equivalents (s) of the lags between the acceleration the position controller
+// commands on x, y and z and its measurement, for the sampled-loop analysis: the sum of the
+// chain's time constants. Horizontally the acceleration follows the tilt -- the attitude P loop
+// around a faster rate loop, s^2 + Kr s + Kr Ka, whose first-order equivalent (2 zeta / omega_n)
+// is 1 / Ka -- then the rotors' lag; vertically the rotors' lag; on every axis the motion
+// capture's latency and its velocity filter.
+inline Vec3 acceleration_response_time_constants(const FlightConfig& c) noexcept {
+    const double common = c.vehicle.rotor_time_constant + c.mocap.latency + c.mocap.velocity_filter_tau;
+    return {1.0 / c.attitude.attitude_p.y + common, 1.0 / c.attitude.attitude_p.x + common, common};
+}
+
+// Every declared range, then what relates one field to another; messages name scenario keys.
 inline ConfigCheck check(const FlightConfig& c) noexcept {
     if (auto r = check_parameters(c); !r) return r;
     if (auto r = check(c.vehicle); !r) return r;
