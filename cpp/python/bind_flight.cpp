@@ -354,8 +354,6 @@ void bind_configuration(nb::module_& m) {
               return axis_params(s, law_index(law), axis);
           },
           "settings"_a, "law"_a, "axis"_a, "The core's parameters of `law` on `axis` from [controller].");
-    m.def("robust_learning", &robust_learning, "settings"_a,
-          "The settings with the named robust preset filled in where they leave it unset.");
     m.def("acceleration_response_time_constants",
           [](const FlightConfig& c) { return as_triple(acceleration_response_time_constants(c)); },
           "config"_a, "First-order time constants (s) of the vehicle's response on x, y, z.");

@@ -165,6 +165,9 @@ NB_MODULE(_core, m) {
         .def_rw("disturbance_estimate_max", &DobFlcParams::disturbance_estimate_max)
         .def_rw("limits", &DobFlcParams::limits);
 
+    m.def("robust_learning", &slflc::robust_learning, "params"_a,
+          "SL-FLC parameters with the named robust preset filled in where they leave it unset.");
+
     m.def(
         "check_params",
         [](const slflc::AxisParams& params) {

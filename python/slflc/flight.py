@@ -25,10 +25,8 @@ DISTURBANCE_NAMES = ("d_hat_u", "d_hat_v", "d_hat_w")
 
 
 def controller_settings(scenario: Scenario) -> _core.ControllerSettings:
-    """The scenario's [controller] section as the core's struct (with the robust preset applied
-    when ``learning = "robust"``)."""
-    settings = copy_declared(_core.ControllerSettings(), scenario.controller, "ControllerSettings")
-    return _core.robust_learning(settings) if scenario.controller.learning == "robust" else settings
+    """The scenario's [controller] section as the core's struct."""
+    return copy_declared(_core.ControllerSettings(), scenario.controller, "ControllerSettings")
 
 
 def axis_params(scenario: Scenario, law: str) -> list:
@@ -36,7 +34,10 @@ def axis_params(scenario: Scenario, law: str) -> list:
     if law not in LAW_LABELS:
         raise InputError(f"controller: must be one of {', '.join(LAW_LABELS)} (got {law!r})")
     settings = controller_settings(scenario)
-    return [_core.axis_params(settings, law, axis) for axis in range(3)]
+    axes = [_core.axis_params(settings, law, axis) for axis in range(3)]
+    if law == "sl_flc" and scenario.controller.learning == "robust":
+        axes = [_core.robust_learning(p) for p in axes]
+    return axes
 
 
 def model_mass(scenario: Scenario) -> float:

@@ -24,11 +24,13 @@ import numpy as np
 from slflc import _core
 from slflc.controllers import LAWS, make_params
 from slflc.errors import InputError
+from slflc.parameters import declarations
 
-GRAVITY = 9.81  # m/s^2, as slflc.flight
-MASS_MAX = 1e4  # kg, the core's mass_max
-TILT_MAX_DEG_LIMIT = 80.0  # deg, as the scenario's controller.tilt_max_deg (the core's < 1.4 rad)
-THRUST_MAX_RATIO_LIMIT = 5.0  # as the scenario's controller.thrust_max_ratio
+GRAVITY = _core.standard_gravity
+_DECLARED = {p["name"]: p for p in declarations("ControllerSettings")}
+MASS_MAX = 1e4  # kg, the core's mass_max (the outer loop serves any vehicle, not only the scenario's)
+TILT_MAX_DEG_LIMIT = _DECLARED["tilt_max_deg"]["hi"]  # deg, as controller.tilt_max_deg
+THRUST_MAX_RATIO_LIMIT = _DECLARED["thrust_max_ratio"]["hi"]  # as controller.thrust_max_ratio
 
 
 @dataclass(frozen=True, eq=False)

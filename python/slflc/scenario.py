@@ -61,7 +61,7 @@ Controller = _declared(
     "the paper's eqs. 45-52 by default.", "ControllerSettings",
     learning=(Literal["paper", "robust"], Field(
         "paper", description="SL-FLC's learning as the paper has it, or the named robust preset "
-        "(bounds, projection and leakage filled in where unset; see slflc._core.robust_learning)")))
+        "(bounds, projection and leakage filled in where unset; slflc/slflc_axis.hpp robust_learning)")))
 Trajectory = _declared(
     "Trajectory", "The reference: a shape and its size, period and ramp.", "TrajectoryParams",
     kind=(Literal[tuple(_core.TrajectoryKind.__members__)], "figure_eight"))

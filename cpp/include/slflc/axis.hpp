@@ -19,6 +19,8 @@ namespace slflc {
 
 inline constexpr double unset = std::numeric_limits<double>::quiet_NaN();
 
+inline constexpr double standard_gravity = 9.81;  // m/s^2, the one value of g in the project
+
 inline bool is_set(double value) noexcept { return !std::isnan(value); }
 
 // Sane ranges. A step is rejected (state untouched, last command held) when dt is outside

@@ -78,7 +78,6 @@ inline double desired_force(const BodyRateTerms& b, double a_z, double roll_des,
     return mass * (b.p * b.v - b.q * b.u + g * std::cos(roll_des) * std::cos(pitch_des) + a_z);
 }
 
-inline constexpr double standard_gravity = 9.81;  // m/s^2, the one value of g in the project
 inline constexpr double mass_max = 1e4;      // kg
 inline constexpr double gravity_max = 100.0;  // m/s^2
 inline constexpr double tilt_max_limit = 1.4;  // rad, upper end of tilt_max's range (80 deg)

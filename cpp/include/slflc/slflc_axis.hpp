@@ -50,6 +50,26 @@ struct SlflcParams {
 inline constexpr double leakage_max = 100.0;         // gain_leakage, disturbance_leakage (1/s)
 inline constexpr double e_modification_max = 1000.0;  // e_modification
 
+// The named robust preset: every learnt quantity bounded by construction, the paper's learning
+// otherwise. Where `p` leaves them unset, the gains are projected onto [k(0) / 2, 2 k_des] and
+// d_hat onto +-g/2 (a payload of a third of the vehicle's mass needs g/3), with a boundary layer
+// of a tenth of each interval; the gains leak toward k(0) at 0.01/s (a time constant of 100 s,
+// long beside a flight's manoeuvres, short beside the drift it stops).
+inline SlflcParams robust_learning(SlflcParams p) noexcept {
+    const auto fill = [](double& v, double value) {
+        if (std::isnan(v)) v = value;
+    };
+    fill(p.k1_min, 0.5 * p.k1_initial);
+    fill(p.k1_max, 2.0 * p.k1_des);
+    fill(p.k2_min, 0.5 * p.k2_initial);
+    fill(p.k2_max, 2.0 * p.k2_des);
+    fill(p.disturbance_estimate_min, -0.5 * standard_gravity);
+    fill(p.disturbance_estimate_max, 0.5 * standard_gravity);
+    if (p.projection_width == 0.0) p.projection_width = 0.1;
+    if (p.gain_leakage == 0.0) p.gain_leakage = 0.01;
+    return p;
+}
+
 inline const char* describe(StabilityVerdict v) noexcept {
     switch (v) {
         case StabilityVerdict::stable: return "stable";

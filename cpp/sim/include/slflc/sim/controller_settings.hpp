@@ -161,30 +161,6 @@ const char* key_of(const char* field, const SettingsField<Params> (&fields)[N]) 
 }
 }  // namespace detail
 
-// The named robust preset: every learnt quantity bounded by construction, the paper's learning
-// otherwise. Where the settings leave them unset, gains are projected onto [k(0) / 2, 2 k_des] and
-// d_hat onto +-g/2 (a payload of a third of the vehicle's mass needs g/3) with a boundary layer
-// of a tenth of each interval; the gains leak toward k(0) at 0.01/s, a time constant of 100 s
-// that is long beside a flight's manoeuvres and short beside the drift it stops.
-inline ControllerSettings robust_learning(ControllerSettings s) noexcept {
-    const auto fill_unset = [](Vec3& v, const Vec3& value) {
-        if (std::isnan(v.x)) v.x = value.x;
-        if (std::isnan(v.y)) v.y = value.y;
-        if (std::isnan(v.z)) v.z = value.z;
-    };
-    fill_unset(s.position_gain_min, s.position_gains_initial * 0.5);
-    fill_unset(s.position_gain_max, s.position_gains_desired * 2.0);
-    fill_unset(s.velocity_gain_min, s.velocity_gains_initial * 0.5);
-    fill_unset(s.velocity_gain_max, s.velocity_gains_desired * 2.0);
-    const double d = 0.5 * standard_gravity;
-    fill_unset(s.disturbance_estimate_min, {-d, -d, -d});
-    fill_unset(s.disturbance_estimate_max, {d, d, d});
-    if (s.projection_width == 0.0) s.projection_width = 0.1;
-    if (s.gain_leakage.x == 0.0 && s.gain_leakage.y == 0.0 && s.gain_leakage.z == 0.0)
-        s.gain_leakage = {0.01, 0.01, 0.01};
-    return s;
-}
-
 // FLC-I's default k_int: 10 % of the axis' Routh bound k1 k2.
 inline double default_integral_gain(const ControllerSettings& s, int axis) noexcept {
     return 0.1 * component(s.position_gains_desired, axis) * component(s.velocity_gains_desired, axis);
