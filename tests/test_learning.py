@@ -15,7 +15,7 @@ SCENARIOS = "python/slflc/scenarios"
 
 def flown(case: str, learning: str, duration: float | None = None, noise: float | None = None):
     data = load_scenario(f"{SCENARIOS}/{case}.toml").model_dump()
-    data["controller"]["learning"] = learning
+    data["controller"]["robust_learning"] = learning == "robust"
     data["controllers"] = ["sl_flc"]
     if duration is not None:
         data["duration"] = duration

@@ -128,3 +128,31 @@ def test_docs_parameter_tables_are_current():
     generated = subprocess.run([sys.executable, "-m", "slflc.parameters"], capture_output=True,
                                text=True, check=True).stdout
     assert docs.read_text(encoding="utf-8") == generated, "run: python -m slflc.parameters > docs/parameters.md"
+
+
+@pytest.mark.parametrize("data, key", [
+    ({"disturbances": {"wind": {"fans": [{"position": (80.0, 0.0, 1.5), "direction": (-1.0, 0.0, 0.0),
+                                         "k_long": 10.0}]}}}, "disturbances.wind.fans.k_long"),
+    ({"disturbances": {"ground_effect": {"enabled": True, "min_height_ratio": 0.1}}},
+     "disturbances.ground_effect.min_height_ratio"),
+    ({"vehicle": {"mass": "2.0"}}, "vehicle.mass"),
+    ({"vehicle": {"inertia": ["0.03", "0.03", "0.03"]}}, "vehicle.inertia"),
+    ({"controller": {"body_rate_terms": "off"}}, "controller.body_rate_terms"),
+    ({"seed": True}, "seed"),
+    ({"controller": {"position_gain_max": (-1.0, -1.0, -1.0)}}, "controller.position_gain_max"),
+    ({"controller": {"position_gain_max": (1.0, 1.0, 1.0)}}, "controller.position_gain_max"),
+    ({"duration": 36000, "physics_hz": 1000, "position_hz": 1000}, "duration"),
+])
+def test_what_would_not_fly_or_not_fit_is_refused_naming_its_key(data, key):
+    """From an outside review: a far fan whose outlet speed overflows, ground effect below its
+    singularity, strings and integers where numbers and booleans belong, gain bounds that exclude
+    the initial gains, a record too large for memory."""
+    with pytest.raises(ScenarioError, match=key.replace(".", r"\.")):
+        parse_scenario(data, "x.toml")
+
+
+def test_a_law_chosen_after_loading_is_checked_as_if_the_scenario_named_it():
+    s = parse_scenario({"controllers": ["flc"], "controller": {"integral_gains": (100.0, 100.0, 100.0)}})
+    from slflc.errors import InputError
+    with pytest.raises(InputError, match=r"controller\.integral_gains \(x, flc_i\)"):
+        flight.simulate(s, "flc_i")

@@ -331,7 +331,7 @@ def test_bad_values_are_one_line_errors_naming_the_argument(kwargs, names):
 
 
 def test_an_unknown_law_in_a_scenario_is_an_input_error():
-    with pytest.raises(InputError, match="controller: must be one of"):
+    with pytest.raises(InputError, match="(controller|law): must be one of"):
         slflc.PositionController.from_scenario(Scenario(), "pid")
 
 

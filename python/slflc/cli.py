@@ -153,12 +153,13 @@ def out_option(default: str, help: str):
                         default=Path(default), show_default=True, callback=writable_dir, help=help)
 
 
-def duration_option(help: str, **limits):
-    return click.option("--duration", type=FiniteFloat(**limits), help=help)
+def duration_option(help: str):
+    """``--duration`` (s), with the scenario's range on every command."""
+    return click.option("--duration", type=FiniteFloat(min=0.01, max=36000), help=help)
 
 
 def seed_option(fn):
-    return click.option("--seed", type=click.IntRange(min=0),
+    return click.option("--seed", type=click.IntRange(min=0, max=2**63 - 1),
                         help="Seed of noise and turbulence (default: the scenario's).")(fn)
 
 
@@ -342,7 +343,7 @@ def fly_law(scenario, controller: str | None, source: str = "scenario") -> str:
               help="Laws to fly (repeatable). Default: the scenario's controllers.")
 @click.option("--trajectory", type=click.Choice(["hover", "figure_eight", "circle_ground", "vertical_sine"]),
               help="Override the scenario's trajectory kind.")
-@duration_option("Flight time in s (default: the scenario's).", min=0.01, max=36000)
+@duration_option("Flight time in s (default: the scenario's).")
 @click.option("--time", "old_duration", type=FiniteFloat(min=0.01, max=36000), hidden=True,
               callback=deprecated_time, help="Deprecated name of --duration.")
 @seed_option
@@ -381,7 +382,7 @@ def simulate(scenario_file, laws, trajectory, duration, old_duration, seed, out_
               help="The flight log (CSV) to write.")
 @click.option("--clock", type=click.Choice(["wall", "vehicle"]), default="wall", show_default=True,
               help="'vehicle': one cycle per estimate (lockstep with `slflc sitl --lockstep`).")
-@duration_option("Seconds of trajectory (default: the scenario's).", min=0.1)
+@duration_option("Seconds of trajectory (default: the scenario's).")
 @click.option("--target-system", default=1, show_default=True, type=click.IntRange(1, 255),
               help="The autopilot's MAVLink system id (`slflc sitl --system-id`).")
 @hover_thrust_option("Overrides [flight] hover_thrust.", 0.05, 0.95)
@@ -424,7 +425,7 @@ def fly(scenario_file, connection, law, log_path, clock, duration, target_system
 @click.option("--lockstep", is_flag=True, help="Advance one estimate period per received set-point.")
 @click.option("--speed", type=FiniteFloat(0.01, 100), default=1.0, show_default=True,
               help="Simulated seconds per wall second (without --lockstep).")
-@duration_option("Stop after this much simulated time in s (default: run until stopped).", min=0.1)
+@duration_option("Stop after this much simulated time in s (default: run until stopped).")
 @seed_option
 @click.option("--guid-options", type=click.IntRange(0, 255), default=8, show_default=True,
               help="ArduPilot GUID_OPTIONS the simulator reports.")

@@ -34,10 +34,7 @@ def axis_params(scenario: Scenario, law: str) -> list:
     if law not in LAW_LABELS:
         raise InputError(f"controller: must be one of {', '.join(LAW_LABELS)} (got {law!r})")
     settings = controller_settings(scenario)
-    axes = [_core.axis_params(settings, law, axis) for axis in range(3)]
-    if law == "sl_flc" and scenario.controller.learning == "robust":
-        axes = [_core.robust_learning(p) for p in axes]
-    return axes
+    return [_core.axis_params(settings, law, axis) for axis in range(3)]
 
 
 def model_mass(scenario: Scenario) -> float:
@@ -53,7 +50,10 @@ def position_controller_params(scenario: Scenario) -> _core.PositionControllerPa
 
 def position_controller(scenario: Scenario, law: str) -> _core.PositionController:
     """The core's outer loop for ``law`` configured from the scenario; a configuration the core
-    refuses is an InputError naming the field."""
+    refuses is an InputError naming the scenario's key."""
+    reason = _core.check_controller(controller_settings(scenario), law) if law in LAW_LABELS else None
+    if reason is not None:
+        raise InputError(f"{scenario.name}: {reason}")
     try:
         return _core.PositionController(position_controller_params(scenario), *axis_params(scenario, law))
     except ValueError as exc:
@@ -102,19 +102,28 @@ def flight_config(scenario: Scenario, law: str, seed: int | None = None) -> _cor
     return cfg
 
 
+def check_law(scenario: Scenario, law: str) -> str | None:
+    """None if the core accepts ``scenario`` flown by ``law``, else the one-line reason (naming
+    the scenario's key)."""
+    if law not in LAW_LABELS:
+        return f"controller: must be one of {', '.join(LAW_LABELS)} (got {law!r})"
+    reason = _core.check_controller(controller_settings(scenario), law)
+    if reason is not None:
+        return reason
+    try:
+        reason = _core.check_flight_config(flight_config(scenario, law))
+        if reason is None:
+            position_controller(scenario, law)
+    except InputError as exc:
+        return str(exc)
+    return reason
+
+
 def check_scenario(scenario: Scenario) -> str | None:
     """None if the core accepts ``scenario`` for each of its controllers, else the one-line reason
     (naming the scenario's key) of the first refusal."""
     for law in scenario.controllers:
-        reason = _core.check_controller(controller_settings(scenario), law)
-        if reason is not None:
-            return reason
-        try:
-            reason = _core.check_flight_config(flight_config(scenario, law))
-            if reason is None:
-                position_controller(scenario, law)
-        except InputError as exc:
-            return str(exc)
+        reason = check_law(scenario, law)
         if reason is not None:
             return reason
     return None
@@ -173,6 +182,11 @@ def simulate(scenario: Scenario, law: str, seed: int | None = None) -> Response:
     Response
         The whole record at the position controller's rate; ``info`` holds the run's counters.
     """
+    if seed is not None and not (isinstance(seed, int) and 0 <= seed < 2**63):
+        raise InputError(f"seed: must be an integer in [0, 2^63) (got {seed!r})")
+    reason = check_law(scenario, law)
+    if reason is not None:
+        raise InputError(f"{scenario.name}: {reason}")
     run = _core.simulate_flight(flight_config(scenario, law, seed))
     return response_from_columns(
         law, run["columns"], run["exit_status"], status=run["exit"].name,
@@ -182,8 +196,11 @@ def simulate(scenario: Scenario, law: str, seed: int | None = None) -> Response:
 
 
 def simulate_all(scenario: Scenario, laws=None, seed: int | None = None) -> ResponseSet:
-    """Fly each of ``laws`` (default: the scenario's controllers) with the same seed."""
-    return ResponseSet({law: simulate(scenario, law, seed) for law in (laws or scenario.controllers)})
+    """Fly each of ``laws`` (None: the scenario's controllers) with the same seed."""
+    laws = scenario.controllers if laws is None else list(laws)
+    if not laws:
+        raise InputError("controllers: name at least one law to fly")
+    return ResponseSet({law: simulate(scenario, law, seed) for law in laws})
 
 
 # ---- metrics (the paper's measures) ---------------------------------------------------------

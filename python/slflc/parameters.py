@@ -31,7 +31,7 @@ def names(struct: str) -> tuple[str, ...]:
 
 def _number(p: dict):
     bounds = {("gt" if p["lo_open"] else "ge"): p["lo"], ("lt" if p["hi_open"] else "le"): p["hi"]}
-    return Annotated[float, Field(allow_inf_nan=False, **bounds)]
+    return Annotated[float, Field(allow_inf_nan=False, strict=True, **bounds)]
 
 
 def _description(p: dict) -> str:
@@ -40,10 +40,10 @@ def _description(p: dict) -> str:
 
 def schema_field(p: dict) -> tuple[Any, Any]:
     """A pydantic ``(type, FieldInfo)`` pair for one declaration."""
-    if p["kind"] == "flag":
-        kind: Any = bool
+    if p["kind"] == "flag":  # strict: TOML's true/false only, not "yes" or 1
+        kind: Any = Annotated[bool, Field(strict=True)]
     elif p["kind"] == "integer":
-        kind = Annotated[int, Field(ge=int(p["lo"]), le=int(p["hi"]))]
+        kind = Annotated[int, Field(strict=True, ge=int(p["lo"]), le=int(p["hi"]))]
     elif p["kind"] == "vector":
         number = _number(p)
         kind = tuple[number, number, number]

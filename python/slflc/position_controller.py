@@ -181,7 +181,7 @@ class PositionController:
     def __init__(self, law: str, x: Any = None, y: Any = None, z: Any = None, *, mass: float,
                  tilt_max_deg: float = 35.0, thrust_min_ratio: float = 0.1,
                  thrust_max_ratio: float | None = 1.95, body_rate_terms: bool = True) -> None:
-        if law not in LAWS:
+        if not isinstance(law, str) or law not in LAWS:
             raise InputError(f"law: must be one of {', '.join(LAWS)} (got {law!r})")
         mass = _in_range("mass", mass, 0.0, MASS_MAX, low_open=True, high_open=False, unit=" kg")
         tilt_max_deg = _in_range("tilt_max_deg", tilt_max_deg, 0.0, TILT_MAX_DEG_LIMIT,
@@ -232,7 +232,12 @@ class PositionController:
             An unknown law, or parameters the core refuses (the message names the field).
         """
         from slflc import flight  # here: it imports the scenario machinery (pydantic)
+        from slflc.scenario import Scenario
 
+        if not isinstance(scenario, Scenario):
+            raise InputError(f"scenario: must be a slflc.scenario.Scenario (got {type(scenario).__name__})")
+        if not isinstance(law, str) or law not in LAWS:
+            raise InputError(f"law: must be one of {', '.join(LAWS)} (got {law!r})")
         c = scenario.controller
         self = cls.__new__(cls)
         self._setup(law, flight.position_controller(scenario, law), flight.model_mass(scenario),

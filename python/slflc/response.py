@@ -80,9 +80,14 @@ class Response:
         n = self.time.size
         if self.reference is None:
             self.reference = np.empty((0, n))
+        seen: set[str] = {"time"}
         for block, names in self._BLOCKS:
             values = np.atleast_2d(np.asarray(getattr(self, block), dtype=float))
             labels = tuple(getattr(self, names))
+            for label in labels:
+                if label in seen:
+                    raise ValueError(f"{names}: {label!r} names two signals (or 'time')")
+                seen.add(label)
             if values.shape != (len(labels), n):
                 raise ValueError(f"{block}: must have shape ({len(labels)}, {n}) for "
                                  f"{len(labels)} names and {n} samples (got {values.shape})")
@@ -90,6 +95,8 @@ class Response:
             setattr(self, names, labels)
         signals = {}
         for name, values in self.signals.items():
+            if name in seen:
+                raise ValueError(f"signals[{name!r}]: names a signal of a block (or 'time')")
             values = np.asarray(values)
             if values.shape != (n,):
                 raise ValueError(f"signals[{name!r}]: must have shape ({n},) (got {values.shape})")
@@ -184,6 +191,9 @@ class ResponseSet(Mapping[str, Response]):
 
     def __init__(self, responses: Mapping[str, Response]):
         self._responses = dict(responses)
+        for law, r in self._responses.items():
+            if not isinstance(r, Response):
+                raise TypeError(f"responses[{law!r}]: must be a Response (got {type(r).__name__})")
 
     def __getitem__(self, law: str) -> Response:
         return self._responses[law]
@@ -198,7 +208,9 @@ class ResponseSet(Mapping[str, Response]):
         return f"ResponseSet({', '.join(self._responses)})"
 
     def to_pandas(self) -> pd.DataFrame:
-        """Every response's table stacked, with a ``controller`` column."""
+        """Every response's table stacked, with a ``controller`` column (empty for no response)."""
+        if not self._responses:
+            return pd.DataFrame({"time": [], "controller": []})
         return pd.concat([r.to_pandas().assign(controller=law) for law, r in self.items()],
                          ignore_index=True)
 

@@ -29,9 +29,10 @@ else:  # pragma: no cover
 LAWS = tuple(_core.laws)
 LAW_LABELS = {name: law["label"] for name, law in _core.laws.items()}
 
-Positive = Annotated[float, Field(gt=0, allow_inf_nan=False)]
-NonNegative = Annotated[float, Field(ge=0, allow_inf_nan=False)]
-Finite = Annotated[float, Field(allow_inf_nan=False)]
+# strict: a number must be a TOML number (not "2.0" or true)
+Positive = Annotated[float, Field(gt=0, allow_inf_nan=False, strict=True)]
+NonNegative = Annotated[float, Field(ge=0, allow_inf_nan=False, strict=True)]
+Finite = Annotated[float, Field(allow_inf_nan=False, strict=True)]
 Triple = tuple[Finite, Finite, Finite]
 PositiveTriple = tuple[Positive, Positive, Positive]
 NonNegativeTriple = tuple[NonNegative, NonNegative, NonNegative]
@@ -58,10 +59,7 @@ Vehicle = _declared(
 
 Controller = _declared(
     "Controller", "Gains of the three axes (x, y, z) for every law and the outer loop's limits; "
-    "the paper's eqs. 45-52 by default.", "ControllerSettings",
-    learning=(Literal["paper", "robust"], Field(
-        "paper", description="SL-FLC's learning as the paper has it, or the named robust preset "
-        "(bounds, projection and leakage filled in where unset; slflc/slflc_axis.hpp robust_learning)")))
+    "the paper's eqs. 45-52 by default.", "ControllerSettings")
 Trajectory = _declared(
     "Trajectory", "The reference: a shape and its size, period and ramp.", "TrajectoryParams",
     kind=(Literal[tuple(_core.TrajectoryKind.__members__)], "figure_eight"))
@@ -101,13 +99,13 @@ class Disturbances(Section):
 class FlightRuntime(Section):
     """How ``slflc fly`` flies this scenario on a real (or MAVLink-simulated) vehicle."""
 
-    rate_hz: float = Field(100.0, ge=10, le=500, description="set-point rate")
-    hover_thrust: float = Field(0.5, gt=0.05, lt=0.95, description="normalised thrust at m g (PX4 MPC_THR_HOVER)")
-    estimate_timeout: float = Field(0.2, gt=0.01, le=2.0, description="s without a fresh estimate before the failsafe")
+    rate_hz: float = Field(100.0, strict=True, allow_inf_nan=False, ge=10, le=500, description="set-point rate")
+    hover_thrust: float = Field(0.5, strict=True, allow_inf_nan=False, gt=0.05, lt=0.95, description="normalised thrust at m g (PX4 MPC_THR_HOVER)")
+    estimate_timeout: float = Field(0.2, strict=True, allow_inf_nan=False, gt=0.01, le=2.0, description="s without a fresh estimate before the failsafe")
     failsafe: Literal["hold", "land"] = "hold"
     geofence_min: Triple = (-5.0, -5.0, -0.3)
     geofence_max: Triple = (5.0, 5.0, 5.0)
-    max_speed: float = Field(10.0, gt=0, le=50, description="m/s; faster estimates are implausible")
+    max_speed: float = Field(10.0, strict=True, allow_inf_nan=False, gt=0, le=50, description="m/s; faster estimates are implausible")
     anchor: Literal["current", "absolute"] = Field(
         "current", description="start the trajectory where the vehicle is, or fly its absolute coordinates")
 
@@ -123,7 +121,7 @@ class FlightRuntime(Section):
 class ScenarioBase(Section):
     name: str = "flight"
     description: str = ""
-    seed: int = Field(1, ge=0, lt=2**63)
+    seed: int = Field(1, ge=0, lt=2**63, strict=True)
     controllers: list[Literal[LAWS]] = list(LAWS)  # type: ignore[valid-type]
     vehicle: Vehicle = Vehicle()
     controller: Controller = Controller()
@@ -156,6 +154,8 @@ def _one_line(exc: ValidationError) -> str:
     message = err["msg"]
     if err["type"] == "extra_forbidden":
         message = "unknown key"
+    elif "input" in err and isinstance(err["input"], (int, float, str, bool)) and not isinstance(err["input"], dict):
+        message += f" (got {_printable(repr(err['input']))[:40]})"
     allowed = err.get("ctx") or {}
     hint = ""
     if "expected" in allowed:

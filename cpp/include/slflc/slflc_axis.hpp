@@ -113,6 +113,28 @@ inline ConfigCheck check(const SlflcParams& p) noexcept {
     if (auto c = require_nonnegative_up_to("projection_width", p.projection_width, 0.5); !c)
         return c;
     if (auto c = check_limits(p.limits); !c) return c;
+    // what is learnt starts inside its bounds
+    struct Bracket {
+        const char* min_field;
+        double min;
+        const char* max_field;
+        double max;
+        const char* initial_field;
+        double initial;
+    };
+    const Bracket brackets[3] = {
+        {"k1_min", p.k1_min, "k1_max", p.k1_max, "k1_initial", p.k1_initial},
+        {"k2_min", p.k2_min, "k2_max", p.k2_max, "k2_initial", p.k2_initial},
+        {"disturbance_estimate_min", p.disturbance_estimate_min, "disturbance_estimate_max",
+         p.disturbance_estimate_max, "disturbance_estimate_initial", p.disturbance_estimate_initial}};
+    for (const Bracket& b : brackets) {
+        if (is_set(b.min) && !(b.initial >= b.min))
+            return config_error(b.min_field, "must not exceed %s = %g (got %g)", b.initial_field,
+                                b.initial, b.min);
+        if (is_set(b.max) && !(b.initial <= b.max))
+            return config_error(b.max_field, "must not be below %s = %g (got %g)", b.initial_field,
+                                b.initial, b.max);
+    }
     // alpha_d = 0 learns no disturbance: d_hat stays d_hat(0) and the loop is s^2 + k2 s + k1,
     // Hurwitz for positive gains; eq. 30 (which needs b3 = k1_des alpha_d > 0) applies otherwise.
     if (!p.allow_unstable && p.alpha_d > 0.0) {

@@ -45,13 +45,13 @@ namespace slflc::sim {
       "FLC-I's k_int; unset: 10 % of k1 k2", unset, unset, unset)                                 \
     P(Vec3, observer_gains, 0.0, observer_gain_max, open_below, "1/s", "DOB-FLC's bandwidth L",   \
       2.0, 2.0, 2.0)                                                                              \
-    P(Vec3, position_gain_min, -value_max, value_max, closed_or_unset, "1/s^2",                    \
+    P(Vec3, position_gain_min, 0.0, gain_max, open_below_or_unset, "1/s^2",                    \
       "SL-FLC's lower bound on k1", unset, unset, unset)                                          \
-    P(Vec3, position_gain_max, -value_max, value_max, closed_or_unset, "1/s^2",                    \
+    P(Vec3, position_gain_max, 0.0, gain_max, open_below_or_unset, "1/s^2",                    \
       "SL-FLC's upper bound on k1", unset, unset, unset)                                          \
-    P(Vec3, velocity_gain_min, -value_max, value_max, closed_or_unset, "1/s",                      \
+    P(Vec3, velocity_gain_min, 0.0, gain_max, open_below_or_unset, "1/s",                      \
       "SL-FLC's lower bound on k2", unset, unset, unset)                                          \
-    P(Vec3, velocity_gain_max, -value_max, value_max, closed_or_unset, "1/s",                      \
+    P(Vec3, velocity_gain_max, 0.0, gain_max, open_below_or_unset, "1/s",                      \
       "SL-FLC's upper bound on k2", unset, unset, unset)                                          \
     P(Vec3, disturbance_estimate_min, -value_max, value_max, closed_or_unset, "m/s^2",             \
       "lower bound on d_hat (SL-FLC, DOB-FLC)", unset, unset, unset)                              \
@@ -67,6 +67,9 @@ namespace slflc::sim {
       "smooth projection onto the bounds (Pomet and Praly): layer as a fraction of [min, max]",   \
       0.0)                                                                                        \
     P(bool, allow_unstable, 0, 1, closed, "", "fly SL-FLC even where its stability check fails",  \
+      false)                                                                                      \
+    P(bool, robust_learning, 0, 1, closed, "",                                                    \
+      "SL-FLC's named robust preset: bounds, projection and leakage where unset (robust_learning)", \
       false)                                                                                      \
     P(double, acceleration_filter_tau, 0.0, 1.0, closed, "s", "low-pass on the x2' difference",  \
       0.05)                                                                                       \
@@ -146,7 +149,8 @@ Params fill(const ControllerSettings& s, int axis, const SettingsField<Params> (
 // The scenario key that fills the core's `field`, or nullptr.
 template <class Params, std::size_t N>
 const char* key_of(const char* field, const SettingsField<Params> (&fields)[N]) noexcept {
-    for (const char* same : {"acceleration_filter_tau", "projection_width", "allow_unstable"})
+    for (const char* same : {"acceleration_filter_tau", "projection_width", "allow_unstable",
+                             "robust_learning"})
         if (std::strcmp(field, same) == 0) return same;
     for (const auto& f : fields) {
         if (std::strcmp(f.field, field) != 0) continue;
@@ -178,7 +182,7 @@ inline AxisParams axis_params(const ControllerSettings& s, int law, int axis) no
             SlflcParams p = detail::fill(s, axis, slflc_fields);
             p.projection_width = s.projection_width;
             p.allow_unstable = s.allow_unstable;
-            return p;
+            return s.robust_learning ? robust_learning(p) : p;
         }
         case 3: return detail::fill(s, axis, dob_flc_fields);
         default: return detail::fill(s, axis, flc_fields);

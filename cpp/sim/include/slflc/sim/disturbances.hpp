@@ -36,7 +36,8 @@ inline double mass_at(double initial_mass, const std::vector<MassDrop>& drops, d
     P(double, ground_height, -1e4, 1e4, closed, "m", "height of the ground", 0.0)                \
     P(double, rotor_plane_offset, -0.5, 0.5, closed, "m", "rotor plane above the centre of mass", \
       0.0)                                                                                       \
-    P(double, min_height_ratio, 0.1, 2.0, closed, "", "z / R below which the factor is held", 0.5)
+    P(double, min_height_ratio, 0.5, 2.0, closed, "",                                           \
+      "z / R below which the factor is held (the formula is singular at 1/4)", 0.5)
 SLFLC_PARAMETER_STRUCT(GroundEffectParams, "disturbances.ground_effect",
                        SLFLC_GROUND_EFFECT_PARAMETERS)
 
@@ -61,10 +62,21 @@ inline double ground_effect_factor(double rotor_height, double rotor_radius,
     P(double, k_lat, 0.0, 100.0, closed, "1/m", "decay outside the jet's core", 8.0)
 SLFLC_PARAMETER_STRUCT(FanParams, "disturbances.wind.fans", SLFLC_FAN_PARAMETERS)
 
+inline double fan_axis_distance(const FanParams& f) noexcept;
+
+inline constexpr double fan_outlet_speed_max = 100.0;  // m/s
+
 inline ConfigCheck check(const FanParams& f) noexcept {
     if (auto r = check_parameters(f); !r) return r;
     if (!(norm(f.direction) > 1e-9))
         return config_error("disturbances.wind.fans.direction", "must not be the zero vector");
+    // speed_at_origin is met at the origin's distance: the outlet blows faster by exp(k_long d)
+    const double exponent = f.k_long * fan_axis_distance(f);
+    if (!(exponent < std::log(fan_outlet_speed_max / std::max(f.speed_at_origin, 1e-3))))
+        return config_error("disturbances.wind.fans.k_long",
+                            "with the fan %g m from the origin's abreast point needs an outlet "
+                            "faster than %g m/s (k_long d = %g)",
+                            fan_axis_distance(f), fan_outlet_speed_max, exponent);
     return {};
 }
 

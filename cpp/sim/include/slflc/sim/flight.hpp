@@ -203,6 +203,10 @@ inline ConfigCheck check(const FlightConfig& c) noexcept {
     if (auto r = check_parameters(c.disturbances.turbulence); !r) return r;
     for (const FanParams& f : c.disturbances.fans)
         if (auto r = check(f); !r) return r;
+    // the record holds about 60 doubles a sample: 5e6 samples are 2.4 GB
+    if (!(c.duration * c.position_hz <= 5e6))
+        return config_error("duration", "times position_hz must not exceed 5e6 samples (got %g)",
+                            c.duration * c.position_hz);
     if (!(c.position_hz <= c.physics_hz))
         return config_error("position_hz", "must not exceed physics_hz = %g (got %g)", c.physics_hz,
                             c.position_hz);
