@@ -102,7 +102,7 @@ def test_defaults_are_declared_once():
 def test_cross_field_refusals_name_the_scenario_key():
     with pytest.raises(ScenarioError, match=r"sensors\.mocap_rate_hz: must not exceed physics_hz"):
         parse_scenario({"physics_hz": 500, "sensors": {"mocap_rate_hz": 800}})
-    with pytest.raises(ScenarioError, match=r"disturbances\.payload_drops\.masses: must leave"):
+    with pytest.raises(ScenarioError, match=r"disturbances\.payload_drops\.masses: must keep the vehicle"):
         parse_scenario({"disturbances": {"payload_drops": {"times": [1.0], "masses": [1.7]}}})
     with pytest.raises(ScenarioError, match=r"fans\.direction: must not be the zero vector"):
         parse_scenario({"disturbances": {"wind": {"fans": [{"position": (1, 0, 1),
@@ -156,3 +156,16 @@ def test_a_law_chosen_after_loading_is_checked_as_if_the_scenario_named_it():
     from slflc.errors import InputError
     with pytest.raises(InputError, match=r"controller\.integral_gains \(x, flc_i\)"):
         flight.simulate(s, "flc_i")
+
+
+def test_a_payload_pick_up_is_a_negative_drop_bounded_by_the_empty_mass():
+    picked = parse_scenario({"duration": 4.0, "trajectory": {"kind": "hover"},
+                             "disturbances": {"payload_drops": {"times": [1.0, 2.0], "masses": [-0.3, 0.5]}}})
+    r = flight.simulate(picked, "sl_flc")
+    assert r.completed
+    mass = r.signal("mass")
+    assert mass.max() == pytest.approx(1.875 + 0.3) and mass[-1] == pytest.approx(1.875 - 0.2)
+    with pytest.raises(ScenarioError, match=r"payload_drops\.masses: must keep the vehicle's mass"):
+        parse_scenario({"disturbances": {"payload_drops": {"times": [1.0, 2.0], "masses": [-0.5, 2.1]}}})
+    with pytest.raises(ScenarioError, match=r"payload_drops\.masses: must be finite, non-zero"):
+        parse_scenario({"disturbances": {"payload_drops": {"times": [1.0], "masses": [0.0]}}})

@@ -11,7 +11,7 @@ import click
 from slflc import _core
 from slflc.exit_codes import BAD_INPUT, COMPLETED, FAILED, flight_exit_code
 
-SECTIONS = ("second-order", "cases", "statistics")
+from slflc.studies.reproduce import SECTIONS  # noqa: E402
 # the control laws' names, as the core declares them (slflc/controller.hpp)
 LAWS = tuple(_core.laws)
 FLY_DEFAULT_LAW = "sl_flc"  # what `slflc fly` flies when neither --controller nor the scenario says

@@ -344,3 +344,86 @@ def box_plot(
     fig.savefig(path, dpi=100)
     plt.close(fig)
     return path
+
+
+def _save(plt, fig, path: str | Path) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
+def remark_12(sweep: Sequence[Mapping], boundaries: Mapping[str, float], path: str | Path) -> Path:
+    """Case III's error against alpha_d, with each check's stability boundary marked.
+
+    Parameters
+    ----------
+    sweep : sequence of mapping
+        Rows of :func:`slflc.studies.learning.alpha_d_sweep`.
+    boundaries : mapping
+        :func:`slflc.studies.learning.boundaries` (inf where a check finds none).
+    path : str or pathlib.Path
+        The PNG to write.
+    """
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(7.5, 4))
+    a = [row["alpha_d"] for row in sweep]
+    ax.semilogy(a, [row["mean_euclidean_error_m"] for row in sweep], "o-", color=_color("sl_flc"),
+                label="SL-FLC, Case III (all axes)")
+    marks = {"sampled_with_lag": ("sampled loop with the vehicle's lag", "tab:orange"),
+             "sampled": ("sampled loop, no lag", "tab:green"),
+             "eq30": ("eq. 30", "tab:blue"), "observed": ("trajectory lost in simulation", "black")}
+    for key, (label, color) in marks.items():
+        value = boundaries.get(key)
+        value = np.inf if value is None else value
+        if np.isfinite(value) and value <= max(a) * 1.5:
+            ax.axvline(value, color=color, ls="--", lw=1.2, label=f"{label}: {value:.2f}")
+        elif np.isfinite(value):
+            ax.plot([], [], color=color, ls="--", label=f"{label}: {value:.4g} (off the plot)")
+        else:
+            ax.plot([], [], color=color, ls="--", label=f"{label}: none")
+    ax.set_xscale("log")
+    ax.set_xlabel("disturbance learning rate alpha_d (all axes)")
+    ax.set_ylabel("mean Euclidean error (m)")
+    ax.set_title("Remark 12: alpha_d against the stability checks", fontsize=10)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=7)
+    return _save(plt, fig, path)
+
+
+def gain_growth_with_noise(rows: Sequence[Mapping], path: str | Path) -> Path:
+    """Case I: how far SL-FLC's gains move over the flight against motion-capture noise."""
+    plt = _pyplot()
+    fig, (left, right) = plt.subplots(1, 2, figsize=(9, 3.6))
+    noise_mm = [1000 * row["position_noise_m"] for row in rows]
+    for name in ("k_x", "k_y", "k_z", "k_u", "k_v", "k_w"):
+        left.plot(noise_mm, [row[f"growth_{name}"] for row in rows], "o-", label=name)
+    left.set_xlabel("position noise (mm, 1 sigma)")
+    left.set_ylabel("k(end) - k(0)")
+    left.legend(fontsize=7, ncol=2)
+    right.plot(noise_mm, [row["mean_euclidean_error_m"] for row in rows], "o-", color=_color("sl_flc"))
+    right.set_xlabel("position noise (mm, 1 sigma)")
+    right.set_ylabel("mean Euclidean error (m)")
+    for ax in (left, right):
+        ax.grid(True, alpha=0.3)
+    fig.suptitle("Case I: the gains are driven by measurement noise", fontsize=10)
+    return _save(plt, fig, path)
+
+
+def long_flight_gains(responses: Mapping[str, Response], path: str | Path) -> Path:
+    """The velocity gains over a long flight with the paper's learning and the robust preset."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(8, 3.8))
+    styles = {"paper": "-", "robust": "--"}
+    for name, r in responses.items():
+        for row, gain in enumerate(r.gain_names):
+            if gain in ("k_u", "k_v", "k_w"):
+                ax.plot(r.time / 60, r.gains[row], styles.get(name, "-"), lw=1, label=f"{gain} ({name})")
+    ax.set_xlabel("time (min)")
+    ax.set_ylabel("velocity gain k2 (1/s)")
+    ax.set_title("Case III for an hour: the paper's learning drifts, the robust preset holds", fontsize=10)
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7, ncol=2)
+    return _save(plt, fig, path)

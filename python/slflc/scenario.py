@@ -69,10 +69,11 @@ Sensors = _declared(
 
 
 class PayloadDrops(Section):
-    """Mass steps: drop i releases masses[i] kg at times[i] s."""
+    """Mass steps: step i releases masses[i] kg at times[i] s (a negative mass is a pick-up); the
+    core refuses steps that take the vehicle to its empty mass or beyond the heaviest vehicle."""
 
     times: list[NonNegative] = []
-    masses: list[Positive] = []
+    masses: list[Finite] = []
 
     @field_validator("masses")
     @classmethod

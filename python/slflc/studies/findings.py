@@ -558,3 +558,69 @@ def growth_sentence(growth: Mapping[str, Mapping[str, float]], a: str = "sl_flc"
     else:
         second = "the least growth is " + listing([f"{label(law)}'s in {c}" for c, law in least.items()])
     return f"{first}: {numbers}; {second}."
+
+
+# ---- the learning study ------------------------------------------------------------------------
+
+def pid_equivalence_sentence() -> str:
+    """The algebra of the frozen-gain equivalence (a derivation, not a measurement)."""
+    return ("With its gains frozen, SL-FLC is a PID on each axis: integrating eq. 19 gives "
+            "d_hat = -alpha_d (e2 + k2_des e1 + k1_des integral(e1)) + const, so eq. 10 becomes "
+            "u_b = b2 e1 + b1 e2 + b3 integral(e1) with b1, b2, b3 of eq. 29 (`slflc analyze` "
+            "prints them per axis); eq. 30 is the Routh condition of that PID on a double "
+            "integrator, a continuous-time check of a loop that is sampled.")
+
+
+def _boundary(value) -> str:
+    return "none" if value is None else f"{value:.2f}"
+
+
+def alpha_d_sentence(sweep: Sequence[Mapping], bounds: Mapping) -> str:
+    """Remark 12 from the sweep: the best alpha_d, where the trajectory was lost, and where each
+    stability check puts the boundary."""
+    best = min(sweep, key=lambda row: row["mean_euclidean_error_m"])
+    paper = min(sweep, key=lambda row: abs(row["alpha_d"] - 0.25))
+    lost = [row["alpha_d"] for row in sweep if row["lost"]]
+    text = (f"Case III flies best at alpha_d = {best['alpha_d']:g} on all axes "
+            f"({best['mean_euclidean_error_m']:.4f} m against {paper['mean_euclidean_error_m']:.4f} m "
+            f"at {paper['alpha_d']:g}, next to the paper's 0.2-0.25). ")
+    if lost:
+        text += f"From alpha_d = {min(lost):g} the vehicle loses the trajectory. "
+    else:
+        text += "No rate of the sweep loses the trajectory. "
+    text += (f"The boundaries of the checks: eq. 30 {_boundary(bounds.get('eq30'))}, the sampled "
+             f"loop on the double integrator {_boundary(bounds.get('sampled'))}, the sampled loop "
+             f"with the vehicle's first-order response lag {_boundary(bounds.get('sampled_with_lag'))}")
+    observed, lagged = bounds.get("observed"), bounds.get("sampled_with_lag")
+    if observed is not None and lagged is not None:
+        text += ("; even the lagged model " +
+                 ("is optimistic: the simulated vehicle's attitude loop and sensors add more phase "
+                  "lag than a first-order model carries" if lagged > observed else
+                  "is conservative") + ".")
+    else:
+        text += "."
+    return text
+
+
+def noise_sentence(rows: Sequence[Mapping]) -> str:
+    """Gain growth against motion-capture noise, from the noise sweep."""
+    first, last = rows[0], rows[-1]
+    grow = lambda row: max(abs(row[k]) for k in row if k.startswith("growth_"))  # noqa: E731
+    return (f"The gains are moved by measurement noise, not by the disturbances: in Case I the "
+            f"largest gain change is {grow(first):.3f} with {1000 * first['position_noise_m']:.1f} mm "
+            f"of motion-capture noise and {grow(last):.3f} with {1000 * last['position_noise_m']:.1f} mm "
+            f"(the backward-difference e2' correlates with the current e2 sample), while the mean "
+            f"error goes from {first['mean_euclidean_error_m']:.4f} m to "
+            f"{last['mean_euclidean_error_m']:.4f} m.")
+
+
+def long_flight_sentence(flights: Mapping[str, Mapping]) -> str:
+    """An hour of Case III with the paper's learning and the robust preset."""
+    paper, robust = flights["paper"], flights["robust"]
+    minutes = paper["duration_s"] / 60
+    return (f"Over {minutes:.0f} minutes of Case III the paper's learning drifts: its largest gain "
+            f"change is {paper['largest_gain_change']:.3f} (k_u {paper['initial_gains'][3]:.3f} -> "
+            f"{paper['final_gains'][3]:.3f}), a property of eq. 17, which has no leakage. The robust "
+            f"preset (projection onto [k(0)/2, 2 k_des], leakage 0.01/s) keeps it to "
+            f"{robust['largest_gain_change']:.3f}, at a mean error of "
+            f"{robust['mean_euclidean_error_m']:.4f} m against {paper['mean_euclidean_error_m']:.4f} m.")

@@ -19,7 +19,7 @@ from slflc.scenario import LAW_LABELS
 from slflc.studies import experiments, findings, second_order
 from slflc.summary import save_summary
 
-SECTIONS = ("second-order", "cases", "statistics")
+SECTIONS = ("second-order", "cases", "statistics", "learning")
 
 
 # ---- work done in the pool (top-level so that it pickles) ------------------------------------
@@ -41,6 +41,12 @@ def _plot_case(case: str, responses: dict, out_dir: Path, events: list[float]):
 
 def _second_order(out_dir: Path):
     return ("second_order", None, None, second_order.reproduce(out_dir))
+
+
+def _learning_study(out_dir: Path):
+    from slflc.studies import learning
+
+    return ("learning", None, None, learning.run(out_dir))
 
 
 # ---- orchestration ---------------------------------------------------------------------------
@@ -76,7 +82,7 @@ def reproduce(out_dir: Path, sections=SECTIONS, workers: int | None = None,
     wind_jobs = experiments.wind_runs() if "statistics" in sections else []
     summary: dict = {}
 
-    total = (("second-order" in sections) + ("cases" in sections) * len(experiments.CASES) * (len(laws) + 1)
+    total = (("second-order" in sections) + ("learning" in sections) + ("cases" in sections) * len(experiments.CASES) * (len(laws) + 1)
              + len(mass_jobs + wind_jobs) * len(laws))
     with ProcessPoolExecutor(max_workers=workers) as pool, tqdm(
         total=total, desc="slflc reproduce", unit="job", disable=not progress, leave=True
@@ -86,6 +92,8 @@ def reproduce(out_dir: Path, sections=SECTIONS, workers: int | None = None,
         def submit(fn, *args):
             futures.append(pool.submit(fn, *args))
 
+        if "learning" in sections:  # the longest job: first
+            submit(_learning_study, out_dir)
         if "second-order" in sections:
             submit(_second_order, out_dir)
         if "cases" in sections:
@@ -105,6 +113,8 @@ def reproduce(out_dir: Path, sections=SECTIONS, workers: int | None = None,
                 bar.update(1)
                 if kind == "second_order":
                     summary["second_order"] = value
+                elif kind == "learning":
+                    summary["learning"] = value
                 elif kind == "case":
                     case_responses[key][law] = value
                     if len(case_responses[key]) == len(laws):
@@ -219,6 +229,8 @@ def write_report(summary: dict, out_dir: Path, sections=SECTIONS,
         _report_case_figures(rep, cases, out_dir)
     if "stats_mass_drop" in summary:
         _report_statistics(rep, summary["stats_growth_m"], out_dir)
+    if "learning" in summary:
+        _report_learning(rep, summary["learning"], out_dir)
     rep.write(out_dir)
 
 
@@ -327,3 +339,17 @@ def _report_statistics(rep: Report, growth: dict, out_dir: Path) -> None:
     )
     rep.table(["campaign", "controller", "growth (m)"], rows)
     rep.figures(sorted((out_dir / "figures" / "statistics").glob("*.png")))
+
+
+def _report_learning(rep: Report, s: dict, out_dir: Path) -> None:
+    rep.heading("What the learning does (Remark 12, noise, an hour of flight)")
+    rep.paragraph(findings.pid_equivalence_sentence())
+    b = s["alpha_d_boundaries"]
+    rep.paragraph(findings.alpha_d_sentence(s["alpha_d_sweep"], b))
+    rep.table(["alpha_d (all axes)", "mean Euclid (m)", "max Euclid (m)", "status"],
+              [[row["alpha_d"], row["mean_euclidean_error_m"], row["max_euclidean_error_m"],
+                row["status"] + (" (trajectory lost)" if row["lost"] and row["status"] == "completed" else "")]
+               for row in s["alpha_d_sweep"]])
+    rep.paragraph(findings.noise_sentence(s["noise_sweep"]))
+    rep.paragraph(findings.long_flight_sentence(s["long_flight"]))
+    rep.figures(sorted((out_dir / "figures" / "learning").glob("*.png")))

@@ -216,20 +216,24 @@ inline ConfigCheck check(const FlightConfig& c) noexcept {
     if (!(c.mocap.mocap_rate_hz <= c.physics_hz))
         return config_error("sensors.mocap_rate_hz", "must not exceed physics_hz = %g (got %g)",
                             c.physics_hz, c.mocap.mocap_rate_hz);
-    double released = 0.0;
+    // signed steps: a drop releases mass, a negative one picks it up; at every step the vehicle
+    // keeps more than its empty mass and no more than the heaviest vehicle declared
+    const double mass_max = declared<TricopterParams>("mass")->hi;
     for (const MassDrop& d : c.disturbances.drops) {
         if (!(std::isfinite(d.time) && d.time >= 0.0))
             return config_error("disturbances.payload_drops.times", "must be finite and >= 0 (got %g)",
                                 d.time);
-        if (!(std::isfinite(d.mass) && d.mass > 0.0))
-            return config_error("disturbances.payload_drops.masses", "must be finite and > 0 (got %g)",
-                                d.mass);
-        released += d.mass;
+        if (!(std::isfinite(d.mass) && d.mass != 0.0 && std::fabs(d.mass) <= mass_max))
+            return config_error("disturbances.payload_drops.masses",
+                                "must be finite, non-zero and within +-%g kg (got %g)", mass_max, d.mass);
     }
-    if (!(released < c.vehicle.mass - empty_mass_min))
-        return config_error("disturbances.payload_drops.masses",
-                            "must leave at least %g kg of vehicle (%g kg released of %g kg)",
-                            empty_mass_min, released, c.vehicle.mass);
+    for (const MassDrop& d : c.disturbances.drops) {
+        const double m = mass_at(c.vehicle.mass, c.disturbances.drops, d.time);
+        if (!(m > empty_mass_min && m <= mass_max))
+            return config_error("disturbances.payload_drops.masses",
+                                "must keep the vehicle's mass in (%g, %g] kg (%g kg at t = %g s)",
+                                empty_mass_min, mass_max, m, d.time);
+    }
     return {};
 }
 

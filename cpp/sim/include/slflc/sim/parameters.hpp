@@ -11,6 +11,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 
 #include "slflc/axis.hpp"
 #include "slflc/sim/vec.hpp"
@@ -97,6 +98,14 @@ inline ConfigCheck check_value(const char*, const ParameterInfo&, bool) noexcept
 // The declaration of a struct's parameters: specialised by SLFLC_PARAMETER_STRUCT.
 template <class T>
 struct Parameters;
+
+// The declaration of T's parameter `name` (nullptr if T declares none of that name).
+template <class T>
+const ParameterInfo* declared(const char* name) noexcept {
+    for (const ParameterInfo& info : Parameters<T>::info)
+        if (std::strcmp(info.name, name) == 0) return &info;
+    return nullptr;
+}
 
 // Every field of `params` against its declared range; the message names `section.key`.
 template <class T>
