@@ -146,9 +146,11 @@ def analyze_params(p, dt: float, lag: float, axis: str = "x") -> AxisAnalysis:
         pid={"kp": b2, "ki": b3, "kd": b1},
         continuous={"stable": verdict == "stable", "margin": margin, "verdict": verdict},
         sampled=_verdict(p, dt, 0.0),
-        sampled_with_lag=_verdict(p, dt, lag),
+        sampled_with_lag=(lagged := _verdict(p, dt, lag)),
         lag_s=lag,
-        margins=_margins(p, dt, lag),
+        # an unstable loop has no margins (None: shown as "-")
+        margins=_margins(p, dt, lag) if lagged.stable else
+        {"gain_margin": None, "gain_reduction_margin": None, "phase_margin_deg": None},
     )
 
 
@@ -200,8 +202,8 @@ def format_analysis(result: dict[str, AxisAnalysis]) -> str:
             f"{yes[a.continuous['stable']]:<8}{a.continuous['margin']:>9.3f}  "
             f"{yes[a.sampled.stable]:<9}{a.sampled.spectral_radius:>8.4f}  "
             f"{yes[a.sampled_with_lag.stable]:<9}{a.sampled_with_lag.spectral_radius:>8.4f}"
-            f"{(f'{gm:.2f}' if gm is not None else 'inf'):>8}"
-            f"{(f'{pm:.1f}' if pm is not None else 'inf'):>10}")
+            f"{(f'{gm:.2f}' if gm is not None else '-'):>8}"
+            f"{(f'{pm:.1f}' if pm is not None else '-'):>10}")
     return "\n".join(lines)
 
 
