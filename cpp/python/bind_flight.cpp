@@ -18,32 +18,13 @@
 namespace nb = nanobind;
 using namespace nb::literals;
 using namespace slflc::sim;
+using slflc::ParameterInfo, slflc::Parameters, slflc::may_be_unset, slflc::open_above, slflc::open_below;
 
 namespace slflc_bindings {
 
 namespace {
 
-using Triple = std::tuple<double, double, double>;
 
-Triple as_triple(const Vec3& v) { return {v.x, v.y, v.z}; }
-Vec3 as_vec3(const Triple& t) { return {std::get<0>(t), std::get<1>(t), std::get<2>(t)}; }
-
-// A parameter struct bound field by field from its declaration (vectors as (x, y, z) tuples).
-template <class T>
-nb::class_<T> bind_parameters(nb::module_& m, const char* name) {
-    nb::class_<T> cls(m, name);
-    cls.def(nb::init<>());
-    Parameters<T>::each_member([&](const ParameterInfo& info, auto member) {
-        using Value = std::remove_reference_t<decltype(std::declval<T&>().*member)>;
-        if constexpr (std::is_same_v<Value, Vec3>)
-            cls.def_prop_rw(
-                info.name, [member](const T& p) { return as_triple(p.*member); },
-                [member](T& p, const Triple& t) { p.*member = as_vec3(t); }, info.description);
-        else
-            cls.def_rw(info.name, member, info.description);
-    });
-    return cls;
-}
 
 // The declaration of T's parameters, with the defaults of a default-constructed T.
 template <class T>

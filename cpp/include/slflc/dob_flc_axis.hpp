@@ -10,27 +10,30 @@
 
 #include "slflc/axis.hpp"
 #include "slflc/laws.hpp"
+#include "slflc/parameters.hpp"
 
 namespace slflc {
 
+#define SLFLC_DOB_FLC_PARAMETERS(P)                                                          \
+    P(double, k1, 0.0, gain_max, open_below, "1/s^2", "position gain (eq. 10)", 1.0)          \
+    P(double, k2, 0.0, gain_max, open_below, "1/s", "velocity gain (eq. 10)", 1.0)            \
+    P(double, observer_gain, 0.0, observer_gain_max, open_below, "1/s",                       \
+      "L: the estimate's bandwidth", 1.0)                                                    \
+    P(double, disturbance_estimate_initial, -value_max, value_max, closed, "m/s^2", "d_hat(0)", \
+      0.0)                                                                                   \
+    P(double, disturbance_estimate_min, -value_max, value_max, closed_or_unset, "m/s^2",      \
+      "lower bound on d_hat (unset: none)", unset)                                           \
+    P(double, disturbance_estimate_max, -value_max, value_max, closed_or_unset, "m/s^2",      \
+      "upper bound on d_hat (unset: none)", unset)
+
 struct DobFlcParams {
-    double k1 = 1.0;
-    double k2 = 1.0;
-    double observer_gain = 1.0;  // L (1/s): the estimate's bandwidth
-    double disturbance_estimate_initial = 0.0;
-    double disturbance_estimate_min = unset, disturbance_estimate_max = unset;
+    SLFLC_DOB_FLC_PARAMETERS(SLFLC_PARAMETER_FIELD)
     AxisLimits limits{};
 };
+SLFLC_DECLARE_PARAMETERS(DobFlcParams, "", SLFLC_DOB_FLC_PARAMETERS)
 
 inline ConfigCheck check(const DobFlcParams& p) noexcept {
-    if (auto c = require_positive_up_to("k1", p.k1, gain_max); !c) return c;
-    if (auto c = require_positive_up_to("k2", p.k2, gain_max); !c) return c;
-    if (auto c = require_positive_up_to("observer_gain", p.observer_gain, observer_gain_max); !c)
-        return c;
-    if (auto c = require_magnitude("disturbance_estimate_initial", p.disturbance_estimate_initial,
-                                   value_max);
-        !c)
-        return c;
+    if (auto c = check_parameters(p); !c) return c;
     if (auto c = require_bounds("disturbance_estimate_min", p.disturbance_estimate_min,
                                 "disturbance_estimate_max", p.disturbance_estimate_max);
         !c)

@@ -4,21 +4,24 @@
 
 #include "slflc/axis.hpp"
 #include "slflc/laws.hpp"
+#include "slflc/parameters.hpp"
 
 namespace slflc {
 
+#define SLFLC_FLC_PARAMETERS(P)                                                              \
+    P(double, k1, 0.0, gain_max, open_below, "1/s^2", "position gain (eq. 3)", 1.0)           \
+    P(double, k2, 0.0, gain_max, open_below, "1/s", "velocity gain (eq. 3)", 1.0)             \
+    P(double, disturbance_offset, -value_max, value_max, closed, "m/s^2",                     \
+      "constant d subtracted from u_b (0: plain eq. 3)", 0.0)
+
 struct FlcParams {
-    double k1 = 1.0;
-    double k2 = 1.0;
-    double disturbance_offset = 0.0;  // constant d subtracted from u_b (0 = plain eq. 3)
+    SLFLC_FLC_PARAMETERS(SLFLC_PARAMETER_FIELD)
     AxisLimits limits{};
 };
+SLFLC_DECLARE_PARAMETERS(FlcParams, "", SLFLC_FLC_PARAMETERS)
 
 inline ConfigCheck check(const FlcParams& p) noexcept {
-    if (auto c = require_positive_up_to("k1", p.k1, gain_max); !c) return c;
-    if (auto c = require_positive_up_to("k2", p.k2, gain_max); !c) return c;
-    if (auto c = require_magnitude("disturbance_offset", p.disturbance_offset, value_max); !c)
-        return c;
+    if (auto c = check_parameters(p); !c) return c;
     return check_limits(p.limits);
 }
 

@@ -7,28 +7,29 @@
 
 #include "slflc/axis.hpp"
 #include "slflc/laws.hpp"
+#include "slflc/parameters.hpp"
 
 namespace slflc {
 
+#define SLFLC_FLC_I_PARAMETERS(P)                                                            \
+    P(double, k1, 0.0, gain_max, open_below, "1/s^2", "position gain (eq. 8)", 1.0)           \
+    P(double, k2, 0.0, gain_max, open_below, "1/s", "velocity gain (eq. 8)", 1.0)             \
+    P(double, k_int, 0.0, gain_max, open_below, "1/s^3", "integral gain (eq. 8)", 0.1)        \
+    P(double, integral_limit, 0.0, value_max, open_below_or_unset, "m s",                     \
+      "bound on |integral(e1)| (unset: none)", unset)
+
 struct FlcIParams {
-    double k1 = 1.0;
-    double k2 = 1.0;
-    double k_int = 0.1;
-    double integral_limit = unset;  // bound on |integral(e1)| (NaN = none)
+    SLFLC_FLC_I_PARAMETERS(SLFLC_PARAMETER_FIELD)
     AxisLimits limits{};
 };
+SLFLC_DECLARE_PARAMETERS(FlcIParams, "", SLFLC_FLC_I_PARAMETERS)
 
 inline ConfigCheck check(const FlcIParams& p) noexcept {
-    if (auto c = require_positive_up_to("k1", p.k1, gain_max); !c) return c;
-    if (auto c = require_positive_up_to("k2", p.k2, gain_max); !c) return c;
-    if (auto c = require_positive_up_to("k_int", p.k_int, gain_max); !c) return c;
+    if (auto c = check_parameters(p); !c) return c;
     // The error dynamics (eq. 9) are s^3 + k2 s^2 + k1 s + k_int: Hurwitz iff k1 k2 > k_int.
     if (!(p.k1 * p.k2 > p.k_int))
         return config_error("k_int", "must be below k1*k2 = %g for a stable loop (eq. 9) (got %g)",
                             p.k1 * p.k2, p.k_int);
-    if (is_set(p.integral_limit))
-        if (auto c = require_positive_up_to("integral_limit", p.integral_limit, value_max); !c)
-            return c;
     return check_limits(p.limits);
 }
 

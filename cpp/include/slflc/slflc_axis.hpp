@@ -17,38 +17,50 @@
 
 #include "slflc/axis.hpp"
 #include "slflc/laws.hpp"
+#include "slflc/parameters.hpp"
 #include "slflc/stability.hpp"
 
 namespace slflc {
 
-struct SlflcParams {
-    double k1_des = 1.0;  // desired gains of eq. 12
-    double k2_des = 1.0;
-    double k1_initial = 1.0;  // k(0)
-    double k2_initial = 1.0;
-    double disturbance_estimate_initial = 0.0;  // d_hat(0)
-    double alpha1 = 0.0;  // learning rates of eq. 17
-    double alpha2 = 0.0;
-    double alpha_d = 0.0;  // learning rate of eq. 19
-    double dead_zone_e1 = 0.0;  // |e1| below this does not drive k1 (Remark 6)
-    double dead_zone_e2 = 0.0;  // |e2| below this does not drive k2
-    double k1_min = unset, k1_max = unset;
-    double k2_min = unset, k2_max = unset;
-    double disturbance_estimate_min = unset, disturbance_estimate_max = unset;
-    // Robust modifications (none by default, as in the paper): sigma-modification of the gains
-    // toward k(0) and of d_hat toward d_hat(0), e-modification of the gains, and smooth projection
-    // onto the bounds above over a boundary layer of this fraction of each [min, max] (0: the
-    // bounds clamp).
-    double gain_leakage = 0.0;         // sigma (1/s)
-    double e_modification = 0.0;       // nu
-    double disturbance_leakage = 0.0;  // sigma_d (1/s)
-    double projection_width = 0.0;     // [0, 0.5]
-    bool allow_unstable = false;  // skip the eq. 30 check (explicit override)
-    AxisLimits limits{};
-};
-
 inline constexpr double leakage_max = 100.0;         // gain_leakage, disturbance_leakage (1/s)
 inline constexpr double e_modification_max = 1000.0;  // e_modification
+
+// Robust modifications (none by default, as in the paper): sigma-modification of the gains toward
+// k(0) and of d_hat toward d_hat(0), e-modification of the gains, and smooth projection onto the
+// bounds over a boundary layer of projection_width of each [min, max] (0: the bounds clamp).
+#define SLFLC_SLFLC_PARAMETERS(P)                                                             \
+    P(double, k1_des, 0.0, gain_max, open_below, "1/s^2", "desired k1 of eq. 12", 1.0)        \
+    P(double, k2_des, 0.0, gain_max, open_below, "1/s", "desired k2 of eq. 12", 1.0)          \
+    P(double, k1_initial, 0.0, gain_max, open_below, "1/s^2", "k1(0)", 1.0)                   \
+    P(double, k2_initial, 0.0, gain_max, open_below, "1/s", "k2(0)", 1.0)                     \
+    P(double, disturbance_estimate_initial, -value_max, value_max, closed, "m/s^2", "d_hat(0)", \
+      0.0)                                                                                   \
+    P(double, alpha1, 0.0, learning_rate_max, closed, "", "learning rate of k1 (eq. 17)", 0.0) \
+    P(double, alpha2, 0.0, learning_rate_max, closed, "", "learning rate of k2 (eq. 17)", 0.0) \
+    P(double, alpha_d, 0.0, learning_rate_max, closed, "", "learning rate of d_hat (eq. 19)", 0.0) \
+    P(double, dead_zone_e1, 0.0, value_max, closed, "m", "|e1| below this does not drive k1 (Remark 6)", \
+      0.0)                                                                                   \
+    P(double, dead_zone_e2, 0.0, value_max, closed, "m/s", "|e2| below this does not drive k2", 0.0) \
+    P(double, k1_min, -value_max, value_max, closed_or_unset, "1/s^2", "bound on k1", unset)  \
+    P(double, k1_max, -value_max, value_max, closed_or_unset, "1/s^2", "bound on k1", unset)  \
+    P(double, k2_min, -value_max, value_max, closed_or_unset, "1/s", "bound on k2", unset)    \
+    P(double, k2_max, -value_max, value_max, closed_or_unset, "1/s", "bound on k2", unset)    \
+    P(double, disturbance_estimate_min, -value_max, value_max, closed_or_unset, "m/s^2",      \
+      "bound on d_hat", unset)                                                               \
+    P(double, disturbance_estimate_max, -value_max, value_max, closed_or_unset, "m/s^2",      \
+      "bound on d_hat", unset)                                                               \
+    P(double, gain_leakage, 0.0, leakage_max, closed, "1/s", "sigma-modification of k1, k2", 0.0) \
+    P(double, e_modification, 0.0, e_modification_max, closed, "", "e-modification of k1, k2", 0.0) \
+    P(double, disturbance_leakage, 0.0, leakage_max, closed, "1/s", "sigma-modification of d_hat", \
+      0.0)                                                                                   \
+    P(double, projection_width, 0.0, 0.5, closed, "", "projection's boundary layer", 0.0)      \
+    P(bool, allow_unstable, 0, 1, closed, "", "skip the eq. 30 check (explicit override)", false)
+
+struct SlflcParams {
+    SLFLC_SLFLC_PARAMETERS(SLFLC_PARAMETER_FIELD)
+    AxisLimits limits{};
+};
+SLFLC_DECLARE_PARAMETERS(SlflcParams, "", SLFLC_SLFLC_PARAMETERS)
 
 // The named robust preset: every learnt quantity bounded by construction, the paper's learning
 // otherwise. Where `p` leaves them unset, the gains are projected onto [k(0) / 2, 2 k_des] and
@@ -81,36 +93,12 @@ inline const char* describe(StabilityVerdict v) noexcept {
 }
 
 inline ConfigCheck check(const SlflcParams& p) noexcept {
-    if (auto c = require_positive_up_to("k1_des", p.k1_des, gain_max); !c) return c;
-    if (auto c = require_positive_up_to("k2_des", p.k2_des, gain_max); !c) return c;
-    if (auto c = require_positive_up_to("k1_initial", p.k1_initial, gain_max); !c) return c;
-    if (auto c = require_positive_up_to("k2_initial", p.k2_initial, gain_max); !c) return c;
-    if (auto c = require_magnitude("disturbance_estimate_initial", p.disturbance_estimate_initial,
-                                   value_max);
-        !c)
-        return c;
-    if (auto c = require_nonnegative_up_to("alpha1", p.alpha1, learning_rate_max); !c) return c;
-    if (auto c = require_nonnegative_up_to("alpha2", p.alpha2, learning_rate_max); !c) return c;
-    if (auto c = require_nonnegative_up_to("alpha_d", p.alpha_d, learning_rate_max); !c) return c;
-    if (auto c = require_nonnegative_up_to("dead_zone_e1", p.dead_zone_e1, value_max); !c)
-        return c;
-    if (auto c = require_nonnegative_up_to("dead_zone_e2", p.dead_zone_e2, value_max); !c)
-        return c;
+    if (auto c = check_parameters(p); !c) return c;
     if (auto c = require_bounds("k1_min", p.k1_min, "k1_max", p.k1_max); !c) return c;
     if (auto c = require_bounds("k2_min", p.k2_min, "k2_max", p.k2_max); !c) return c;
     if (auto c = require_bounds("disturbance_estimate_min", p.disturbance_estimate_min,
                                 "disturbance_estimate_max", p.disturbance_estimate_max);
         !c)
-        return c;
-    if (auto c = require_nonnegative_up_to("gain_leakage", p.gain_leakage, leakage_max); !c)
-        return c;
-    if (auto c = require_nonnegative_up_to("e_modification", p.e_modification, e_modification_max);
-        !c)
-        return c;
-    if (auto c = require_nonnegative_up_to("disturbance_leakage", p.disturbance_leakage, leakage_max);
-        !c)
-        return c;
-    if (auto c = require_nonnegative_up_to("projection_width", p.projection_width, 0.5); !c)
         return c;
     if (auto c = check_limits(p.limits); !c) return c;
     // what is learnt starts inside its bounds
