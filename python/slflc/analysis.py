@@ -59,7 +59,11 @@ class AxisAnalysis:
 def _loop_matrices(p, dt: float, lag: float):
     m = _core.sampled_slflc_loop(p.k1_initial, p.k2_initial, p.k1_des, p.k2_des, p.alpha_d,
                                  p.limits.acceleration_filter_tau, dt, lag)
-    return [tuple(np.asarray(x, dtype=float) for x in m[part]) for part in ("plant", "controller")]
+    plant, controller = [tuple(np.asarray(x, dtype=float) for x in m[part]) for part in ("plant", "controller")]
+    if p.alpha_d == 0.0:  # d_hat is not learnt: a constant, decoupled state (eigenvalue 1); drop it
+        Ak, Bk, Ck, Dk = controller
+        controller = (Ak[:2, :2], Bk[:2], Ck[:, :2], Dk)
+    return plant, controller
 
 
 def closed_loop_matrix(plant, controller) -> np.ndarray:
@@ -90,15 +94,14 @@ def closed_loop(p, dt: float, lag: float = 0.0):
     n = plant[0].shape[0]
     B = np.vstack([plant[1][:, 1:2], np.zeros((controller[0].shape[0], 1))])
     C = np.hstack([plant[2][:1], np.zeros((1, controller[0].shape[0]))])
+    names = ["x2_prev", "a_prev", "d_hat_prev"][: controller[0].shape[0]]
     return control.StateSpace(A, B, C, np.zeros((1, 1)), dt, inputs=["d"], outputs=["x1"],
-                              states=[f"p{i}" for i in range(n)] + ["x2_prev", "a_prev", "d_hat_prev"])
+                              states=[f"p{i}" for i in range(n)] + names)
 
 
 def _verdict(p, dt: float, lag: float) -> SampledVerdict:
     plant, controller = _loop_matrices(p, dt, lag)
     A = closed_loop_matrix(plant, controller)
-    if p.alpha_d == 0.0:  # d_hat is not learnt: a constant, decoupled (its eigenvalue is 1)
-        A = A[:-1, :-1]
     radius = float(max(abs(np.linalg.eigvals(A))))
     return SampledVerdict(stable=bool(radius < 1.0), spectral_radius=radius)
 
@@ -141,6 +144,8 @@ def analyze_params(p, dt: float, lag: float, axis: str = "x") -> AxisAnalysis:
                                               p.alpha_d)
     verdict = _core.stability_verdict(p.k1_initial, p.k2_initial, p.k1_des, p.k2_des, p.alpha_d)
     margin = _core.stability_margin(p.k1_initial, p.k2_initial, p.k1_des, p.k2_des, p.alpha_d)
+    if p.alpha_d == 0.0:  # no disturbance learning: s^2 + k2 s + k1, as the core accepts it
+        verdict = "stable" if p.k1_initial > 0 and p.k2_initial > 0 else "k1, k2 must be > 0"
     return AxisAnalysis(
         axis=axis,
         pid={"kp": b2, "ki": b3, "kd": b1},
@@ -172,9 +177,9 @@ def analyze(scenario: Scenario) -> dict[str, AxisAnalysis]:
 
 def sampled_refusal(scenario: Scenario) -> str | None:
     """Why the scenario's SL-FLC would not fly (its sampled loop with the vehicle's lag is
-    unstable on an axis), naming the scenario key; None when it would, or when the scenario
-    sets ``allow_unstable`` or does not fly SL-FLC."""
-    if "sl_flc" not in scenario.controllers or scenario.controller.allow_unstable:
+    unstable on an axis), naming the scenario key; None when it would, or when the scenario sets
+    ``allow_unstable``. (Whether SL-FLC flies at all is the caller's: flight.check_law.)"""
+    if scenario.controller.allow_unstable:
         return None
     from slflc import flight
 

@@ -503,14 +503,15 @@ def report(log_file, out_dir) -> None:
 def analyze(scenario_file, as_json: bool) -> None:
     """SL-FLC's stability per axis: eq. 30, the equivalent PID and the sampled loop's poles.
 
-    The scenario is analysed even when its sampled loop is unstable (which `simulate` refuses).
+    The scenario is analysed even when it would not fly (which `simulate` refuses).
     """
     import warnings
 
     from slflc import analysis
     from slflc.scenario import Scenario, load_scenario
 
-    scenario = load_scenario(scenario_file, sampled_check=False) if scenario_file else Scenario()
+    scenario = (load_scenario(scenario_file, sampled_check=False, law_checks=False)
+                if scenario_file else Scenario())
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # python-control's notes on its numerical method
         result = analysis.analyze(scenario)

@@ -48,10 +48,15 @@ def position_controller_params(scenario: Scenario) -> _core.PositionControllerPa
     return _core.position_controller_params(controller_settings(scenario), scenario.vehicle.mass)
 
 
-def position_controller(scenario: Scenario, law: str) -> _core.PositionController:
+def position_controller(scenario: Scenario, law: str, sampled_check: bool = True) -> _core.PositionController:
     """The core's outer loop for ``law`` configured from the scenario; a configuration the core
-    refuses is an InputError naming the scenario's key."""
+    refuses (or, for SL-FLC, whose sampled loop is unstable: slflc.analysis.sampled_refusal) is
+    an InputError naming the scenario's key."""
     reason = _core.check_controller(controller_settings(scenario), law) if law in LAW_LABELS else None
+    if reason is None and law == "sl_flc" and sampled_check:
+        from slflc.analysis import sampled_refusal
+
+        reason = sampled_refusal(scenario)
     if reason is not None:
         raise InputError(f"{scenario.name}: {reason}")
     try:
@@ -102,9 +107,9 @@ def flight_config(scenario: Scenario, law: str, seed: int | None = None) -> _cor
     return cfg
 
 
-def check_law(scenario: Scenario, law: str) -> str | None:
-    """None if the core accepts ``scenario`` flown by ``law``, else the one-line reason (naming
-    the scenario's key)."""
+def check_law(scenario: Scenario, law: str, sampled_check: bool = True) -> str | None:
+    """None if the core accepts ``scenario`` flown by ``law`` (and, for SL-FLC with
+    ``sampled_check``, its sampled loop is stable), else the one-line reason naming the key."""
     if law not in LAW_LABELS:
         return f"controller: must be one of {', '.join(LAW_LABELS)} (got {law!r})"
     reason = _core.check_controller(controller_settings(scenario), law)
@@ -113,17 +118,17 @@ def check_law(scenario: Scenario, law: str) -> str | None:
     try:
         reason = _core.check_flight_config(flight_config(scenario, law))
         if reason is None:
-            position_controller(scenario, law)
+            position_controller(scenario, law, sampled_check)
     except InputError as exc:
         return str(exc)
     return reason
 
 
-def check_scenario(scenario: Scenario) -> str | None:
+def check_scenario(scenario: Scenario, sampled_check: bool = True) -> str | None:
     """None if the core accepts ``scenario`` for each of its controllers, else the one-line reason
     (naming the scenario's key) of the first refusal."""
     for law in scenario.controllers:
-        reason = check_law(scenario, law)
+        reason = check_law(scenario, law, sampled_check)
         if reason is not None:
             return reason
     return None

@@ -355,7 +355,8 @@ def _save(plt, fig, path: str | Path) -> Path:
     return path
 
 
-def remark_12(sweep: Sequence[Mapping], boundaries: Mapping[str, float], path: str | Path) -> Path:
+def remark_12(sweep: Sequence[Mapping], boundaries: Mapping[str, float], path: str | Path,
+              paper_rate: float | None = None) -> Path:
     """Case III's error against alpha_d, with each check's stability boundary marked.
 
     Parameters
@@ -372,6 +373,12 @@ def remark_12(sweep: Sequence[Mapping], boundaries: Mapping[str, float], path: s
     a = [row["alpha_d"] for row in sweep]
     ax.semilogy(a, [row["mean_euclidean_error_m"] for row in sweep], "o-", color=_color("sl_flc"),
                 label="SL-FLC, Case III (all axes)")
+    ended = [row for row in sweep if row["status"] != "completed"]
+    if ended:
+        ax.semilogy([row["alpha_d"] for row in ended], [row["mean_euclidean_error_m"] for row in ended],
+                    "kx", ms=10, label="flight ended early (diverged or crashed)")
+    if paper_rate is not None:
+        ax.axvline(paper_rate, color="gray", lw=0.8, label=f"the paper's rate: {paper_rate:g}")
     marks = {"sampled_with_lag": ("sampled loop with the vehicle's lag", "tab:orange"),
              "sampled": ("sampled loop, no lag", "tab:green"),
              "eq30": ("eq. 30", "tab:blue"), "observed": ("trajectory lost in simulation", "black")}

@@ -169,7 +169,8 @@ def _error(message: str) -> ScenarioError:
     return ScenarioError(_printable(message))
 
 
-def parse_scenario(data: dict, source: str = "scenario", sampled_check: bool = True) -> Scenario:
+def parse_scenario(data: dict, source: str = "scenario", sampled_check: bool = True,
+                   law_checks: bool = True) -> Scenario:
     """Validate ``data`` (a scenario's TOML tables): against the schema, then against the core's
     own checks of what relates one field to another, so that what loads also flies.
 
@@ -182,6 +183,9 @@ def parse_scenario(data: dict, source: str = "scenario", sampled_check: bool = T
     sampled_check : bool
         Also refuse an SL-FLC whose sampled loop is unstable (:func:`slflc.analysis.sampled_refusal`)
         unless the scenario sets ``controller.allow_unstable``.
+    law_checks : bool
+        Check the scenario as each of its controllers flies it (False: the schema alone, for
+        analysing what would not fly).
 
     Raises
     ------
@@ -196,17 +200,13 @@ def parse_scenario(data: dict, source: str = "scenario", sampled_check: bool = T
         raise _error(f"{source}: scenario: nested too deeply") from None
     from slflc.flight import check_scenario  # flight builds on this module
 
-    reason = check_scenario(scenario)
-    if reason is None and sampled_check:
-        from slflc.analysis import sampled_refusal
-
-        reason = sampled_refusal(scenario)
+    reason = check_scenario(scenario, sampled_check) if law_checks else None
     if reason is not None:
         raise _error(f"{source}: {reason}")
     return scenario
 
 
-def load_scenario(path: str | Path, sampled_check: bool = True) -> Scenario:
+def load_scenario(path: str | Path, sampled_check: bool = True, law_checks: bool = True) -> Scenario:
     """The scenario of the TOML file ``path`` (see :func:`parse_scenario`)."""
     path = Path(path)
     try:
@@ -221,4 +221,4 @@ def load_scenario(path: str | Path, sampled_check: bool = True) -> Scenario:
         raise _error(f"{path}: not valid TOML ({exc})") from None
     except RecursionError:
         raise _error(f"{path}: not valid TOML (nested too deeply)") from None
-    return parse_scenario(data, str(path), sampled_check)
+    return parse_scenario(data, str(path), sampled_check, law_checks)

@@ -50,17 +50,16 @@ constexpr double disturbance_estimate_rate(double alpha_d, double c) noexcept {
 
 // ---- Robust modifications of the learning rules (none in the paper) -----------------------
 // sigma-modification (Ioannou and Kokotovic, 1983): leakage of an adapted parameter theta toward
-// its nominal value, -sigma (theta - theta_0). Bounds theta whenever its driving signal is
-// bounded, at the price of a bias of (drive / sigma).
-constexpr double leakage_rate(double sigma, double theta, double nominal) noexcept {
-    return -sigma * (theta - nominal);
+// its nominal value, theta' = ... - sigma (theta - theta_0). Bounds theta whenever its driving
+// signal is bounded, at the price of a bias of (drive / sigma). Stepped exactly over dt (the
+// decay e^{-sigma dt}), so that no rate and no sample time make the step itself unstable.
+inline double leakage_step(double theta, double nominal, double sigma, double dt) noexcept {
+    return nominal + (theta - nominal) * std::exp(-sigma * dt);
 }
 
 // e-modification (Narendra and Annaswamy, 1987): the leakage scaled by the size of the error that
-// drives the learning, -nu |c| (theta - theta_0); it vanishes as the error does.
-inline double e_modification_rate(double nu, double c, double theta, double nominal) noexcept {
-    return -nu * std::fabs(c) * (theta - nominal);
-}
+// drives the learning, sigma = nu |c|; it vanishes as the error does.
+inline double e_modification_sigma(double nu, double c) noexcept { return nu * std::fabs(c); }
 
 // Smooth parameter projection onto [lo, hi] (Pomet and Praly, 1992, in its scalar form): inside
 // [lo + w, hi - w] the rate is left alone; in the boundary layer of width w the part of the rate

@@ -178,15 +178,16 @@ private:
         return is_set(lo) && is_set(hi) ? params_.projection_width * (hi - lo) : 0.0;
     }
 
-    // Eq. 17 for one gain, with the modifications that are switched on, then projected/bounded.
+    // Eq. 17 for one gain (projected onto its bounds), then the leakages switched on, stepped
+    // exactly, then the bounds.
     double learnt_gain(double k, double alpha, double e, double k_initial, double lo,
                        double hi, double dt) const noexcept {
         const SlflcParams& p = params_;
         const double c = state_.c;
-        double rate = gain_rate(alpha, c, e);
-        if (p.gain_leakage > 0.0) rate += leakage_rate(p.gain_leakage, k, k_initial);
-        if (p.e_modification > 0.0) rate += e_modification_rate(p.e_modification, c, k, k_initial);
-        return clamp_to(k + dt * projected_rate(rate, k, lo, hi, layer(lo, hi)), lo, hi);
+        double next = k + dt * projected_rate(gain_rate(alpha, c, e), k, lo, hi, layer(lo, hi));
+        const double sigma = p.gain_leakage + e_modification_sigma(p.e_modification, c);
+        if (sigma > 0.0) next = leakage_step(next, k_initial, sigma, dt);
+        return clamp_to(next, lo, hi);
     }
 
     void learn(const AxisOutput& previous, double dt) noexcept {
@@ -197,12 +198,12 @@ private:
         const double e2 = outside_dead_zone(out_.e2, p.dead_zone_e2);
         s.k1 = learnt_gain(s.k1, p.alpha1, e1, p.k1_initial, p.k1_min, p.k1_max, dt);
         s.k2 = learnt_gain(s.k2, p.alpha2, e2, p.k2_initial, p.k2_min, p.k2_max, dt);
-        double rate = disturbance_estimate_rate(p.alpha_d, s.c);
-        if (p.disturbance_leakage > 0.0)
-            rate += leakage_rate(p.disturbance_leakage, s.disturbance_estimate,
-                                 p.disturbance_estimate_initial);
         const double lo = p.disturbance_estimate_min, hi = p.disturbance_estimate_max;
-        const double delta = dt * projected_rate(rate, s.disturbance_estimate, lo, hi, layer(lo, hi));
+        double delta = dt * projected_rate(disturbance_estimate_rate(p.alpha_d, s.c),
+                                           s.disturbance_estimate, lo, hi, layer(lo, hi));
+        if (p.disturbance_leakage > 0.0)  // the exact leakage step, as an increment
+            delta = leakage_step(s.disturbance_estimate + delta, p.disturbance_estimate_initial,
+                                 p.disturbance_leakage, dt) - s.disturbance_estimate;
         if (!winds_up(previous, delta, -1.0))
             s.disturbance_estimate = clamp_to(s.disturbance_estimate + delta,
                                               p.disturbance_estimate_min,

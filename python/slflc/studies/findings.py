@@ -579,24 +579,27 @@ def alpha_d_sentence(sweep: Sequence[Mapping], bounds: Mapping) -> str:
     """Remark 12 from the sweep: the best alpha_d, where the trajectory was lost, and where each
     stability check puts the boundary."""
     best = min(sweep, key=lambda row: row["mean_euclidean_error_m"])
-    paper = min(sweep, key=lambda row: abs(row["alpha_d"] - 0.25))
+    rate = bounds.get("paper_alpha_d", 0.4)
+    paper = min(sweep, key=lambda row: abs(row["alpha_d"] - rate))
     lost = [row["alpha_d"] for row in sweep if row["lost"]]
     text = (f"Case III flies best at alpha_d = {best['alpha_d']:g} on all axes "
             f"({best['mean_euclidean_error_m']:.4f} m against {paper['mean_euclidean_error_m']:.4f} m "
-            f"at {paper['alpha_d']:g}, next to the paper's 0.2-0.25). ")
+            f"at the paper's {paper['alpha_d']:g}, eq. 56). ")
     if lost:
         text += f"From alpha_d = {min(lost):g} the vehicle loses the trajectory. "
     else:
         text += "No rate of the sweep loses the trajectory. "
-    text += (f"The boundaries of the checks: eq. 30 {_boundary(bounds.get('eq30'))}, the sampled "
-             f"loop on the double integrator {_boundary(bounds.get('sampled'))}, the sampled loop "
-             f"with the vehicle's first-order response lag {_boundary(bounds.get('sampled_with_lag'))}")
+    axis = lambda key: f" ({bounds[key + '_axis']} axis)" if bounds.get(key + "_axis") else ""  # noqa: E731
+    text += (f"The boundaries of the checks (the lowest over the axes): eq. 30 "
+             f"{_boundary(bounds.get('eq30'))}, the sampled loop on the double integrator "
+             f"{_boundary(bounds.get('sampled'))}{axis('sampled')}, the sampled loop with the "
+             f"vehicle's first-order response lag {_boundary(bounds.get('sampled_with_lag'))}"
+             f"{axis('sampled_with_lag')}")
     observed, lagged = bounds.get("observed"), bounds.get("sampled_with_lag")
     if observed is not None and lagged is not None:
-        text += ("; even the lagged model " +
-                 ("is optimistic: the simulated vehicle's attitude loop and sensors add more phase "
-                  "lag than a first-order model carries" if lagged > observed else
-                  "is conservative") + ".")
+        text += ("; the lagged model is " +
+                 (f"optimistic (it puts the boundary {lagged / observed:.1f} times higher than "
+                  "the flights)" if lagged > observed else "conservative") + ".")
     else:
         text += "."
     return text
@@ -606,9 +609,9 @@ def noise_sentence(rows: Sequence[Mapping]) -> str:
     """Gain growth against motion-capture noise, from the noise sweep."""
     first, last = rows[0], rows[-1]
     grow = lambda row: max(abs(row[k]) for k in row if k.startswith("growth_"))  # noqa: E731
-    return (f"The gains are moved by measurement noise, not by the disturbances: in Case I the "
-            f"largest gain change is {grow(first):.3f} with {1000 * first['position_noise_m']:.1f} mm "
-            f"of motion-capture noise and {grow(last):.3f} with {1000 * last['position_noise_m']:.1f} mm "
+    return (f"Measurement noise moves the velocity gains: in Case I the largest gain change over "
+            f"the flight is {grow(first):.3f} with {1000 * first['position_noise_m']:.1f} mm of "
+            f"motion-capture noise and {grow(last):.3f} with {1000 * last['position_noise_m']:.1f} mm "
             f"(the backward-difference e2' correlates with the current e2 sample), while the mean "
             f"error goes from {first['mean_euclidean_error_m']:.4f} m to "
             f"{last['mean_euclidean_error_m']:.4f} m.")

@@ -15,8 +15,8 @@ from slflc import analysis, flight, plots
 from slflc.scenario import parse_scenario
 from slflc.studies import experiments
 
-#: alpha_d on all three axes for the Remark 12 sweep (the paper's are 0.2, 0.2, 0.25)
-ALPHA_D = (0.1, 0.25, 0.5, 1.0, 1.6, 2.0, 2.2, 2.4, 3.0, 4.0, 6.0)
+#: alpha_d on all three axes for the Remark 12 sweep (Case III's, eq. 56, is 0.4)
+ALPHA_D = (0.1, 0.25, 0.4, 0.6, 1.0, 1.6, 2.0, 2.2, 2.4, 3.0, 4.0, 6.0)
 #: motion-capture position noise (m, standard deviation) for the gain-growth sweep
 NOISE = (0.0002, 0.001, 0.002, 0.005)
 LONG_FLIGHT_S = 3600.0
@@ -45,19 +45,22 @@ def alpha_d_sweep(values=ALPHA_D) -> list[dict]:
 
 
 def boundaries(sweep: list[dict]) -> dict:
-    """alpha_d at which each check says the loop loses stability (x axis), and where the sweep
-    first lost the trajectory; math.inf (None in JSON) where a check finds no boundary."""
+    """alpha_d (the same on every axis, as in the sweep) at which each check says the loop loses
+    stability -- the lowest over the three axes, with the axis that sets it -- and where the
+    sweep first lost the trajectory; math.inf (None in JSON) where a check finds no boundary."""
     s = parse_scenario(_case("case_III", allow_unstable=True))
-    p = flight.axis_params(s, "sl_flc")[0]
-    eq30 = next((a for a in np.geomspace(1e-3, 1e3, 400)
-                 if _eq30_unstable(p, a)), math.inf)
+    params = flight.axis_params(s, "sl_flc")
+    eq30 = min(next((a for a in np.geomspace(1e-3, 1e3, 400) if _eq30_unstable(p, a)), math.inf)
+               for p in params)
     observed = next((row["alpha_d"] for row in sweep if row["lost"]), math.inf)
+    out = {"eq30": eq30, "observed": observed}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        return {"eq30": eq30,
-                "sampled": analysis.alpha_d_boundary(s, 0, lag=False, upper=1e4),
-                "sampled_with_lag": analysis.alpha_d_boundary(s, 0, lag=True),
-                "observed": observed}
+        for key, lag, upper in (("sampled", False, 1e4), ("sampled_with_lag", True, 50.0)):
+            per_axis = [analysis.alpha_d_boundary(s, i, lag=lag, upper=upper) for i in range(3)]
+            out[key] = min(per_axis)
+            out[f"{key}_axis"] = analysis.AXES[int(np.argmin(per_axis))]
+    return out
 
 
 def _eq30_unstable(p, alpha_d: float) -> bool:
@@ -98,13 +101,15 @@ def run(out_dir: Path) -> dict:
     bounds = boundaries(sweep)
     noise = noise_sweep()
     hour = long_flights()
-    plots.remark_12(sweep, bounds, figures / "remark_12_alpha_d.png")
+    plots.remark_12(sweep, bounds, figures / "remark_12_alpha_d.png",
+                    paper_rate=experiments.load_case("case_III").controller.disturbance_learning_rates[0])
     plots.gain_growth_with_noise(noise, figures / "gain_growth_noise.png")
     plots.long_flight_gains(hour, figures / "long_flight_gains.png")
     finite = lambda v: None if not math.isfinite(v) else float(v)  # noqa: E731
     return {
         "alpha_d_sweep": sweep,
-        "alpha_d_boundaries": {k: finite(v) for k, v in bounds.items()},
+        "alpha_d_boundaries": {k: (finite(v) if isinstance(v, float) else v) for k, v in bounds.items()},
+        "paper_alpha_d": experiments.load_case("case_III").controller.disturbance_learning_rates[0],
         "noise_sweep": noise,
         "long_flight": {
             name: {"duration_s": float(r.time[-1]),

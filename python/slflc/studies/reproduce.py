@@ -345,7 +345,7 @@ def _report_learning(rep: Report, s: dict, out_dir: Path) -> None:
     rep.heading("What the learning does (Remark 12, noise, an hour of flight)")
     rep.paragraph(findings.pid_equivalence_sentence())
     b = s["alpha_d_boundaries"]
-    rep.paragraph(findings.alpha_d_sentence(s["alpha_d_sweep"], b))
+    rep.paragraph(findings.alpha_d_sentence(s["alpha_d_sweep"], {**b, "paper_alpha_d": s.get("paper_alpha_d", 0.4)}))
     rep.table(["alpha_d (all axes)", "mean Euclid (m)", "max Euclid (m)", "status"],
               [[row["alpha_d"], row["mean_euclidean_error_m"], row["max_euclidean_error_m"],
                 row["status"] + (" (trajectory lost)" if row["lost"] and row["status"] == "completed" else "")]
