@@ -102,3 +102,24 @@ def test_alpha_d_zero_is_accepted_by_schema_and_core_alike():
     """alpha_d = 0 learns no disturbance: the loop s^2 + k2 s + k1 is Hurwitz, and both accept it."""
     s = parse_scenario(case_iii(0.0))
     assert flight.simulate(s, "sl_flc").completed
+
+
+def test_the_sampled_check_follows_the_law_that_flies():
+    """Listed or chosen afterwards, SL-FLC with an unstable sampled loop is refused; FLC is not."""
+    from slflc.errors import InputError
+
+    flc_only = parse_scenario({**case_iii(6.0), "controllers": ["flc"]})
+    assert flight.simulate(flc_only, "flc").completed
+    with pytest.raises(InputError, match=r"disturbance_learning_rates \(x, sl_flc\): the sampled loop"):
+        flight.simulate(flc_only, "sl_flc")
+    with pytest.raises(InputError, match="the sampled loop is unstable"):
+        flight.position_controller(flc_only, "sl_flc")  # what `slflc fly --controller sl_flc` builds
+
+
+def test_analyze_analyses_what_would_not_fly(tmp_path):
+    bad = tmp_path / "eq30.toml"
+    bad.write_text("[controller]\nposition_gains_desired = [4.5, 10000.0, 8.0]\n")
+    out = subprocess.run([sys.executable, "-m", "slflc.cli", "analyze", str(bad), "--json"],
+                         capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    assert json.loads(out.stdout)["y"]["continuous"]["stable"] is False

@@ -93,3 +93,14 @@ def test_saturation_for_ten_minutes_leaves_the_robust_gains_bounded():
     robust = saturated(slflc._core.robust_learning(slflc.make_params("sl_flc", readme)))
     assert 4.5 <= robust.k1 <= 50.0 and 1.5 <= robust.k2 <= 20.0
     assert abs(robust.disturbance_estimate) <= 0.5 * slflc._core.standard_gravity
+
+
+def test_the_largest_leakages_do_not_destabilise_the_step():
+    """Leakage and e-modification are stepped exactly, so their largest declared values fly,
+    even at the slowest controller rate."""
+    for controller in ({"e_modification": (1000.0,) * 3}, {"gain_leakage": (100.0,) * 3},
+                       {"disturbance_leakage": (100.0,) * 3}):
+        data = {"duration": 5.0, "position_hz": 10.0, "trajectory": {"kind": "hover"},
+                "controllers": ["sl_flc"], "controller": controller}
+        r = flight.simulate(parse_scenario(data), "sl_flc")
+        assert r.completed and np.all(np.isfinite(r.gains)), controller
