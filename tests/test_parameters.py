@@ -95,7 +95,8 @@ def test_defaults_are_declared_once():
     for struct in ("TricopterParams", "MotionCaptureParams", "ReferenceFilterParams"):
         core_default = getattr(_core, struct)()
         for p in TABLES[struct]["parameters"]:
-            assert getattr(CORE_PATH[struct](config), p["name"]) == getattr(core_default, p["name"])
+            ours, core = getattr(CORE_PATH[struct](config), p["name"]), getattr(core_default, p["name"])
+            assert ours == core or (ours != ours and core != core)  # NaN: unset in both
     assert _core.TricopterParams().linear_drag == Scenario().vehicle.linear_drag
 
 
@@ -169,3 +170,20 @@ def test_a_payload_pick_up_is_a_negative_drop_bounded_by_the_empty_mass():
         parse_scenario({"disturbances": {"payload_drops": {"times": [1.0, 2.0], "masses": [-0.5, 2.1]}}})
     with pytest.raises(ScenarioError, match=r"payload_drops\.masses: must be finite, non-zero"):
         parse_scenario({"disturbances": {"payload_drops": {"times": [1.0], "masses": [0.0]}}})
+
+
+def test_payload_steps_are_held_to_the_vehicle_s_empty_mass_when_it_is_given():
+    case_i = load_case_data("case_I_mass.toml")
+    parse_scenario(case_i)  # the four drops release the whole 0.457 kg: down to 1.418 exactly
+    case_i["disturbances"]["payload_drops"]["masses"][-1] += 0.01
+    with pytest.raises(ScenarioError, match=r"payload_drops\.masses: must keep the vehicle's mass in \[1\.418"):
+        parse_scenario(case_i)
+    with pytest.raises(ScenarioError, match=r"vehicle\.empty_mass: must not exceed the take-off mass"):
+        parse_scenario({"vehicle": {"mass": 1.5, "empty_mass": 1.6}})
+
+
+def load_case_data(name: str) -> dict:
+    import tomllib
+    from pathlib import Path
+
+    return tomllib.loads((Path(__file__).resolve().parent.parent / "python/slflc/scenarios" / name).read_text())

@@ -217,7 +217,7 @@ inline ConfigCheck check(const FlightConfig& c) noexcept {
         return config_error("sensors.mocap_rate_hz", "must not exceed physics_hz = %g (got %g)",
                             c.physics_hz, c.mocap.mocap_rate_hz);
     // signed steps: a drop releases mass, a negative one picks it up; at every step the vehicle
-    // keeps more than its empty mass and no more than the heaviest vehicle declared
+    // keeps its empty mass (or, unset, more than the floor) and no more than the heaviest declared
     const double mass_max = declared<TricopterParams>("mass")->hi;
     for (const MassDrop& d : c.disturbances.drops) {
         if (!(std::isfinite(d.time) && d.time >= 0.0))
@@ -227,12 +227,15 @@ inline ConfigCheck check(const FlightConfig& c) noexcept {
             return config_error("disturbances.payload_drops.masses",
                                 "must be finite, non-zero and within +-%g kg (got %g)", mass_max, d.mass);
     }
+    const bool empty_known = is_set(c.vehicle.empty_mass);
     for (const MassDrop& d : c.disturbances.drops) {
         const double m = mass_at(c.vehicle.mass, c.disturbances.drops, d.time);
-        if (!(m > empty_mass_min && m <= mass_max))
+        const bool light = empty_known ? m < c.vehicle.empty_mass - 1e-9 : !(m > empty_mass_min);
+        if (light || !(m <= mass_max))
             return config_error("disturbances.payload_drops.masses",
-                                "must keep the vehicle's mass in (%g, %g] kg (%g kg at t = %g s)",
-                                empty_mass_min, mass_max, m, d.time);
+                                "must keep the vehicle's mass in %s%g, %g] kg (%g kg at t = %g s)",
+                                empty_known ? "[" : "(", empty_known ? c.vehicle.empty_mass : empty_mass_min,
+                                mass_max, m, d.time);
     }
     return {};
 }

@@ -35,6 +35,8 @@ inline constexpr double empty_mass_min = 0.3;  // kg: no vehicle (nor payload dr
 // estimate; drag acts on the air-relative velocity.
 #define SLFLC_TRICOPTER_PARAMETERS(P)                                                              \
     P(double, mass, empty_mass_min, 10.0, open_below, "kg", "take-off mass (payload drops change it)", 1.875) \
+    P(double, empty_mass, empty_mass_min, 10.0, open_below_or_unset, "kg",                        \
+      "mass without payload: no payload step goes below it (unset: only the 0.3 kg floor)", unset) \
     P(double, arm_rear, 0.02, 2.0, closed, "m", "l1: rear (tilting) rotor behind the centre", 0.284) \
     P(double, arm_lateral, 0.02, 2.0, closed, "m", "l2: front rotors either side", 0.212)          \
     P(double, arm_front, 0.0, 2.0, closed, "m", "l3: front rotors ahead of the centre", 0.092)     \
@@ -65,6 +67,9 @@ SLFLC_PARAMETER_STRUCT(VehicleErrors, "vehicle", SLFLC_VEHICLE_ERROR_PARAMETERS)
 
 inline ConfigCheck check(const TricopterParams& p) noexcept {
     if (auto r = check_parameters(p); !r) return r;
+    if (is_set(p.empty_mass) && !(p.mass >= p.empty_mass - 1e-9))
+        return config_error("vehicle.empty_mass", "must not exceed the take-off mass %g kg (got %g)",
+                            p.mass, p.empty_mass);
     if (!(p.rotor_speed_min < p.rotor_speed_max))
         return config_error("vehicle.rotor_speed_min", "must be below rotor_speed_max = %g (got %g)",
                             p.rotor_speed_max, p.rotor_speed_min);
