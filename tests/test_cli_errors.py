@@ -74,7 +74,7 @@ def test_bad_input_is_one_line_and_exit_code_2(files, name):
     lines = [line for line in result.stderr.splitlines() if line.strip()]
     # our own errors are one line; click's option errors add its usage lines before theirs
     assert lines[-1].lower().startswith("error: ") and needle in lines[-1], lines
-    assert len(lines) == 1 or lines[0].startswith("Usage:"), lines
+    assert len(lines) == 1, lines
 
 
 def raise_(exc):
