@@ -164,7 +164,6 @@ AxisParams draw_params(Rng& rng, int law, double weird) {
     }
 }
 
-const char* const law_names[4] = {"flc", "flc_i", "sl_flc", "dob_flc"};
 
 // A known-good configuration of each law (the fallback when a drawn one is rejected).
 AxisParams good_params(int law) {
@@ -227,7 +226,7 @@ void fuzz_axis(Rng& rng, int law, long n) {
         const AxisCounters before = axis.counters();
         const AxisOutput out = axis.step(m, r, dt);
         const AxisCounters& after = axis.counters();
-        const char* name = law_names[law];
+        const char* name = slflc::law_names[law].key;
         if (out.status == StepStatus::ok) ++steps_ok; else ++steps_rejected;
         count_status(out.status);
         if (!std::isfinite(out.command)) violate(nonfinite_command, name, m.position, r.position, dt);

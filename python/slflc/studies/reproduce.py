@@ -15,7 +15,7 @@ from tqdm import tqdm
 
 from slflc import _core, bench, flight, plots, runs
 from slflc.report import Report
-from slflc.scenario import LAW_LABELS
+from slflc.scenario import LAW_LABELS, LAWS
 from slflc.studies import experiments, findings, second_order
 from slflc.summary import save_summary
 
@@ -75,7 +75,7 @@ def reproduce(out_dir: Path, sections=SECTIONS, workers: int | None = None,
     out_dir.mkdir(parents=True, exist_ok=True)
     started = time.perf_counter()
     workers = workers or os.cpu_count() or 1
-    laws = ["flc", "flc_i", "sl_flc", "dob_flc"]
+    laws = list(LAWS)
     case_responses: dict[str, dict] = {case: {} for case in experiments.CASES}
     statistics: dict[str, list[dict]] = {"mass_drop": [], "wind": []}
     mass_jobs = experiments.mass_drop_runs() if "statistics" in sections else []
