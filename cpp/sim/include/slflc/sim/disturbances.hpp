@@ -91,19 +91,37 @@ inline double fan_axis_distance(const FanParams& f) noexcept {
     return std::fabs(dot(Vec3{0, 0, f.position.z} - f.position, fan_axis(f)));
 }
 
-inline Vec3 fan_wind(const FanParams& f, const Vec3& point) noexcept {
-    const Vec3 axis = fan_axis(f);
-    const Vec3 rel = point - f.position;
-    const double r_par = dot(rel, axis);
+// A fan's jet with what a flight does not change worked out once: its unit axis, the tangent of
+// its spread and its outlet speed.
+struct FanJet {
+    Vec3 position{}, axis{};
+    double outlet_radius = 0.0, spread = 0.0, v_exit = 0.0, k_long = 0.0, k_lat = 0.0;
+};
+
+inline FanJet jet_of(const FanParams& f) noexcept {
+    return {f.position,
+            fan_axis(f),
+            f.outlet_radius,
+            std::tan(f.spread_deg * (3.14159265358979323846 / 180.0)),
+            f.speed_at_origin * std::exp(f.k_long * fan_axis_distance(f)),
+            f.k_long,
+            f.k_lat};
+}
+
+inline Vec3 fan_wind(const FanJet& j, const Vec3& point) noexcept {
+    const Vec3 rel = point - j.position;
+    const double r_par = dot(rel, j.axis);
     if (r_par <= 0.0) return {};
-    const Vec3 radial = rel - axis * r_par;
+    const Vec3 radial = rel - j.axis * r_par;
     const double r_perp = norm(radial);
-    const double spread = std::tan(f.spread_deg * (3.14159265358979323846 / 180.0));
-    const double core = f.outlet_radius + spread * r_par;
-    const double v_exit = f.speed_at_origin * std::exp(f.k_long * fan_axis_distance(f));
-    const double speed = v_exit * std::exp(-f.k_long * r_par) *
-                         std::exp(-f.k_lat * std::max(0.0, r_perp - core));
-    return axis * speed;
+    const double core = j.outlet_radius + j.spread * r_par;
+    const double speed = j.v_exit * std::exp(-j.k_long * r_par) *
+                         std::exp(-j.k_lat * std::max(0.0, r_perp - core));
+    return j.axis * speed;
+}
+
+inline Vec3 fan_wind(const FanParams& f, const Vec3& point) noexcept {
+    return fan_wind(jet_of(f), point);
 }
 
 // Turbulence: a first-order Gauss-Markov (Dryden-like) velocity per axis with standard deviation
@@ -146,10 +164,5 @@ struct DisturbanceParams {
     Vec3 constant_force{};  // world (N)
 };
 
-inline Vec3 mean_wind(const DisturbanceParams& d, const Vec3& point) noexcept {
-    Vec3 w{};
-    for (const FanParams& f : d.fans) w += fan_wind(f, point);
-    return w;
-}
 
 }  // namespace slflc::sim

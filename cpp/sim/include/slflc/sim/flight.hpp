@@ -240,6 +240,13 @@ inline ConfigCheck check(const FlightConfig& c) noexcept {
     return {};
 }
 
+inline std::vector<FanJet> jets_of(const std::vector<FanParams>& fans) {
+    std::vector<FanJet> jets;
+    jets.reserve(fans.size());
+    for (const FanParams& f : fans) jets.push_back(jet_of(f));
+    return jets;
+}
+
 // A fixed-period task on the physics clock.
 struct Schedule {
     double period;
@@ -264,6 +271,7 @@ public:
           attitude_(cfg.attitude, cfg.vehicle.inertia, cfg.errors.roll_bias, cfg.errors.pitch_bias),
           mocap_(cfg.mocap, cfg.seed * 0x9E3779B97F4A7C15ull + 1),
           turbulence_(cfg.disturbances.turbulence, cfg.seed * 0xBF58476D1CE4E5B9ull + 2),
+          jets_(jets_of(cfg.disturbances.fans)),
           h_(1.0 / cfg.physics_hz),
           attitude_task_{1.0 / cfg.attitude_hz},
           mocap_task_{1.0 / cfg.mocap.mocap_rate_hz} {
@@ -342,7 +350,8 @@ public:
 
 private:
     void update_environment() noexcept {
-        const Vec3 wind_mean = mean_wind(cfg_.disturbances, state_.position);
+        Vec3 wind_mean{};
+        for (const FanJet& jet : jets_) wind_mean += fan_wind(jet, state_.position);
         env_.wind = wind_mean + turbulence_.update(norm(wind_mean), h_);
         env_.external_force = cfg_.disturbances.constant_force;
         const GroundEffectParams& ge = cfg_.disturbances.ground_effect;
@@ -384,6 +393,7 @@ private:
     AttitudeController attitude_;
     MotionCapture mocap_;
     Turbulence turbulence_;
+    std::vector<FanJet> jets_;  // the scenario's fans, worked out once
     double h_;
     Schedule attitude_task_, mocap_task_;
     TricopterState state_{};
