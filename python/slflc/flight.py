@@ -38,9 +38,8 @@ def axis_params(scenario: Scenario, law: str) -> list:
 
 
 def model_mass(scenario: Scenario) -> float:
-    """The controller's model mass: [controller] mass, else the vehicle's."""
-    c = scenario.controller
-    return c.mass if c.mass is not None else scenario.vehicle.mass
+    """The controller's model mass: [controller] mass, else the vehicle's (as the core chooses)."""
+    return position_controller_params(scenario).mass
 
 
 def position_controller_params(scenario: Scenario) -> _core.PositionControllerParams:
@@ -48,21 +47,34 @@ def position_controller_params(scenario: Scenario) -> _core.PositionControllerPa
     return _core.position_controller_params(controller_settings(scenario), scenario.vehicle.mass)
 
 
-def position_controller(scenario: Scenario, law: str, sampled_check: bool = True) -> _core.PositionController:
-    """The core's outer loop for ``law`` configured from the scenario; a configuration the core
-    refuses (or, for SL-FLC, whose sampled loop is unstable: slflc.analysis.sampled_refusal) is
-    an InputError naming the scenario's key."""
-    reason = _core.check_controller(controller_settings(scenario), law) if law in LAW_LABELS else None
+def _controller_refusal(scenario: Scenario, law: str, sampled_check: bool) -> str | None:
+    """Why the core would not fly [controller] with ``law`` (or, for SL-FLC with
+    ``sampled_check``, why its sampled loop is unstable), naming the key; None if it would."""
+    if law not in LAW_LABELS:
+        return f"controller: must be one of {', '.join(LAW_LABELS)} (got {law!r})"
+    reason = _core.check_controller(controller_settings(scenario), law)
     if reason is None and law == "sl_flc" and sampled_check:
         from slflc.analysis import sampled_refusal
 
         reason = sampled_refusal(scenario)
-    if reason is not None:
-        raise InputError(f"{scenario.name}: {reason}")
+    return reason
+
+
+def _configured(scenario: Scenario, law: str) -> _core.PositionController:
     try:
         return _core.PositionController(position_controller_params(scenario), *axis_params(scenario, law))
     except ValueError as exc:
         raise InputError(f"{scenario.name}: {law}: {exc}") from None
+
+
+def position_controller(scenario: Scenario, law: str, sampled_check: bool = True) -> _core.PositionController:
+    """The core's outer loop for ``law`` configured from the scenario; a configuration the core
+    refuses (or, for SL-FLC, whose sampled loop is unstable: slflc.analysis.sampled_refusal) is
+    an InputError naming the scenario's key."""
+    reason = _controller_refusal(scenario, law, sampled_check)
+    if reason is not None:
+        raise InputError(f"{scenario.name}: {reason}")
+    return _configured(scenario, law)
 
 
 def trajectory_params(scenario: Scenario, offset=(0.0, 0.0, 0.0)) -> _core.TrajectoryParams:
@@ -107,21 +119,22 @@ def flight_config(scenario: Scenario, law: str, seed: int | None = None) -> _cor
     return cfg
 
 
-def check_law(scenario: Scenario, law: str, sampled_check: bool = True) -> str | None:
+def check_law(scenario: Scenario, law: str, sampled_check: bool = True,
+              config: _core.FlightConfig | None = None) -> str | None:
     """None if the core accepts ``scenario`` flown by ``law`` (and, for SL-FLC with
-    ``sampled_check``, its sampled loop is stable), else the one-line reason naming the key."""
-    if law not in LAW_LABELS:
-        return f"controller: must be one of {', '.join(LAW_LABELS)} (got {law!r})"
-    reason = _core.check_controller(controller_settings(scenario), law)
+    ``sampled_check``, its sampled loop is stable), else the one-line reason naming the key.
+    ``config``: the scenario's FlightConfig for ``law`` when the caller has built it already."""
+    reason = _controller_refusal(scenario, law, sampled_check)
+    if reason is not None:
+        return reason
+    reason = _core.check_flight_config(config if config is not None else flight_config(scenario, law))
     if reason is not None:
         return reason
     try:
-        reason = _core.check_flight_config(flight_config(scenario, law))
-        if reason is None:
-            position_controller(scenario, law, sampled_check)
+        _configured(scenario, law)
     except InputError as exc:
         return str(exc)
-    return reason
+    return None
 
 
 def check_scenario(scenario: Scenario, sampled_check: bool = True) -> str | None:
@@ -189,10 +202,11 @@ def simulate(scenario: Scenario, law: str, seed: int | None = None) -> Response:
     """
     if seed is not None and not (isinstance(seed, int) and 0 <= seed < 2**63):
         raise InputError(f"seed: must be an integer in [0, 2^63) (got {seed!r})")
-    reason = check_law(scenario, law)
+    config = flight_config(scenario, law, seed)  # an unknown law is an InputError here
+    reason = check_law(scenario, law, config=config)
     if reason is not None:
         raise InputError(f"{scenario.name}: {reason}")
-    run = _core.simulate_flight(flight_config(scenario, law, seed))
+    run = _core.simulate_flight(config)
     return response_from_columns(
         law, run["columns"], run["exit_status"], status=run["exit"].name,
         rejected_estimates=run["rejected_estimates"], sensor_faults=run["sensor_faults"],

@@ -24,11 +24,6 @@ def declarations(struct: str) -> list[dict]:
     return TABLES[struct]["parameters"]
 
 
-def names(struct: str) -> tuple[str, ...]:
-    """The scenario keys of ``struct``'s parameters, in declaration order."""
-    return tuple(p["name"] for p in declarations(struct))
-
-
 def _number(p: dict):
     bounds = {("gt" if p["lo_open"] else "ge"): p["lo"], ("lt" if p["hi_open"] else "le"): p["hi"]}
     return Annotated[float, Field(allow_inf_nan=False, strict=True, **bounds)]
