@@ -159,6 +159,14 @@ def analyze_params(p, dt: float, lag: float, axis: str = "x") -> AxisAnalysis:
     )
 
 
+def _axes(scenario: Scenario):
+    """The controller's sample time, and per axis its name, SL-FLC parameters and response lag."""
+    from slflc import flight
+
+    lags = _core.acceleration_response_time_constants(flight.flight_config(scenario, "flc"))
+    return 1.0 / scenario.position_hz, list(zip(AXES, flight.axis_params(scenario, "sl_flc"), lags))
+
+
 def analyze(scenario: Scenario) -> dict[str, AxisAnalysis]:
     """SL-FLC's stability on each axis of ``scenario`` (see the module's docstring).
 
@@ -167,12 +175,8 @@ def analyze(scenario: Scenario) -> dict[str, AxisAnalysis]:
     dict
         ``{"x": AxisAnalysis, "y": ..., "z": ...}``.
     """
-    from slflc import flight
-
-    dt = 1.0 / scenario.position_hz
-    lags = _core.acceleration_response_time_constants(flight.flight_config(scenario, "flc"))
-    params = flight.axis_params(scenario, "sl_flc")
-    return {a: analyze_params(p, dt, lag, a) for a, p, lag in zip(AXES, params, lags)}
+    dt, axes = _axes(scenario)
+    return {a: analyze_params(p, dt, lag, a) for a, p, lag in axes}
 
 
 def sampled_refusal(scenario: Scenario) -> str | None:
@@ -181,11 +185,8 @@ def sampled_refusal(scenario: Scenario) -> str | None:
     ``allow_unstable``. (Whether SL-FLC flies at all is the caller's: flight.check_law.)"""
     if scenario.controller.allow_unstable:
         return None
-    from slflc import flight
-
-    dt = 1.0 / scenario.position_hz
-    lags = _core.acceleration_response_time_constants(flight.flight_config(scenario, "flc"))
-    for axis, p, lag in zip(AXES, flight.axis_params(scenario, "sl_flc"), lags):
+    dt, axes = _axes(scenario)
+    for axis, p, lag in axes:
         verdict = _verdict(p, dt, lag)
         if not verdict.stable:
             return (f"controller.disturbance_learning_rates ({axis}, sl_flc): the sampled loop is "
@@ -215,16 +216,12 @@ def format_analysis(result: dict[str, AxisAnalysis]) -> str:
 def alpha_d_boundary(scenario: Scenario, axis: int = 0, lag: bool = True, upper: float = 50.0) -> float:
     """The smallest disturbance learning rate alpha_d on ``axis`` at which the sampled loop
     (with the vehicle's lag if ``lag``) loses stability, by bisection; inf if none below ``upper``."""
-    from slflc import flight
-
-    dt = 1.0 / scenario.position_hz
-    lags = _core.acceleration_response_time_constants(flight.flight_config(scenario, "flc"))
-    base = flight.axis_params(scenario, "sl_flc")[axis]
+    dt, axes = _axes(scenario)
+    _, p, response_lag = axes[axis]
 
     def unstable(alpha):
-        p = base
-        p.alpha_d = alpha
-        return not _verdict(p, dt, lags[axis] if lag else 0.0).stable
+        p.alpha_d = alpha  # p is this function's copy of the axis' parameters
+        return not _verdict(p, dt, response_lag if lag else 0.0).stable
 
     lo, hi = 1e-6, upper
     if not unstable(hi):

@@ -30,12 +30,9 @@ LAWS = tuple(_core.laws)
 LAW_LABELS = {name: law["label"] for name, law in _core.laws.items()}
 
 # strict: a number must be a TOML number (not "2.0" or true)
-Positive = Annotated[float, Field(gt=0, allow_inf_nan=False, strict=True)]
 NonNegative = Annotated[float, Field(ge=0, allow_inf_nan=False, strict=True)]
 Finite = Annotated[float, Field(allow_inf_nan=False, strict=True)]
 Triple = tuple[Finite, Finite, Finite]
-PositiveTriple = tuple[Positive, Positive, Positive]
-NonNegativeTriple = tuple[NonNegative, NonNegative, NonNegative]
 
 
 class ScenarioError(InputError):
