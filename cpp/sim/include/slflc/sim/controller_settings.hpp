@@ -149,8 +149,7 @@ Params fill(const ControllerSettings& s, int axis, const SettingsField<Params> (
 // The scenario key that fills the core's `field`, or nullptr.
 template <class Params, std::size_t N>
 const char* key_of(const char* field, const SettingsField<Params> (&fields)[N]) noexcept {
-    for (const char* same : {"acceleration_filter_tau", "projection_width", "allow_unstable",
-                             "robust_learning"})
+    for (const char* same : {"acceleration_filter_tau", "projection_width", "allow_unstable"})
         if (std::strcmp(field, same) == 0) return same;
     for (const auto& f : fields) {
         if (std::strcmp(f.field, field) != 0) continue;
