@@ -226,6 +226,9 @@ void bind_runtime(nb::module_& m) {
 template <class T>
 void bind_extra(nb::class_<T>&) {}
 void bind_extra(nb::class_<TrajectoryParams>& cls) { cls.def_rw("kind", &TrajectoryParams::kind); }
+void bind_extra(nb::class_<TricopterParams>& cls) {
+    cls.def_rw("airframe", &TricopterParams::airframe);
+}
 void bind_extra(nb::class_<FlightConfig>& cls) {
     cls.def_rw("vehicle", &FlightConfig::vehicle)
         .def_rw("errors", &FlightConfig::errors)
@@ -288,6 +291,21 @@ void bind_value_types(nb::module_& m) {
         .value("crashed", ExitStatus::crashed)
         .value("diverged", ExitStatus::diverged)
         .value("invalid_configuration", ExitStatus::invalid_configuration);
+
+    // the airframes' names from their one declaration (tricopter.hpp)
+    nb::enum_<Airframe> airframe(m, "Airframe", "The simulated vehicle's geometry.");
+    nb::dict airframe_table;
+    for (int i = 0; i < airframe_count; ++i) {
+        airframe.value(airframes[i].key, static_cast<Airframe>(i));
+        nb::dict info;
+        info["label"] = airframes[i].label;
+        info["rotors"] = airframes[i].rotors;
+        info["mav_type"] = airframes[i].mav_type;
+        airframe_table[airframes[i].key] = info;
+    }
+    m.attr("airframes") = airframe_table;
+    m.def("airframe_preset", &airframe_preset, "airframe"_a,
+          "The vehicle parameters of an airframe's preset (tricopter: Table 1's).");
 
     nb::enum_<TrajectoryKind>(m, "TrajectoryKind")
         .value("hover", TrajectoryKind::hover)

@@ -78,7 +78,8 @@ TEST(Mixer, SaturationKeepsThrustAndLimits) {
     const MixerResult m = mix(p, 18.4, {5.0, 0.0, 0.0});  // far beyond the roll authority
     EXPECT_TRUE(m.saturated);
     EXPECT_LT(m.torque_scale, 1.0);
-    for (double w : m.command.rotor_speed) {
+    for (int i = 0; i < rotor_count(p); ++i) {
+        const double w = m.command.rotor_speed[i];
         EXPECT_GE(w, p.rotor_speed_min);
         EXPECT_LE(w, p.rotor_speed_max);
     }

@@ -158,6 +158,12 @@ def duration_option(help: str):
     return click.option("--duration", type=FiniteFloat(min=0.01, max=36000), help=help)
 
 
+def airframe_option(fn):
+    return click.option("--airframe", type=click.Choice(tuple(_core.airframes)),
+                        help="The simulated vehicle's airframe preset (default: the scenario's "
+                             "[vehicle] airframe, the tricopter unless it says otherwise).")(fn)
+
+
 def seed_option(fn):
     return click.option("--seed", type=click.IntRange(min=0, max=2**63 - 1),
                         help="Seed of noise and turbulence (default: the scenario's).")(fn)
@@ -296,7 +302,9 @@ def with_overrides(scenario, source: str = "scenario", **overrides):
     source : str
         Its name in messages (the file's path).
     **overrides
-        ``trajectory`` (the trajectory's kind), ``hover_thrust`` (of ``[flight]``) and top-level
+        ``trajectory`` (the trajectory's kind), ``airframe`` (of ``[vehicle]``: the keys the
+        scenario takes from its airframe's preset take the new one's), ``hover_thrust`` (of
+        ``[flight]``) and top-level
         fields (``duration``, ``seed``); None leaves the scenario's value.
 
     Returns
@@ -313,6 +321,10 @@ def with_overrides(scenario, source: str = "scenario", **overrides):
     data = scenario.model_dump()
     if "trajectory" in given:
         data["trajectory"]["kind"] = given.pop("trajectory")
+    if "airframe" in given:
+        from slflc.scenario import vehicle_with_airframe
+
+        data["vehicle"] = vehicle_with_airframe(scenario.vehicle, given.pop("airframe"))
     if "hover_thrust" in given:
         data["flight"]["hover_thrust"] = given.pop("hover_thrust")
     data.update(given)
@@ -364,14 +376,16 @@ def fly_law(scenario, controller: str | None, source: str = "scenario") -> str:
               help="Laws to fly (repeatable). Default: the scenario's controllers.")
 @click.option("--trajectory", type=click.Choice(["hover", "figure_eight", "circle_ground", "vertical_sine"]),
               help="Override the scenario's trajectory kind.")
+@airframe_option
 @duration_option("Flight time in s (default: the scenario's).")
 @click.option("--time", "old_duration", type=FiniteFloat(min=0.01, max=36000), hidden=True,
               callback=deprecated_time, help="Deprecated name of --duration.")
 @seed_option
 @out_option("flight", "Folder for the flight data, figures and summary.")
 @fail_on_value_error
-def simulate(scenario_file, laws, trajectory, duration, old_duration, seed, out_dir) -> None:
-    """Fly the simulated tricopter through a scenario (TOML) or the default 8-shape.
+def simulate(scenario_file, laws, trajectory, airframe, duration, old_duration, seed, out_dir) -> None:
+    """Fly the simulated vehicle (default: the tricopter) through a scenario (TOML) or the
+    default 8-shape.
 
     Flies each law of the scenario's controllers (or of --controller), with the same seed.
     Writes DIR/flight.parquet (every signal of every law), DIR/figures/*.png (the paper's panel
@@ -381,10 +395,11 @@ def simulate(scenario_file, laws, trajectory, duration, old_duration, seed, out_
     from slflc import runs
 
     scenario = with_overrides(scenario_from(scenario_file), str(scenario_file or "scenario"),
-                              trajectory=trajectory, seed=seed,
+                              trajectory=trajectory, airframe=airframe, seed=seed,
                               duration=duration if duration is not None else old_duration)
     summary = runs.simulate_to(scenario, out_dir, laws or None)
-    click.echo(f"{scenario.name}: {scenario.trajectory.kind}, {scenario.duration:g} s")
+    click.echo(f"{scenario.name}: {scenario.vehicle.airframe}, {scenario.trajectory.kind}, "
+               f"{scenario.duration:g} s")
     click.echo(runs.format_table(summary["controllers"]))
     click.echo(f"wrote {out_dir}/flight.parquet, {out_dir}/figures/, {out_dir}/summary.json")
     exit_for_flights({law: m["exit_status"] for law, m in summary["controllers"].items()
@@ -448,6 +463,7 @@ def fly(scenario_file, connection, law, log_path, clock, duration, target_system
               help="Simulated seconds per wall second (without --lockstep).")
 @duration_option("Stop after this much simulated time in s (default: run until stopped).")
 @seed_option
+@airframe_option
 @click.option("--guid-options", type=click.IntRange(0, 255), default=8, show_default=True,
               help="ArduPilot GUID_OPTIONS the simulator reports.")
 @click.option("--mocap", "mocap_connection", default=None,
@@ -459,9 +475,10 @@ def fly(scenario_file, connection, law, log_path, clock, duration, target_system
               help="The simulated autopilot's MAVLink system id (`slflc fly --target-system`).")
 @signing_key_option
 @fail_on_value_error
-def sitl(scenario_file, connection, autopilot, lockstep, speed, duration, seed, guid_options,
-         mocap_connection, on_ground, hover_thrust, system_id, signing_key) -> None:
-    """Run the simulated tricopter as a MAVLink autopilot (PX4 or ArduPilot flavour).
+def sitl(scenario_file, connection, autopilot, lockstep, speed, duration, seed, airframe,
+         guid_options, mocap_connection, on_ground, hover_thrust, system_id, signing_key) -> None:
+    """Run the simulated vehicle as a MAVLink autopilot (PX4 or ArduPilot flavour), reporting
+    its airframe's MAV_TYPE (tricopter 15, quadrotor 2, hexarotor 13).
 
     It hovers at the scenario's start in position mode (or stands on the ground with
     --on-ground), with the scenario's disturbances, and behaves towards MAVLink clients as the
@@ -474,7 +491,7 @@ def sitl(scenario_file, connection, autopilot, lockstep, speed, duration, seed, 
     from slflc.mavlink.sitl import SimulatedAutopilot, SitlOptions
 
     scenario = with_overrides(scenario_from(scenario_file), str(scenario_file or "scenario"),
-                              seed=seed)
+                              seed=seed, airframe=airframe)
     sim = SimulatedAutopilot(scenario, SitlOptions(
         connection=connection, autopilot=autopilot, lockstep=lockstep, speed=speed,
         duration=duration, guid_options=guid_options, mocap_connection=mocap_connection,

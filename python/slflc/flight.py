@@ -101,6 +101,7 @@ def flight_config(scenario: Scenario, law: str, seed: int | None = None) -> _cor
     cfg = copy_declared(_core.FlightConfig(), s, "FlightConfig")
     cfg.seed = s.seed if seed is None else seed
     cfg.vehicle = copy_declared(_core.TricopterParams(), s.vehicle, "TricopterParams")
+    cfg.vehicle.airframe = getattr(_core.Airframe, s.vehicle.airframe)
     cfg.errors = copy_declared(_core.VehicleErrors(), s.vehicle, "VehicleErrors")
     cfg.mocap = copy_declared(_core.MotionCaptureParams(), s.sensors, "MotionCaptureParams")
     cfg.reference = reference_filter_params(s)

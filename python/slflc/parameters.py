@@ -74,6 +74,9 @@ def parameter_table_markdown() -> str:
         section = table["section"] or "(top level)"
         lines += [f"### `[{section}]` ({struct})", "", "| key | default | range | unit | meaning |",
                   "| --- | --- | --- | --- | --- |"]
+        if struct == "TricopterParams":
+            lines.append(f"| `airframe` | tricopter | {', '.join(_core.airframes)} |  | the vehicle's "
+                         "geometry; its preset (below) fills the keys the table leaves out |")
         for p in table["parameters"]:
             if p["kind"] == "flag":
                 allowed = "true / false"
@@ -84,7 +87,28 @@ def parameter_table_markdown() -> str:
                 default = ", ".join(f"{v:g}" for v in default)
             lines.append(f"| `{p['name']}` | {default} | {allowed} | {p['unit']} | {p['description']} |")
         lines.append("")
+        if struct == "TricopterParams":
+            lines += _airframe_presets()
     return "\n".join(lines)
+
+
+def _airframe_presets() -> list[str]:
+    """The [vehicle] keys in which each airframe's preset differs from Table 1's tricopter."""
+    names = list(_core.airframes)
+    presets = {a: _core.airframe_preset(getattr(_core.Airframe, a)) for a in names}
+    lines = ["Airframe presets (`[vehicle] airframe = ...`, or `--airframe`), where they differ "
+             "from the tricopter's; sources in `cpp/sim/include/slflc/sim/tricopter.hpp`:", "",
+             "| key | " + " | ".join(f"{a} ({_core.airframes[a]['label']}, MAV_TYPE "
+                                     f"{_core.airframes[a]['mav_type']})" for a in names) + " |",
+             "| --- |" + " --- |" * len(names)]
+    for p in declarations("TricopterParams"):
+        values = []
+        for a in names:
+            v = getattr(presets[a], p["name"])
+            values.append(", ".join(f"{c:.4g}" for c in v) if p["kind"] == "vector" else f"{v:.4g}")
+        if len(set(values)) > 1:
+            lines.append(f"| `{p['name']}` | " + " | ".join(values) + " |")
+    return lines + [""]
 
 
 if __name__ == "__main__":  # python -m slflc.parameters > docs/parameters.md

@@ -13,7 +13,8 @@ import sys
 from pathlib import Path
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, create_model, field_validator
+from pydantic import (BaseModel, ConfigDict, Field, ValidationError, create_model, field_validator,
+                      model_validator)
 
 from slflc import _core
 from slflc.parameters import schema_fields
@@ -28,6 +29,8 @@ else:  # pragma: no cover
 #: the control laws' names and labels, as the core declares them (slflc/controller.hpp)
 LAWS = tuple(_core.laws)
 LAW_LABELS = {name: law["label"] for name, law in _core.laws.items()}
+#: the simulated airframes, as the core declares them (slflc/sim/tricopter.hpp)
+AIRFRAMES = tuple(_core.airframes)
 
 # strict: a number must be a TOML number (not "2.0" or true)
 NonNegative = Annotated[float, Field(ge=0, allow_inf_nan=False, strict=True)]
@@ -49,9 +52,40 @@ def _declared(name: str, doc: str, *structs: str, validators=None, **extra) -> t
     return create_model(name, __base__=Section, __doc__=doc, __validators__=validators, **fields)
 
 
+def airframe_preset(airframe: str) -> dict:
+    """The [vehicle] keys of an airframe's preset (the core's ``airframe_preset``)."""
+    preset = _core.airframe_preset(getattr(_core.Airframe, airframe))
+    keys = {}
+    for p in _core.parameter_tables()["TricopterParams"]["parameters"]:
+        value = getattr(preset, p["name"])
+        value = tuple(value) if p["kind"] == "vector" else value
+        if not (isinstance(value, float) and math.isnan(value)):  # NaN: unset, as declared
+            keys[p["name"]] = value
+    return keys
+
+
+def _preset_defaults(self):
+    """The keys a [vehicle] table leaves out take its airframe's preset (Table 1's for the
+    tricopter: the declared defaults). The keys it gives stay its own (``model_fields_set``)."""
+    if self.airframe != "tricopter":
+        for key, value in airframe_preset(self.airframe).items():
+            if key not in self.model_fields_set:
+                self.__dict__[key] = value  # a preset value, in range by construction
+    return self
+
+
+def vehicle_with_airframe(vehicle, airframe: str) -> dict:
+    """The [vehicle] table of the Vehicle section ``vehicle`` moved to ``airframe``: the keys the
+    scenario gave carry over, the others take the new airframe's preset."""
+    return {**vehicle.model_dump(exclude_unset=True), "airframe": airframe}
+
+
 Vehicle = _declared(
-    "Vehicle", "The simulated tricopter (Table 1) and its trim errors.", "TricopterParams",
-    "VehicleErrors")
+    "Vehicle", "The simulated vehicle (default: Table 1's tricopter) and its trim errors; "
+    "`airframe` picks a preset whose values fill the keys the table leaves out.",
+    "TricopterParams", "VehicleErrors",
+    validators={"preset_defaults": model_validator(mode="after")(_preset_defaults)},
+    airframe=(Literal[AIRFRAMES], "tricopter"))
 
 
 Controller = _declared(

@@ -3,7 +3,7 @@ ArduCopter) towards whatever talks to it: ``slflc fly``, MAVSDK, MAVProxy, a use
 
 What it speaks:
 
-- **Telemetry**: HEARTBEAT (MAV_TYPE_TRICOPTER, armed flag, a system_status that follows the
+- **Telemetry**: HEARTBEAT (the airframe's MAV_TYPE: TRICOPTER, QUADROTOR or HEXAROTOR; armed flag, a system_status that follows the
   state), SYS_STATUS, ATTITUDE, ATTITUDE_QUATERNION, LOCAL_POSITION_NED, GLOBAL_POSITION_INT and
   GPS_RAW_INT about a fixed origin, EXTENDED_SYS_STATE (landed state), HOME_POSITION,
   BATTERY_STATUS, AUTOPILOT_VERSION; rates settable by SET_MESSAGE_INTERVAL, any of them on
@@ -659,7 +659,8 @@ class SimulatedAutopilot:
         base = MAV.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (MAV.MAV_MODE_FLAG_SAFETY_ARMED if self.armed else 0)
         status = (MAV.MAV_STATE_CRITICAL if self.crashed else
                   MAV.MAV_STATE_ACTIVE if self.armed else MAV.MAV_STATE_STANDBY)
-        return self.link.mav.heartbeat_encode(MAV.MAV_TYPE_TRICOPTER, self.autopilot, base,
+        mav_type = _core.airframes[self.scenario.vehicle.airframe]["mav_type"]
+        return self.link.mav.heartbeat_encode(mav_type, self.autopilot, base,
                                               modes.custom_mode(self.autopilot, self.mode), status)
 
     def battery_state(self) -> tuple[float, float, int]:

@@ -99,9 +99,12 @@ SLFLC_DECLARE_PARAMETERS(FlightConfig, "", SLFLC_FLIGHT_PARAMETERS)
     F(a_cmd_x, "m/s^2", simulation, "virtual control (desired acceleration), x")          \
     F(a_cmd_y, "m/s^2", simulation, "virtual control, y")                                  \
     F(a_cmd_z, "m/s^2", simulation, "virtual control, z")                                  \
-    F(rotor1, "rev/s", simulation, "rear (tilting) rotor speed")                           \
-    F(rotor2, "rev/s", simulation, "front right rotor speed")                              \
-    F(rotor3, "rev/s", simulation, "front left rotor speed")                               \
+    F(rotor1, "rev/s", simulation, "rotor 1 speed (tricopter: the rear, tilting rotor)")   \
+    F(rotor2, "rev/s", simulation, "rotor 2 speed (tricopter: front right)")               \
+    F(rotor3, "rev/s", simulation, "rotor 3 speed (tricopter: front left)")                \
+    F(rotor4, "rev/s", simulation, "rotor 4 speed (NaN: the airframe has fewer)")          \
+    F(rotor5, "rev/s", simulation, "rotor 5 speed")                                        \
+    F(rotor6, "rev/s", simulation, "rotor 6 speed")                                        \
     F(tilt, "rad", simulation, "rear rotor tilt")                                          \
     F(mass, "kg", simulation, "vehicle mass")                                              \
     F(wind_x, "m/s", simulation, "wind x")                                                 \
@@ -280,7 +283,7 @@ public:
         // start hovering at the trajectory's first point with the mixer's own trim
         state_ = hover_state(belief_, start_);
         mocap_.initialise(start_);
-        for (int i = 0; i < 3; ++i) actuators_.rotor_speed[i] = state_.rotor_speed[i];
+        for (int i = 0; i < max_rotors; ++i) actuators_.rotor_speed[i] = state_.rotor_speed[i];
         actuators_.tilt = state_.tilt;
     }
 
@@ -330,7 +333,7 @@ public:
         state_ = hover_state(belief_, position);
         state_.attitude = quaternion_from_euler(0.0, 0.0, yaw);
         mocap_.initialise(position);
-        for (int i = 0; i < 3; ++i) actuators_.rotor_speed[i] = state_.rotor_speed[i];
+        for (int i = 0; i < max_rotors; ++i) actuators_.rotor_speed[i] = state_.rotor_speed[i];
         actuators_.tilt = state_.tilt;
         attitude_.reset();
     }
@@ -355,7 +358,7 @@ private:
         env_.wind = wind_mean + turbulence_.update(norm(wind_mean), h_);
         env_.external_force = cfg_.disturbances.constant_force;
         const GroundEffectParams& ge = cfg_.disturbances.ground_effect;
-        for (int i = 0; i < 3; ++i) {
+        for (int i = 0, n = rotor_count(truth_); i < n; ++i) {
             env_.thrust_factor[i] = 1.0;
             if (ge.enabled) {
                 const Vec3 rotor = rotate(state_.attitude, rotor_position(truth_, i)) + state_.position;
@@ -460,11 +463,17 @@ inline FlightLog simulate_flight(const FlightConfig& cfg) {
             r.c_x = command.axis[0].c, r.c_y = command.axis[1].c, r.c_z = command.axis[2].c;
             r.a_cmd_x = command.axis[0].command, r.a_cmd_y = command.axis[1].command;
             r.a_cmd_z = command.axis[2].command;
-            r.rotor1 = s.rotor_speed[0], r.rotor2 = s.rotor_speed[1], r.rotor3 = s.rotor_speed[2];
+            const int rotors = rotor_count(vehicle.truth());
+            double* const speeds[max_rotors] = {&r.rotor1, &r.rotor2, &r.rotor3,
+                                                &r.rotor4, &r.rotor5, &r.rotor6};
+            for (int i = 0; i < max_rotors; ++i)
+                *speeds[i] = i < rotors ? s.rotor_speed[i] : std::nan("");
             r.tilt = s.tilt;
             r.mass = vehicle.mass();
             r.wind_x = env.wind.x, r.wind_y = env.wind.y, r.wind_z = env.wind.z;
-            r.ground_effect = (env.thrust_factor[0] + env.thrust_factor[1] + env.thrust_factor[2]) / 3;
+            double factor_sum = 0.0;
+            for (int i = 0; i < rotors; ++i) factor_sum += env.thrust_factor[i];
+            r.ground_effect = factor_sum / rotors;
             r.rejected = static_cast<double>(controller.rejected());
             log.record.record(r);
         }

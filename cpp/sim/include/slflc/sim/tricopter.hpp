@@ -1,5 +1,7 @@
 // Rigid-body model of the paper's tilt-rotor tricopter (Section V-A, Table 1), its rotor and servo
-// dynamics and its mixer.
+// dynamics and its mixer; and of the fixed-rotor multirotors (quadrotor X, hexarotor X) beside it,
+// with control allocation from their effectiveness matrix. The tricopter, whose rear rotor tilts,
+// keeps its own closed-form wrench and exact mixer: the special case it is.
 //
 // Frames: world x, y horizontal, z up; body x forward, y left, z up (FLU); R = Rz(yaw) Ry(pitch)
 // Rx(roll). With these, positive pitch accelerates +x and positive roll accelerates -y, as in
@@ -40,6 +42,8 @@ inline constexpr double empty_mass_min = 0.3;  // kg: no vehicle (nor payload dr
     P(double, arm_rear, 0.02, 2.0, closed, "m", "l1: rear (tilting) rotor behind the centre", 0.284) \
     P(double, arm_lateral, 0.02, 2.0, closed, "m", "l2: front rotors either side", 0.212)          \
     P(double, arm_front, 0.0, 2.0, closed, "m", "l3: front rotors ahead of the centre", 0.092)     \
+    P(double, arm_length, 0.02, 2.0, closed, "m",                                                 \
+      "quad_x, hex_x: each rotor's distance from the centre", 0.246)                              \
     P(double, thrust_coefficient, 0.0, 1e-2, open_below, "N s^2", "Kf: thrust = Kf W^2, W in rev/s", \
       4.209e-4)                                                                                   \
     P(double, drag_torque_ratio, 0.0, 0.1, closed, "m", "Km/Kf: rotor drag torque = Km W^2", 0.02) \
@@ -54,7 +58,64 @@ inline constexpr double empty_mass_min = 0.3;  // kg: no vehicle (nor payload dr
     P(double, linear_drag, 0.0, 5.0, closed, "N/(m/s)", "rotor (induced) drag", 0.2)             \
     P(Vec3, quadratic_drag, 0.0, 10.0, closed, "N/(m/s)^2", "body drag per body axis", 0.02, 0.02, \
       0.03)
-SLFLC_PARAMETER_STRUCT(TricopterParams, "vehicle", SLFLC_TRICOPTER_PARAMETERS)
+
+// The airframes the simulator flies, declared once: key (in scenarios and on the command line),
+// label, rotor count and MAVLink MAV_TYPE (HEARTBEAT.type).
+enum class Airframe : int { tricopter, quad_x, hex_x };
+struct AirframeInfo {
+    const char* key;
+    const char* label;
+    int rotors;
+    int mav_type;
+};
+inline constexpr AirframeInfo airframes[] = {{"tricopter", "tilt-rotor tricopter", 3, 15},
+                                             {"quad_x", "quadrotor X", 4, 2},
+                                             {"hex_x", "hexarotor X", 6, 13}};
+inline constexpr int airframe_count = sizeof(airframes) / sizeof(airframes[0]);
+inline constexpr int max_rotors = 6;
+
+struct TricopterParams {
+    Airframe airframe = Airframe::tricopter;  // which geometry the declared fields describe
+    SLFLC_TRICOPTER_PARAMETERS(SLFLC_PARAMETER_FIELD)
+};
+SLFLC_DECLARE_PARAMETERS(TricopterParams, "vehicle", SLFLC_TRICOPTER_PARAMETERS)
+using VehicleParams = TricopterParams;
+
+inline int rotor_count(const TricopterParams& p) noexcept {
+    const int a = static_cast<int>(p.airframe);
+    return a >= 0 && a < airframe_count ? airframes[a].rotors : 0;
+}
+
+// The presets of each airframe. The tricopter is Table 1's (the declared defaults). quad_x is
+// PX4's Holybro X500 as its Gazebo model (PX4-Autopilot Tools/simulation/gz/models/x500) gives it:
+// 2.0 kg, inertia 0.0217 / 0.0217 / 0.04 kg m^2, rotors at (+-0.174, +-0.174) m, motorConstant
+// 8.54858e-6 N/(rad/s)^2 (3.375e-4 N s^2 with W in rev/s), momentConstant 0.016 m, 1000 rad/s
+// (159.2 rev/s) at full throttle, timeConstantUp 0.0125 s. hex_x is PX4's Typhoon H480 Gazebo
+// model (sitl_gazebo models/typhoon_h480): 2.02 kg, inertia 0.011 / 0.015 / 0.021 kg m^2, the same
+// motorConstant, momentConstant 0.06 m, 1500 rad/s (238.7 rev/s), with a 0.24 m arm (half its
+// 480 mm motor-to-motor diagonal). Drag, idle speed and propeller radius keep Table 1's values.
+inline TricopterParams airframe_preset(Airframe a) noexcept {
+    TricopterParams p;
+    p.airframe = a;
+    if (a == Airframe::quad_x) {
+        p.mass = 2.0;
+        p.inertia = {0.02166666666666667, 0.02166666666666667, 0.04};
+        p.arm_length = 0.174 * 1.4142135623730951;
+        p.thrust_coefficient = 8.54858e-6 * 39.47841760435743;  // (2 pi)^2
+        p.drag_torque_ratio = 0.016;
+        p.rotor_speed_max = 1000.0 / 6.283185307179586;
+        p.rotor_time_constant = 0.0125;
+    } else if (a == Airframe::hex_x) {
+        p.mass = 2.02;
+        p.inertia = {0.011, 0.015, 0.021};
+        p.arm_length = 0.24;
+        p.thrust_coefficient = 8.54858e-6 * 39.47841760435743;
+        p.drag_torque_ratio = 0.06;
+        p.rotor_speed_max = 1500.0 / 6.283185307179586;
+        p.rotor_time_constant = 0.0125;
+    }
+    return p;
+}
 
 // How the real vehicle differs from the model its autopilot and the controller believe in: the
 // trim errors that the paper's d_hat(0) compensates (eq. 51).
@@ -67,6 +128,9 @@ SLFLC_PARAMETER_STRUCT(VehicleErrors, "vehicle", SLFLC_VEHICLE_ERROR_PARAMETERS)
 
 inline ConfigCheck check(const TricopterParams& p) noexcept {
     if (auto r = check_parameters(p); !r) return r;
+    if (rotor_count(p) == 0)
+        return config_error("vehicle.airframe", "must be one of the %d airframes (got %d)",
+                            airframe_count, static_cast<int>(p.airframe));
     if (is_set(p.empty_mass) && !(p.mass >= p.empty_mass - 1e-9))
         return config_error("vehicle.empty_mass", "must not exceed the take-off mass %g kg (got %g)",
                             p.mass, p.empty_mass);
@@ -76,10 +140,32 @@ inline ConfigCheck check(const TricopterParams& p) noexcept {
     return {};
 }
 
+// The fixed-rotor layouts, in PX4's motor order (its airframe reference), as the angle of each
+// arm from body +x toward body -y (FRD's clockwise-from-the-nose) and its spin: +1 clockwise
+// seen from above (its drag torque turns the body +z), -1 counter-clockwise.
+struct ArmLayout {
+    double angle_deg;
+    double spin;
+};
+inline constexpr ArmLayout quad_x_layout[4] = {{45, -1}, {225, -1}, {315, 1}, {135, 1}};
+inline constexpr ArmLayout hex_x_layout[6] = {{90, 1},   {270, -1}, {330, 1},
+                                              {150, -1}, {30, -1},  {210, 1}};
+
 // The rotors' positions in the body frame.
 inline Vec3 rotor_position(const TricopterParams& p, int i) noexcept {
-    if (i == 0) return {-p.arm_rear, 0.0, 0.0};
-    return {p.arm_front, i == 1 ? -p.arm_lateral : p.arm_lateral, 0.0};
+    if (p.airframe == Airframe::tricopter) {
+        if (i == 0) return {-p.arm_rear, 0.0, 0.0};
+        return {p.arm_front, i == 1 ? -p.arm_lateral : p.arm_lateral, 0.0};
+    }
+    const ArmLayout& a = p.airframe == Airframe::quad_x ? quad_x_layout[i] : hex_x_layout[i];
+    const double angle = a.angle_deg * 3.141592653589793 / 180.0;
+    return {p.arm_length * std::cos(angle), -p.arm_length * std::sin(angle), 0.0};
+}
+
+// +1 where rotor i spins clockwise seen from above (its drag torque turns the body +z).
+inline double rotor_spin(const TricopterParams& p, int i) noexcept {
+    if (p.airframe == Airframe::tricopter) return i == 1 ? 1.0 : -1.0;
+    return p.airframe == Airframe::quad_x ? quad_x_layout[i].spin : hex_x_layout[i].spin;
 }
 
 struct TricopterState {
@@ -87,12 +173,12 @@ struct TricopterState {
     Vec3 velocity{};   // world
     Quat attitude{};   // body -> world
     Vec3 rates{};      // body angular velocity (p, q, r)
-    double rotor_speed[3] = {0.0, 0.0, 0.0};  // rev/s
-    double tilt = 0.0;                        // rad
+    double rotor_speed[max_rotors] = {};  // rev/s (the airframe's first rotor_count)
+    double tilt = 0.0;                   // rad (the tricopter's rear rotor; 0 otherwise)
 };
 
 struct ActuatorCommand {
-    double rotor_speed[3] = {0.0, 0.0, 0.0};
+    double rotor_speed[max_rotors] = {};
     double tilt = 0.0;
 };
 
@@ -101,7 +187,7 @@ struct ActuatorCommand {
 struct Environment {
     Vec3 external_force{};
     Vec3 wind{};
-    double thrust_factor[3] = {1.0, 1.0, 1.0};
+    double thrust_factor[max_rotors] = {1.0, 1.0, 1.0, 1.0, 1.0, 1.0};
 };
 
 struct BodyWrench {
@@ -132,6 +218,22 @@ inline BodyWrench rotor_wrench(const TricopterParams& p, const double speed[3], 
     return w;
 }
 
+// The wrench of fixed, upright rotors at rotor_position() with rotor_spin(): each rotor's
+// thrust T_i = Kf W_i^2 along body z at p_i = (x_i, y_i, 0), and its drag torque spin_i kappa T_i,
+//   F = (0, 0, sum T_i),  tau = sum (y_i T_i, -x_i T_i, spin_i kappa T_i).
+// For the tricopter's geometry at zero tilt this is rotor_wrench() (a test checks it).
+inline BodyWrench fixed_rotor_wrench(const TricopterParams& p, const double speed[],
+                                     const double thrust_factor[]) noexcept {
+    BodyWrench w;
+    for (int i = 0, n = rotor_count(p); i < n; ++i) {
+        const double T = p.thrust_coefficient * speed[i] * speed[i] * thrust_factor[i];
+        const Vec3 r = rotor_position(p, i);
+        w.force.z += T;
+        w.torque += Vec3{r.y * T, -r.x * T, rotor_spin(p, i) * p.drag_torque_ratio * T};
+    }
+    return w;
+}
+
 // The time derivative of every state component, laid out like the state.
 using TricopterDerivative = TricopterState;
 
@@ -155,7 +257,9 @@ inline TricopterDerivative tricopter_derivative(const TricopterParams& p, const 
     TricopterDerivative d;
     double st, ct;
     tilt.at(s.tilt, st, ct);
-    const BodyWrench w = rotor_wrench(p, s.rotor_speed, st, ct, env.thrust_factor);
+    const BodyWrench w = p.airframe == Airframe::tricopter
+                             ? rotor_wrench(p, s.rotor_speed, st, ct, env.thrust_factor)
+                             : fixed_rotor_wrench(p, s.rotor_speed, env.thrust_factor);
     // rotation matrix body -> world from the (unit) quaternion
     const Quat& q = s.attitude;
     const double xx = q.x * q.x, yy = q.y * q.y, zz = q.z * q.z, xy = q.x * q.y, xz = q.x * q.z,
@@ -182,14 +286,15 @@ inline TricopterDerivative tricopter_derivative(const TricopterParams& p, const 
     d.rates = {net.x / J.x, net.y / J.y, net.z / J.z};
     // u is already inside the actuator limits (rk4_step clamps it once per step)
     const double inv_rotor = 1.0 / p.rotor_time_constant;
-    for (int i = 0; i < 3; ++i) d.rotor_speed[i] = (u.rotor_speed[i] - s.rotor_speed[i]) * inv_rotor;
+    for (int i = 0, n = rotor_count(p); i < n; ++i)
+        d.rotor_speed[i] = (u.rotor_speed[i] - s.rotor_speed[i]) * inv_rotor;
     d.tilt = (u.tilt - s.tilt) / p.servo_time_constant;
     return d;
 }
 
-// The state as 17 plain numbers, for the integrator's arithmetic.
-inline constexpr int state_size = 17;
-static_assert(sizeof(TricopterState) == state_size * sizeof(double), "state must be 17 doubles");
+// The state as plain numbers, for the integrator's arithmetic.
+inline constexpr int state_size = 14 + max_rotors;
+static_assert(sizeof(TricopterState) == state_size * sizeof(double), "state must be plain doubles");
 
 struct FlatState {
     double y[state_size];
@@ -216,7 +321,7 @@ inline FlatState axpy(const FlatState& a, const FlatState& b, double h) noexcept
 
 inline ActuatorCommand within_limits(const TricopterParams& p, const ActuatorCommand& u) noexcept {
     ActuatorCommand c;
-    for (int i = 0; i < 3; ++i)
+    for (int i = 0, n = rotor_count(p); i < n; ++i)
         c.rotor_speed[i] = std::clamp(u.rotor_speed[i], p.rotor_speed_min, p.rotor_speed_max);
     c.tilt = std::clamp(u.tilt, -p.tilt_max, p.tilt_max);
     return c;
@@ -249,7 +354,8 @@ inline TricopterState rk4_step(const TricopterParams& p, const TricopterState& s
 // torques are scaled down (bisection) keeping thrust and yaw; what still does not fit is clamped.
 struct MixerResult {
     ActuatorCommand command;
-    double torque_scale = 1.0;  // 1 = demands met
+    double torque_scale = 1.0;  // roll and pitch torques: 1 = demands met
+    double yaw_scale = 1.0;     // yaw torque (the fixed-rotor allocation's; the tricopter keeps yaw)
     bool saturated = false;
 };
 
@@ -275,7 +381,8 @@ inline bool mixer_feasible(const TricopterParams& p, const MixerSolution& m, dou
     return std::fabs(m.tilt) <= p.tilt_max;
 }
 
-inline MixerResult mix(const TricopterParams& p, double collective, const Vec3& torque) noexcept {
+inline MixerResult mix_tricopter(const TricopterParams& p, double collective,
+                                 const Vec3& torque) noexcept {
     const double kf = p.thrust_coefficient;
     const double tmin = kf * p.rotor_speed_min * p.rotor_speed_min;
     const double tmax = kf * p.rotor_speed_max * p.rotor_speed_max;
@@ -301,9 +408,108 @@ inline MixerResult mix(const TricopterParams& p, double collective, const Vec3& 
     return r;
 }
 
+// ---- Control allocation of the fixed-rotor airframes -----------------------------------------
+// The effectiveness matrix B maps the rotor thrusts to (T, tau_x, tau_y, tau_z): columns
+// (1, y_i, -x_i, spin_i kappa), as fixed_rotor_wrench(). The thrusts that meet a wrench are its
+// least-norm solution B^+ w with B^+ = B^T (B B^T)^-1 (in the manner of PX4's control allocator,
+// ControlAllocationPseudoInverse). Saturation (PX4's priorities for a multirotor, thrust and
+// roll/pitch before yaw): when a rotor leaves [min, max], the yaw torque is scaled down first;
+// if no yaw fits, yaw is dropped and the roll and pitch torques are scaled down keeping thrust;
+// what still does not fit is clamped. Thrust is linear in each scale, so the largest scale that
+// fits is found exactly, rotor by rotor.
+struct Allocation {
+    double pinv[max_rotors][4] = {};  // B^+
+    int rotors = 0;
+};
+
+inline Allocation allocation_of(const TricopterParams& p) noexcept {
+    Allocation a;
+    a.rotors = rotor_count(p);
+    double B[4][max_rotors] = {};
+    for (int i = 0; i < a.rotors; ++i) {
+        const Vec3 r = rotor_position(p, i);
+        B[0][i] = 1.0, B[1][i] = r.y, B[2][i] = -r.x, B[3][i] = rotor_spin(p, i) * p.drag_torque_ratio;
+    }
+    // M = B B^T (4 x 4, symmetric positive definite for the layouts here), inverted by
+    // Gauss-Jordan elimination with partial pivoting
+    double M[4][8] = {};
+    for (int r = 0; r < 4; ++r) {
+        for (int c = 0; c < 4; ++c)
+            for (int i = 0; i < a.rotors; ++i) M[r][c] += B[r][i] * B[c][i];
+        M[r][4 + r] = 1.0;
+    }
+    for (int c = 0; c < 4; ++c) {
+        int pivot = c;
+        for (int r = c + 1; r < 4; ++r)
+            if (std::fabs(M[r][c]) > std::fabs(M[pivot][c])) pivot = r;
+        for (int k = 0; k < 8; ++k) std::swap(M[c][k], M[pivot][k]);
+        const double d = M[c][c];
+        if (!(std::fabs(d) > 1e-300)) return a;  // singular: no allocation (all zero)
+        for (int k = 0; k < 8; ++k) M[c][k] /= d;
+        for (int r = 0; r < 4; ++r) {
+            if (r == c) continue;
+            const double f = M[r][c];
+            for (int k = 0; k < 8; ++k) M[r][k] -= f * M[c][k];
+        }
+    }
+    for (int i = 0; i < a.rotors; ++i)
+        for (int c = 0; c < 4; ++c)
+            for (int r = 0; r < 4; ++r) a.pinv[i][c] += B[r][i] * M[r][4 + c];
+    return a;
+}
+
+// The largest s in [0, 1] with min <= base_i + s delta_i <= max for every rotor; -1 when base
+// itself does not fit.
+inline double largest_fitting_scale(const double base[], const double delta[], int n, double tmin,
+                                    double tmax) noexcept {
+    double s = 1.0;
+    for (int i = 0; i < n; ++i) {
+        if (base[i] < tmin - 1e-12 || base[i] > tmax + 1e-12) return -1.0;
+        if (delta[i] > 0.0) s = std::min(s, (tmax - base[i]) / delta[i]);
+        if (delta[i] < 0.0) s = std::min(s, (tmin - base[i]) / delta[i]);
+    }
+    return std::max(s, 0.0);
+}
+
+inline MixerResult allocate(const TricopterParams& p, double collective, const Vec3& torque) noexcept {
+    const Allocation a = allocation_of(p);
+    const double kf = p.thrust_coefficient;
+    const double tmin = kf * p.rotor_speed_min * p.rotor_speed_min;
+    const double tmax = kf * p.rotor_speed_max * p.rotor_speed_max;
+    double thrust_part[max_rotors], roll_pitch[max_rotors], yaw[max_rotors], base[max_rotors];
+    for (int i = 0; i < a.rotors; ++i) {
+        thrust_part[i] = a.pinv[i][0] * collective;
+        roll_pitch[i] = a.pinv[i][1] * torque.x + a.pinv[i][2] * torque.y;
+        yaw[i] = a.pinv[i][3] * torque.z;
+        base[i] = thrust_part[i] + roll_pitch[i];
+    }
+    MixerResult r;
+    double yaw_scale = largest_fitting_scale(base, yaw, a.rotors, tmin, tmax);
+    if (yaw_scale < 0.0) {  // no yaw fits: drop it and scale roll and pitch
+        yaw_scale = 0.0;
+        r.torque_scale = std::max(0.0, largest_fitting_scale(thrust_part, roll_pitch, a.rotors,
+                                                             tmin, tmax));
+    }
+    r.yaw_scale = yaw_scale;
+    r.saturated = r.torque_scale < 1.0 || yaw_scale < 1.0;
+    for (int i = 0; i < a.rotors; ++i) {
+        const double t = std::clamp(thrust_part[i] + r.torque_scale * roll_pitch[i] + yaw_scale * yaw[i],
+                                    tmin, tmax);
+        r.command.rotor_speed[i] = std::sqrt(t / kf);
+    }
+    return r;
+}
+
+// The tricopter's exact mixer or the fixed-rotor allocation.
+inline MixerResult mix(const TricopterParams& p, double collective, const Vec3& torque) noexcept {
+    return p.airframe == Airframe::tricopter ? mix_tricopter(p, collective, torque)
+                                             : allocate(p, collective, torque);
+}
+
 // Collective thrust of the rotors along body z.
 inline double collective_thrust(const TricopterParams& p, const TricopterState& s) noexcept {
-    const double ones[3] = {1.0, 1.0, 1.0};
+    const double ones[max_rotors] = {1.0, 1.0, 1.0, 1.0, 1.0, 1.0};
+    if (p.airframe != Airframe::tricopter) return fixed_rotor_wrench(p, s.rotor_speed, ones).force.z;
     return rotor_wrench(p, s.rotor_speed, std::sin(s.tilt), std::cos(s.tilt), ones).force.z;
 }
 
@@ -313,7 +519,7 @@ inline TricopterState hover_state(const TricopterParams& p, const Vec3& position
     TricopterState s;
     s.position = position;
     const MixerResult m = mix(p, p.mass * standard_gravity, {});
-    for (int i = 0; i < 3; ++i) s.rotor_speed[i] = m.command.rotor_speed[i];
+    for (int i = 0, n = rotor_count(p); i < n; ++i) s.rotor_speed[i] = m.command.rotor_speed[i];
     s.tilt = m.command.tilt;
     return s;
 }
