@@ -183,3 +183,21 @@ def test_the_written_report_turns_round_with_the_numbers(tmp_path):
     assert "beats SL-FLC in every case" not in md and "strong baseline" not in md
     assert "| case_I | mean abs z error | 80.05 % | -60.00 % | >= 60 % | NOT met |" in md
     assert "SL-FLC's gains" not in md  # no flights given: nothing said of the learning
+
+
+def test_airframe_sentence_follows_the_numbers():
+    required = {"case_I": ("mean_abs_z_error", 60.0)}
+    tri = {"case_I": {"improvement_pct": {"mean_abs_z_error": 84.0}}}
+    good = {"case_I": {"improvement_pct": {"mean_abs_z_error": 70.0}}}
+    bad = {"case_I": {"improvement_pct": {"mean_abs_z_error": 40.0}}}
+    assert "70.0 % (z) in case_I against 84.0 %" in findings.airframe_sentence(tri, good, ["case_I"], required, "quad")
+    assert "in all" not in findings.airframe_sentence(tri, bad, ["case_I"], required, "quad")
+    assert "0 of 1" in findings.airframe_sentence(tri, bad, ["case_I"], required, "quad")
+
+
+def test_airframes_agree_sentence_names_the_largest_spread():
+    m = lambda e: {"mean_euclidean_error_m": e}  # noqa: E731
+    airframes = {"a": {"c": {"flc": m(0.10), "sl_flc": m(0.02)}},
+                 "b": {"c": {"flc": m(0.11), "sl_flc": m(0.02)}}}
+    s = findings.airframes_agree_sentence(airframes, ["c"], ["flc", "sl_flc"])
+    assert "10.0 %" in s and "FLC in c" in s

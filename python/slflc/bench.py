@@ -50,12 +50,13 @@ def second_order_study_s() -> float:
     return best_of(5, second_order.run_study)
 
 
-def flight_realtime_factor(repeats: int = 5) -> float:
+def flight_realtime_factor(repeats: int = 5, airframe: str = "tricopter") -> float:
     """Simulated seconds per wall second: a 60 s 8-shape flight with SL-FLC on one core."""
     from slflc.flight import flight_config
-    from slflc.scenario import Scenario
+    from slflc.scenario import parse_scenario
 
-    config = flight_config(Scenario(duration=60.0), "sl_flc")
+    scenario = parse_scenario({"duration": 60.0, "vehicle": {"airframe": airframe}})
+    config = flight_config(scenario, "sl_flc")
     return 60.0 / best_of(repeats, lambda: _core.simulate_flight(config))
 
 
@@ -78,6 +79,8 @@ def run(quick: bool = False) -> dict:
         "python_step_us": python_step_us(20_000 if quick else 100_000),
         "second_order_study_s": second_order_study_s(),
         "flight_realtime_factor": flight_realtime_factor(2 if quick else 7),
+        **{f"flight_realtime_factor_{a}": flight_realtime_factor(2 if quick else 7, a)
+           for a in _core.airframes if a != "tricopter"},
         "machine": machine(),
     }
     if not quick:

@@ -627,3 +627,63 @@ def long_flight_sentence(flights: Mapping[str, Mapping]) -> str:
             f"preset (projection onto [k(0)/2, 2 k_des], leakage 0.01/s) keeps it to "
             f"{robust['largest_gain_change']:.3f}, at a mean error of "
             f"{robust['mean_euclidean_error_m']:.4f} m against {paper['mean_euclidean_error_m']:.4f} m.")
+
+
+def airframe_sentence(tricopter: Mapping, airframe: Mapping, cases: Sequence[str],
+                      required: Mapping[str, tuple], name: str) -> str:
+    """What carries over from the tricopter to another airframe: SL-FLC's improvement over FLC
+    in each case's measure on both, and whether the paper's threshold still holds.
+
+    Parameters
+    ----------
+    tricopter, airframe : mapping
+        case -> law -> metrics (with ``improvement_pct``), for the tricopter and the other one.
+    cases : sequence of str
+    required : mapping
+        case -> (measure, at least %, ...), as the report's REQUIRED_IMPROVEMENT.
+    name : str
+        The other airframe's name in the sentence.
+
+    Returns
+    -------
+    str
+    """
+    parts, met = [], 0
+    for case in cases:
+        measure, need = required[case][0], required[case][1]
+        theirs = airframe[case]["improvement_pct"][measure]
+        ours = tricopter[case]["improvement_pct"][measure] if case in tricopter else None
+        met += theirs >= need
+        word = "z" if measure == "mean_abs_z_error" else "Euclidean"
+        parts.append(f"{theirs:.1f} % ({word}) in {case}"
+                     + ("" if ours is None else f" against {ours:.1f} % on the tricopter"))
+    verdict = ("meets the paper's threshold in " + every(len(cases)) if met == len(cases)
+               else f"meets the paper's threshold in {met} of {len(cases)} cases")
+    return (f"On the {name}, SL-FLC improves on FLC by {listing(parts)}; it {verdict}.")
+
+
+def airframes_agree_sentence(airframes: Mapping, cases: Sequence[str], laws: Sequence[str]) -> str:
+    """How far apart the other airframes' errors are, at most, over every case and law.
+
+    Parameters
+    ----------
+    airframes : mapping
+        airframe -> case -> law -> metrics.
+    cases, laws : sequence of str
+
+    Returns
+    -------
+    str
+    """
+    names = list(airframes)
+    worst, where = 0.0, None
+    for case in cases:
+        for law in laws:
+            values = [airframes[a][case][law][EUCLIDEAN] for a in names]
+            spread = 100.0 * (max(values) - min(values)) / min(values)
+            if spread > worst:
+                worst, where = spread, (case, law)
+    at = "" if where is None else f" ({label(where[1])} in {where[0]})"
+    return (f"The {listing(names)} errors differ by at most {worst:.1f} %{at}: with the same mass, "
+            "drag and trim errors the position loop sees the same translational dynamics, and "
+            "both attitude loops are far faster than it.")

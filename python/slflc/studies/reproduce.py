@@ -19,7 +19,9 @@ from slflc.scenario import LAW_LABELS, LAWS
 from slflc.studies import experiments, findings, second_order
 from slflc.summary import save_summary
 
-SECTIONS = ("second-order", "cases", "statistics", "learning")
+SECTIONS = ("second-order", "cases", "statistics", "learning", "airframes")
+#: the airframes besides the tricopter that the "airframes" section flies the three cases on
+OTHER_AIRFRAMES = tuple(a for a in _core.airframes if a != "tricopter")
 
 
 # ---- work done in the pool (top-level so that it pickles) ------------------------------------
@@ -27,6 +29,15 @@ SECTIONS = ("second-order", "cases", "statistics", "learning")
 def _fly_case(case: str, law: str):
     scenario = experiments.load_case(case)
     return ("case", case, law, flight.simulate(scenario, law))
+
+
+def _fly_case_on(case: str, airframe: str, law: str):
+    """A case flown on another airframe: the scenario's own keys kept, the rest its preset's."""
+    from slflc.cli import with_overrides
+
+    scenario = with_overrides(experiments.load_case(case), case, airframe=airframe)
+    r = flight.simulate(scenario, law)
+    return ("airframe", (airframe, case), law, {**flight.metrics(r), **r.info})
 
 
 def _fly_statistics(job: experiments.StatisticsRun, law: str):
@@ -81,9 +92,12 @@ def reproduce(out_dir: Path, sections=SECTIONS, workers: int | None = None,
     mass_jobs = experiments.mass_drop_runs() if "statistics" in sections else []
     wind_jobs = experiments.wind_runs() if "statistics" in sections else []
     summary: dict = {}
+    airframe_jobs = ([(case, a) for a in OTHER_AIRFRAMES for case in experiments.CASES]
+                     if "airframes" in sections else [])
+    airframe_metrics: dict = {a: {case: {} for case in experiments.CASES} for a in OTHER_AIRFRAMES}
 
     total = (("second-order" in sections) + ("learning" in sections) + ("cases" in sections) * len(experiments.CASES) * (len(laws) + 1)
-             + len(mass_jobs + wind_jobs) * len(laws))
+             + len(mass_jobs + wind_jobs) * len(laws) + len(airframe_jobs) * len(laws))
     with ProcessPoolExecutor(max_workers=workers) as pool, tqdm(
         total=total, desc="slflc reproduce", unit="job", disable=not progress, leave=True
     ) as bar:
@@ -103,6 +117,9 @@ def reproduce(out_dir: Path, sections=SECTIONS, workers: int | None = None,
         for job in mass_jobs + wind_jobs:
             for law in laws:
                 submit(_fly_statistics, job, law)
+        for case, airframe in airframe_jobs:
+            for law in laws:
+                submit(_fly_case_on, case, airframe, law)
 
         pending = list(futures)
         while pending:
@@ -126,6 +143,8 @@ def reproduce(out_dir: Path, sections=SECTIONS, workers: int | None = None,
                         pending.append(new)
                 elif kind == "statistics":
                     statistics[key].append(value)
+                elif kind == "airframe":
+                    airframe_metrics[key[0]][key[1]][law] = value
                 break  # re-enter as_completed with any newly submitted futures
             pending = [f for f in pending if f not in done_now]
 
@@ -136,6 +155,10 @@ def reproduce(out_dir: Path, sections=SECTIONS, workers: int | None = None,
             summary[case] = runs.summarize(responses)
     if "statistics" in sections:
         summary.update(_statistics_summary(statistics, mass_jobs, wind_jobs, laws, out_dir))
+    if "airframes" in sections:
+        summary["airframes"] = {a: {case: _with_improvement({l: m[l] for l in laws})
+                                    for case, m in by_case.items()}
+                                for a, by_case in airframe_metrics.items()}
     for key, value in summary.items():
         save_summary(out_dir, key, value)
     elapsed = time.perf_counter() - started
@@ -145,6 +168,12 @@ def reproduce(out_dir: Path, sections=SECTIONS, workers: int | None = None,
                  if "sl_flc" in responses} if "cases" in sections else None)
     write_report(summary, out_dir, sections, learning)
     return summary
+
+
+def _with_improvement(metrics: dict) -> dict:
+    if "flc" in metrics and "sl_flc" in metrics:
+        metrics["improvement_pct"] = runs.improvement(metrics["flc"], metrics["sl_flc"])
+    return metrics
 
 
 def _learning(case: str, response) -> dict:
@@ -231,6 +260,8 @@ def write_report(summary: dict, out_dir: Path, sections=SECTIONS,
         _report_statistics(rep, summary["stats_growth_m"], out_dir)
     if "learning" in summary:
         _report_learning(rep, summary["learning"], out_dir)
+    if "airframes" in summary:
+        _report_airframes(rep, summary)
     rep.write(out_dir)
 
 
@@ -353,3 +384,37 @@ def _report_learning(rep: Report, s: dict, out_dir: Path) -> None:
     rep.paragraph(findings.noise_sentence(s["noise_sweep"]))
     rep.paragraph(findings.long_flight_sentence(s["long_flight"]))
     rep.figures(sorted((out_dir / "figures" / "learning").glob("*.png")))
+
+
+def _report_airframes(rep: Report, summary: dict) -> None:
+    rep.heading("The three cases on other multirotors")
+    airframes = summary["airframes"]
+    cases = [c for c in experiments.CASES if all(c in airframes[a] for a in airframes)]
+    rep.paragraph(
+        "The same scenarios (trajectories, payloads, fans, gains, learning rates, trim errors) "
+        "flown with another airframe's preset in place of the tricopter's (PX4's X500 quadrotor "
+        "and Typhoon H480 hexarotor: mass, inertia, rotor constants and geometry; the scenario's "
+        "own take-off mass is kept). They have no tilting rear rotor, so neither its side force "
+        "nor its drag-torque trim, and faster rotors (12.5 ms against 30 ms).")
+    rows = []
+    for case in cases:
+        for law in REPORT_LAWS:
+            row = [case, LAW_LABELS[law]]
+            for a in ("tricopter", *airframes):
+                m = summary[case][law] if a == "tricopter" else airframes[a][case][law]
+                row += [m["mean_euclidean_error_m"], m["mean_abs_z_error_m"]]
+            rows.append(row)
+    header = ["case", "controller"]
+    for a in ("tricopter", *airframes):
+        header += [f"{a} Euclidean (m)", f"{a} abs z (m)"]
+    if all(c in summary for c in cases):
+        rep.table(header, rows)
+    sentences = [findings.airframe_sentence({c: summary[c] for c in cases if c in summary},
+                                            airframes[a], cases, REQUIRED_IMPROVEMENT,
+                                            _core.airframes[a]["label"])
+                 for a in airframes]
+    sentences += [f"On the {_core.airframes[a]['label']}: "
+                  + findings.lowest_sentence(airframes[a], cases, list(REPORT_LAWS)) for a in airframes]
+    if len(airframes) > 1:
+        sentences.append(findings.airframes_agree_sentence(airframes, cases, list(REPORT_LAWS)))
+    rep.bullets(sentences)
