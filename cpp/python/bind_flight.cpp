@@ -220,7 +220,7 @@ void bind_runtime(nb::module_& m) {
 #define SLFLC_DECLARED_STRUCTS(X)                                                           \
     X(ControllerSettings) X(TricopterParams) X(VehicleErrors) X(MotionCaptureParams)        \
     X(ReferenceFilterParams) X(TrajectoryParams) X(GroundEffectParams) X(FanParams)         \
-    X(TurbulenceParams) X(FlightConfig) X(SecondOrderStudy)
+    X(TurbulenceParams) X(FlightConfig) X(SecondOrderStudy) X(UnmodelledDynamics)
 
 // What a declared struct has besides its declared parameters.
 template <class T>
@@ -234,6 +234,7 @@ void bind_extra(nb::class_<FlightConfig>& cls) {
         .def_rw("errors", &FlightConfig::errors)
         .def_rw("attitude", &FlightConfig::attitude)
         .def_rw("mocap", &FlightConfig::mocap)
+        .def_rw("unmodelled", &FlightConfig::unmodelled)
         .def_rw("position", &FlightConfig::position)
         .def_rw("trajectory", &FlightConfig::trajectory)
         .def_rw("reference", &FlightConfig::reference)

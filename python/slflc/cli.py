@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import sys
 from pathlib import Path
 
@@ -557,6 +558,75 @@ def analyze(scenario_file, as_json: bool) -> None:
         click.echo(json.dumps({axis: a.as_dict() for axis, a in result.items()}))
     else:
         click.echo(analysis.format_analysis(result))
+
+
+@main.command()
+@click.argument("log_file", type=click.Path(exists=True, dir_okay=False, path_type=Path))
+@click.option("--scenario", "scenario_file", type=click.Path(exists=True, dir_okay=False, path_type=Path),
+              help="The scenario the log flew (default: the 8-shape defaults).")
+@click.option("--controller", "law", type=click.Choice(LAWS),
+              help="The law the log flew (default: as `slflc fly` chooses from the scenario).")
+@click.option("--mass", type=FiniteFloat(0.3, 10.0),
+              help="The vehicle's mass in kg (default: the scenario's; motion and commands alone "
+                   "give thrust and drag per unit mass).")
+@out_option("identified", "Folder for scenario.toml, vehicle.toml and identification.json.")
+@fail_on_value_error
+def identify(log_file, scenario_file, law, mass, out_dir) -> None:
+    """Fit a model of the vehicle that flew a `slflc fly` log: hover thrust, drag, attitude
+    lag and delay, vibration in the estimate.
+
+    Writes DIR/scenario.toml: the scenario with [vehicle] linear_drag and thrust_model_error,
+    [flight] hover_thrust and [unmodelled] keys that `slflc simulate` and `slflc sitl` fly.
+    """
+    from slflc import identification
+    from slflc.mavlink import flight_log
+
+    scenario = scenario_from(scenario_file)
+    law = fly_law(scenario, law, str(scenario_file or "scenario"))
+    result = identification.identify(flight_log.read_log(log_file), scenario, law, mass)
+    path = identification.write(result, scenario, out_dir)
+    td, att = result.thrust_drag, result.attitude
+    click.echo(f"hover thrust {td.hover_thrust:.4f} (believed {result.believed_hover_thrust:.4f}), "
+               f"drag {td.drag_per_mass:.4f} /s per kg, attitude beyond the simulator's: "
+               f"{att.delay * 1000:.1f} ms delay and {att.time_constant * 1000:.1f} ms lag "
+               f"(replay RMS {math.degrees(result.attitude_rms_error):.2f} deg), velocity noise "
+               f"{result.velocity_noise:.4f} m/s")
+    for table, keys in result.tables.items():
+        click.echo(f"[{table}] " + ", ".join(f"{k} = {v:.5g}" for k, v in keys.items()))
+    click.echo(f"wrote {path}, {out_dir}/vehicle.toml, {out_dir}/identification.json")
+
+
+@main.command()
+@out_option("calibration", "Folder for the study, calibrated.toml, calibration.json and figures.")
+@click.option("--trials", type=click.IntRange(1, 100_000), default=300, show_default=True,
+              help="Optuna trials to run now (a rerun on the same folder adds to its study).")
+@click.option("--seed", "sampler_seed", type=click.IntRange(min=0, max=2**32 - 1), default=0,
+              show_default=True, help="Seed of Optuna's sampler.")
+@click.option("--storage", default=None,
+              help="An Optuna storage URL (default: sqlite:///DIR/calibration.db).")
+@fail_on_value_error
+def calibrate(out_dir, trials, sampler_seed, storage) -> None:
+    """Fit the [unmodelled] dynamics so that the simulated FLC flies the paper's FLC numbers.
+
+    Optuna searches the set-point delay, attitude-loop lag, level wander, vibration and battery
+    thrust loss for the three cases' FLC mean Euclidean and |z| errors (seeds 1 and 2); SL-FLC
+    is never flown. Writes DIR/calibrated.toml (an [unmodelled] table: copy it to
+    python/slflc/vehicle_models/calibrated.toml to ship it as vehicle_model = "calibrated"),
+    DIR/calibration.json and DIR/figures/.
+    """
+    from slflc import calibration
+
+    result = calibration.calibrate(out_dir, trials=trials, sampler_seed=sampler_seed,
+                                   storage=storage)
+    click.echo(f"objective {result.objective:.4f} after {result.trials} trials (idealised "
+               f"{calibration.objective(result.ideal):.4f})")
+    for key, value in result.parameters.items():
+        click.echo(f"  {key} = {value:.4g}")
+    click.echo("FLC (m): case metric paper idealised calibrated")
+    for (case, metric), paper in calibration.TARGETS.items():
+        click.echo(f"  {case} {metric} {paper:.4f} {result.ideal[(case, metric)]:.4f} "
+                   f"{result.fitted[(case, metric)]:.4f}")
+    click.echo(f"wrote {out_dir}/calibrated.toml, {out_dir}/calibration.json, {out_dir}/figures/")
 
 
 @main.command()

@@ -104,6 +104,7 @@ def flight_config(scenario: Scenario, law: str, seed: int | None = None) -> _cor
     cfg.vehicle.airframe = getattr(_core.Airframe, s.vehicle.airframe)
     cfg.errors = copy_declared(_core.VehicleErrors(), s.vehicle, "VehicleErrors")
     cfg.mocap = copy_declared(_core.MotionCaptureParams(), s.sensors, "MotionCaptureParams")
+    cfg.unmodelled = copy_declared(_core.UnmodelledDynamics(), s.unmodelled, "UnmodelledDynamics")
     cfg.reference = reference_filter_params(s)
     cfg.position = position_controller_params(s)
     for i, p in enumerate(axis_params(s, law)):

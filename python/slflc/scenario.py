@@ -99,6 +99,24 @@ Sensors = _declared(
     "ReferenceFilterParams")
 
 
+Unmodelled = _declared(
+    "Unmodelled", "What the idealised vehicle leaves out (all off by default): set-point delay "
+    "and jitter, attitude-loop lag and delay, vibration, motion-capture dropouts, thrust loss and "
+    "rotor mismatch.", "UnmodelledDynamics")
+
+#: the [unmodelled] presets a scenario picks with ``vehicle_model``; "calibrated" is the set
+#: `slflc calibrate` fitted to the paper's FLC flights (vehicle_models/calibrated.toml)
+VEHICLE_MODELS = ("ideal", "calibrated")
+
+
+def vehicle_model_preset(name: str) -> dict:
+    """The [unmodelled] keys of a vehicle model: none for "ideal", the fitted ones otherwise."""
+    if name == "ideal":
+        return {}
+    path = Path(__file__).parent / "vehicle_models" / f"{name}.toml"
+    return tomllib.loads(path.read_text(encoding="utf-8")).get("unmodelled", {})
+
+
 class PayloadDrops(Section):
     """Mass steps: step i releases masses[i] kg at times[i] s (a negative mass is a pick-up); the
     core refuses steps that take the vehicle to its empty mass or beyond the heaviest vehicle."""
@@ -155,12 +173,23 @@ class ScenarioBase(Section):
     description: str = ""
     seed: int = Field(1, ge=0, lt=2**63, strict=True)
     controllers: list[Literal[LAWS]] = list(LAWS)  # type: ignore[valid-type]
+    vehicle_model: Literal[VEHICLE_MODELS] = "ideal"  # type: ignore[valid-type]
     vehicle: Vehicle = Vehicle()
+    unmodelled: Unmodelled = Unmodelled()
     controller: Controller = Controller()
     trajectory: Trajectory = Trajectory()
     sensors: Sensors = Sensors()
     disturbances: Disturbances = Disturbances()
     flight: FlightRuntime = FlightRuntime()
+
+    @model_validator(mode="after")
+    def _vehicle_model_preset(self):
+        """The [unmodelled] keys the scenario leaves out take its vehicle model's values."""
+        preset = vehicle_model_preset(self.vehicle_model)
+        if preset:
+            given = self.unmodelled.model_dump(exclude_unset=True)
+            self.__dict__["unmodelled"] = Unmodelled.model_validate({**preset, **given})
+        return self
 
     @field_validator("controllers")
     @classmethod
@@ -253,3 +282,40 @@ def load_scenario(path: str | Path, sampled_check: bool = True, law_checks: bool
     except RecursionError:
         raise _error(f"{path}: not valid TOML (nested too deeply)") from None
     return parse_scenario(data, str(path), sampled_check, law_checks)
+
+
+def _toml_value(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (int, float)):
+        if isinstance(v, float) and not math.isfinite(v):
+            raise ValueError(f"not representable in TOML: {v!r}")
+        return repr(v)
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n") + '"'
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    raise ValueError(f"not representable in TOML: {v!r}")
+
+
+def scenario_toml(data: dict, header: str = "") -> str:
+    """A scenario's tables (as ``model_dump`` gives them) as TOML that :func:`load_scenario`
+    reads back; unset (None) keys are left out."""
+    lines = [f"# {line}" for line in header.splitlines()]
+
+    def table(path: str, d: dict) -> None:
+        scalars = {k: v for k, v in d.items() if v is not None and not isinstance(v, dict)
+                   and not (isinstance(v, list) and v and all(isinstance(x, dict) for x in v))}
+        if path and scalars:
+            lines.append(f"\n[{path}]")
+        lines.extend(f"{k} = {_toml_value(v)}" for k, v in scalars.items())
+        for k, v in d.items():
+            if isinstance(v, dict):
+                table(f"{path}.{k}" if path else k, v)
+            elif isinstance(v, list) and v and all(isinstance(x, dict) for x in v):
+                for item in v:
+                    lines.append(f"\n[[{path}.{k}]]" if path else f"\n[[{k}]]")
+                    lines.extend(f"{ik} = {_toml_value(iv)}" for ik, iv in item.items() if iv is not None)
+
+    table("", data)
+    return "\n".join(lines) + "\n"

@@ -687,3 +687,105 @@ def airframes_agree_sentence(airframes: Mapping, cases: Sequence[str], laws: Seq
     return (f"The {listing(names)} errors differ by at most {worst:.1f} %{at}: with the same mass, "
             "drag and trim errors the position loop sees the same translational dynamics, and "
             "both attitude loops are far faster than it.")
+
+
+#: A calibrated FLC figure within this fraction of the paper's counts as reached.
+REACHED = 0.15
+
+
+def calibration_sentences(cal: Mapping, paper: Mapping, cases: Sequence[str],
+                          required: Mapping[str, tuple]) -> list[str]:
+    """What the calibration reached and what its predictions say, from the numbers.
+
+    Parameters
+    ----------
+    cal : mapping
+        The summary's ``calibrated`` object: case -> law -> metrics (with ``improvement_pct``).
+    paper : mapping
+        case -> law -> (mean Euclidean, mean |z|) and the improvement keys (experiments.PAPER).
+    cases : sequence of str
+    required : mapping
+        case -> (measure, at least %, the paper's key).
+
+    Returns
+    -------
+    list of str
+    """
+    reached, missed = [], []
+    for case in cases:
+        for i, (key, word) in enumerate(((EUCLIDEAN, "Euclidean"), (ABS_Z, "|z|"))):
+            theirs = paper[case]["flc"][i]
+            if theirs is None:
+                continue
+            ours = cal[case]["flc"][key]
+            off = 100.0 * (ours - theirs) / theirs
+            text = f"{case} {word} {ours:.4f} m against {theirs:.4f} m ({off:+.0f} %)"
+            (reached if abs(off) <= 100 * REACHED else missed).append(text)
+    out = []
+    if reached:
+        out.append(f"The fit brings FLC within {100 * REACHED:.0f} % of the paper in "
+                   f"{listing(reached)}.")
+    if missed:
+        out.append(f"It could not reach {listing(missed)}: no combination of the fitted "
+                   "dynamics gives these while keeping the other figures, within the searched "
+                   "ranges.")
+    predictions = []
+    for case in cases:
+        theirs = paper[case].get("sl_flc")
+        if not theirs:
+            continue
+        parts = []
+        for i, (key, word) in enumerate(((EUCLIDEAN, "Euclidean"), (ABS_Z, "|z|"))):
+            if theirs[i] is not None:
+                ours = cal[case]["sl_flc"][key]
+                parts.append(f"{word} {ours:.4f} m against {theirs[i]:.4f} m "
+                             f"({100.0 * (ours - theirs[i]) / theirs[i]:+.0f} %)")
+        predictions.append(f"{case} {listing(parts)}")
+    if predictions:
+        out.append("SL-FLC predicted on the calibrated vehicle: " + "; ".join(predictions) + ".")
+    improvements = []
+    for case in cases:
+        measure, need, key = required[case][:3]
+        got = cal[case]["improvement_pct"][measure]
+        improvements.append(f"{got:.1f} % in {case} (paper {paper[case][key]:.1f} %, required "
+                            f"{need:.0f} %: {'met' if got >= need else 'not met'})")
+    out.append("SL-FLC's improvement over FLC there: " + listing(improvements) + ".")
+    return out
+
+
+def remark12_sentence(sweeps: Mapping[str, Sequence[Mapping]], reference: float = 0.4,
+                      factor: float = 2.0) -> str:
+    """Where d_hat's high-frequency oscillation first reaches ``factor`` times its value at
+    alpha_d = ``reference``, on each vehicle (Remark 12: above 0.5 on the real one).
+
+    Parameters
+    ----------
+    sweeps : mapping
+        vehicle model -> rows of (alpha_d, d_hat_oscillation, ...), as calibration.remark12_sweep.
+    reference, factor : float
+
+    Returns
+    -------
+    str
+    """
+    parts = []
+    for model, rows in sweeps.items():
+        base = next((r["d_hat_oscillation"] for r in rows if r["alpha_d"] == reference), None)
+        if not base:
+            continue
+        first = next((r["alpha_d"] for r in rows
+                      if r["alpha_d"] > reference and r["d_hat_oscillation"] >= factor * base), None)
+        top = rows[-1]
+        parts.append(f"on the {model} vehicle " + (
+            f"from alpha_d = {first:g}" if first is not None else
+            f"nowhere up to alpha_d = {top['alpha_d']:g} ({top['d_hat_oscillation'] / base:.1f} times)"))
+    sentence = ("Remark 12 (the paper saw d_hat oscillate at high frequency for alpha_d above 0.5): "
+                f"d_hat's high-frequency part reaches {factor:g} times its value at alpha_d = "
+                f"{reference:g} {listing(parts)}.")
+    bases = {model: next((r["d_hat_oscillation"] for r in rows if r["alpha_d"] == reference), None)
+             for model, rows in sweeps.items()}
+    if bases.get("ideal") and bases.get("calibrated"):
+        sentence += (f" At alpha_d = {reference:g} itself the calibrated vehicle's d_hat oscillates "
+                     f"{bases['calibrated'] / bases['ideal']:.1f} times as much as the idealised "
+                     f"one's ({bases['calibrated']:.3f} against {bases['ideal']:.3f} m/s^2 RMS).")
+    return sentence

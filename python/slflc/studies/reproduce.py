@@ -19,7 +19,7 @@ from slflc.scenario import LAW_LABELS, LAWS
 from slflc.studies import experiments, findings, second_order
 from slflc.summary import save_summary
 
-SECTIONS = ("second-order", "cases", "statistics", "learning", "airframes")
+SECTIONS = ("second-order", "cases", "statistics", "learning", "airframes", "calibrated")
 #: the airframes besides the tricopter that the "airframes" section flies the three cases on
 OTHER_AIRFRAMES = tuple(a for a in _core.airframes if a != "tricopter")
 
@@ -38,6 +38,22 @@ def _fly_case_on(case: str, airframe: str, law: str):
     scenario = with_overrides(experiments.load_case(case), case, airframe=airframe)
     r = flight.simulate(scenario, law)
     return ("airframe", (airframe, case), law, {**flight.metrics(r), **r.info})
+
+
+def _fly_case_calibrated(case: str, law: str):
+    """A case flown on the calibrated vehicle (vehicle_model = "calibrated")."""
+    data = experiments.load_case(case).model_dump(exclude_unset=True)
+    data["vehicle_model"] = "calibrated"
+    from slflc.scenario import parse_scenario
+
+    return ("calibrated", case, law, flight.simulate(parse_scenario(data, case), law))
+
+
+def _remark12(model: str):
+    from slflc import calibration
+    from slflc.scenario import vehicle_model_preset
+
+    return ("remark12", model, None, calibration.remark12_sweep(vehicle_model_preset(model)))
 
 
 def _fly_statistics(job: experiments.StatisticsRun, law: str):
@@ -95,9 +111,13 @@ def reproduce(out_dir: Path, sections=SECTIONS, workers: int | None = None,
     airframe_jobs = ([(case, a) for a in OTHER_AIRFRAMES for case in experiments.CASES]
                      if "airframes" in sections else [])
     airframe_metrics: dict = {a: {case: {} for case in experiments.CASES} for a in OTHER_AIRFRAMES}
+    calibrated: dict[str, dict] = {case: {} for case in experiments.CASES}
+    remark12: dict[str, list] = {}
+    calibrated_jobs = len(experiments.CASES) * (len(laws) + 1) + 2 if "calibrated" in sections else 0
 
     total = (("second-order" in sections) + ("learning" in sections) + ("cases" in sections) * len(experiments.CASES) * (len(laws) + 1)
-             + len(mass_jobs + wind_jobs) * len(laws) + len(airframe_jobs) * len(laws))
+             + len(mass_jobs + wind_jobs) * len(laws) + len(airframe_jobs) * len(laws)
+             + calibrated_jobs)
     with ProcessPoolExecutor(max_workers=workers) as pool, tqdm(
         total=total, desc="slflc reproduce", unit="job", disable=not progress, leave=True
     ) as bar:
@@ -108,6 +128,9 @@ def reproduce(out_dir: Path, sections=SECTIONS, workers: int | None = None,
 
         if "learning" in sections:  # the longest job: first
             submit(_learning_study, out_dir)
+        if "calibrated" in sections:
+            for model in ("ideal", "calibrated"):
+                submit(_remark12, model)
         if "second-order" in sections:
             submit(_second_order, out_dir)
         if "cases" in sections:
@@ -120,6 +143,10 @@ def reproduce(out_dir: Path, sections=SECTIONS, workers: int | None = None,
         for case, airframe in airframe_jobs:
             for law in laws:
                 submit(_fly_case_on, case, airframe, law)
+        if "calibrated" in sections:
+            for case in experiments.CASES:
+                for law in laws:
+                    submit(_fly_case_calibrated, case, law)
 
         pending = list(futures)
         while pending:
@@ -145,6 +172,18 @@ def reproduce(out_dir: Path, sections=SECTIONS, workers: int | None = None,
                     statistics[key].append(value)
                 elif kind == "airframe":
                     airframe_metrics[key[0]][key[1]][law] = value
+                elif kind == "remark12":
+                    remark12[key] = value
+                elif kind == "calibrated":
+                    calibrated[key][law] = value
+                    if len(calibrated[key]) == len(laws):
+                        ordered = {l: calibrated[key][l] for l in laws}
+                        calibrated[key] = ordered
+                        events = experiments.load_case(key).disturbances.payload_drops.times
+                        new = pool.submit(_plot_case, key, ordered,
+                                          out_dir / "figures" / "calibrated" / key, events)
+                        futures.append(new)
+                        pending.append(new)
                 break  # re-enter as_completed with any newly submitted futures
             pending = [f for f in pending if f not in done_now]
 
@@ -159,6 +198,14 @@ def reproduce(out_dir: Path, sections=SECTIONS, workers: int | None = None,
         summary["airframes"] = {a: {case: _with_improvement({l: m[l] for l in laws})
                                     for case, m in by_case.items()}
                                 for a, by_case in airframe_metrics.items()}
+    if "calibrated" in sections:
+        from slflc.scenario import vehicle_model_preset
+
+        for case, responses in calibrated.items():
+            runs.write_responses(responses, out_dir / "data" / f"calibrated_{case}.parquet")
+        summary["calibrated"] = {"unmodelled": vehicle_model_preset("calibrated"),
+                                 "remark12": remark12,
+                                 **{case: runs.summarize(r) for case, r in calibrated.items()}}
     for key, value in summary.items():
         save_summary(out_dir, key, value)
     elapsed = time.perf_counter() - started
@@ -262,6 +309,8 @@ def write_report(summary: dict, out_dir: Path, sections=SECTIONS,
         _report_learning(rep, summary["learning"], out_dir)
     if "airframes" in summary:
         _report_airframes(rep, summary)
+    if "calibrated" in summary:
+        _report_calibrated(rep, summary, out_dir)
     rep.write(out_dir)
 
 
@@ -418,3 +467,39 @@ def _report_airframes(rep: Report, summary: dict) -> None:
     if len(airframes) > 1:
         sentences.append(findings.airframes_agree_sentence(airframes, cases, list(REPORT_LAWS)))
     rep.bullets(sentences)
+
+
+def _report_calibrated(rep: Report, summary: dict, out_dir: Path) -> None:
+    cal = summary["calibrated"]
+    cases = [c for c in experiments.CASES if c in cal]
+    rep.heading("The calibrated vehicle: FLC fitted to the paper, the other laws predicted")
+    rep.paragraph(
+        "`slflc calibrate` fitted the [unmodelled] dynamics (set-point delay, attitude-loop lag, "
+        "level wander, vibration, battery thrust loss) so that FLC's errors in the three cases "
+        "match the paper's FLC errors; it never flew SL-FLC. The SL-FLC, FLC-I and DOB-FLC rows "
+        "below are therefore out-of-sample predictions. Fitted keys: "
+        + ", ".join(f"{k} = {v:.4g}" for k, v in cal["unmodelled"].items()) + ".")
+    rows = []
+    for case in cases:
+        paper = experiments.PAPER[case]
+        for law in REPORT_LAWS:
+            p = paper.get(law, (None, None))
+            ideal = summary.get(case, {}).get(law, {})
+            rows.append([case, LAW_LABELS[law], "fitted" if law == "flc" else "predicted",
+                         p[0], ideal.get("mean_euclidean_error_m"), cal[case][law]["mean_euclidean_error_m"],
+                         p[1], ideal.get("mean_abs_z_error_m"), cal[case][law]["mean_abs_z_error_m"]])
+    rep.table(["case", "controller", "role", "paper Euclid (m)", "idealised", "calibrated",
+               "paper |z| (m)", "idealised", "calibrated"], rows)
+    rep.bullets(findings.calibration_sentences(cal, experiments.PAPER, cases,
+                                               REQUIRED_IMPROVEMENT))
+    if cal.get("remark12"):
+        rep.paragraph(findings.remark12_sentence(cal["remark12"]))
+        rep.table(["alpha_d", "idealised: mean Euclid (m)", "d_hat oscillation (m/s^2)",
+                   "calibrated: mean Euclid (m)", "d_hat oscillation (m/s^2)"],
+                  [[a["alpha_d"], a["mean_euclidean_error_m"], a["d_hat_oscillation"],
+                    b["mean_euclidean_error_m"], b["d_hat_oscillation"]]
+                   for a, b in zip(cal["remark12"]["ideal"], cal["remark12"]["calibrated"])])
+    for case in cases:
+        rep.heading(f"{case} on the calibrated vehicle: panels, gains and d_hat "
+                    f"(Fig. {CASE_FIGURES[case]})", 3)
+        rep.figures(sorted((out_dir / "figures" / "calibrated" / case).glob("*.png")))

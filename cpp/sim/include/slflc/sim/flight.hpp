@@ -18,6 +18,7 @@
 #include "slflc/sim/sensors.hpp"
 #include "slflc/sim/trajectory.hpp"
 #include "slflc/sim/tricopter.hpp"
+#include "slflc/sim/unmodelled.hpp"
 
 namespace slflc::sim {
 
@@ -37,6 +38,7 @@ struct FlightConfig {
     VehicleErrors errors{};
     AttitudeControllerParams attitude{};
     MotionCaptureParams mocap{};
+    UnmodelledDynamics unmodelled{};  // all off: the idealised vehicle
     // by default FLC with the scenario's default [controller] settings, as a scenario flies it
     PositionControllerParams position = position_controller_params(ControllerSettings{},
                                                                    TricopterParams{}.mass);
@@ -200,6 +202,17 @@ inline ConfigCheck check(const FlightConfig& c) noexcept {
     if (auto r = check(c.vehicle); !r) return r;
     if (auto r = check_parameters(c.errors); !r) return r;
     if (auto r = check_parameters(c.mocap); !r) return r;
+    if (auto r = check_parameters(c.unmodelled); !r) return r;
+    if (!((c.unmodelled.setpoint_delay + c.unmodelled.setpoint_jitter) * c.attitude_hz <
+          setpoint_capacity - 2))
+        return config_error("unmodelled.setpoint_delay",
+                            "plus setpoint_jitter times attitude_hz must stay below %d set-points "
+                            "in flight (got %g)", setpoint_capacity - 2,
+                            (c.unmodelled.setpoint_delay + c.unmodelled.setpoint_jitter) * c.attitude_hz);
+    if (!(c.unmodelled.attitude_delay * c.physics_hz < attitude_delay_capacity - 2))
+        return config_error("unmodelled.attitude_delay",
+                            "times physics_hz must stay below %d samples (got %g)",
+                            attitude_delay_capacity - 2, c.unmodelled.attitude_delay * c.physics_hz);
     if (auto r = check_parameters(c.reference); !r) return r;
     if (auto r = check_parameters(c.trajectory); !r) return r;
     if (auto r = check_parameters(c.disturbances.ground_effect); !r) return r;
@@ -275,6 +288,10 @@ public:
           mocap_(cfg.mocap, cfg.seed * 0x9E3779B97F4A7C15ull + 1),
           turbulence_(cfg.disturbances.turbulence, cfg.seed * 0xBF58476D1CE4E5B9ull + 2),
           jets_(jets_of(cfg.disturbances.fans)),
+          vibration_(cfg.unmodelled.gyro_vibration, cfg.seed * 0x94D049BB133111EBull + 3),
+          level_wander_(cfg.unmodelled.level_wander, cfg.seed * 0x2545F4914F6CDD1Dull + 5,
+                        cfg.unmodelled.level_wander_time),
+          unmodelled_rng_(cfg.seed * 0xD6E8FEB86659FD93ull + 4),
           h_(1.0 / cfg.physics_hz),
           attitude_task_{1.0 / cfg.attitude_hz},
           mocap_task_{1.0 / cfg.mocap.mocap_rate_hz} {
@@ -285,17 +302,19 @@ public:
         mocap_.initialise(start_);
         for (int i = 0; i < max_rotors; ++i) actuators_.rotor_speed[i] = state_.rotor_speed[i];
         actuators_.tilt = state_.tilt;
+        reset_unmodelled();
     }
 
     // The estimate the position controller sees now: the latest delivered motion-capture sample,
     // its filtered velocity and the rate gyro (NaN where a sensor fault was injected).
     VehicleEstimate estimate() noexcept {
         const MocapEstimate& est = mocap_.deliver(t_);
-        const Vec3 gyro = mocap_.gyro(state_.rates);
+        const Vec3 gyro = mocap_.gyro(state_.rates) + vibration_.value();
         VehicleEstimate ve;
+        const double vn = cfg_.unmodelled.velocity_noise;
         for (int i = 0; i < 3; ++i) {
             ve.position[i] = est.position[i];
-            ve.velocity[i] = est.velocity[i];
+            ve.velocity[i] = est.velocity[i] + (vn > 0.0 ? vn * unmodelled_rng_.normal() : 0.0);
         }
         ve.roll = est.attitude.roll;
         ve.pitch = est.attitude.pitch;
@@ -310,13 +329,30 @@ public:
     bool step(const AttitudeThrustCommand& command) {
         if (!running_) return false;
         truth_.mass = mass_at(cfg_.vehicle.mass, cfg_.disturbances.drops, t_);
-        if (mocap_task_.due(t_)) mocap_.capture(t_, state_);
+        if (mocap_task_.due(t_) && !in_dropout()) mocap_.capture(t_, state_);
         mocap_.deliver(t_);
+        const UnmodelledDynamics& u = cfg_.unmodelled;
+        if (u.attitude_delay > 0.0) {
+            history_[history_head_] = {state_.attitude, state_.rates};
+            history_head_ = (history_head_ + 1) % attitude_delay_capacity;
+            if (history_count_ < attitude_delay_capacity) ++history_count_;
+        }
         if (attitude_task_.due(t_)) {
-            const Vec3 torque = attitude_.update(state_.attitude, mocap_.gyro(state_.rates),
-                                                 command.roll, command.pitch, command.yaw,
-                                                 attitude_task_.period);
-            const MixerResult mixed = mix(belief_, command.thrust, torque);
+            const AttitudeThrustCommand c = through_offboard_link(command);
+            Quat attitude = state_.attitude;
+            Vec3 rates = state_.rates;
+            if (u.attitude_delay > 0.0) {
+                const int back = std::min(history_count_ - 1,
+                                          static_cast<int>(std::lround(u.attitude_delay / h_)));
+                const AttitudeSample& old =
+                    history_[(history_head_ - 1 - back + 2 * attitude_delay_capacity) % attitude_delay_capacity];
+                attitude = old.attitude;
+                rates = old.rates;
+            }
+            const Vec3 vibration = vibration_.update(attitude_task_.period);
+            const Vec3 torque = attitude_.update(attitude, mocap_.gyro(rates) + vibration,
+                                                 c.roll, c.pitch, c.yaw, attitude_task_.period);
+            const MixerResult mixed = mix(belief_, c.thrust, torque);
             if (mixed.saturated) ++mixer_saturations_;
             actuators_ = mixed.command;
         }
@@ -336,6 +372,7 @@ public:
         for (int i = 0; i < max_rotors; ++i) actuators_.rotor_speed[i] = state_.rotor_speed[i];
         actuators_.tilt = state_.tilt;
         attitude_.reset();
+        reset_unmodelled();
     }
 
     double time() const noexcept { return t_; }
@@ -350,8 +387,57 @@ public:
     std::uint64_t sensor_faults() const noexcept { return mocap_.faults(); }
     std::uint64_t mixer_saturations() const noexcept { return mixer_saturations_; }
     std::uint64_t physics_steps() const noexcept { return steps_; }
+    std::uint64_t mocap_dropouts() const noexcept { return dropouts_; }
 
 private:
+    // The set-point the attitude loop acts on: after the offboard link's delay and jitter, and
+    // through the first-order lag of the attitude loop's finite bandwidth.
+    AttitudeThrustCommand through_offboard_link(const AttitudeThrustCommand& command) noexcept {
+        const UnmodelledDynamics& u = cfg_.unmodelled;
+        AttitudeThrustCommand c = command;
+        if (u.setpoint_delay > 0.0 || u.setpoint_jitter > 0.0) {
+            const double jitter = u.setpoint_jitter > 0.0 ? u.setpoint_jitter * unmodelled_rng_.uniform() : 0.0;
+            link_.push(t_ + u.setpoint_delay + jitter, {command.roll, command.pitch, command.yaw, command.thrust});
+            link_.pop_due(t_, delivered_);
+            c.roll = delivered_.roll, c.pitch = delivered_.pitch, c.yaw = delivered_.yaw;
+            c.thrust = delivered_.thrust;
+        }
+        if (u.level_wander > 0.0) {  // the autopilot levels to a wandering attitude
+            const Vec3 w = level_wander_.update(attitude_task_.period);
+            c.roll += w.x;
+            c.pitch += w.y;
+        }
+        if (u.attitude_time_constant > 0.0) {
+            const double a = 1.0 - std::exp(-attitude_task_.period / u.attitude_time_constant);
+            lagged_roll_ += a * (c.roll - lagged_roll_);
+            lagged_pitch_ += a * (c.pitch - lagged_pitch_);
+            c.roll = lagged_roll_;
+            c.pitch = lagged_pitch_;
+        }
+        return c;
+    }
+
+    // Whether motion capture is in a dropout now (a new one starts at a capture instant with
+    // probability rate x period).
+    bool in_dropout() noexcept {
+        const UnmodelledDynamics& u = cfg_.unmodelled;
+        if (!(u.dropout_rate > 0.0)) return false;
+        if (t_ >= dropout_until_ && unmodelled_rng_.uniform() < u.dropout_rate * mocap_task_.period) {
+            dropout_until_ = t_ + u.dropout_duration;
+            ++dropouts_;
+        }
+        return t_ < dropout_until_;
+    }
+
+    void reset_unmodelled() noexcept {
+        link_.clear();
+        // hover until the first set-point comes through
+        delivered_ = {0.0, 0.0, to_euler(state_.attitude).yaw, belief_.mass * standard_gravity};
+        lagged_roll_ = lagged_pitch_ = 0.0;
+        history_count_ = history_head_ = 0;
+        dropout_until_ = -1.0;
+    }
+
     void update_environment() noexcept {
         Vec3 wind_mean{};
         for (const FanJet& jet : jets_) wind_mean += fan_wind(jet, state_.position);
@@ -367,6 +453,9 @@ private:
                     ge.min_height_ratio);
             }
         }
+        if (changes_thrust(cfg_.unmodelled))
+            for (int i = 0, n = rotor_count(truth_); i < n; ++i)
+                env_.thrust_factor[i] *= unmodelled_thrust_factor(cfg_.unmodelled, i, t_);
     }
 
     bool check_state() {
@@ -397,6 +486,21 @@ private:
     MotionCapture mocap_;
     Turbulence turbulence_;
     std::vector<FanJet> jets_;  // the scenario's fans, worked out once
+    Vibration vibration_, level_wander_;
+    Random unmodelled_rng_;  // jitter, dropouts and velocity noise (drawn only when on)
+    struct AttitudeSample {
+        Quat attitude;
+        Vec3 rates;
+    };
+    AttitudeSample history_[attitude_delay_capacity] = {};  // physics steps, for attitude_delay
+    int history_head_ = 0, history_count_ = 0;
+    struct SetPoint {
+        double roll, pitch, yaw, thrust;
+    };
+    DelayLine<SetPoint, setpoint_capacity> link_;
+    SetPoint delivered_{};
+    double lagged_roll_ = 0.0, lagged_pitch_ = 0.0, dropout_until_ = -1.0;
+    std::uint64_t dropouts_ = 0;
     double h_;
     Schedule attitude_task_, mocap_task_;
     TricopterState state_{};

@@ -1,0 +1,170 @@
+"""The unmodelled dynamics, `slflc calibrate` and `slflc identify`: each effect against what
+physics predicts, the calibration against the paper's FLC figures it was fitted to (and only
+those), and identification recovering a vehicle with known parameters from its own MAVLink log."""
+
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from slflc import calibration, flight
+from slflc.identification import identify
+from slflc.mavlink import flight_log
+from slflc.scenario import ScenarioError, parse_scenario, vehicle_model_preset
+
+from test_mavlink import processes, start_pair  # noqa: F401
+
+G = flight.GRAVITY
+
+
+def hover(**unmodelled):
+    return parse_scenario({"duration": 30.0, "controllers": ["flc"], "unmodelled": unmodelled,
+                           "trajectory": {"kind": "hover", "center": [0.0, 0.0, 1.5]}})
+
+
+def test_the_ideal_vehicle_is_the_default_and_unchanged():
+    s = parse_scenario({})
+    assert s.vehicle_model == "ideal"
+    assert all(not v for k, v in s.unmodelled.model_dump().items()
+               if k not in ("dropout_duration", "level_wander_time", "rotor_thrust_mismatch"))
+    a = flight.simulate(hover(), "flc")
+    b = flight.simulate(hover(dropout_duration=0.3, level_wander_time=7.0), "flc")  # all still off
+    assert np.array_equal(a.states, b.states)
+
+
+def test_battery_thrust_loss_gives_flc_the_offset_it_predicts():
+    # thrust falls by rate t / 60: a z disturbance of -g rate t / 60, so FLC sags by that / k1_z
+    rate = 0.05
+    r = flight.simulate(hover(thrust_loss_per_minute=rate), "flc")
+    k1z = r.signal("k_z")[0]
+    late = r.time > 25.0
+    predicted = -G * rate * r.time[late] / 60.0 / k1z
+    sag = r.state("z")[late] - 1.5
+    assert np.mean(sag) == pytest.approx(np.mean(predicted), rel=0.1)
+
+
+def test_velocity_noise_adds_its_standard_deviation_to_the_estimate():
+    quiet = flight.simulate(hover(), "flc")
+    noisy = flight.simulate(hover(velocity_noise=0.05), "flc")
+    err = lambda r: np.std(r.signal("vx_est") - r.state("vx"))  # noqa: E731
+    assert math.sqrt(err(noisy) ** 2 - err(quiet) ** 2) == pytest.approx(0.05, rel=0.1)
+
+
+def test_a_slow_level_wander_moves_flc_by_g_sigma_over_k1():
+    # the autopilot levels to a tilt that wanders slowly (40 s): a horizontal acceleration of
+    # g sigma that FLC answers with an offset of g sigma / k1 (RMS over the flight, per axis)
+    sigma = 0.02
+    s = parse_scenario({"duration": 300.0, "controllers": ["flc"],
+                        "unmodelled": {"level_wander": sigma, "level_wander_time": 40.0},
+                        "trajectory": {"kind": "hover", "center": [0.0, 0.0, 1.5]}})
+    r = flight.simulate(s, "flc")
+    k1x = r.signal("k_x")[0]
+    rms = math.sqrt(np.mean((r.state("x") - np.mean(r.state("x"))) ** 2))
+    assert rms == pytest.approx(G * sigma / k1x, rel=0.5)
+
+
+def test_set_point_delay_delays_the_attitude_response():
+    def lag(r):
+        u, y = r.signal("pitch_cmd"), r.signal("pitch")
+        shifts = range(0, 40)
+        return max(shifts, key=lambda k: np.dot(u[: len(u) - k] - u.mean(), y[k:] - y.mean()))
+
+    base = parse_scenario({"duration": 30.0, "trajectory": {"kind": "figure_eight"}})
+    late = parse_scenario({"duration": 30.0, "trajectory": {"kind": "figure_eight"},
+                           "unmodelled": {"setpoint_delay": 0.1}})
+    extra = (lag(flight.simulate(late, "flc")) - lag(flight.simulate(base, "flc"))) * 0.01
+    assert extra == pytest.approx(0.1, abs=0.021)
+
+
+def test_the_largest_delays_at_the_highest_rates_fit_their_buffers_and_fly():
+    # 0.05 s at 20 kHz (1000 samples) and 0.2 s of set-points at 2 kHz (400): inside the
+    # fixed buffers (1024, 512), so every declared value is accepted and delays what it says
+    s = parse_scenario({"duration": 1.0, "physics_hz": 20000.0, "attitude_hz": 2000.0,
+                        "unmodelled": {"attitude_delay": 0.05, "setpoint_delay": 0.15,
+                                       "setpoint_jitter": 0.05}})
+    assert flight.simulate(s, "flc").status == "completed"
+
+
+def test_vehicle_model_picks_the_shipped_preset_and_a_key_overrides_it():
+    preset = vehicle_model_preset("calibrated")
+    assert set(preset) == set(calibration.FITTED)
+    s = parse_scenario({"vehicle_model": "calibrated", "unmodelled": {"setpoint_delay": 0.0}})
+    assert s.unmodelled.setpoint_delay == 0.0
+    assert s.unmodelled.level_wander == pytest.approx(preset["level_wander"])
+    with pytest.raises(ScenarioError, match="vehicle_model"):
+        parse_scenario({"vehicle_model": "real"})
+
+
+def test_the_shipped_calibration_brings_flc_closer_to_the_paper():
+    ideal = calibration.objective(calibration.flc_figures({}))
+    fitted = calibration.objective(calibration.flc_figures(vehicle_model_preset("calibrated")))
+    assert fitted < 0.25 * ideal
+
+
+def test_calibrate_flies_only_flc_and_writes_a_preset_that_loads(tmp_path, monkeypatch):
+    flown = set()
+    simulate = flight.simulate
+
+    def spy(scenario, law, *a, **k):
+        flown.add(law)
+        return simulate(scenario, law, *a, **k)
+
+    monkeypatch.setattr(calibration.flight, "simulate", spy)
+    result = calibration.calibrate(tmp_path, trials=3, seeds=(1,), progress=False)
+    assert flown == {"flc"}  # the fit never looks at SL-FLC
+    assert result.trials == 3
+    import tomllib
+
+    table = tomllib.loads((tmp_path / "calibrated.toml").read_text())["unmodelled"]
+    parse_scenario({"unmodelled": table})
+    again = calibration.calibrate(tmp_path, trials=2, seeds=(1,), progress=False)
+    assert again.trials == 5  # resumed from its SQLite study
+    assert (tmp_path / "figures" / "calibration_history.png").exists()
+
+
+def test_identify_recovers_a_vehicle_from_its_own_mavlink_log(tmp_path, processes):  # noqa: F811
+    truth = {"setpoint_delay": 0.03, "attitude_time_constant": 0.08, "velocity_noise": 0.02}
+    common = ('duration = 30.0\n[trajectory]\nkind = "figure_eight"\ncenter = [0.0, 0.0, 1.5]\n')
+    flown = tmp_path / "flown.toml"
+    flown.write_text('name = "flown"\n' + common)
+    vehicle = tmp_path / "vehicle.toml"
+    vehicle.write_text('name = "vehicle"\n' + common + "[vehicle]\nlinear_drag = 0.4\n[unmodelled]\n"
+                       + "".join(f"{k} = {v}\n" for k, v in truth.items()))
+    log = tmp_path / "flight.csv"
+    # the simulated autopilot flies the true vehicle (hover thrust 0.55); the runtime believes
+    # the scenario's 0.5 and the idealised vehicle
+    _, fly, _ = start_pair(processes, str(vehicle), log, ("--lockstep", "--hover-thrust", "0.55"),
+                           ("--clock", "vehicle", "--controller", "sl_flc"))
+    out, _ = fly.communicate(timeout=120)
+    assert fly.returncode == 0, out
+    result = identify(flight_log.read_log(log), parse_scenario({"name": "flown", "duration": 30.0,
+                      "trajectory": {"kind": "figure_eight", "center": [0.0, 0.0, 1.5]}}), "sl_flc")
+    t = result.tables
+    assert t["flight"]["hover_thrust"] == pytest.approx(0.55, abs=0.005)
+    assert t["vehicle"]["thrust_model_error"] == pytest.approx(0.5 / 0.55 - 1, abs=0.01)
+    assert t["vehicle"]["linear_drag"] == pytest.approx(0.4, abs=0.05)
+    assert t["unmodelled"]["velocity_noise"] == pytest.approx(0.02, abs=0.003)
+    # a delay and a first-order lag look alike at the trajectory's frequencies: their sum is
+    # recovered within 10 ms, each within 15 ms
+    d, tau = t["unmodelled"]["setpoint_delay"], t["unmodelled"]["attitude_time_constant"]
+    assert d + tau == pytest.approx(0.11, abs=0.01)
+    assert d == pytest.approx(0.03, abs=0.015) and tau == pytest.approx(0.08, abs=0.015)
+    cli = subprocess.run([sys.executable, "-m", "slflc.cli", "identify", str(log), "--scenario",
+                          str(flown), "--controller", "sl_flc", "--out", str(tmp_path / "id")],
+                         capture_output=True, text=True, timeout=120)
+    assert cli.returncode == 0, cli.stdout + cli.stderr
+    sim = subprocess.run([sys.executable, "-m", "slflc.cli", "simulate", str(tmp_path / "id" / "scenario.toml"),
+                          "--duration", "5", "--controller", "flc", "--out", str(tmp_path / "sim")],
+                         capture_output=True, text=True, timeout=120)
+    assert sim.returncode == 0, sim.stdout + sim.stderr
+
+
+def test_identify_refuses_what_is_not_a_log(tmp_path):
+    bad = tmp_path / "bad.csv"
+    bad.write_text("a,b\n1,2\n")
+    r = subprocess.run([sys.executable, "-m", "slflc.cli", "identify", str(bad)],
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1
