@@ -208,10 +208,11 @@ def test_the_same_things_have_the_same_option_names_everywhere():
     options = {name: {opt for p in command.params if not getattr(p, "hidden", False)
                       for opt in p.opts}
                for name, command in cli.main.commands.items()}
-    wanted = {"--out": {"reproduce", "simulate", "report"},
+    wanted = {"--out": {"reproduce", "simulate", "report", "calibrate", "identify"},
               "--duration": {"simulate", "sitl", "fly"},
               "--seed": {"simulate", "sitl"},
-              "--controller": {"simulate", "fly"},
+              "--controller": {"simulate", "fly", "identify"},
+              "--airframe": {"simulate", "sitl"},
               "--connection": {"sitl", "fly"},
               "--signing-key": {"sitl", "fly"},
               "--mocap": {"sitl", "fly"},
@@ -219,7 +220,7 @@ def test_the_same_things_have_the_same_option_names_everywhere():
     for option, commands in wanted.items():
         assert {c for c, opts in options.items() if option in opts} == commands, option
     assert not any("--time" in opts for opts in options.values())
-    for command in ("simulate", "fly"):
+    for command in ("simulate", "fly", "identify"):
         (controller,) = [p for p in cli.main.commands[command].params if "--controller" in p.opts]
         assert tuple(controller.type.choices) == scenario.LAWS
 

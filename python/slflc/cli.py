@@ -600,8 +600,9 @@ def identify(log_file, scenario_file, law, mass, out_dir) -> None:
 @out_option("calibration", "Folder for the study, calibrated.toml, calibration.json and figures.")
 @click.option("--trials", type=click.IntRange(1, 100_000), default=300, show_default=True,
               help="Optuna trials to run now (a rerun on the same folder adds to its study).")
-@click.option("--seed", "sampler_seed", type=click.IntRange(min=0, max=2**32 - 1), default=0,
-              show_default=True, help="Seed of Optuna's sampler.")
+@click.option("--sampler-seed", "sampler_seed", type=click.IntRange(min=0, max=2**32 - 1),
+              default=0, show_default=True, help="Seed of Optuna's sampler (the flights' seeds "
+              "are 1 and 2).")
 @click.option("--storage", default=None,
               help="An Optuna storage URL (default: sqlite:///DIR/calibration.db).")
 @fail_on_value_error
