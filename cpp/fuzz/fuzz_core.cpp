@@ -104,6 +104,8 @@ AxisLimits draw_limits(Rng& rng, double weird) {
     return l;
 }
 
+constexpr int laws = static_cast<int>(std::variant_size_v<AxisParams>);
+
 // Random parameters of each law: mostly plausible, with `weird` fields off the ordinary range.
 AxisParams draw_params(Rng& rng, int law, double weird) {
     switch (law) {
@@ -148,6 +150,45 @@ AxisParams draw_params(Rng& rng, int law, double weird) {
             p.limits = draw_limits(rng, weird);
             return p;
         }
+        case 4: {
+            PidEquivalentParams p;
+            p.k1_des = draw_positive(rng, 0.5, 50, weird);
+            p.k2_des = draw_positive(rng, 0.5, 50, weird);
+            p.k1_initial = draw_positive(rng, 0.5, 50, weird);
+            p.k2_initial = draw_positive(rng, 0.5, 50, weird);
+            p.alpha_d = draw_positive(rng, 0.01, 5, weird);
+            p.disturbance_estimate_initial = draw(rng, 2, weird);
+            if (rng.chance(0.3)) {
+                p.disturbance_estimate_min = draw_optional(rng, 10, weird);
+                p.disturbance_estimate_max = draw_optional(rng, 10, weird);
+            }
+            p.limits = draw_limits(rng, weird);
+            return p;
+        }
+        case 5: {
+            L1Params p;
+            p.k1 = draw_positive(rng, 0.1, 100, weird);
+            p.k2 = draw_positive(rng, 0.1, 100, weird);
+            p.adaptation_sample_time = rng.chance(0.5) ? unset : draw_positive(rng, 1e-3, 0.2, weird);
+            p.filter_bandwidth = draw_positive(rng, 0.5, 200, weird);
+            p.predictor_pole = draw_positive(rng, 0.1, 100, weird);
+            p.lipschitz = rng.chance(0.7) ? 0.0 : draw_positive(rng, 0.01, 10, weird);
+            p.disturbance_estimate_initial = draw(rng, 2, weird);
+            if (rng.chance(0.3)) {
+                p.disturbance_estimate_min = draw_optional(rng, 10, weird);
+                p.disturbance_estimate_max = draw_optional(rng, 10, weird);
+            }
+            p.limits = draw_limits(rng, weird);
+            return p;
+        }
+        case 6: {
+            IndiParams p;
+            p.k1 = draw_positive(rng, 0.1, 100, weird);
+            p.k2 = draw_positive(rng, 0.1, 100, weird);
+            p.filter_bandwidth = draw_positive(rng, 0.5, 200, weird);
+            p.limits = draw_limits(rng, weird);
+            return p;
+        }
         default: {
             DobFlcParams p;
             p.k1 = draw_positive(rng, 0.1, 100, weird);
@@ -176,7 +217,14 @@ AxisParams good_params(int law) {
             p.alpha1 = p.alpha2 = 0.75, p.alpha_d = 3;
             return p;
         }
-        default: return DobFlcParams{};
+        case 3: return DobFlcParams{};
+        case 4: {
+            PidEquivalentParams p;
+            p.k1_des = 25, p.k2_des = 10, p.k1_initial = 9, p.k2_initial = 3, p.alpha_d = 3;
+            return p;
+        }
+        case 5: return L1Params{};
+        default: return IndiParams{};
     }
 }
 
@@ -268,7 +316,7 @@ void fuzz_position_controller(Rng& rng, long n) {
     p.body_rate_terms = rng.chance(0.7);
     AxisParams axes[3];
     for (auto& a : axes) {
-        const int law = static_cast<int>(rng.next() % 4);
+        const int law = static_cast<int>(rng.next() % laws);
         a = rng.chance(0.5) ? good_params(law) : draw_params(rng, law, weird);
     }
     ++outer_configs_tried;
@@ -288,6 +336,7 @@ void fuzz_position_controller(Rng& rng, long n) {
         fill3(rng, est.position, scale, input_weird);
         fill3(rng, est.velocity, scale, input_weird);
         fill3(rng, est.rates, scale, input_weird);
+        if (rng.chance(0.5)) fill3(rng, est.acceleration, scale, input_weird);
         est.roll = draw(rng, 0.5, input_weird);
         est.pitch = draw(rng, 0.5, input_weird);
         est.yaw = draw(rng, 3.0, input_weird);
@@ -347,8 +396,8 @@ int main(int argc, char** argv) {
     while (done < steps) {
         // episodes of 1 to 300 steps: a fresh configuration, then random steps
         const long n = std::min<long>(steps - done, 1 + static_cast<long>(rng.next() % 300));
-        const int which = static_cast<int>(rng.next() % 5);
-        if (which < 4) fuzz_axis(rng, which, n);
+        const int which = static_cast<int>(rng.next() % (laws + 1));
+        if (which < laws) fuzz_axis(rng, which, n);
         else fuzz_position_controller(rng, n);
         done += n;
     }

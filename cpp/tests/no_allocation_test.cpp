@@ -37,6 +37,13 @@ TEST(NoAllocation, AxisAndOuterLoopStepsAllocateNothing) {
     ASSERT_TRUE(outer.configure({}, slflc::sim::section_iv_slflc_params(), slflc::FlcParams{},
                                 slflc::DobFlcParams{})
                     .ok);
+    // the baselines of issue 15, on an outer loop of their own (INDI with a measured acceleration)
+    slflc::PositionController baselines;
+    slflc::IndiParams indi;
+    ASSERT_TRUE(baselines
+                    .configure({}, slflc::pid_equivalent_of(slflc::sim::section_iv_slflc_params()),
+                               slflc::L1Params{}, indi)
+                    .ok);
     slflc::VehicleEstimate est;
     slflc::PositionReference ref;
     const long before = allocations.load();
@@ -45,6 +52,9 @@ TEST(NoAllocation, AxisAndOuterLoopStepsAllocateNothing) {
         sink += axis.step({0.001 * i, 0.1}, {}, 0.01).command;
         est.position[0] = 0.0001 * i;
         sink += outer.update(est, ref, 0.01).thrust;
+        est.acceleration[0] = est.acceleration[1] = est.acceleration[2] = 0.01 * (i % 7);
+        sink += baselines.update(est, ref, 0.01).thrust;
+        est.acceleration[0] = est.acceleration[1] = est.acceleration[2] = slflc::unset;
         sink += axis.step({std::nan(""), 0.0}, {}, 0.01).command;  // rejected steps too
     }
     EXPECT_EQ(allocations.load() - before, 0);

@@ -1,4 +1,4 @@
-// One axis controller of any of the four laws, held by value (no heap), for code that chooses
+// One axis controller of any of the laws, held by value (no heap), for code that chooses
 // the law at run time (simulations, the flight runtime).
 #pragma once
 
@@ -7,20 +7,29 @@
 #include "slflc/dob_flc_axis.hpp"
 #include "slflc/flc_axis.hpp"
 #include "slflc/flc_i_axis.hpp"
+#include "slflc/indi_axis.hpp"
+#include "slflc/l1_axis.hpp"
+#include "slflc/pid_equivalent_axis.hpp"
 #include "slflc/slflc_axis.hpp"
 
 namespace slflc {
 
-using AxisParams = std::variant<FlcParams, FlcIParams, SlflcParams, DobFlcParams>;
+using AxisParams = std::variant<FlcParams, FlcIParams, SlflcParams, DobFlcParams,
+                                PidEquivalentParams, L1Params, IndiParams>;
 
 // Each law's name (its key in scenarios and on the command line) and label (in tables and
-// figures), declared once, in the order of AxisParams' alternatives.
+// figures), declared once, in the order of AxisParams' alternatives; `accelerometer` says that
+// the law is flown with a measured acceleration (AxisMeasurement::acceleration) where one exists.
 struct LawName {
     const char* key;
     const char* label;
+    bool accelerometer;
 };
 inline constexpr LawName law_names[] = {
-    {"flc", "FLC"}, {"flc_i", "FLC-I"}, {"sl_flc", "SL-FLC"}, {"dob_flc", "DOB-FLC"}};
+    {"flc", "FLC", false},          {"flc_i", "FLC-I", false},
+    {"sl_flc", "SL-FLC", false},    {"dob_flc", "DOB-FLC", false},
+    {"pid_equivalent", "PID-equivalent", false}, {"l1", "L1", false},
+    {"indi", "INDI", true}};
 static_assert(sizeof(law_names) / sizeof(law_names[0]) == std::variant_size_v<AxisParams>,
               "one name per law");
 
@@ -61,7 +70,8 @@ public:
     }
 
 private:
-    using Law = std::variant<FlcAxis, FlcIAxis, SlflcAxis, DobFlcAxis>;
+    using Law = std::variant<FlcAxis, FlcIAxis, SlflcAxis, DobFlcAxis, PidEquivalentAxis, L1Axis,
+                             IndiAxis>;
 
     template <class Axis, class Params>
     ConfigCheck configure_as(const Params& p) noexcept {
@@ -76,6 +86,11 @@ private:
     ConfigCheck configure_law(const DobFlcParams& p) noexcept {
         return configure_as<DobFlcAxis>(p);
     }
+    ConfigCheck configure_law(const PidEquivalentParams& p) noexcept {
+        return configure_as<PidEquivalentAxis>(p);
+    }
+    ConfigCheck configure_law(const L1Params& p) noexcept { return configure_as<L1Axis>(p); }
+    ConfigCheck configure_law(const IndiParams& p) noexcept { return configure_as<IndiAxis>(p); }
 
     Law law_{};
     bool configured_ = false;

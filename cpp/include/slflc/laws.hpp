@@ -91,4 +91,57 @@ inline double observer_state_step(double gain, double z, double x2, double v, do
     return decay * z + (1.0 - decay) * forcing / gain;
 }
 
+// ---- The equivalent PID (issue 15; not in the paper) ---------------------------------------
+// With its gains frozen, SL-FLC is a PID: integrating eq. 19 gives
+// d_hat = d_hat(0) - alpha_d (e2 + k2_des e1 + k1_des integral(e1)) + const, so eq. 10 becomes
+// u_b = b2 e1 + b1 e2 + b3 integral(e1) + const with b1, b2, b3 of eq. 29 (stability.hpp). The
+// PID's accumulated part q (so u_b = k1 e1 + k2 e2 + q) moves per unit time by
+//   q' = (b1 - k2) e2' + (b2 - k1) e2 + b3 e1,
+// i.e. the P and D actions beyond k(0) are integrated from the derivatives of their errors
+// (the incremental, "velocity" form of the PID), the I action from e1.
+constexpr double pid_increment_rate(double b1, double b2, double b3, double k1, double k2,
+                                    double e1, double e2, double e2_dot) noexcept {
+    return (b1 - k2) * e2_dot + (b2 - k1) * e2 + b3 * e1;
+}
+constexpr double pid_feedback(double k1, double k2, double e1, double e2, double q) noexcept {
+    return k1 * e1 + k2 * e2 + q;
+}
+
+// ---- L1 adaptive augmentation (Hovakimyan and Cao, "L1 Adaptive Control Theory", SIAM 2010,
+// Sec. 2.1 and 3.3 (piecewise-constant adaptation); Wu et al., "L1Quad: L1 Adaptive Augmentation
+// of Geometric Control for Agile Quadrotors with Performance Guarantees", 2023, eqs. 10-13) ----
+// Per axis, with x2' = v + sigma (sigma the lumped, matched uncertainty) and the predictor pole
+// a_s = -p < 0:
+//   state predictor      x2_hat' = v + sigma_hat + a_s (x2_hat - x2)
+//   adaptation (pw-const) sigma_hat(i Ts) = -Phi(Ts)^-1 e^{a_s Ts} x2_tilde(i Ts),
+//                          Phi(Ts) = (e^{a_s Ts} - 1) / a_s, x2_tilde = x2_hat - x2
+//   control              v = u_bl - u_ad, u_ad = C(s) sigma_hat, C(s) = omega / (s + omega)
+// The predictor over one step of length dt with x2, v and sigma_hat held (exact; stable for any
+// p dt > 0):
+inline double l1_predictor_step(double x2_hat, double x2, double v, double sigma_hat, double p,
+                                double dt) noexcept {
+    const double decay = std::exp(-p * dt);
+    return x2 + decay * (x2_hat - x2) + (1.0 - decay) / p * (v + sigma_hat);
+}
+// The piecewise-constant adaptation law: -Phi(Ts)^-1 e^{a_s Ts} = -p / (e^{p Ts} - 1) (scalar).
+inline double l1_adaptation(double x2_tilde, double p, double ts) noexcept {
+    return -p / std::expm1(p * ts) * x2_tilde;
+}
+// The low-pass filter C(s) = omega / (s + omega) over dt with its input held (exact).
+inline double low_pass_step(double y, double input, double omega, double dt) noexcept {
+    return input + (y - input) * std::exp(-omega * dt);
+}
+
+// ---- INDI of the outer loop (Smeur, Chu and de Croon, "Cascaded incremental nonlinear dynamic
+// inversion for MAV disturbance rejection", Control Eng. Practice 2018 (arXiv 2016), eq. 14;
+// Tal and Karaman, "Accurate tracking of aggressive quadrotor trajectories using incremental
+// nonlinear dynamic inversion and differential flatness", IEEE TCST 2021, eq. 22) ------------
+// For x2' = G v + d with G = 1 (v is the virtual acceleration of eq. 5), the increment of the
+// control from the acceleration error: v = v0_f + G^-1 (a_des - a_f), with v0_f the applied
+// command and a_f the measured acceleration through the same filter (so they are synchronised).
+constexpr double indi_command(double command_filtered, double a_desired,
+                              double a_filtered) noexcept {
+    return command_filtered + (a_desired - a_filtered);
+}
+
 }  // namespace slflc

@@ -117,6 +117,9 @@ struct VehicleEstimate {
     double velocity[3] = {0, 0, 0};  // world (m/s)
     double roll = 0, pitch = 0, yaw = 0;  // rad
     double rates[3] = {0, 0, 0};          // body p, q, r (rad/s)
+    // measured kinematic acceleration (world, m/s^2), e.g. an accelerometer's specific force
+    // rotated to the world and gravity removed; NaN: not measured (the axes then estimate it)
+    double acceleration[3] = {unset, unset, unset};
 };
 
 struct PositionReference {
@@ -180,8 +183,9 @@ public:
             out[1] = -s * v[0] + c * v[1];
             out[2] = v[2];
         };
-        double p[3], v[3], rp[3], rv[3], ra[3];
+        double p[3], v[3], rp[3], rv[3], ra[3], a[3];
         to_yaw(est.position, p);
+        to_yaw(est.acceleration, a);  // NaN where unmeasured (a NaN x or y makes both NaN)
         to_yaw(est.velocity, v);
         to_yaw(ref.position, rp);
         to_yaw(ref.velocity, rv);
@@ -192,7 +196,7 @@ public:
         AxisController saved[3] = {axes_[0], axes_[1], axes_[2]};
         AttitudeThrustCommand cmd;
         for (int i = 0; i < 3; ++i) {
-            cmd.axis[i] = axes_[i].step({p[i], v[i]}, {rp[i], rv[i], ra[i]}, dt);
+            cmd.axis[i] = axes_[i].step({p[i], v[i], a[i]}, {rp[i], rv[i], ra[i]}, dt);
             if (cmd.axis[i].status != StepStatus::ok) return reject(saved, cmd.axis[i].status);
         }
         const BodyRateTerms b = params_.body_rate_terms ? body_terms(est) : BodyRateTerms{};
@@ -237,10 +241,18 @@ private:
         return in_input_range(v[0]) && in_input_range(v[1]) && in_input_range(v[2]);
     }
 
+    // Each NaN (unmeasured) or finite and within +-input_max.
+    static bool unset_or_in_range(const double v[3]) noexcept {
+        for (int i = 0; i < 3; ++i)
+            if (!std::isnan(v[i]) && !in_input_range(v[i])) return false;
+        return true;
+    }
+
     static StepStatus screen(const VehicleEstimate& est, const PositionReference& ref,
                              double dt) noexcept {
         if (!in_dt_range(dt)) return StepStatus::rejected_dt;
         if (!(finite3(est.position) && finite3(est.velocity) && finite3(est.rates) &&
+              unset_or_in_range(est.acceleration) &&
               in_input_range(est.roll) && in_input_range(est.pitch) && in_input_range(est.yaw)))
             return StepStatus::rejected_measurement;
         if (!(finite3(ref.position) && finite3(ref.velocity) && finite3(ref.acceleration) &&
