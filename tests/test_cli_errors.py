@@ -8,6 +8,8 @@ import sys
 
 import pytest
 
+from slflc.scenario import LAWS
+
 
 def run(*args, cwd=None, timeout=60):
     return subprocess.run([sys.executable, "-m", "slflc.cli", *args], capture_output=True,
@@ -234,7 +236,7 @@ def test_fly_flies_one_law_by_a_documented_rule():
     assert fly_law(parse_scenario({"duration": 5}), None) == "sl_flc"  # controllers not set
     assert fly_law(parse_scenario({"controllers": ["dob_flc"]}), None) == "dob_flc"
     assert fly_law(parse_scenario({"controllers": ["dob_flc"]}), "flc") == "flc"  # --controller wins
-    case_I = experiments.load_case("case_I")  # names all four
+    case_I = experiments.load_case("case_I")  # names every law
     assert fly_law(case_I, "sl_flc") == "sl_flc"
-    with pytest.raises(InputError, match="controllers: names 4 laws .* --controller"):
+    with pytest.raises(InputError, match=rf"controllers: names {len(LAWS)} laws .* --controller"):
         fly_law(case_I, None, "case_I_mass.toml")

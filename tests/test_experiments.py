@@ -9,8 +9,8 @@ from click.testing import CliRunner
 
 from slflc import flight, runs
 from slflc.cli import main
-from slflc.scenario import ScenarioError, load_scenario, parse_scenario
-from slflc.studies import experiments
+from slflc.scenario import LAWS, ScenarioError, load_scenario, parse_scenario
+from slflc.studies import experiments, second_order
 
 
 @pytest.fixture(scope="module")
@@ -143,10 +143,10 @@ def test_reproduce_writes_report_data_and_summary(tmp_path):
     assert result.exit_code == 0, result.output
     summary = json.loads((tmp_path / "summary.json").read_text())
     for case in ("case_I", "case_II", "case_III"):
-        for law in ("flc", "flc_i", "sl_flc", "dob_flc"):
+        for law in LAWS:
             assert summary[case][law]["mean_euclidean_error_m"] > 0
         assert set(summary[case]["improvement_pct"]) == {"mean_euclidean_error", "mean_abs_z_error"}
-    assert set(summary["second_order"]) == {"ncp", "flc", "flc_i", "sl_flc"}
+    assert set(summary["second_order"]) == set(second_order.CONTROLLERS)
     assert len(summary["stats_mass_drop"]) == 4 and len(summary["stats_wind"]) == 3
     for level in summary["stats_mass_drop"].values():
         assert len(level["sl_flc"]) == 10

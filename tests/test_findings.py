@@ -183,3 +183,19 @@ def test_the_written_report_turns_round_with_the_numbers(tmp_path):
     assert "beats SL-FLC in every case" not in md and "strong baseline" not in md
     assert "| case_I | mean abs z error | 80.05 % | -60.00 % | >= 60 % | NOT met |" in md
     assert "SL-FLC's gains" not in md  # no flights given: nothing said of the learning
+
+
+def test_learning_against_its_pid_follows_the_numbers():
+    # SL-FLC 10 % below its PID in case_I, 10 % above in case_II, equal in case_III
+    errors = {"sl_flc": [0.09, 0.11, 0.05], "pid_equivalent": [0.10, 0.10, 0.05]}
+    text = findings.learning_against_pid(case_summary(errors), CASES)
+    assert "lowers the error by at least 1 % in case_I (Euclidean) and case_I (|z|);" in text
+    assert "raises it by at least 1 % in case_II (Euclidean) and case_II (|z|);" in text
+    assert "case_III (Euclidean) and case_III (|z|) are within 1 %" in text
+    swapped = {"sl_flc": errors["pid_equivalent"], "pid_equivalent": errors["sl_flc"]}
+    text = findings.learning_against_pid(case_summary(swapped), CASES)
+    assert "lowers the error by at least 1 % in case_II (Euclidean)" in text
+    assert "raises it by at least 1 % in case_I (Euclidean)" in text
+    growth = {"mass_drop": {"sl_flc": 0.03, "pid_equivalent": 0.04}}
+    assert "mass_drop 0.0300 m against 0.0400 m" in findings.learning_against_pid(
+        case_summary(errors), CASES, growth=growth)

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from slflc.studies.second_order import SecondOrderStudy, run_study, simulate, summarize
+from slflc.studies.second_order import CONTROLLERS, SecondOrderStudy, run_study, simulate, summarize
 
 
 @pytest.fixture(scope="module")
@@ -75,7 +75,7 @@ def test_learning_approaches_nominal_as_the_sample_time_shrinks():
 
 def test_summary_has_the_fields_of_summary_json(paper):
     s = summarize(paper)
-    assert set(s) == {"ncp", "flc", "flc_i", "sl_flc"}
+    assert set(s) == set(CONTROLLERS)
     for entry in s.values():
         assert {"final_x1", "final_x2", "rms_deviation_from_ncp"} <= set(entry)
     assert {"final_k1", "final_k2", "final_d_hat"} <= set(s["sl_flc"])

@@ -90,6 +90,9 @@ void bind_runtime(nb::module_& m) {
                      [](VehicleEstimate& e, const Triple& t) { set_triple(e.velocity, t); })
         .def_prop_rw("rates", [](const VehicleEstimate& e) { return triple(e.rates); },
                      [](VehicleEstimate& e, const Triple& t) { set_triple(e.rates, t); })
+        .def_prop_rw("acceleration", [](const VehicleEstimate& e) { return triple(e.acceleration); },
+                     [](VehicleEstimate& e, const Triple& t) { set_triple(e.acceleration, t); },
+                     "Measured acceleration (world, m/s^2); NaN: not measured.")
         .def_rw("roll", &VehicleEstimate::roll)
         .def_rw("pitch", &VehicleEstimate::pitch)
         .def_rw("yaw", &VehicleEstimate::yaw);

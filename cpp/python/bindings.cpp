@@ -118,6 +118,7 @@ NB_MODULE(_core, m) {
         .def_rw("acceleration_filter_tau", &slflc::AxisLimits::acceleration_filter_tau);
 
     using slflc::FlcParams, slflc::FlcIParams, slflc::SlflcParams, slflc::DobFlcParams;
+    using slflc::PidEquivalentParams, slflc::L1Params, slflc::IndiParams;
     // the laws' parameters, bound from their declarations (SLFLC_*_PARAMETERS in the laws' headers)
     slflc_bindings::bind_parameters<FlcParams>(m, "FlcParams", "Traditional FLC (eqs. 3-4)")
         .def_rw("limits", &FlcParams::limits);
@@ -127,6 +128,24 @@ NB_MODULE(_core, m) {
         .def_rw("limits", &SlflcParams::limits);
     slflc_bindings::bind_parameters<DobFlcParams>(m, "DobFlcParams", "FLC with a nonlinear disturbance observer")
         .def_rw("limits", &DobFlcParams::limits);
+    slflc_bindings::bind_parameters<PidEquivalentParams>(
+        m, "PidEquivalentParams", "SL-FLC's equivalent PID at its initial gains (eq. 29)")
+        .def_rw("limits", &PidEquivalentParams::limits);
+    slflc_bindings::bind_parameters<L1Params>(m, "L1Params", "L1 adaptive augmentation of FLC")
+        .def_rw("limits", &L1Params::limits);
+    slflc_bindings::bind_parameters<IndiParams>(m, "IndiParams", "INDI of the outer loop")
+        .def_rw("limits", &IndiParams::limits);
+    m.def("pid_equivalent_of", &slflc::pid_equivalent_of, "params"_a,
+          "The equivalent PID (pid_equivalent) of SL-FLC's parameters.");
+    m.def(
+        "pid_gains",
+        [](const PidEquivalentParams& p) {
+            const auto b = slflc::pid_gains(p);
+            return std::make_tuple(b.b2, b.b1, b.b3);
+        },
+        "params"_a, "(kp, kd, ki) = (b2, b1, b3) of eq. 29 at k(0).");
+    m.def("l1_filter_norm", &slflc::l1_filter_norm, "k1"_a, "k2"_a, "omega"_a,
+          "||G||_L1 of L1's filter condition, G = (sI - Am)^-1 b (1 - C(s)) (NaN: not computable).");
 
     m.def("robust_learning", &slflc::robust_learning, "params"_a,
           "SL-FLC parameters with the named robust preset filled in where they leave it unset.");
@@ -143,16 +162,28 @@ NB_MODULE(_core, m) {
     bind_axis<slflc::SlflcAxis, SlflcParams>(m, "SlflcAxis", "SL-FLC of one axis (eqs. 10-19)");
     bind_axis<slflc::DobFlcAxis, DobFlcParams>(m, "DobFlcAxis",
                                                "FLC with a nonlinear disturbance observer");
+    bind_axis<slflc::PidEquivalentAxis, PidEquivalentParams>(
+        m, "PidEquivalentAxis", "SL-FLC's equivalent PID of one axis");
+    bind_axis<slflc::L1Axis, L1Params>(m, "L1Axis", "L1 adaptive augmentation of FLC, one axis");
+    bind_axis<slflc::IndiAxis, IndiParams>(m, "IndiAxis", "INDI of one outer-loop axis");
 
     // {name: {"label", "params", "axis"}} in the order of the core's AxisParams
     nb::dict laws;
-    const nb::handle params_types[] = {nb::type<FlcParams>(), nb::type<FlcIParams>(),
-                                       nb::type<SlflcParams>(), nb::type<DobFlcParams>()};
-    const nb::handle axis_types[] = {nb::type<slflc::FlcAxis>(), nb::type<slflc::FlcIAxis>(),
-                                     nb::type<slflc::SlflcAxis>(), nb::type<slflc::DobFlcAxis>()};
-    for (int i = 0; i < 4; ++i) {
+    const nb::handle params_types[] = {
+        nb::type<FlcParams>(),           nb::type<FlcIParams>(), nb::type<SlflcParams>(),
+        nb::type<DobFlcParams>(),        nb::type<PidEquivalentParams>(), nb::type<L1Params>(),
+        nb::type<IndiParams>()};
+    const nb::handle axis_types[] = {
+        nb::type<slflc::FlcAxis>(),  nb::type<slflc::FlcIAxis>(),
+        nb::type<slflc::SlflcAxis>(), nb::type<slflc::DobFlcAxis>(),
+        nb::type<slflc::PidEquivalentAxis>(), nb::type<slflc::L1Axis>(),
+        nb::type<slflc::IndiAxis>()};
+    static_assert(sizeof(axis_types) / sizeof(axis_types[0]) ==
+                  std::variant_size_v<slflc::AxisParams>);
+    for (int i = 0; i < static_cast<int>(std::variant_size_v<slflc::AxisParams>); ++i) {
         nb::dict law;
         law["label"] = slflc::law_names[i].label;
+        law["accelerometer"] = slflc::law_names[i].accelerometer;
         law["params"] = params_types[i];
         law["axis"] = axis_types[i];
         laws[slflc::law_names[i].key] = law;

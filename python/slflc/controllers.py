@@ -25,7 +25,7 @@ def field_names(law: str) -> list[str]:
 
 
 def make_params(law: str, values: Mapping[str, Any] | None = None, **fields: Any):
-    """Parameters of ``law`` ('flc', 'flc_i', 'sl_flc', 'dob_flc') from keyword values.
+    """Parameters of ``law`` (a key of :data:`LAWS`, e.g. 'sl_flc', 'l1') from keyword values.
 
     ``None`` means unset (NaN in the core). Raises ValueError naming an unknown or invalid field.
     """

@@ -12,7 +12,8 @@ from slflc.flight import abs_z_error, euclidean_error
 from slflc.response import Response
 from slflc.scenario import LAW_LABELS
 
-COLORS = {"flc": "tab:blue", "flc_i": "tab:green", "sl_flc": "tab:red", "dob_flc": "tab:purple"}
+COLORS = {"flc": "tab:blue", "flc_i": "tab:green", "sl_flc": "tab:red", "dob_flc": "tab:purple",
+          "pid_equivalent": "tab:orange", "l1": "tab:brown", "indi": "tab:olive"}
 
 
 def _pyplot():
@@ -189,7 +190,8 @@ def _disturbance_estimates(plt, responses: Mapping[str, Response]):
 
 # ---- Section IV: the second-order example (Fig. 2) -------------------------------------------
 
-SECOND_ORDER_COLORS = {"ncp": "black", "flc": "tab:blue", "flc_i": "tab:green", "sl_flc": "tab:red"}
+SECOND_ORDER_COLORS = {"ncp": "black", "flc": "tab:blue", "flc_i": "tab:green", "sl_flc": "tab:red",
+                       "pid_equivalent": "tab:orange", "l1": "tab:brown", "indi": "tab:olive"}
 
 
 def second_order_panels(responses: Mapping[str, Response], out_dir: str | Path) -> list[Path]:

@@ -140,7 +140,7 @@ class PositionController:
     Parameters
     ----------
     law : str
-        The axes' law: 'flc', 'flc_i', 'sl_flc' or 'dob_flc'.
+        The axes' law: a key of ``slflc._core.laws`` ('flc', 'sl_flc', 'pid_equivalent', ...).
     x, y, z : mapping or law parameters, optional
         Each axis' parameters: a mapping of the law's fields (e.g. ``{"k1": 4.5, "k2": 4.0}``),
         passed to :func:`slflc.make_params`, or the parameters it returned. None: the law's
@@ -220,7 +220,7 @@ class PositionController:
             Its ``controller`` section gives the gains, the tilt and thrust limits and the model
             mass (the vehicle's when unset), exactly as :func:`slflc.flight.simulate` uses them.
         law : str
-            'flc', 'flc_i', 'sl_flc' or 'dob_flc'.
+            a key of ``slflc._core.laws`` ('flc', 'sl_flc', 'pid_equivalent', ...).
 
         Returns
         -------

@@ -422,6 +422,57 @@ def baselines_sentence(summary: Mapping, paper: Mapping, cases: Sequence[str],
     return f"{intro}With the paper's gains, {comparison}{tail}"
 
 
+def learning_against_pid(summary: Mapping, cases: Sequence[str], tie_pct: float = 1.0,
+                         growth: Mapping | None = None) -> str:
+    """Where SL-FLC's learning beats its own equivalent PID (``pid_equivalent``), from the numbers.
+
+    Parameters
+    ----------
+    summary, cases
+        As for :func:`lowest`; each case must hold 'sl_flc' and 'pid_equivalent'.
+    tie_pct : float
+        A difference of less than this (% of the PID's error) is called a tie.
+    growth : mapping, optional
+        ``stats_growth_m`` of the statistics (campaign -> law -> growth), to compare too.
+
+    Returns
+    -------
+    str
+        E.g. "Against its own equivalent PID (...): case_I Euclidean 0.02156 m against 0.02156 m
+        (SL-FLC +2.0e-07 m, +0.001 %); ... SL-FLC's learning lowers the error by at least 1 % in
+        no case; ...".
+    """
+    parts, wins, losses, ties = [], [], [], []
+    for case in cases:
+        sl, pid = summary[case]["sl_flc"], summary[case]["pid_equivalent"]
+        diffs = []
+        for key, name in ((EUCLIDEAN, "Euclidean"), (ABS_Z, "|z|")):
+            pct = percent_below(sl[key], pid[key])
+            diffs.append(pct)
+            same = abs(sl[key] - pid[key]) <= 1e-12
+            parts.append(f"{case} {name} {sl[key]:.5f} m against {pid[key]:.5f} m ("
+                         + ("identical to rounding: the learning of the gains changed nothing"
+                            if same else f"SL-FLC {sl[key] - pid[key]:+.1e} m, {-pct:+.3f} %")
+                         + ")")
+            label_ = f"{case} ({name})"
+            (wins if pct >= tie_pct else losses if pct <= -tie_pct else ties).append(label_)
+    text = ("Against its own equivalent PID (SL-FLC's eq. 29 gains at k(0), the same d_hat(0), "
+            "anti-windup and limits, i.e. SL-FLC without the learning of its gains): "
+            + "; ".join(parts) + ". ")
+    text += (f"SL-FLC's learning lowers the error by at least {tie_pct:g} % in "
+             f"{listing(wins) if wins else 'no case'}; it raises it by at least {tie_pct:g} % in "
+             f"{listing(losses) if losses else 'no case'}; "
+             f"{listing(ties) if ties else 'no case'} {'is' if len(ties) == 1 else 'are'} within "
+             f"{tie_pct:g} %.")
+    if growth:
+        rows = [f"{study} {g['sl_flc']:.4f} m against {g['pid_equivalent']:.4f} m"
+                for study, g in growth.items() if "sl_flc" in g and "pid_equivalent" in g]
+        if rows:
+            text += (" In the statistics the growth of the median error from the lowest to the "
+                     "highest level is " + listing(rows) + " (SL-FLC against the PID).")
+    return text
+
+
 # ---- SL-FLC's learning -----------------------------------------------------------------------
 
 def learning(r: Response, dead_zone_position: Sequence[float],

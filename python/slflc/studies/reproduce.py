@@ -187,7 +187,8 @@ def _statistics_summary(statistics, mass_jobs, wind_jobs, laws, out_dir: Path) -
 # One function a section; every sentence that compares or quotes a number comes from
 # slflc.studies.findings, computed from the summary (and, for SL-FLC's learning, the flights).
 
-REPORT_LAWS = ("flc", "sl_flc", "flc_i", "dob_flc")  # the order of the cases' table
+# the order of the cases' table: the paper's two, then the baselines it does not fly
+REPORT_LAWS = ("flc", "sl_flc", "flc_i", "dob_flc", "pid_equivalent", "l1", "indi")
 #: The improvement of SL-FLC over FLC each case must show: (measure, at least %, the paper's key).
 REQUIRED_IMPROVEMENT = {"case_I": ("mean_abs_z_error", 60.0, "z_improvement_pct"),
                         "case_II": ("mean_abs_z_error", 25.0, "z_improvement_pct"),
@@ -265,13 +266,18 @@ def _report_cases(rep: Report, summary: dict, cases: list[str]) -> None:
     rows = []
     for case in cases:
         ours, paper = summary[case], experiments.PAPER[case]
-        for law in REPORT_LAWS:
+        for law in (law for law in REPORT_LAWS if law in ours):
             p = paper.get(law, (None, None))
             rows.append([case, LAW_LABELS[law], p[0], ours[law]["mean_euclidean_error_m"],
                          p[1], ours[law]["mean_abs_z_error_m"]])
     rep.table(["case", "controller", "paper Euclidean (m)", "ours Euclidean (m)",
                "paper mean abs z (m)", "ours mean abs z (m)"], rows)
     laws = [law for law in REPORT_LAWS if all(law in summary[c] for c in cases)]
+    rep.paragraph("PID-equivalent is SL-FLC's PID of eq. 29 at its initial gains (its learning "
+                  "of gains switched off); L1 is FLC with L1 adaptive augmentation (Hovakimyan "
+                  "and Cao 2010; Wu et al. 2023); INDI increments the command from the measured "
+                  "acceleration (Smeur et al. 2016; Tal and Karaman 2021) and alone reads the "
+                  "simulated accelerometer.")
     rep.paragraph(findings.lowest_sentence(summary, cases, laws) + " "
                   + findings.dominance_sentence(summary, cases, laws))
 
@@ -301,10 +307,14 @@ def _report_differences(rep: Report, summary: dict, cases: list[str],
         bullets.append(findings.learning_sentence(
             learning, findings.span([v for c in controllers for v in c.dead_zone_position], "m"),
             findings.span([v for c in controllers for v in c.dead_zone_velocity], "m/s")))
-    laws = [law for law in ("flc_i", "dob_flc") if all(law in summary[c] for c in cases)]
+    laws = [law for law in ("flc_i", "dob_flc", "pid_equivalent", "l1", "indi")
+            if all(law in summary[c] for c in cases)]
     if "dob_flc" in laws and all("sl_flc" in summary[c] for c in cases):
         bandwidth = findings.span([v for c in controllers for v in c.observer_gains], "/s")
         bullets.append(findings.baselines_sentence(summary, experiments.PAPER, cases, laws, bandwidth))
+    if all("sl_flc" in summary[c] and "pid_equivalent" in summary[c] for c in cases):
+        bullets.append(findings.learning_against_pid(summary, cases,
+                                                     growth=summary.get("stats_growth_m")))
     bullets.append(
         "We did not tune the plant to hit the paper's figures; the trim errors of the vehicle "
         "are set only so that FLC hovers offset-free with the paper's d_hat(0), as it did on "

@@ -1,7 +1,11 @@
-"""Section IV: the second-order example of eq. 33 flown by NCP, FLC, FLC-I and SL-FLC (Fig. 2).
+"""Section IV: the second-order example of eq. 33 flown by NCP, FLC, FLC-I and SL-FLC (Fig. 2),
+and by the baselines of issue 15 (SL-FLC's equivalent PID, L1, INDI).
 
 NCP ("nominal control performance") is traditional FLC with k = k_des on the undisturbed plant;
-FLC, FLC-I and SL-FLC fly the plant with Delta(x) = x1^2 and w = 5.
+the others fly the plant with Delta(x) = x1^2 and w = 5. The PID is derived from SL-FLC's
+parameters (pid_equivalent_of); L1 and INDI fly k = k_des with the core's default adaptation
+(L1: C(s) at 2 /s, predictor pole 1 /s, Ts = the sample time; INDI: filter 20 /s, no actuator
+lag, the acceleration from the velocity difference: the plant has no accelerometer).
 """
 
 from __future__ import annotations
@@ -17,8 +21,10 @@ from slflc.parameters import copy_declared, schema_fields
 from slflc.response import Response
 from slflc.errors import InputError
 
-CONTROLLERS = ("ncp", "flc", "flc_i", "sl_flc")
-LABELS = {"ncp": "NCP", "flc": "FLC", "flc_i": "FLC-I", "sl_flc": "SL-FLC"}
+CONTROLLERS = ("ncp", "flc", "flc_i", "sl_flc", "pid_equivalent", "l1", "indi")
+LABELS = {"ncp": "NCP", "flc": "FLC", "flc_i": "FLC-I", "sl_flc": "SL-FLC",
+          "pid_equivalent": _core.laws["pid_equivalent"]["label"], "l1": _core.laws["l1"]["label"],
+          "indi": _core.laws["indi"]["label"]}
 
 
 class _StudyBase(BaseModel):
@@ -40,7 +46,7 @@ class _StudyBase(BaseModel):
 
         Returns
         -------
-        FlcParams, FlcIParams or SlflcParams
+        FlcParams, FlcIParams, SlflcParams, PidEquivalentParams, L1Params or IndiParams
 
         Raises
         ------
@@ -51,10 +57,12 @@ class _StudyBase(BaseModel):
             return make_params("flc", k1=self.k1_des, k2=self.k2_des)
         if name == "flc_i":
             return make_params("flc_i", k1=self.k1_des, k2=self.k2_des, k_int=self.k_int)
-        if name == "sl_flc":
+        if name in ("sl_flc", "pid_equivalent"):
             params = _core.second_order_slflc_params(
                 copy_declared(_core.SecondOrderStudy(), self, "SecondOrderStudy"))
-            return _checked(params)
+            return _checked(params if name == "sl_flc" else _core.pid_equivalent_of(params))
+        if name in ("l1", "indi"):
+            return make_params(name, k1=self.k1_des, k2=self.k2_des)
         raise InputError(f"controller: must be one of {', '.join(CONTROLLERS)} (got {name!r})")
 
 

@@ -19,7 +19,10 @@ namespace slflc::sim {
 
 // Remark 6's dead zone: the authors' node uses 0.2 / 0.15 / 0.15 m and 0.07 m/s. FLC-I's k_int
 // defaults to 10 % of each axis' Routh bound k1 k2 (the fraction of Section IV); DOB-FLC's
-// observer bandwidth of 2/s is four to ten times SL-FLC's alpha_d.
+// observer bandwidth of 2/s is four to ten times SL-FLC's alpha_d. L1's filter bandwidth (2/s)
+// and predictor pole (1/s) are the best of {1, 2, 5} x {1, 5} on Cases I-III (5/s diverges: the
+// 0.18 s lag of the attitude loop is not in the predictor); INDI's filter (20/s) is Smeur et
+// al.'s 3.2 Hz and its actuator model the vehicle's 1 / attitude_p + rotor_time_constant.
 #define SLFLC_CONTROLLER_PARAMETERS(P)                                                            \
     P(Vec3, position_gains_desired, 0.0, gain_max, open_below, "1/s^2",                           \
       "k1_des (eq. 45): FLC's gain and SL-FLC's desired one", 4.5, 4.7, 8.0)                      \
@@ -45,6 +48,21 @@ namespace slflc::sim {
       "FLC-I's k_int; unset: 10 % of k1 k2", unset, unset, unset)                                 \
     P(Vec3, observer_gains, 0.0, observer_gain_max, open_below, "1/s", "DOB-FLC's bandwidth L",   \
       2.0, 2.0, 2.0)                                                                              \
+    P(Vec3, l1_adaptation_sample_time, 0.0, dt_max, open_below_or_unset, "s",                     \
+      "L1's Ts of the piecewise-constant adaptation; unset: every controller step", unset, unset,  \
+      unset)                                                                                      \
+    P(Vec3, l1_filter_bandwidth, 0.0, l1_rate_max, open_below, "1/s",                              \
+      "L1's low-pass C(s) = omega / (s + omega) on the compensation", 2.0, 2.0, 2.0)                   \
+    P(Vec3, l1_predictor_pole, 0.0, l1_rate_max, open_below, "1/s",                                \
+      "L1's state-predictor pole a_s = -p", 1.0, 1.0, 1.0)                                              \
+    P(Vec3, l1_lipschitz, 0.0, value_max, closed, "1/s^2",                                         \
+      "L of the uncertainty in the state for L1's L1-norm condition (0: time only)", 1.0, 1.0,    \
+      1.0)                                                                                        \
+    P(Vec3, indi_filter_bandwidth, 0.0, 1e3, open_below, "1/s",                                    \
+      "INDI's low-pass on the measured acceleration and the applied command", 20.0, 20.0, 20.0)        \
+    P(Vec3, indi_actuator_time_constant, 0.0, time_constant_max, closed, "s",                      \
+      "INDI's model of the lag from command to acceleration (1 / attitude_p + rotor lag)",        \
+      0.184, 0.184, 0.03)                                                                         \
     P(Vec3, position_gain_min, 0.0, gain_max, open_below_or_unset, "1/s^2",                    \
       "SL-FLC's lower bound on k1", unset, unset, unset)                                          \
     P(Vec3, position_gain_max, 0.0, gain_max, open_below_or_unset, "1/s^2",                    \
@@ -54,9 +72,9 @@ namespace slflc::sim {
     P(Vec3, velocity_gain_max, 0.0, gain_max, open_below_or_unset, "1/s",                      \
       "SL-FLC's upper bound on k2", unset, unset, unset)                                          \
     P(Vec3, disturbance_estimate_min, -value_max, value_max, closed_or_unset, "m/s^2",             \
-      "lower bound on d_hat (SL-FLC, DOB-FLC)", unset, unset, unset)                              \
+      "lower bound on d_hat (SL-FLC, DOB-FLC, PID-equivalent, L1)", unset, unset, unset)                              \
     P(Vec3, disturbance_estimate_max, -value_max, value_max, closed_or_unset, "m/s^2",             \
-      "upper bound on d_hat (SL-FLC, DOB-FLC)", unset, unset, unset)                              \
+      "upper bound on d_hat (SL-FLC, DOB-FLC, PID-equivalent, L1)", unset, unset, unset)                              \
     P(Vec3, gain_leakage, 0.0, leakage_max, closed, "1/s",                                        \
       "sigma-modification of k1, k2 toward k(0) (Ioannou and Kokotovic)", 0.0, 0.0, 0.0)          \
     P(Vec3, e_modification, 0.0, e_modification_max, closed, "",                                  \
@@ -137,6 +155,28 @@ inline constexpr SettingsField<DobFlcParams> dob_flc_fields[] = {
     {"disturbance_estimate_max", &DobFlcParams::disturbance_estimate_max,
      &ControllerSettings::disturbance_estimate_max}};
 
+inline constexpr SettingsField<L1Params> l1_fields[] = {
+    {"k1", &L1Params::k1, &ControllerSettings::position_gains_desired},
+    {"k2", &L1Params::k2, &ControllerSettings::velocity_gains_desired},
+    {"adaptation_sample_time", &L1Params::adaptation_sample_time,
+     &ControllerSettings::l1_adaptation_sample_time},
+    {"filter_bandwidth", &L1Params::filter_bandwidth, &ControllerSettings::l1_filter_bandwidth},
+    {"predictor_pole", &L1Params::predictor_pole, &ControllerSettings::l1_predictor_pole},
+    {"lipschitz", &L1Params::lipschitz, &ControllerSettings::l1_lipschitz},
+    {"disturbance_estimate_initial", &L1Params::disturbance_estimate_initial,
+     &ControllerSettings::disturbance_estimate_initial},
+    {"disturbance_estimate_min", &L1Params::disturbance_estimate_min,
+     &ControllerSettings::disturbance_estimate_min},
+    {"disturbance_estimate_max", &L1Params::disturbance_estimate_max,
+     &ControllerSettings::disturbance_estimate_max}};
+inline constexpr SettingsField<IndiParams> indi_fields[] = {
+    {"k1", &IndiParams::k1, &ControllerSettings::position_gains_desired},
+    {"k2", &IndiParams::k2, &ControllerSettings::velocity_gains_desired},
+    {"filter_bandwidth", &IndiParams::filter_bandwidth, &ControllerSettings::indi_filter_bandwidth},
+    {"actuator_time_constant", &IndiParams::actuator_time_constant,
+     &ControllerSettings::indi_actuator_time_constant}};
+// pid_equivalent has no fields of its own: pid_equivalent_of() derives it from SL-FLC's.
+
 namespace detail {
 template <class Params, std::size_t N>
 Params fill(const ControllerSettings& s, int axis, const SettingsField<Params> (&fields)[N]) noexcept {
@@ -169,6 +209,14 @@ inline double default_integral_gain(const ControllerSettings& s, int axis) noexc
     return 0.1 * component(s.position_gains_desired, axis) * component(s.velocity_gains_desired, axis);
 }
 
+// SL-FLC's parameters on `axis`, with the robust preset where the settings ask for it.
+inline SlflcParams scenario_slflc_params(const ControllerSettings& s, int axis) noexcept {
+    SlflcParams p = detail::fill(s, axis, slflc_fields);
+    p.projection_width = s.projection_width;
+    p.allow_unstable = s.allow_unstable;
+    return s.robust_learning ? robust_learning(p) : p;
+}
+
 // The core's parameters of `law` (an index into law_names) on `axis` (0 x, 1 y, 2 z).
 inline AxisParams axis_params(const ControllerSettings& s, int law, int axis) noexcept {
     switch (law) {
@@ -177,13 +225,11 @@ inline AxisParams axis_params(const ControllerSettings& s, int law, int axis) no
             if (std::isnan(p.k_int)) p.k_int = default_integral_gain(s, axis);
             return p;
         }
-        case 2: {
-            SlflcParams p = detail::fill(s, axis, slflc_fields);
-            p.projection_width = s.projection_width;
-            p.allow_unstable = s.allow_unstable;
-            return s.robust_learning ? robust_learning(p) : p;
-        }
+        case 2: return scenario_slflc_params(s, axis);
         case 3: return detail::fill(s, axis, dob_flc_fields);
+        case 4: return pid_equivalent_of(scenario_slflc_params(s, axis));
+        case 5: return detail::fill(s, axis, l1_fields);
+        case 6: return detail::fill(s, axis, indi_fields);
         default: return detail::fill(s, axis, flc_fields);
     }
 }
@@ -218,6 +264,9 @@ inline ConfigCheck check_controller(const ControllerSettings& s, int law) noexce
             case 1: key = detail::key_of(c.field, flc_i_fields); break;
             case 2: key = detail::key_of(c.field, slflc_fields); break;
             case 3: key = detail::key_of(c.field, dob_flc_fields); break;
+            case 4: key = detail::key_of(c.field, slflc_fields); break;  // SL-FLC's own keys
+            case 5: key = detail::key_of(c.field, l1_fields); break;
+            case 6: key = detail::key_of(c.field, indi_fields); break;
             default: key = detail::key_of(c.field, flc_fields); break;
         }
         const char* detail = c.message + std::strlen(c.field);  // ": must be ..."

@@ -274,7 +274,8 @@ public:
           jets_(jets_of(cfg.disturbances.fans)),
           h_(1.0 / cfg.physics_hz),
           attitude_task_{1.0 / cfg.attitude_hz},
-          mocap_task_{1.0 / cfg.mocap.mocap_rate_hz} {
+          mocap_task_{1.0 / cfg.mocap.mocap_rate_hz},
+          accelerometer_(flies_on_accelerometer(cfg)) {
         truth_.thrust_coefficient = cfg.vehicle.thrust_coefficient * (1.0 + cfg.errors.thrust_model_error);
         start_ = evaluate(cfg.trajectory, 0.0).position;
         // start hovering at the trajectory's first point with the mixer's own trim
@@ -300,7 +301,18 @@ public:
         ve.rates[0] = gyro.x;
         ve.rates[1] = gyro.y;
         ve.rates[2] = gyro.z;
+        if (accelerometer_) {  // only for laws that fly on it: the others see no change at all
+            const Vec3 a = mocap_.accelerometer(acceleration_, state_.attitude);
+            ve.acceleration[0] = a.x, ve.acceleration[1] = a.y, ve.acceleration[2] = a.z;
+        }
         return ve;
+    }
+
+    // Whether any axis of `cfg` flies a law that reads the accelerometer (law_names).
+    static bool flies_on_accelerometer(const FlightConfig& cfg) noexcept {
+        for (const AxisParams& a : cfg.axes)
+            if (law_names[a.index()].accelerometer) return true;
+        return false;
     }
 
     // One physics step under `command`. Returns false once the run must end (exit_status says why).
@@ -318,7 +330,9 @@ public:
             actuators_ = mixed.command;
         }
         update_environment();
+        const Vec3 velocity = state_.velocity;
         state_ = rk4_step(truth_, state_, actuators_, env_, h_);
+        acceleration_ = (state_.velocity - velocity) * (1.0 / h_);  // over the last physics step
         t_ += h_;
         return check_state();
     }
@@ -333,6 +347,7 @@ public:
         for (int i = 0; i < 3; ++i) actuators_.rotor_speed[i] = state_.rotor_speed[i];
         actuators_.tilt = state_.tilt;
         attitude_.reset();
+        acceleration_ = {};
     }
 
     double time() const noexcept { return t_; }
@@ -396,6 +411,8 @@ private:
     std::vector<FanJet> jets_;  // the scenario's fans, worked out once
     double h_;
     Schedule attitude_task_, mocap_task_;
+    bool accelerometer_;
+    Vec3 acceleration_{};  // the true acceleration over the last physics step (world)
     TricopterState state_{};
     ActuatorCommand actuators_{};
     Environment env_{};

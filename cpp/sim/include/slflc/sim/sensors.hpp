@@ -1,5 +1,5 @@
 // Motion capture (position and attitude at a fixed rate with noise and latency), the velocity
-// estimate from its filtered derivative, and a rate gyro.
+// estimate from its filtered derivative, a rate gyro, and an accelerometer.
 #pragma once
 
 #include <cmath>
@@ -24,7 +24,11 @@ namespace slflc::sim {
     P(double, velocity_filter_tau, 0.0, 1.0, closed, "s", "low-pass on the differenced positions", \
       0.03)                                                                                       \
     P(double, gyro_noise, 0.0, 1.0, closed, "rad/s", "rate-gyro noise", 0.01)                     \
-    P(double, fault_probability, 0.0, 1.0, closed, "", "chance that a sample arrives as NaN", 0.0)
+    P(double, fault_probability, 0.0, 1.0, closed, "", "chance that a sample arrives as NaN", 0.0) \
+    P(double, accelerometer_noise, 0.0, 10.0, closed, "m/s^2",                                   \
+      "accelerometer noise per axis (read only by laws that fly on it: INDI)", 0.05)             \
+    P(Vec3, accelerometer_bias, -10.0, 10.0, closed, "m/s^2", "accelerometer bias (body axes)",   \
+      0.0, 0.0, 0.0)
 SLFLC_PARAMETER_STRUCT(MotionCaptureParams, "sensors", SLFLC_MOTION_CAPTURE_PARAMETERS)
 
 struct MocapSample {
@@ -45,7 +49,9 @@ public:
     // holds latency_max * rate_max = 0.2 s * 1000 Hz of samples in flight, and then some
     static constexpr int capacity = 256;
 
-    MotionCapture(const MotionCaptureParams& p, std::uint64_t seed) : p_(p), rng_(seed) {
+    // The accelerometer draws from a stream of its own, so that reading it changes no other.
+    MotionCapture(const MotionCaptureParams& p, std::uint64_t seed)
+        : p_(p), rng_(seed), accelerometer_rng_(seed ^ 0xD1B54A32D192ED03ull) {
         velocity_.seed({});  // the velocity filter starts at rest
     }
 
@@ -94,6 +100,18 @@ public:
                 rates.z + noise(p_.gyro_noise)};
     }
 
+    // The accelerometer as the autopilot uses it: the specific force rotated to the world with
+    // gravity removed, i.e. the kinematic acceleration `acceleration` (world) plus the body-axis
+    // bias rotated by the attitude, plus white noise on each world axis.
+    Vec3 accelerometer(const Vec3& acceleration, const Quaternion& attitude) noexcept {
+        const Vec3 bias = rotate(attitude, p_.accelerometer_bias);
+        const double sigma = p_.accelerometer_noise;
+        const auto n = [&]() { return sigma > 0 ? sigma * accelerometer_rng_.normal() : 0.0; };
+        const double nx = n(), ny = n(), nz = n();
+        return {acceleration.x + bias.x + nx, acceleration.y + bias.y + ny,
+                acceleration.z + bias.z + nz};
+    }
+
     // Start the velocity filter at rest at a known position (the vehicle is already hovering).
     void initialise(const Vec3& position) noexcept {
         last_time_ = -1.0;
@@ -109,6 +127,7 @@ private:
 
     MotionCaptureParams p_;
     Random rng_;
+    Random accelerometer_rng_;
     MocapSample buffer_[capacity];
     int head_ = 0, count_ = 0;
     double last_time_ = -1.0;                // of the last finite sample
