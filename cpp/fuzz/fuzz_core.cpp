@@ -172,7 +172,7 @@ AxisParams draw_params(Rng& rng, int law, double weird) {
             p.adaptation_sample_time = rng.chance(0.5) ? unset : draw_positive(rng, 1e-3, 0.2, weird);
             p.filter_bandwidth = draw_positive(rng, 0.5, 200, weird);
             p.predictor_pole = draw_positive(rng, 0.1, 100, weird);
-            p.lipschitz = rng.chance(0.7) ? 0.0 : draw_positive(rng, 0.01, 10, weird);
+            p.lipschitz = rng.chance(0.85) ? 0.0 : draw_positive(rng, 0.01, 10, weird);
             p.disturbance_estimate_initial = draw(rng, 2, weird);
             if (rng.chance(0.3)) {
                 p.disturbance_estimate_min = draw_optional(rng, 10, weird);

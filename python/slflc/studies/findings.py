@@ -422,6 +422,34 @@ def baselines_sentence(summary: Mapping, paper: Mapping, cases: Sequence[str],
     return f"{intro}With the paper's gains, {comparison}{tail}"
 
 
+def second_order_pid_sentence(s: Mapping, labels: Mapping[str, str]) -> str:
+    """Section IV: SL-FLC's RMS deviation from NCP against its equivalent PID's (and the others').
+
+    Parameters
+    ----------
+    s : mapping
+        The second-order summary: controller -> {'rms_deviation_from_ncp', ...}.
+    labels : mapping
+        controller -> label.
+
+    Returns
+    -------
+    str
+        Empty when either law is missing.
+    """
+    if "sl_flc" not in s or "pid_equivalent" not in s:
+        return ""
+    sl, pid = s["sl_flc"]["rms_deviation_from_ncp"], s["pid_equivalent"]["rms_deviation_from_ncp"]
+    verb = "lowers" if sl < pid else "does not lower"
+    closer = [labels[k] for k, v in s.items() if k not in ("ncp", "sl_flc")
+              and v["rms_deviation_from_ncp"] < sl]
+    text = (f"Against its equivalent PID, SL-FLC's learning {verb} the RMS deviation from NCP "
+            f"({sl:.3f} against {pid:.3f}, {percent_below(sl, pid):+.1f} % below).")
+    if closer:
+        text += f" Closer to NCP than SL-FLC: {listing(closer)}."
+    return text
+
+
 def learning_against_pid(summary: Mapping, cases: Sequence[str], tie_pct: float = 1.0,
                          growth: Mapping | None = None) -> str:
     """Where SL-FLC's learning beats its own equivalent PID (``pid_equivalent``), from the numbers.

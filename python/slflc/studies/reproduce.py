@@ -257,6 +257,7 @@ def _report_second_order(rep: Report, s: dict, out_dir: Path) -> None:
         f"0 after an overshoot, and SL-FLC following the nominal response with d_hat -> {study.w:g}. "
         f"We get SL-FLC d_hat = {sl['final_d_hat']:.4f}, gains k = [{sl['final_k1']:.2f}, "
         f"{sl['final_k2']:.2f}]. " + findings.second_order_sentence(s, second_order.LABELS)
+        + " " + findings.second_order_pid_sentence(s, second_order.LABELS)
     )
     rep.figures(sorted((out_dir / "figures" / "second_order").glob("*.png")), "Fig. 2 panels a-f")
 
