@@ -98,3 +98,17 @@ def test_each_baseline_rejects_the_payload_drops_of_case_i(law):
         d = 9.81 * (m0 / (m0 - released[i]) - 1.0)
         window = (r.time > drops.times[i + 1] - 5.0) & (r.time < drops.times[i + 1])
         assert abs(np.mean(error[window])) <= floor + left * d / k1, (i, left)
+
+
+def test_the_python_outer_loop_passes_a_measured_acceleration_to_indi():
+    # first step: with a measurement INDI starts its filters there (v = v_f + a_des - a_f with
+    # v_f the held 0, a_f = 0.5); without one it has no acceleration yet and flies a_des
+    import slflc
+
+    def first_x_command(**kwargs):
+        pc = slflc.PositionController("indi", {"k1": 2, "k2": 3}, None, None, mass=1.5)
+        return pc.update((0.1, 0, 1), (0, 0, 0), (0, 0, 0), (0, 0, 1), **kwargs).acceleration_command[0]
+
+    measured = first_x_command(acceleration=(0.5, 0.0, 0.0))
+    assert first_x_command() == pytest.approx(-0.2)  # a_des = k1 e1 = 2 * -0.1
+    assert measured == pytest.approx(-0.2 - 0.5)

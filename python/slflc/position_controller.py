@@ -255,8 +255,8 @@ class PositionController:
         self._body_rate_terms = bool(body_rate_terms)
 
     def update(self, position, velocity, attitude, reference_position, reference_velocity=None,
-               reference_acceleration=None, *, rates=None, reference_yaw: float = 0.0,
-               dt: float = 0.01) -> PositionCommand:
+               reference_acceleration=None, *, rates=None, acceleration=None,
+               reference_yaw: float = 0.0, dt: float = 0.01) -> PositionCommand:
         """One step of the outer loop.
 
         Parameters
@@ -272,6 +272,10 @@ class PositionController:
             Its velocity (m/s) and acceleration (m/s^2, the feed-forward of eq. 4); None: zero.
         rates : array_like, shape (3,), optional
             The body rates (p, q, r) in rad/s for the body-rate terms; None: zero.
+        acceleration : array_like, shape (3,), optional
+            The measured world acceleration (m/s^2, z up; e.g. the accelerometer's specific force
+            rotated to the world, gravity removed), which INDI flies on; None (or NaN): not
+            measured, the axes estimate it from the velocity.
         reference_yaw : float, default 0
             The commanded yaw in rad (passed through to the command).
         dt : float, default 0.01
@@ -296,6 +300,8 @@ class PositionController:
         estimate.velocity = _vector("velocity", velocity)
         estimate.roll, estimate.pitch, estimate.yaw = _vector("attitude", attitude)
         estimate.rates = zero if rates is None else _vector("rates", rates)
+        if acceleration is not None:
+            estimate.acceleration = _vector("acceleration", acceleration)
         reference = _core.PositionReference()
         reference.position = _vector("reference_position", reference_position)
         if reference_velocity is not None:
