@@ -286,7 +286,7 @@ def parse_campaign(data: dict, source: str = "campaign", path: Path | None = Non
         try:
             set_path(base, key, value)
         except InputError as exc:
-            raise _err(source, "set", str(exc)) from None
+            raise InputError(f"{source}: set.{exc}") from None
     try:
         base = parse_scenario(base, f"{source}: set", law_checks=False).model_dump()
     except ScenarioError as exc:
@@ -339,7 +339,7 @@ def parse_campaign(data: dict, source: str = "campaign", path: Path | None = Non
             try:
                 set_path(trial, f.path, value)
             except InputError as exc:
-                raise _err(source, "factors", str(exc)) from None
+                raise InputError(f"{source}: factors.{exc}") from None
             try:
                 parse_scenario(trial, "", law_checks=False)
             except ScenarioError as exc:

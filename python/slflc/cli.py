@@ -542,6 +542,57 @@ def analyze(scenario_file, as_json: bool) -> None:
         click.echo(analysis.format_analysis(result))
 
 
+def scheduler_options(fn):
+    """``--scheduler ADDRESS``, ``--workers N`` and ``--serial``: where the flights run."""
+    fn = click.option("--serial", is_flag=True,
+                      help="Fly in this process, without Dask (for debugging).")(fn)
+    fn = click.option("--workers", type=click.IntRange(min=1, max=1024), default=None,
+                      help="Processes of the embedded LocalCluster (default: all cores).")(fn)
+    return click.option("--scheduler", default=None, metavar="ADDRESS",
+                        help="An existing Dask scheduler, e.g. tcp://HOST:8786 (default: an "
+                             "embedded LocalCluster on all cores).")(fn)
+
+
+def engine_target(scheduler: str | None, serial: bool) -> str | None:
+    from slflc.errors import InputError
+
+    if serial and scheduler:
+        raise InputError("--serial: cannot be combined with --scheduler")
+    return "serial" if serial else scheduler
+
+
+@main.command()
+@click.argument("campaign_file", type=click.Path(dir_okay=False, path_type=Path))
+@out_option("campaign", "Folder for the Parquet dataset (DIR/flights/), the report and figures.")
+@scheduler_options
+@click.option("--progress/--no-progress", default=True, show_default=True)
+@fail_on_value_error
+def campaign(campaign_file, out_dir, scheduler, workers, serial, progress) -> None:
+    """Fly a campaign (TOML): factors over any scenario key, a grid, random or Latin hypercube
+    design, every flight on Dask.
+
+    Rows stream into DIR/flights/controller=LAW/part-*.parquet, one a flight: its factors,
+    metrics and exit status. A rerun skips the flights already in DIR (each is identified by a
+    hash of its full scenario and law). Writes DIR/report.html with a heat map of the mean error
+    per controller over two factors and each law's improvement over FLC. Exits 1 if a flight
+    failed, 2 if one was refused (and none failed), after writing everything.
+    """
+    from slflc import campaign as campaigns
+    from slflc.campaign_report import write_campaign_report
+
+    spec = campaigns.load_campaign(campaign_file)
+    result = campaigns.run_campaign(spec, out_dir, engine_target(scheduler, serial), workers,
+                                    progress=progress)
+    rows = campaigns.campaign_rows(spec, result.rows)
+    page = write_campaign_report(spec, rows, out_dir, result)
+    click.echo(f"{spec.name}: {result.flights} flights, {result.flown} flown on {result.engine}, "
+               f"{result.skipped} already done, in {result.elapsed_s:.1f} s; "
+               f"{result.failed} failed, {result.refused} refused")
+    click.echo(f"wrote {out_dir / campaigns.FLIGHTS_DIR}/, {page}")
+    statuses = {f"{r.controller} #{r.index}": r.exit_status for r in rows.itertuples()}
+    exit_for_flights(statuses)
+
+
 @main.command()
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")
 @click.option("--quick", is_flag=True, help="Fewer repetitions (for smoke tests).")
