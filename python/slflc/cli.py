@@ -594,6 +594,64 @@ def campaign(campaign_file, out_dir, scheduler, workers, serial, progress) -> No
 
 
 @main.command()
+@click.argument("scenario_file", type=click.Path(dir_okay=False, path_type=Path))
+@click.option("--trials", type=click.IntRange(min=1, max=1_000_000), required=True,
+              help="Finished trials the study should hold (a rerun resumes up to this many).")
+@out_option("tune", "Folder for the study (study.db), best.toml, trials.csv, tune.json, figures.")
+@click.option("--storage", default=None, metavar="URL",
+              help="An Optuna RDB URL shared by several `slflc tune` processes, e.g. "
+                   "postgresql+psycopg://USER@HOST/DB (default: sqlite:///DIR/study.db).")
+@scheduler_options
+@click.option("--seeds", type=click.IntRange(min=1, max=1000), default=3, show_default=True,
+              help="Flights per trial: the scenario at this many seeds from its own.")
+@click.option("--campaign", "campaign_file", type=click.Path(dir_okay=False, path_type=Path),
+              help="Fly this campaign's design points per trial instead of --seeds.")
+@duration_option("Seconds per flight (default: the scenario's or the campaign's).")
+@click.option("--gains", is_flag=True, help="Also tune k1_des and k2_des per axis (x0.5 to x2).")
+@click.option("--second", type=click.Choice(sorted(["tilt", "effort"])), default=None,
+              help="A second objective: the peak commanded tilt or the RMS virtual control.")
+@click.option("--sampler-seed", type=click.IntRange(min=0, max=2**32 - 1), default=0,
+              show_default=True, help="Seed of Optuna's TPE sampler.")
+@click.option("--progress/--no-progress", default=True, show_default=True)
+@fail_on_value_error
+def tune(scenario_file, trials, out_dir, storage, scheduler, workers, serial, seeds,
+         campaign_file, duration, gains, second, sampler_seed, progress) -> None:
+    """Tune SL-FLC's learning rates (and with --gains its gains) per axis with Optuna.
+
+    The objective is the mean Euclidean error over a small campaign (the scenario at --seeds
+    seeds, or --campaign's flights). Trials that the sampled-loop stability check refuses are
+    pruned before flying. The first trial is the scenario's own parameters. Writes DIR/best.toml
+    (a scenario `slflc simulate` flies), DIR/tune.json, DIR/trials.csv and DIR/figures/.
+    """
+    from slflc import campaign as campaigns
+    from slflc import tune as tuning
+    from slflc.scenario import load_scenario
+
+    scenario = load_scenario(scenario_file)
+    spec = campaigns.load_campaign(campaign_file) if campaign_file else None
+    setup = tuning.make_setup(scenario, seeds, duration, spec, gains, second)
+    with campaigns.Engine(engine_target(scheduler, serial), workers) as engine:
+        study = tuning.run_tune(setup, out_dir, trials, storage, engine, sampler_seed, progress)
+    summary = json.loads((out_dir / "tune.json").read_text())
+    names = summary["objectives"]
+    if summary["paper"] and summary["paper"]["values"]:
+        click.echo(f"scenario's parameters (trial {summary['paper']['trial']}): "
+                   + ", ".join(f"{n} {v:.5f}" for n, v in zip(names, summary["paper"]["values"])))
+    best = summary["best"]
+    click.echo(f"best (trial {best['trial']} of {summary['trials']}; {summary['refused']} refused, "
+               f"{summary['failed']} failed): "
+               + ", ".join(f"{n} {v:.5f}" for n, v in zip(names, best["values"])))
+    for key in tuning.RATE_RANGES:
+        click.echo(f"  controller.{key} = [" + ", ".join(
+            f"{best['params'][f'{key}[{i}]']:.4g}" for i in range(3)) + "]")
+    if gains:
+        click.echo("  gain scales (x, y, z) = " + ", ".join(
+            f"{best['params'][f'gain_scale_{a}']:.3f}" for a in tuning.AXES))
+    click.echo(f"study {study.study_name} in {storage or f'sqlite:///{out_dir}/study.db'}; wrote "
+               f"{out_dir / 'best.toml'}, {out_dir / 'tune.json'}, {out_dir / 'figures'}/")
+
+
+@main.command()
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")
 @click.option("--quick", is_flag=True, help="Fewer repetitions (for smoke tests).")
 @fail_on_value_error
