@@ -62,9 +62,7 @@ def make_setup(scenario, seeds: int = 3, duration: float | None = None, campaign
     a :class:`slflc.campaign.Campaign`) the design points of a campaign, each flown by SL-FLC."""
     from slflc import campaign as campaigns
 
-    base = scenario.model_dump(mode="json")
-    if duration is not None:
-        base["duration"] = duration
+    base = scenario.model_dump(mode="json")  # best.toml is this with the best parameters
     if second is not None and second not in SECOND_OBJECTIVES:
         raise InputError(f"--second: must be one of {', '.join(SECOND_OBJECTIVES)} (got {second!r})")
     if campaign is not None:
@@ -80,6 +78,8 @@ def make_setup(scenario, seeds: int = 3, duration: float | None = None, campaign
         for i in range(seeds):
             data = copy.deepcopy(base)
             data["seed"] = base["seed"] + i
+            if duration is not None:
+                data["duration"] = duration
             flights.append(data)
     return TuneSetup(base, flights, gains, second)
 

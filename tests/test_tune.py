@@ -1,0 +1,94 @@
+"""slflc tune: a small study in SQLite is no worse than the scenario's own parameters on its
+objective, resumes from its storage, refuses unstable trials before flying, and its best.toml
+loads and flies to the value the study recorded."""
+
+import subprocess
+import sys
+
+import optuna
+import pytest
+
+from slflc import campaign as campaigns
+from slflc import tune as tuning
+from slflc.scenario import load_scenario
+from slflc.studies.experiments import scenario_path
+
+CASE_III = str(scenario_path("case_III"))
+
+
+@pytest.fixture
+def setup():
+    return tuning.make_setup(load_scenario(CASE_III), seeds=2, duration=5.0)
+
+
+def objective_of(setup, params):
+    with campaigns.Engine("serial") as engine:
+        values, rows, why = tuning.evaluate(setup, params, engine)
+    assert why is None, why
+    return values[0]
+
+
+def test_a_small_study_is_no_worse_than_the_paper_resumes_and_writes_a_loadable_best(tmp_path, setup):
+    with campaigns.Engine("serial") as engine:
+        study = tuning.run_tune(setup, tmp_path, trials=5, engine=engine, progress=False)
+    assert (tmp_path / "study.db").is_file()
+    first = [(t.number, t.params, t.state) for t in study.trials]
+    assert len(first) == 5
+
+    # the paper's parameters, flown independently of the study, against the study's best
+    paper = objective_of(setup, tuning.paper_params(setup))
+    assert study.trials[0].user_attrs["paper"] and study.trials[0].value == paper
+    assert study.best_value <= paper
+
+    # best.toml is a scenario that loads (with the stability check) and flies to the best value
+    best = load_scenario(tmp_path / "best.toml")
+    for key in tuning.RATE_RANGES:
+        assert list(getattr(best.controller, key)) == [study.best_params[f"{key}[{i}]"] for i in range(3)]
+    assert best.duration == load_scenario(CASE_III).duration  # the scenario's, not the objective's
+    again = tuning.make_setup(best, seeds=2, duration=5.0)
+    assert objective_of(again, tuning.paper_params(again)) == study.best_value
+
+    # resume: the same arguments load the same study and add trials up to the new total
+    with campaigns.Engine("serial") as engine:
+        resumed = tuning.run_tune(setup, tmp_path, trials=7, engine=engine, progress=False)
+    assert resumed.study_name == study.study_name
+    assert len(resumed.trials) == 7
+    assert [(t.number, t.params, t.state) for t in resumed.trials[:5]] == first
+    assert resumed.best_value <= study.best_value
+
+
+def test_an_unstable_trial_is_refused_before_any_flight(tmp_path, setup, monkeypatch):
+    flown = []
+    real_fly = campaigns.fly
+    monkeypatch.setattr(campaigns, "fly", lambda f, s=None: flown.append(f) or real_fly(f, s))
+    unstable = {**tuning.paper_params(setup), **{f"disturbance_learning_rates[{i}]": 20.0 for i in range(3)}}
+    study = optuna.create_study(storage=f"sqlite:///{tmp_path / 'study.db'}",
+                                study_name=tuning.study_name(setup))
+    study.enqueue_trial(tuning.paper_params(setup), user_attrs={"paper": True})
+    study.enqueue_trial(unstable)
+    with campaigns.Engine("serial") as engine:
+        study = tuning.run_tune(setup, tmp_path, trials=2, engine=engine, progress=False)
+    refused = study.trials[1]
+    assert refused.state == optuna.trial.TrialState.PRUNED
+    assert "sampled loop is unstable" in refused.user_attrs["refused"]
+    assert len(flown) == 2  # the paper's two flights; none for the refused trial
+
+
+def test_tune_command_two_objectives(tmp_path):
+    out = subprocess.run(
+        [sys.executable, "-m", "slflc.cli", "tune", CASE_III, "--trials", "3", "--out",
+         str(tmp_path), "--serial", "--seeds", "1", "--duration", "5", "--second", "tilt",
+         "--no-progress"], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert "max_tilt_cmd_deg" in out.stdout
+    assert {p.name for p in (tmp_path / "figures").glob("*.png")} >= {"history.png", "pareto.png"}
+    load_scenario(tmp_path / "best.toml")
+
+
+def test_a_bad_storage_url_is_one_line(tmp_path):
+    out = subprocess.run(
+        [sys.executable, "-m", "slflc.cli", "tune", CASE_III, "--trials", "1", "--out",
+         str(tmp_path), "--serial", "--storage", "no-such-scheme"], capture_output=True,
+        text=True, timeout=120)
+    assert out.returncode == 2
+    assert out.stderr.startswith("error: --storage: no-such-scheme: ") and out.stderr.count("\n") == 1
