@@ -529,7 +529,7 @@ def fly_batch(batch: list[Flight], series_dir: str | None = None) -> list[dict]:
     return [fly(f, series_dir) for f in batch]
 
 
-def batches(flights: list[Flight], workers: int, target: int = 4, largest: int = 32) -> list[list[Flight]]:
+def batches(flights: list[Flight], workers: int, target: int = 8, largest: int = 32) -> list[list[Flight]]:
     """``flights`` cut into about ``target`` tasks a worker (at most ``largest`` flights a task),
     in order: fewer, longer tasks cost less scheduling, more keep the workers busy at the end."""
     if not flights:
@@ -648,6 +648,7 @@ class Engine:
                                  f"({' '.join(str(exc).split()) or type(exc).__name__})") from None
         self.n_workers = max(1, len(self.client.scheduler_info(n_workers=-1)["workers"])) \
             if self.cluster is None else len(self.cluster.workers)
+        self.client.run(_warm_up)  # every worker imports the simulator now, not on its first flight
         self.description = (f"a LocalCluster of {self.n_workers} workers" if self.cluster is not None
                             else f"the Dask scheduler at {self.scheduler} ({self.n_workers} workers)")
         return self
@@ -672,6 +673,11 @@ class Engine:
         for future in as_completed(futures):
             yield future.result()
             future.release()
+
+
+def _warm_up() -> None:
+    import slflc.campaign  # noqa: F401
+    import slflc.flight  # noqa: F401
 
 
 @dataclass
@@ -745,8 +751,9 @@ def run_campaign(campaign: Campaign, out_dir: str | Path, scheduler: str | None 
         writer.flush()
         if own:
             engine.__exit__(None, None, None)
+    elapsed = time.perf_counter() - started
     return CampaignResult(flights=len(flights), skipped=len(flights) - len(todo), flown=len(todo),
-                          failed=failed, refused=refused, elapsed_s=time.perf_counter() - started,
+                          failed=failed, refused=refused, elapsed_s=elapsed,
                           engine=engine.description, rows=read_rows(out_dir))
 
 
