@@ -65,7 +65,7 @@ ROW_VERSION = 1
 STEADY_STATE_WINDOW_S = 8.0
 FLIGHTS_DIR = "flights"
 _TOP_KEYS = {"name", "description", "scenario", "controllers", "set", "design", "factors",
-             "output", "report"}
+             "tags", "output", "report"}
 _FACTOR_KEYS = {"values", "low", "high", "levels", "integer", "log"}
 _SEGMENT = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)(?:\[(\d+)\])?$")
 
@@ -186,6 +186,7 @@ class Campaign:
     time_series: bool = False
     report_axes: list[str] = field(default_factory=list)
     description: str = ""
+    tags: dict = field(default_factory=dict)  # zip designs: labels a row carries, one a point
 
 
 @dataclass(frozen=True)
@@ -198,6 +199,7 @@ class Flight:
     scenario: dict
     hash: str
     time_series: bool = False
+    tags: dict = field(default_factory=dict)
 
 
 def _err(source: str, where: str, message: str) -> InputError:
@@ -345,6 +347,19 @@ def parse_campaign(data: dict, source: str = "campaign", path: Path | None = Non
             except ScenarioError as exc:
                 raise InputError(f"{source}: factors.{f.path}: {str(exc).split(': ', 1)[1]}") from None
 
+    tags = data.get("tags", {})
+    if tags and kind != "zip":
+        raise _err(source, "tags", "only a zip design takes tags (one value a point)")
+    if not isinstance(tags, dict):
+        raise _err(source, "tags", "must be a table of lists")
+    points = len(factors[0].values) if factors and kind == "zip" else None
+    for tag, values in tags.items():
+        if tag in {f.path for f in factors} or tag in ("hash", "index", "controller"):
+            raise _err(source, f"tags.{tag}", "is already a column of the rows")
+        if (not isinstance(values, list) or len(values) != points
+                or not all(isinstance(v, (str, int, float)) and not isinstance(v, bool) for v in values)):
+            raise _err(source, f"tags.{tag}", f"must list {points} strings or numbers, one a point")
+
     output = data.get("output", {})
     if not isinstance(output, dict) or set(output) - {"time_series"}:
         raise _err(source, "output", "may hold only time_series (true or false)")
@@ -363,7 +378,7 @@ def parse_campaign(data: dict, source: str = "campaign", path: Path | None = Non
     return Campaign(name=name, source=source, base=base, controllers=list(controllers),
                     factors=factors, design=kind, size=size, design_seed=design_seed,
                     time_series=time_series, report_axes=axes,
-                    description=str(data.get("description", "")))
+                    description=str(data.get("description", "")), tags=tags)
 
 
 def _flatten(table: dict, prefix: str = ""):
@@ -418,12 +433,12 @@ def design_points(campaign: Campaign) -> list[dict]:
     return [{f.path: f.from_unit(float(u)) for f, u in zip(factors, row)} for row in units]
 
 
-def flight_hash(scenario: dict, law: str, time_series: bool) -> str:
+def flight_hash(scenario: dict, law: str, time_series: bool, tags: dict | None = None) -> str:
     """SHA-256 of everything that makes a flight's row: the resolved scenario, the law, the row's
-    version and whether its time series is kept."""
+    version, whether its time series is kept and its tags."""
     blob = json.dumps({"scenario": scenario, "law": law, "row_version": ROW_VERSION,
                        "steady_state_window_s": STEADY_STATE_WINDOW_S,
-                       "time_series": time_series}, sort_keys=True, default=list)
+                       "time_series": time_series, "tags": tags or {}}, sort_keys=True, default=list)
     return hashlib.sha256(blob.encode()).hexdigest()
 
 
@@ -438,7 +453,8 @@ def expand(campaign: Campaign) -> list[Flight]:
     from slflc.scenario import ScenarioError, parse_scenario
 
     flights = []
-    for point in design_points(campaign):
+    for number, point in enumerate(design_points(campaign)):
+        tags = {tag: values[number] for tag, values in campaign.tags.items()}
         data = copy.deepcopy(campaign.base)
         for path, value in point.items():
             set_path(data, path, value)
@@ -448,8 +464,8 @@ def expand(campaign: Campaign) -> list[Flight]:
             raise InputError(f"{exc} (at {json.dumps(point)})") from None
         for law in campaign.controllers:
             flights.append(Flight(len(flights), law, point, resolved,
-                                  flight_hash(resolved, law, campaign.time_series),
-                                  campaign.time_series))
+                                  flight_hash(resolved, law, campaign.time_series, tags),
+                                  campaign.time_series, tags))
     return flights
 
 
@@ -496,7 +512,7 @@ def fly(flight_spec: Flight, series_dir: str | None = None) -> dict:
 
     started = time.perf_counter()
     row = {"hash": flight_spec.hash, "index": flight_spec.index, "controller": flight_spec.law,
-           **{k: _cell(v) for k, v in flight_spec.factors.items()}}
+           **{k: _cell(v) for k, v in flight_spec.factors.items()}, **flight_spec.tags}
     metrics = dict.fromkeys(METRICS, float("nan"))
     try:
         scenario = parse_scenario(flight_spec.scenario, flight_spec.scenario["name"], law_checks=False)

@@ -12,6 +12,7 @@ from importlib import resources
 import numpy as np
 
 from slflc import flight
+from slflc.campaign import STEADY_STATE_WINDOW_S
 from slflc.scenario import Scenario, load_scenario, parse_scenario
 from slflc.errors import InputError
 
@@ -31,7 +32,6 @@ PAPER = {
 MASS_DROP_LEVELS_G = (86, 200, 314, 457)   # the blocks of Case I released at once, cumulatively
 FAN_SPEED_LEVELS = (3.5, 4.5, 5.5)           # m/s at the origin (Case III runs at 4.2-4.8)
 RUNS_PER_LEVEL = 10
-STEADY_STATE_WINDOW_S = 8.0
 
 
 def scenario_path(case: str):

@@ -1,25 +1,28 @@
 """``slflc reproduce``: Section IV, the three cases and their statistics, with a report.
 
-Simulations and figures run in a process pool over all cores; a progress bar counts the jobs.
+Simulations and figures run on an embedded Dask LocalCluster over all cores (the campaign
+engine's); the statistics (Figs. 8, 9 and 12) are the campaign files shipped in
+``slflc/campaigns/``, run by :func:`slflc.campaign.run_campaign`. A progress bar counts the jobs.
 """
 
 from __future__ import annotations
 
-import os
+import shutil
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
 import pandas as pd
 from tqdm import tqdm
 
-from slflc import _core, bench, flight, plots, runs
+from slflc import _core, bench, campaign, flight, plots, runs
 from slflc.report import Report
 from slflc.scenario import LAW_LABELS, LAWS
 from slflc.studies import experiments, findings, second_order
 from slflc.summary import save_summary
 
 SECTIONS = ("second-order", "cases", "statistics", "learning")
+#: the statistics campaigns (study -> the packaged campaign file)
+STATISTICS_CAMPAIGNS = {"mass_drop": "stats_mass_drop.toml", "wind": "stats_wind.toml"}
 
 
 # ---- work done in the pool (top-level so that it pickles) ------------------------------------
@@ -29,11 +32,18 @@ def _fly_case(case: str, law: str):
     return ("case", case, law, flight.simulate(scenario, law))
 
 
-def _fly_statistics(job: experiments.StatisticsRun, law: str):
-    return ("statistics", job.study, law, experiments.fly_statistics_run(job, law))
+def _statistics_row(study: str, row: dict) -> dict:
+    """A statistics campaign's row as the statistics' summary reads it."""
+    return {"study": study, "level": row["level"], "run": int(row["run"]), "law": row["controller"],
+            "mean_euclidean_error_m": row["mean_euclidean_error_m"],
+            "steady_state_mean_euclidean_error_m": row["steady_state_mean_euclidean_error_m"],
+            "exit_status": row["exit_status"]}
 
 
-def _plot_case(case: str, responses: dict, out_dir: Path, events: list[float]):
+def _plot_case(case: str, flown: list, out_dir: Path, events: list[float]):
+    """The case's panels from its flights (the results of :func:`_fly_case`, in law order:
+    passed as futures, they stay on the workers instead of going through the client)."""
+    responses = {law: response for _, _, law, response in flown}
     plots.flight_panels(responses, out_dir, title=f"{case}: {experiments.load_case(case).description}",
                         events=events)
     return ("figures", case, None, None)
@@ -51,18 +61,30 @@ def _learning_study(out_dir: Path):
 
 # ---- orchestration ---------------------------------------------------------------------------
 
+def statistics_campaigns(laws: list[str]) -> dict:
+    """study -> the packaged statistics campaign, flown by ``laws``."""
+    specs = {}
+    for study, name in STATISTICS_CAMPAIGNS.items():
+        spec = campaign.packaged_campaign(name)
+        spec.controllers = list(laws)
+        specs[study] = spec
+    return specs
+
+
 def reproduce(out_dir: Path, sections=SECTIONS, workers: int | None = None,
               progress: bool = True) -> dict:
-    """Run the paper's studies in a process pool; write the report, summary, figures and data.
+    """Run the paper's studies on an embedded Dask cluster; write the report, summary, figures
+    and data.
 
     Parameters
     ----------
     out_dir : pathlib.Path
-        The folder (made if missing): report.md, report.html, summary.json, figures/, data/.
+        The folder (made if missing): report.md, report.html, summary.json, figures/, data/
+        (the statistics campaigns' datasets under data/campaigns/, flown afresh each time).
     sections : sequence of str
         Some of :data:`SECTIONS`.
     workers : int, optional
-        Processes to use; default: all cores.
+        Worker processes; default: all cores.
     progress : bool
         Show a progress bar.
 
@@ -71,26 +93,31 @@ def reproduce(out_dir: Path, sections=SECTIONS, workers: int | None = None,
     dict
         What summary.json holds (one object a study), plus ``elapsed_s``.
     """
+    from distributed import as_completed
+
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     started = time.perf_counter()
-    workers = workers or os.cpu_count() or 1
     laws = list(LAWS)
     case_responses: dict[str, dict] = {case: {} for case in experiments.CASES}
     statistics: dict[str, list[dict]] = {"mass_drop": [], "wind": []}
-    mass_jobs = experiments.mass_drop_runs() if "statistics" in sections else []
-    wind_jobs = experiments.wind_runs() if "statistics" in sections else []
+    specs = statistics_campaigns(laws) if "statistics" in sections else {}
+    stats_flights = sum(len(campaign.expand(spec)) for spec in specs.values())
     summary: dict = {}
 
-    total = (("second-order" in sections) + ("learning" in sections) + ("cases" in sections) * len(experiments.CASES) * (len(laws) + 1)
-             + len(mass_jobs + wind_jobs) * len(laws))
-    with ProcessPoolExecutor(max_workers=workers) as pool, tqdm(
+    total = (("second-order" in sections) + ("learning" in sections)
+             + ("cases" in sections) * len(experiments.CASES) * (len(laws) + 1) + stats_flights)
+    with campaign.Engine(None, workers) as engine, tqdm(
         total=total, desc="slflc reproduce", unit="job", disable=not progress, leave=True
     ) as bar:
-        futures = []
+        pending = as_completed()
+
+        case_futures: dict[str, dict] = {case: {} for case in experiments.CASES}
 
         def submit(fn, *args):
-            futures.append(pool.submit(fn, *args))
+            future = engine.client.submit(fn, *args, pure=False)
+            pending.add(future)
+            return future
 
         if "learning" in sections:  # the longest job: first
             submit(_learning_study, out_dir)
@@ -99,35 +126,30 @@ def reproduce(out_dir: Path, sections=SECTIONS, workers: int | None = None,
         if "cases" in sections:
             for case in experiments.CASES:
                 for law in laws:
-                    submit(_fly_case, case, law)
-        for job in mass_jobs + wind_jobs:
-            for law in laws:
-                submit(_fly_statistics, job, law)
+                    case_futures[case][law] = submit(_fly_case, case, law)
+        for study, spec in specs.items():  # on the same workers, beside the jobs above
+            data = out_dir / "data" / "campaigns" / spec.name
+            shutil.rmtree(data, ignore_errors=True)
+            campaign.run_campaign(
+                spec, data, engine=engine, progress=False,
+                on_row=lambda row, writer, study=study: (
+                    statistics[study].append(_statistics_row(study, row)), bar.update(1)))
 
-        pending = list(futures)
-        while pending:
-            done_now = []
-            for future in as_completed(pending):
-                kind, key, law, value = future.result()
-                done_now.append(future)
-                bar.update(1)
-                if kind == "second_order":
-                    summary["second_order"] = value
-                elif kind == "learning":
-                    summary["learning"] = value
-                elif kind == "case":
-                    case_responses[key][law] = value
-                    if len(case_responses[key]) == len(laws):
-                        ordered = {l: case_responses[key][l] for l in laws}
-                        case_responses[key] = ordered
-                        events = experiments.load_case(key).disturbances.payload_drops.times
-                        new = pool.submit(_plot_case, key, ordered, out_dir / "figures" / key, events)
-                        futures.append(new)
-                        pending.append(new)
-                elif kind == "statistics":
-                    statistics[key].append(value)
-                break  # re-enter as_completed with any newly submitted futures
-            pending = [f for f in pending if f not in done_now]
+        for future in pending:
+            kind, key, law, value = future.result()
+            bar.update(1)
+            if kind == "second_order":
+                summary["second_order"] = value
+            elif kind == "learning":
+                summary["learning"] = value
+            elif kind == "case":
+                case_responses[key][law] = value
+                if len(case_responses[key]) == len(laws):
+                    ordered = {l: case_responses[key][l] for l in laws}
+                    case_responses[key] = ordered
+                    events = experiments.load_case(key).disturbances.payload_drops.times
+                    submit(_plot_case, key, [case_futures[key][l] for l in laws],
+                           out_dir / "figures" / key, events)
 
     if "cases" in sections:
         data = out_dir / "data"
@@ -135,7 +157,7 @@ def reproduce(out_dir: Path, sections=SECTIONS, workers: int | None = None,
             runs.write_responses(responses, data / f"{case}.parquet")
             summary[case] = runs.summarize(responses)
     if "statistics" in sections:
-        summary.update(_statistics_summary(statistics, mass_jobs, wind_jobs, laws, out_dir))
+        summary.update(_statistics_summary(statistics, specs, laws, out_dir))
     for key, value in summary.items():
         save_summary(out_dir, key, value)
     elapsed = time.perf_counter() - started
@@ -152,12 +174,15 @@ def _learning(case: str, response) -> dict:
     return findings.learning(response, controller.dead_zone_position, controller.dead_zone_velocity)
 
 
-def _levels(jobs) -> list[str]:
-    return list(dict.fromkeys(j.level for j in jobs))
+def _levels(spec) -> list[str]:
+    return list(dict.fromkeys(spec.tags["level"]))
 
 
-def _statistics_summary(statistics, mass_jobs, wind_jobs, laws, out_dir: Path) -> dict:
-    frame = pd.DataFrame(statistics["mass_drop"] + statistics["wind"])
+def _statistics_summary(statistics, specs, laws, out_dir: Path) -> dict:
+    mass_jobs, wind_jobs = specs["mass_drop"], specs["wind"]
+    levels = {l: i for i, l in enumerate(_levels(mass_jobs) + _levels(wind_jobs))}
+    frame = pd.DataFrame(sorted(statistics["mass_drop"] + statistics["wind"],  # in run order
+                                key=lambda r: (levels[r["level"]], r["run"], laws.index(r["law"]))))
     (out_dir / "data").mkdir(parents=True, exist_ok=True)
     frame.to_parquet(out_dir / "data" / "statistics.parquet", index=False)
     mass = experiments.group_statistics(statistics["mass_drop"], _levels(mass_jobs), laws)

@@ -1,0 +1,24 @@
+"""The statistics campaigns shipped in the package (Figs. 8, 9 and 12) are the paper's
+statistics runs: every point resolves to the scenario that experiments.mass_drop_runs and
+wind_runs build, with the same level and run."""
+
+import pytest
+
+from slflc import campaign as campaigns
+from slflc.scenario import parse_scenario
+from slflc.studies import experiments
+
+
+@pytest.mark.parametrize("name, jobs", [("stats_mass_drop.toml", experiments.mass_drop_runs),
+                                        ("stats_wind.toml", experiments.wind_runs)])
+def test_statistics_campaign_flies_the_statistics_runs(name, jobs):
+    spec = campaigns.packaged_campaign(name)
+    spec.controllers = ["flc"]
+    flights = campaigns.expand(spec)
+    expected = jobs()
+    assert len(flights) == len(expected)
+    for f, job in zip(flights, expected):
+        want = parse_scenario(job.scenario, job.scenario["name"]).model_dump(mode="json")
+        got = dict(f.scenario, name=want["name"])  # the name is the only difference
+        assert got == want
+        assert (f.tags["level"], f.tags["run"]) == (job.level, job.run)
