@@ -405,6 +405,11 @@ def load_campaign(path: str | Path) -> Campaign:
     return parse_campaign(data, str(path), path)
 
 
+def is_packaged(name: str) -> bool:
+    """Whether ``name`` (a bare file name) is a campaign file shipped in ``slflc/campaigns/``."""
+    return "/" not in name and (resources.files("slflc") / "campaigns" / name).is_file()
+
+
 def packaged_campaign(name: str) -> Campaign:
     """A campaign file shipped in ``slflc/campaigns/``."""
     with resources.as_file(resources.files("slflc") / "campaigns" / name) as p:

@@ -569,7 +569,8 @@ def engine_target(scheduler: str | None, serial: bool) -> str | None:
 @fail_on_value_error
 def campaign(campaign_file, out_dir, scheduler, workers, serial, progress) -> None:
     """Fly a campaign (TOML): factors over any scenario key, a grid, random or Latin hypercube
-    design, every flight on Dask.
+    design, every flight on Dask. CAMPAIGN_FILE is a file, or the name of one shipped in
+    slflc/campaigns/ (wind_map.toml, stats_mass_drop.toml, stats_wind.toml).
 
     Rows stream into DIR/flights/controller=LAW/part-*.parquet, one a flight: its factors,
     metrics and exit status. A rerun skips the flights already in DIR (each is identified by a
@@ -580,7 +581,9 @@ def campaign(campaign_file, out_dir, scheduler, workers, serial, progress) -> No
     from slflc import campaign as campaigns
     from slflc.campaign_report import write_campaign_report
 
-    spec = campaigns.load_campaign(campaign_file)
+    spec = (campaigns.packaged_campaign(campaign_file.name)
+            if not campaign_file.exists() and campaigns.is_packaged(str(campaign_file))
+            else campaigns.load_campaign(campaign_file))
     result = campaigns.run_campaign(spec, out_dir, engine_target(scheduler, serial), workers,
                                     progress=progress)
     rows = campaigns.campaign_rows(spec, result.rows)
