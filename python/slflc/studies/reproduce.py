@@ -93,7 +93,7 @@ def reproduce(out_dir: Path, sections=SECTIONS, workers: int | None = None,
     dict
         What summary.json holds (one object a study), plus ``elapsed_s``.
     """
-    from distributed import as_completed
+    from distributed import as_completed, wait
 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -127,15 +127,12 @@ def reproduce(out_dir: Path, sections=SECTIONS, workers: int | None = None,
             for case in experiments.CASES:
                 for law in laws:
                     case_futures[case][law] = submit(_fly_case, case, law)
-        for study, spec in specs.items():  # on the same workers, beside the jobs above
-            data = out_dir / "data" / "campaigns" / spec.name
-            shutil.rmtree(data, ignore_errors=True)
-            campaign.run_campaign(
-                spec, data, engine=engine, progress=False,
-                on_row=lambda row, writer, study=study: (
-                    statistics[study].append(_statistics_row(study, row)), bar.update(1)))
+        handled: set[str] = set()
 
-        for future in pending:
+        def handle(future):
+            if future.key in handled:
+                return
+            handled.add(future.key)
             kind, key, law, value = future.result()
             bar.update(1)
             if kind == "second_order":
@@ -150,6 +147,21 @@ def reproduce(out_dir: Path, sections=SECTIONS, workers: int | None = None,
                     events = experiments.load_case(key).disturbances.payload_drops.times
                     submit(_plot_case, key, [case_futures[key][l] for l in laws],
                            out_dir / "figures" / key, events)
+
+        # the cases' flights are short: their panels start before the statistics fly
+        for futures in case_futures.values():
+            wait(list(futures.values()))
+            for future in futures.values():
+                handle(future)
+        for study, spec in specs.items():  # on the same workers, beside the jobs above
+            data = out_dir / "data" / "campaigns" / spec.name
+            shutil.rmtree(data, ignore_errors=True)
+            campaign.run_campaign(
+                spec, data, engine=engine, progress=False,
+                on_row=lambda row, writer, study=study: (
+                    statistics[study].append(_statistics_row(study, row)), bar.update(1)))
+        for future in pending:
+            handle(future)
 
     if "cases" in sections:
         data = out_dir / "data"
