@@ -84,7 +84,7 @@ def test_per_axis_index_sets_one_axis_only(tmp_path):
     assert flight.scenario["controller"]["position_learning_rates"] == [0.02, 0.05, 0.03]
 
 
-def test_two_worker_cluster_gives_the_same_rows_as_serial(tmp_path):
+def test_two_worker_cluster_and_an_existing_scheduler_give_the_same_rows_as_serial(tmp_path):
     campaign = campaigns.load_campaign(write(tmp_path, SMALL))
     serial = campaigns.run_campaign(campaign, tmp_path / "serial", "serial", progress=False)
     cluster = campaigns.run_campaign(campaign, tmp_path / "cluster", None, workers=2, progress=False)
@@ -94,6 +94,15 @@ def test_two_worker_cluster_gives_the_same_rows_as_serial(tmp_path):
     assert list(a["hash"]) == sorted(f.hash for f in campaigns.expand(campaign))
     pd.testing.assert_frame_equal(a, b, check_exact=True)
     assert (a["exit_code"] == 0).all()
+    # the same campaign on an existing cluster, reached through its scheduler's address
+    from distributed import LocalCluster
+
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                      dashboard_address=None) as existing:
+        remote = campaigns.run_campaign(campaign, tmp_path / "remote", existing.scheduler_address,
+                                        progress=False)
+    assert remote.engine == f"the Dask scheduler at {existing.scheduler_address} (2 workers)"
+    pd.testing.assert_frame_equal(a, comparable(remote.rows), check_exact=True)
     # the rows are physics, not placeholders: SL-FLC beats FLC on every grid point here
     pivot = a.pivot_table(index=["seed", "disturbances.wind.fans.speed_at_origin"],
                           columns="controller", values="mean_euclidean_error_m")

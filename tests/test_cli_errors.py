@@ -208,8 +208,8 @@ def test_the_same_things_have_the_same_option_names_everywhere():
     options = {name: {opt for p in command.params if not getattr(p, "hidden", False)
                       for opt in p.opts}
                for name, command in cli.main.commands.items()}
-    wanted = {"--out": {"reproduce", "simulate", "report"},
-              "--duration": {"simulate", "sitl", "fly"},
+    wanted = {"--out": {"reproduce", "simulate", "report", "campaign", "tune"},
+              "--duration": {"simulate", "sitl", "fly", "tune"},
               "--seed": {"simulate", "sitl"},
               "--controller": {"simulate", "fly"},
               "--connection": {"sitl", "fly"},
