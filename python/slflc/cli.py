@@ -589,11 +589,19 @@ def campaign(campaign_file, out_dir, scheduler, workers, serial, progress) -> No
     rows = campaigns.campaign_rows(spec, result.rows)
     page = write_campaign_report(spec, rows, out_dir, result)
     click.echo(f"{spec.name}: {result.flights} flights, {result.flown} flown on {result.engine}, "
-               f"{result.skipped} already done, in {result.elapsed_s:.1f} s; "
-               f"{result.failed} failed, {result.refused} refused")
+               f"{result.skipped} already done, in {result.elapsed_s:.1f} s; of all "
+               f"{len(rows)}, {int((rows['exit_code'] == FAILED).sum())} failed, "
+               f"{int((rows['exit_code'] == BAD_INPUT).sum())} refused")
     click.echo(f"wrote {out_dir / campaigns.FLIGHTS_DIR}/, {page}")
-    statuses = {f"{r.controller} #{r.index}": r.exit_status for r in rows.itertuples()}
-    exit_for_flights(statuses)
+    codes = rows["exit_code"].astype(int)
+    worst = int(codes.max()) if len(codes) else COMPLETED
+    if worst != COMPLETED:
+        bad = rows[codes == worst]
+        first = bad.iloc[0]
+        message = (f"{len(bad)} of {len(rows)} flights {'failed' if worst == FAILED else 'refused'} "
+                   f"(the first: {first.controller} #{int(first['index'])}: {first.exit_status}); "
+                   f"see {page}")
+        raise (FlightFailed if worst == FAILED else ConfigurationError)(message)
 
 
 @main.command()
