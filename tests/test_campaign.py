@@ -168,6 +168,12 @@ def test_failed_and_refused_flights_are_recorded_and_the_campaign_goes_on(tmp_pa
     assert "controller.disturbance_learning_rates" in rows.loc[2, "exit_status"]
     assert np.isnan(rows.loc[2, "mean_euclidean_error_m"])
     assert result.failed == 1 and result.refused == 1
+    # the command writes everything, then exits 1 for the failed flight, in one line
+    out = run_cli("campaign", str(path), "--out", str(tmp_path / "cli"), "--serial", "--no-progress")
+    assert out.returncode == 1
+    assert out.stderr.startswith("failed: 1 of 3 flights failed (the first: sl_flc #1: ")
+    assert out.stderr.count("\n") == 1
+    assert (tmp_path / "cli" / "report.html").is_file()
 
 
 def run_cli(*args):
