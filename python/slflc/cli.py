@@ -594,7 +594,8 @@ def campaign(campaign_file, out_dir, scheduler, workers, serial, progress) -> No
                f"{int((rows['exit_code'] == BAD_INPUT).sum())} refused")
     click.echo(f"wrote {out_dir / campaigns.FLIGHTS_DIR}/, {page}")
     codes = rows["exit_code"].astype(int)
-    worst = int(codes.max()) if len(codes) else COMPLETED
+    # a failure outweighs a refusal: refused points (an unstable SL-FLC) are part of many maps
+    worst = FAILED if (codes == FAILED).any() else BAD_INPUT if (codes == BAD_INPUT).any() else COMPLETED
     if worst != COMPLETED:
         bad = rows[codes == worst]
         first = bad.iloc[0]
