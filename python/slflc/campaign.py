@@ -315,7 +315,7 @@ def parse_campaign(data: dict, source: str = "campaign", path: Path | None = Non
             raise _err(source, "design.size", f"must be an integer in [1, 1000000] for a {kind} "
                        f"design (got {size!r})")
     elif size is not None:
-        raise _err(source, "design.size", f"only random and lhs designs take a size")
+        raise _err(source, "design.size", "only random and lhs designs take a size")
     design_seed = design.get("seed", 0)
     if not isinstance(design_seed, int) or isinstance(design_seed, bool) or design_seed < 0:
         raise _err(source, "design.seed", f"must be an integer >= 0 (got {design_seed!r})")

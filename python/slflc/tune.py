@@ -170,8 +170,6 @@ def run_tune(setup: TuneSetup, out_dir: Path, trials: int, storage: str | None =
     DIR/trials.csv, DIR/tune.json and the figures. Returns the study."""
     import optuna
 
-    from slflc import campaign as campaigns
-
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
