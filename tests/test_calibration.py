@@ -125,7 +125,8 @@ def test_calibrate_flies_only_flc_and_writes_a_preset_that_loads(tmp_path, monke
 
 
 def test_identify_recovers_a_vehicle_from_its_own_mavlink_log(tmp_path, processes):  # noqa: F811
-    truth = {"setpoint_delay": 0.03, "attitude_time_constant": 0.08, "velocity_noise": 0.02}
+    truth = {"setpoint_delay": 0.03, "attitude_time_constant": 0.08, "velocity_noise": 0.02,
+             "thrust_loss_per_minute": 0.04}
     common = ('duration = 30.0\n[trajectory]\nkind = "figure_eight"\ncenter = [0.0, 0.0, 1.5]\n')
     flown = tmp_path / "flown.toml"
     flown.write_text('name = "flown"\n' + common)
@@ -146,6 +147,7 @@ def test_identify_recovers_a_vehicle_from_its_own_mavlink_log(tmp_path, processe
     assert t["vehicle"]["thrust_model_error"] == pytest.approx(0.5 / 0.55 - 1, abs=0.01)
     assert t["vehicle"]["linear_drag"] == pytest.approx(0.4, abs=0.05)
     assert t["unmodelled"]["velocity_noise"] == pytest.approx(0.02, abs=0.003)
+    assert t["unmodelled"]["thrust_loss_per_minute"] == pytest.approx(0.04, abs=0.01)
     # a delay and a first-order lag look alike at the trajectory's frequencies: their sum is
     # recovered within 10 ms, each within 15 ms
     d, tau = t["unmodelled"]["setpoint_delay"], t["unmodelled"]["attitude_time_constant"]

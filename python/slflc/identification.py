@@ -2,10 +2,12 @@
 
 Equation-error fits on the offboard part of the log (every number is the log's, at its 100 Hz):
 
-- **Thrust and drag.** Newton along the measured attitude, a + g z = (g / h) u b3 - (c / m) v,
-  with u the normalised thrust sent, b3 the body z axis from the measured roll, pitch and yaw,
-  a the difference of the measured velocity: linear least squares in g / h (h: the hover
-  thrust the vehicle really has) and c / m (the linear drag per unit mass). Motion and commands
+- **Thrust and drag.** Newton along the measured attitude,
+  a + g z = (g / h) (1 - r t / 60) u b3 - (c / m) v, with u the normalised thrust sent, b3 the
+  body z axis from the measured roll, pitch and yaw, a the difference of the measured velocity,
+  t the time since the log's start: linear least squares in g / h (h: the hover thrust the
+  vehicle really has), its product with r (the battery's thrust loss per minute) and c / m
+  (the linear drag per unit mass). Motion and commands
   alone give thrust and drag per unit mass only, so the mass is the scenario's (or
   ``--mass``), not identified.
 - **The attitude response** (output error, through the simulator itself). The logged attitude
@@ -45,8 +47,9 @@ MAX_DELAY_S = 0.2
 
 @dataclass
 class ThrustDrag:
-    hover_thrust: float       # the normalised thrust that holds m g
-    drag_per_mass: float      # c / m, 1/s
+    hover_thrust: float            # the normalised thrust that holds m g (at the log's start)
+    drag_per_mass: float           # c / m, 1/s
+    thrust_loss_per_minute: float  # the fraction of thrust lost per minute (battery)
     samples: int
 
 
@@ -106,12 +109,17 @@ def thrust_and_drag(time, velocity, attitude, thrust) -> ThrustDrag:
     b3 = _body_z(*(np.asarray(x, float)[:-1] for x in attitude))
     u = np.asarray(thrust, float)[:-1]
     ok = np.isfinite(a).all(axis=1) & np.isfinite(b3).all(axis=1) & np.isfinite(u) & (dt > 0)
-    rows = np.concatenate([np.stack([u[ok] * b3[ok, i], -vm[ok, i]], axis=1) for i in range(3)])
+    minutes = (t[:-1] - t[0]) / 60.0
+    rows = np.concatenate([np.stack([u[ok] * b3[ok, i], -minutes[ok] * u[ok] * b3[ok, i], -vm[ok, i]],
+                                    axis=1) for i in range(3)])
     rhs = np.concatenate([a[ok, 0], a[ok, 1], a[ok, 2] + GRAVITY])
-    (k, c), *_ = np.linalg.lstsq(rows, rhs, rcond=None)
-    if not (k > 0):
+    if ok.sum() < 100 or not np.all(np.isfinite(rows)) or not np.all(np.isfinite(rhs)):
+        raise InputError("log: too few finite samples to fit thrust and drag")
+    (k, kr, c), *_ = np.linalg.lstsq(rows, rhs, rcond=None)
+    if not (k > 0 and math.isfinite(k)):
         raise InputError("log: the thrust does not explain the vertical motion (no hover thrust)")
-    return ThrustDrag(hover_thrust=float(GRAVITY / k), drag_per_mass=float(c), samples=int(ok.sum()))
+    return ThrustDrag(hover_thrust=float(GRAVITY / k), drag_per_mass=float(c),
+                      thrust_loss_per_minute=float(kr / k), samples=int(ok.sum()))
 
 
 def attitude_response(time, commands, measured, max_delay: float = MAX_DELAY_S) -> AttitudeResponse:
@@ -258,6 +266,7 @@ def identify(frame: pd.DataFrame, scenario, law: str, mass: float | None = None)
             "setpoint_delay": round(delay, 5),
             "attitude_time_constant": round(lag, 5),
             "velocity_noise": round(math.sqrt(max(0.0, noise ** 2 - base_noise ** 2)), 5),
+            "thrust_loss_per_minute": round(min(0.2, max(0.0, td.thrust_loss_per_minute)), 5),
         },
     }
     return Identification(td, att, rms, noise, base_noise, mass, believed, tables)
