@@ -144,7 +144,8 @@ def test_identify_recovers_a_vehicle_from_its_own_mavlink_log(tmp_path, processe
                       "trajectory": {"kind": "figure_eight", "center": [0.0, 0.0, 1.5]}}), "sl_flc")
     t = result.tables
     assert t["flight"]["hover_thrust"] == pytest.approx(0.55, abs=0.005)
-    assert t["vehicle"]["thrust_model_error"] == pytest.approx(0.5 / 0.55 - 1, abs=0.01)
+    assert t["vehicle"]["thrust_model_error"] == 0.0  # the hover thrust found is the model
+    assert not result.warnings
     assert t["vehicle"]["linear_drag"] == pytest.approx(0.4, abs=0.05)
     assert t["unmodelled"]["velocity_noise"] == pytest.approx(0.02, abs=0.003)
     assert t["unmodelled"]["thrust_loss_per_minute"] == pytest.approx(0.04, abs=0.01)
@@ -153,6 +154,14 @@ def test_identify_recovers_a_vehicle_from_its_own_mavlink_log(tmp_path, processe
     d, tau = t["unmodelled"]["setpoint_delay"], t["unmodelled"]["attitude_time_constant"]
     assert d + tau == pytest.approx(0.11, abs=0.01)
     assert d == pytest.approx(0.03, abs=0.015) and tau == pytest.approx(0.08, abs=0.015)
+    # the model flies as the vehicle does: FLC's errors on it are the true vehicle's
+    from slflc.identification import identified_scenario
+    from slflc.scenario import load_scenario
+
+    model = flight.metrics(flight.simulate(identified_scenario(result, load_scenario(flown)), "flc"))
+    real = flight.metrics(flight.simulate(load_scenario(vehicle), "flc"))
+    for key in ("mean_euclidean_error_m", "mean_abs_z_error_m"):
+        assert model[key] == pytest.approx(real[key], rel=0.25), key
     cli = subprocess.run([sys.executable, "-m", "slflc.cli", "identify", str(log), "--scenario",
                           str(flown), "--controller", "sl_flc", "--out", str(tmp_path / "id")],
                          capture_output=True, text=True, timeout=120)
@@ -161,6 +170,39 @@ def test_identify_recovers_a_vehicle_from_its_own_mavlink_log(tmp_path, processe
                           "--duration", "5", "--controller", "flc", "--out", str(tmp_path / "sim")],
                          capture_output=True, text=True, timeout=120)
     assert sim.returncode == 0, sim.stdout + sim.stderr
+
+    # damaged copies of the log: bad rows are left out (the fit holds), what cannot be a log of
+    # this flight is one line and exit code 2
+    import pandas as pd
+
+    frame = pd.read_csv(log)
+    damaged = frame.copy()
+    damaged.loc[100:199, "z"] = float("nan")
+    damaged.loc[300:309, "vx"] = 1e308
+    again = identify(damaged, parse_scenario({"name": "flown", "duration": 30.0, "trajectory":
+                     {"kind": "figure_eight", "center": [0.0, 0.0, 1.5]}}), "sl_flc")
+    assert again.tables["flight"]["hover_thrust"] == pytest.approx(0.55, abs=0.005)
+    backwards = frame.copy()
+    backwards.loc[500, "time"] = backwards.loc[500, "time"] - 20.0
+    text = frame.copy().astype({"x": object})
+    text.loc[50, "x"] = "abc"
+    for name, bad, message in (("backwards", backwards, "time must increase"),
+                               ("text", text, "not a number")):
+        path = tmp_path / f"{name}.csv"
+        bad.to_csv(path, index=False)
+        r = subprocess.run([sys.executable, "-m", "slflc.cli", "identify", str(path), "--scenario",
+                            str(flown), "--controller", "sl_flc", "--out", str(tmp_path / name)],
+                           capture_output=True, text=True, timeout=120)
+        assert r.returncode == 2 and message in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
+
+
+def test_calibrate_refuses_a_bad_storage_in_one_line(tmp_path):
+    for url in ("foo", f"sqlite:///{tmp_path}/missing/dir/x.db"):
+        r = subprocess.run([sys.executable, "-m", "slflc.cli", "calibrate", "--trials", "1",
+                            "--out", str(tmp_path / "c"), "--storage", url],
+                           capture_output=True, text=True, timeout=120)
+        assert r.returncode == 2 and "--storage" in r.stderr, r.stderr
+        assert len(r.stderr.strip().splitlines()) == 1
 
 
 def test_identify_refuses_what_is_not_a_log(tmp_path):

@@ -134,9 +134,10 @@ def calibrate(out_dir: Path, trials: int = 300, seeds: Sequence[int] = DEFAULT_S
     out_dir.mkdir(parents=True, exist_ok=True)
     storage = storage or f"sqlite:///{out_dir / 'calibration.db'}"
     optuna.logging.set_verbosity(optuna.logging.WARNING)
-    study = optuna.create_study(study_name="slflc-calibrate", storage=storage, direction="minimize",
-                                sampler=optuna.samplers.TPESampler(seed=sampler_seed),
-                                load_if_exists=True)
+    from slflc.tune import open_study
+
+    study = open_study(storage, "slflc-calibrate", ["minimize"],
+                       optuna.samplers.TPESampler(seed=sampler_seed))
     if not study.trials:
         study.enqueue_trial({k: lo for k, (lo, hi, log) in FITTED.items() if not log}
                             | {k: 2.0 for k, (lo, hi, log) in FITTED.items() if log})

@@ -107,6 +107,10 @@ def fail_on_value_error(fn):
             raise
         except InputError as exc:
             raise ConfigurationError(_one_line(exc)) from None
+        except BrokenPipeError:  # the reader went away (`| head`): stop quietly
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, sys.stdout.fileno())
+            sys.exit(0)
         except Exception as exc:
             user_paths = [v for v in (*args, *kwargs.values()) if isinstance(v, Path)]
             if isinstance(exc, OSError) and _on_user_path(exc, user_paths):
@@ -714,6 +718,8 @@ def identify(log_file, scenario_file, law, mass, out_dir) -> None:
                f"{result.velocity_noise:.4f} m/s")
     for table, keys in result.tables.items():
         click.echo(f"[{table}] " + ", ".join(f"{k} = {v:.5g}" for k, v in keys.items()))
+    for warning in result.warnings:
+        click.echo(f"warning: {warning}", err=True)
     click.echo(f"wrote {path}, {out_dir}/vehicle.toml, {out_dir}/identification.json")
 
 
@@ -739,7 +745,7 @@ def calibrate(out_dir, trials, sampler_seed, storage) -> None:
     from slflc import calibration
 
     result = calibration.calibrate(out_dir, trials=trials, sampler_seed=sampler_seed,
-                                   storage=storage)
+                                   storage=storage, progress=sys.stderr.isatty())
     click.echo(f"objective {result.objective:.4f} after {result.trials} trials (idealised "
                f"{calibration.objective(result.ideal):.4f})")
     for key, value in result.parameters.items():

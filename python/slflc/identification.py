@@ -24,8 +24,9 @@ Equation-error fits on the offboard part of the log (every number is the log's, 
 
 The
 hover thrust goes to ``[flight] hover_thrust`` (what ``slflc sitl`` reports and maps thrust
-with), the thrust the runtime believed against the one found to ``[vehicle]
-thrust_model_error`` (what ``slflc simulate`` flies), the drag to ``[vehicle] linear_drag``.
+with, and what ``slflc fly`` should then be given), so ``[vehicle] thrust_model_error`` is 0:
+the model's thrust is the one found. The drag goes to ``[vehicle] linear_drag``, unless the log
+moves too little to show it (a warning; the scenario's is kept).
 """
 
 from __future__ import annotations
@@ -72,6 +73,7 @@ class Identification:
     mass: float
     believed_hover_thrust: float
     tables: dict
+    warnings: list
 
     def as_json(self) -> dict:
         return {k: (asdict(v) if hasattr(v, "__dataclass_fields__") else v)
@@ -85,11 +87,29 @@ class Identification:
         return "\n".join(lines) + "\n"
 
 
+#: what each signal the fits read may hold; a row outside it is not a measurement
+PLAUSIBLE = {"x": 1e4, "y": 1e4, "z": 1e4, "vx": 100.0, "vy": 100.0, "vz": 100.0,
+             "roll": math.pi, "pitch": math.pi, "yaw": 2 * math.pi, "roll_cmd": math.pi,
+             "pitch_cmd": math.pi, "yaw_cmd": 2 * math.pi, "thrust_normalised": 1.0}
+MIN_ROWS = 200
+
+
 def _offboard(frame: pd.DataFrame) -> pd.DataFrame:
+    """The offboard rows whose every signal is finite and plausible, in time order."""
     active = frame[frame["phase"] == "offboard"] if "phase" in frame else frame
-    active = active.dropna(subset=["time", "vx", "vy", "vz", "roll", "pitch", "yaw"])
-    if len(active) < 200:
-        raise InputError(f"log: needs at least 200 offboard cycles with an estimate (has {len(active)})")
+    columns = ["time", *PLAUSIBLE]
+    values = active[columns].astype(float)
+    finite = np.isfinite(values.to_numpy()).all(axis=1)
+    plausible = np.all([values[c].abs() <= limit for c, limit in PLAUSIBLE.items()], axis=0)
+    active = active[finite & plausible]
+    if len(active) < MIN_ROWS:
+        raise InputError(f"log: needs at least {MIN_ROWS} offboard cycles with finite, plausible "
+                         f"estimates and commands (has {len(active)} of {len(frame)})")
+    t = active["time"].to_numpy(float)
+    if not np.all(np.diff(t) > 0):
+        k = int(np.argmax(np.diff(t) <= 0))
+        raise InputError(f"log: time must increase from row to row (row {k + 1}: {t[k]:g} s, then "
+                         f"{t[k + 1]:g} s)")
     return active
 
 
@@ -148,6 +168,7 @@ def attitude_response(time, commands, measured, max_delay: float = MAX_DELAY_S) 
     return AttitudeResponse(time_constant=float(-dt / math.log(1.0 - a)), delay=d * dt, samples=n)
 
 
+MIN_SPEED = 0.3  # m/s RMS: below it a log does not show the drag
 REPLAY_WINDOW_S = 4.0
 REPLAY_SETTLE_S = 1.0
 
@@ -254,13 +275,25 @@ def identify(frame: pd.DataFrame, scenario, law: str, mass: float | None = None)
     ideal = parse_scenario(data, "baseline")
     base_noise = velocity_noise(_signals(flight.simulate(ideal, law))["velocity"])
     delay, lag, rms = fit_attitude(ideal, law, measured, td.hover_thrust)
+    if not math.isfinite(rms):
+        raise InputError("log: replaying its commands through the simulator did not follow the "
+                         "logged attitude at any delay and lag (is it a log of this scenario?)")
     att = AttitudeResponse(time_constant=lag, delay=delay, samples=len(measured["time"]))
+    warnings = []
+    speed = float(np.sqrt(np.mean(np.sum(measured["velocity"] ** 2, axis=1))))
+    drag = td.drag_per_mass * float(scenario.vehicle.mass if mass is None else mass)
+    if td.drag_per_mass < 0 or speed < MIN_SPEED:
+        warnings.append(f"the log moves too little to find the drag (RMS speed {speed:.2f} m/s, "
+                        f"fitted {td.drag_per_mass:.3f} /s per kg): linear_drag kept at the "
+                        f"scenario's {scenario.vehicle.linear_drag:g}")
+        drag = scenario.vehicle.linear_drag
 
     mass = float(scenario.vehicle.mass if mass is None else mass)
     believed = float(scenario.flight.hover_thrust)
     tables = {
-        "vehicle": {"mass": mass, "linear_drag": round(max(0.0, td.drag_per_mass * mass), 5),
-                    "thrust_model_error": round(believed / td.hover_thrust - 1.0, 5)},
+        # the hover thrust found is the vehicle's thrust model: none left in thrust_model_error
+        "vehicle": {"mass": mass, "linear_drag": round(min(5.0, max(0.0, drag)), 5),
+                    "thrust_model_error": 0.0},
         "flight": {"hover_thrust": round(td.hover_thrust, 5)},
         "unmodelled": {
             "setpoint_delay": round(delay, 5),
@@ -269,7 +302,7 @@ def identify(frame: pd.DataFrame, scenario, law: str, mass: float | None = None)
             "thrust_loss_per_minute": round(min(0.2, max(0.0, td.thrust_loss_per_minute)), 5),
         },
     }
-    return Identification(td, att, rms, noise, base_noise, mass, believed, tables)
+    return Identification(td, att, rms, noise, base_noise, mass, believed, tables, warnings)
 
 
 def identified_scenario(result: Identification, scenario):
@@ -297,6 +330,6 @@ def write(result: Identification, scenario, out_dir: Path) -> Path:
                                   "The scenario the log flew, with the vehicle `slflc identify` found."),
                     encoding="utf-8")
     (out_dir / "vehicle.toml").write_text(result.toml(), encoding="utf-8")
-    (out_dir / "identification.json").write_text(json.dumps(result.as_json(), indent=2),
+    (out_dir / "identification.json").write_text(json.dumps(result.as_json(), indent=2, allow_nan=False),
                                                  encoding="utf-8")
     return path

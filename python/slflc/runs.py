@@ -124,12 +124,13 @@ def format_table(summary: dict) -> str:
         One line per law (mean Euclidean and |z| error, exit status), then SL-FLC's improvement
         over FLC when the summary has it.
     """
-    lines = [f"{'controller':<10} {'mean Euclid (m)':>16} {'mean |z| (m)':>13}  exit"]
+    width = max([len("controller")] + [len(LAW_LABELS.get(law, law)) for law in summary])
+    lines = [f"{'controller':<{width}} {'mean Euclid (m)':>16} {'mean |z| (m)':>13}  exit"]
     for law, m in summary.items():
         if law == "improvement_pct":
             continue
         lines.append(
-            f"{LAW_LABELS.get(law, law):<10} {m['mean_euclidean_error_m']:>16.4f} "
+            f"{LAW_LABELS.get(law, law):<{width}} {m['mean_euclidean_error_m']:>16.4f} "
             f"{m['mean_abs_z_error_m']:>13.4f}  {m['exit_status']}"
         )
     if "improvement_pct" in summary:

@@ -164,6 +164,23 @@ def _suggest(trial, setup: TuneSetup) -> dict:
     return params
 
 
+def open_study(storage: str, name: str, directions: list[str], sampler):
+    """Create or load the Optuna study ``name`` in ``storage`` (any RDB URL Optuna accepts); a
+    URL that does not parse, a driver that is missing, a database that cannot be reached or is
+    not Optuna's is an InputError naming ``--storage``."""
+    import optuna
+
+    try:
+        return optuna.create_study(storage=storage, study_name=name, load_if_exists=True,
+                                   directions=directions, sampler=sampler)
+    except (ImportError, ValueError, optuna.exceptions.OptunaError) as exc:
+        raise InputError(f"--storage: {storage}: {' '.join(str(exc).split())}") from None
+    except Exception as exc:  # a driver's error: cannot connect, bad database
+        if type(exc).__module__.startswith(("sqlalchemy", "psycopg", "sqlite3")):
+            raise InputError(f"--storage: {storage}: {' '.join(str(exc).split())[:200]}") from None
+        raise
+
+
 def run_tune(setup: TuneSetup, out_dir: Path, trials: int, storage: str | None = None,
              engine=None, sampler_seed: int = 0, progress: bool = True):
     """Run (or resume) the study until it holds ``trials`` finished trials; write DIR/best.toml,
@@ -175,17 +192,8 @@ def run_tune(setup: TuneSetup, out_dir: Path, trials: int, storage: str | None =
     out_dir.mkdir(parents=True, exist_ok=True)
     storage = storage or f"sqlite:///{out_dir / 'study.db'}"
     directions = ["minimize"] * (2 if setup.second else 1)
-    try:
-        study = optuna.create_study(
-            storage=storage, study_name=study_name(setup), load_if_exists=True,
-            directions=directions, sampler=optuna.samplers.TPESampler(seed=sampler_seed,
-                                                                      n_startup_trials=8))
-    except (ImportError, ValueError, optuna.exceptions.OptunaError) as exc:
-        raise InputError(f"--storage: {storage}: {' '.join(str(exc).split())}") from None
-    except Exception as exc:  # a driver's error: cannot connect, bad database
-        if type(exc).__module__.startswith(("sqlalchemy", "psycopg")):
-            raise InputError(f"--storage: {storage}: {' '.join(str(exc).split())[:200]}") from None
-        raise
+    study = open_study(storage, study_name(setup), directions,
+                       optuna.samplers.TPESampler(seed=sampler_seed, n_startup_trials=8))
     if not study.trials:
         study.set_user_attr("objective", {"flights": len(setup.flights), "gains": setup.gains,
                                           "second": setup.second, "law": LAW})

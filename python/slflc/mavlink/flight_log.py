@@ -104,7 +104,20 @@ def read_log(path: str | Path) -> pd.DataFrame:
     if missing:
         raise InputError(f"{path}: not an slflc flight log: missing column(s) "
                          f"{', '.join(missing[:5])}{' ...' if len(missing) > 5 else ''}")
+    for c in COLUMNS:
+        if c not in TEXT_COLUMNS and not pd.api.types.is_numeric_dtype(frame[c]):
+            bad = next(v for v in frame[c] if not _is_number(v))
+            raise InputError(f"{path}: not an slflc flight log: column {c} holds {str(bad)[:20]!r}, "
+                             "not a number")
     return frame
+
+
+def _is_number(value) -> bool:
+    try:
+        float(value)
+        return True
+    except (TypeError, ValueError):
+        return False
 
 
 def response_from_log(frame: pd.DataFrame, label: str = "flight"):

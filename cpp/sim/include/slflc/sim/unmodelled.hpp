@@ -15,6 +15,7 @@
 
 namespace slflc::sim {
 
+// Ranges: at 1 rad/s of gyro vibration FLC and SL-FLC still fly the 8-shape (1.5 diverges).
 #define SLFLC_UNMODELLED_PARAMETERS(P)                                                           \
     P(double, setpoint_delay, 0.0, 0.15, closed, "s",                                            \
       "transport delay of each set-point from the position controller to the attitude loop", 0.0) \
@@ -24,7 +25,7 @@ namespace slflc::sim {
       "first-order lag of the attitude loop's set-point (its finite bandwidth)", 0.0)            \
     P(double, attitude_delay, 0.0, 0.05, closed, "s",                                            \
       "age of the attitude and rates the attitude loop acts on", 0.0)                            \
-    P(double, gyro_vibration, 0.0, 5.0, closed, "rad/s",                                         \
+    P(double, gyro_vibration, 0.0, 1.0, closed, "rad/s",                                         \
       "frame vibration on the gyro: Gauss-Markov, 5 ms correlation, standard deviation", 0.0)    \
     P(double, level_wander, 0.0, 0.1, closed, "rad",                                             \
       "slowly varying level error of the autopilot's attitude estimate (vibration through its "  \
@@ -33,7 +34,7 @@ namespace slflc::sim {
     P(double, velocity_noise, 0.0, 1.0, closed, "m/s",                                           \
       "vibration in the velocity estimate the position controller reads (white, per read)", 0.0) \
     P(double, dropout_rate, 0.0, 10.0, closed, "1/s", "motion-capture dropouts per second", 0.0)  \
-    P(double, dropout_duration, 0.0, 1.0, closed, "s", "length of each dropout", 0.1)             \
+    P(double, dropout_duration, 0.0, 0.5, closed, "s", "length of each dropout", 0.1)             \
     P(double, thrust_loss_per_minute, 0.0, 0.2, closed, "1/min",                                 \
       "fraction of every rotor's thrust lost per minute of flight (battery discharge)", 0.0)     \
     P(Vec3, rotor_thrust_mismatch, -0.2, 0.2, closed, "",                                        \
