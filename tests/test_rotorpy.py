@@ -80,3 +80,19 @@ def test_bad_input_is_one_line():
     out = c.update(0.0, state, flat)  # rejected by the core: the last (level, hover) command
     assert np.isfinite(out["cmd_thrust"]) and np.isfinite(out["cmd_q"]).all()
     assert c.position_controller.rejected == 1
+
+
+def test_an_implausible_state_is_refused_and_learns_nothing():
+    c = SlflcControl(quad_params, "sl_flc")
+    flat = {"x": np.array([0.0, 0.0, 1.0]), "x_dot": np.zeros(3), "x_ddot": np.zeros(3), "yaw": 0.0}
+    state = lambda x: {"x": np.array([x, 0.0, 1.0]), "v": np.zeros(3),  # noqa: E731
+                       "q": np.array([0, 0, 0, 1.0]), "w": np.zeros(3)}
+    for k in range(10):
+        c.update(0.01 * k, state(0.0), flat)
+    gains = c.gains.copy()
+    held = c.update(0.10, state(100.0), flat)  # 100 m in 10 ms: the sample is refused
+    assert c.rejected == 1
+    assert np.array_equal(c.gains, gains)
+    assert np.isfinite(held["cmd_thrust"])
+    c.update(0.11, state(0.0), flat)  # the vehicle where it was: accepted again
+    assert c.rejected == 1

@@ -15,7 +15,10 @@ and an attitude, so a RotorPy user swaps it in for ``SE3Control`` in one line::
 
 The vehicle must fly the ``cmd_ctatt`` abstraction (collective thrust and attitude): RotorPy's
 own attitude loop then turns the command into rotor speeds, as the autopilot does on a real
-vehicle. The frames agree with slflc's (world z up, body x forward and z up); RotorPy's
+vehicle. The other keys RotorPy's controllers return (motor speeds, moments, rates) are NaN: a
+vehicle left in another abstraction fails on them. A state that is not finite, faster than the
+scenario's ``[flight] max_speed`` or a jump beyond it is refused as ``slflc fly`` refuses an
+estimate: the last command is held and ``rejected`` counts it. The frames agree with slflc's (world z up, body x forward and z up); RotorPy's
 quaternions are scalar-last (x, y, z, w).
 
 Nothing here is a control law: the gains, learning and limits are the core's, configured from a
@@ -30,6 +33,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from slflc import estimates
 from slflc.errors import InputError
 from slflc.position_controller import PositionController
 
@@ -95,6 +99,11 @@ class SlflcControl:
             thrust_max_ratio=c.thrust_max_ratio, body_rate_terms=c.body_rate_terms)
         self._dt0 = 1.0 / float(rate_hz)
         self._t_last: float | None = None
+        self._max_speed = scenario.flight.max_speed
+        self._accepted: tuple[float, np.ndarray] | None = None  # time and position last accepted
+        self._last: dict | None = None
+        #: states refused as implausible (as ``slflc fly`` refuses estimates): the last command held
+        self.rejected = 0
 
     def update(self, t: float, state: Mapping[str, Any], flat_output: Mapping[str, Any]) -> dict:
         """One step: RotorPy's state (x, v, q scalar-last, w) and flat output (x, x_dot,
@@ -103,6 +112,15 @@ class SlflcControl:
         t = float(t)
         dt = self._dt0 if self._t_last is None else t - self._t_last
         self._t_last = t
+        position = np.asarray(state["x"], float)
+        gap = 0.0 if self._accepted is None else max(dt, t - self._accepted[0])
+        if self._last is not None and not estimates.plausible(
+                position, np.asarray(state["v"], float),
+                None if self._accepted is None else self._accepted[1], gap, self._max_speed):
+            self.rejected += 1
+            return dict(self._last)
+        if self._last is not None or np.isfinite(position).all():
+            self._accepted = (t, position.copy())
         cmd = self.position_controller.update(
             np.asarray(state["x"], float), np.asarray(state["v"], float),
             euler_from_rotorpy_quaternion(state["q"]), np.asarray(flat_output["x"], float),
@@ -111,13 +129,14 @@ class SlflcControl:
             dt=dt)
         w, x, y, z = cmd.quaternion
         unset = np.full(3, math.nan)
-        return {
+        self._last = {
             "cmd_thrust": cmd.thrust,
             "cmd_q": np.array([x, y, z, w]),
             "cmd_acc": np.array(cmd.acceleration_command),
             "cmd_moment": unset, "cmd_w": unset, "cmd_v": unset,
             "cmd_motor_speeds": np.full(4, math.nan), "cmd_motor_thrusts": np.full(4, math.nan),
         }
+        return dict(self._last)
 
     @property
     def gains(self) -> np.ndarray:

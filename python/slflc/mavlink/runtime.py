@@ -19,7 +19,7 @@ import signal
 import time
 from dataclasses import dataclass, field
 
-from slflc import _core, flight
+from slflc import _core, estimates, flight
 from slflc.mavlink import frames, modes
 from slflc.mavlink.flight_log import FlightLogWriter
 from slflc.mavlink.link import MAV, Link
@@ -230,15 +230,9 @@ class OffboardRuntime:
     def accept(self, position, velocity, stamp: float) -> bool:
         """Reject NaN, Inf and implausible jumps; count them."""
         e = self.estimate
-        values = tuple(position) + tuple(velocity)
-        plausible = all(math.isfinite(v) for v in values) and math.isfinite(stamp)
-        if plausible and math.sqrt(sum(v * v for v in velocity)) > self.config.max_speed:
-            plausible = False
-        if plausible and e.position is not None:
-            gap = max(self.period, time.monotonic() - e.received)
-            jump = math.dist(position, e.position)
-            plausible = jump <= self.config.max_speed * gap + 0.5
-        if not plausible:
+        gap = max(self.period, time.monotonic() - e.received) if e.position is not None else 0.0
+        if not (math.isfinite(stamp) and
+                estimates.plausible(position, velocity, e.position, gap, self.config.max_speed)):
             e.rejected += 1
             return False
         e.position, e.velocity = tuple(position), tuple(velocity)
