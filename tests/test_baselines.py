@@ -112,3 +112,15 @@ def test_the_python_outer_loop_passes_a_measured_acceleration_to_indi():
     measured = first_x_command(acceleration=(0.5, 0.0, 0.0))
     assert first_x_command() == pytest.approx(-0.2)  # a_des = k1 e1 = 2 * -0.1
     assert measured == pytest.approx(-0.2 - 0.5)
+
+
+def test_an_l1_sample_time_below_the_step_adapts_every_step():
+    import slflc
+
+    short = slflc.make_axis("l1", k1=4.5, k2=4.0, adaptation_sample_time=1e-9)
+    every = slflc.make_axis("l1", k1=4.5, k2=4.0)
+    for k in range(300):
+        x, v = 1.0 - 0.003 * k, -0.3
+        a, b = short.step(position=x, velocity=v, dt=0.01), every.step(position=x, velocity=v, dt=0.01)
+        assert a.status == b.status
+        assert a.command == b.command

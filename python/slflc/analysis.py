@@ -189,7 +189,7 @@ def sampled_refusal(scenario: Scenario) -> str | None:
     for axis, p, lag in axes:
         verdict = _verdict(p, dt, lag)
         if not verdict.stable:
-            return (f"controller.disturbance_learning_rates ({axis}, sl_flc): the sampled loop is "
+            return (f"controller.disturbance_learning_rates ({axis}, sl_flc and pid_equivalent): the sampled loop is "
                     f"unstable (spectral radius {verdict.spectral_radius:.4f} >= 1 at dt = {dt:g} s "
                     f"with a {lag:.3f} s response lag); lower the learning rates or gains, or set "
                     "controller.allow_unstable = true")

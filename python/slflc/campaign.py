@@ -418,12 +418,19 @@ def packaged_campaign(name: str) -> Campaign:
 
 # ---- expansion --------------------------------------------------------------------------------
 
+MAX_POINTS = 1_000_000  # design points of a campaign (a random or lhs size is capped the same)
+
+
 def design_points(campaign: Campaign) -> list[dict]:
     """The design's points: factor path -> value, in the design's order."""
     factors = campaign.factors
     if not factors:
         return [{}]
     if campaign.design == "grid":
+        points = math.prod(len(f.grid_levels()) for f in factors)
+        if points > MAX_POINTS:
+            raise InputError(f"{campaign.source}: design: a grid of {points:.3g} points exceeds "
+                             f"{MAX_POINTS:,}; use fewer levels or a random or lhs design")
         return [dict(zip([f.path for f in factors], combo))
                 for combo in itertools.product(*(f.grid_levels() for f in factors))]
     if campaign.design == "zip":
@@ -635,6 +642,48 @@ class PartWriter:
 
 # ---- running ----------------------------------------------------------------------------------
 
+SCHEDULER_TIMEOUT_S = 10.0
+WORKERS_TIMEOUT_S = 60.0
+
+
+def _connect(address: str):
+    """A Client of the Dask scheduler at ``address`` with at least one worker; anything that is
+    not one (a closed port, another server, a scheduler without workers) is an InputError naming
+    ``--scheduler`` within the timeouts, never a hang."""
+    import threading
+
+    from distributed import Client
+
+    result: dict = {}
+
+    def attempt():
+        try:
+            client = Client(address, timeout=SCHEDULER_TIMEOUT_S)
+            result["client"] = client
+            client.wait_for_workers(1, timeout=WORKERS_TIMEOUT_S)
+            result["ready"] = True
+        except BaseException as exc:  # noqa: BLE001 - every failure becomes one line below
+            result["error"] = exc
+
+    thread = threading.Thread(target=attempt, daemon=True)
+    thread.start()
+    deadline = time.monotonic() + SCHEDULER_TIMEOUT_S + 5.0
+    while thread.is_alive() and "client" not in result and time.monotonic() < deadline:
+        thread.join(0.1)  # connected, failed, or still trying
+    if "client" in result:
+        thread.join(WORKERS_TIMEOUT_S + 5.0)
+    if result.get("ready"):
+        return result["client"]
+    error = result.get("error")
+    if "client" in result:
+        detail = f"has no workers after {WORKERS_TIMEOUT_S:g} s"
+    elif error is None:
+        detail = f"no Dask scheduler answered within {SCHEDULER_TIMEOUT_S:g} s"
+    else:
+        detail = f"cannot reach it ({' '.join(str(error).split())[:200] or type(error).__name__})"
+    raise InputError(f"--scheduler: {address}: {detail}")
+
+
 class Engine:
     """Where flights run: ``"serial"`` (this process), an embedded LocalCluster (``None``, on
     ``workers`` processes, default all cores) or the Dask scheduler at ``scheduler``.
@@ -662,11 +711,7 @@ class Engine:
                                         dashboard_address=None, silence_logs=logging.ERROR)
             self.client = Client(self.cluster)
         else:
-            try:
-                self.client = Client(self.scheduler, timeout=10)
-            except (OSError, TimeoutError, ValueError) as exc:
-                raise InputError(f"--scheduler: cannot reach {self.scheduler} "
-                                 f"({' '.join(str(exc).split()) or type(exc).__name__})") from None
+            self.client = _connect(self.scheduler)
         self.n_workers = max(1, len(self.client.scheduler_info(n_workers=-1)["workers"])) \
             if self.cluster is None else len(self.cluster.workers)
         self.client.run(_warm_up)  # every worker imports the simulator now, not on its first flight

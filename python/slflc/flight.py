@@ -53,7 +53,8 @@ def _controller_refusal(scenario: Scenario, law: str, sampled_check: bool) -> st
     if law not in LAW_LABELS:
         return f"controller: must be one of {', '.join(LAW_LABELS)} (got {law!r})"
     reason = _core.check_controller(controller_settings(scenario), law)
-    if reason is None and law == "sl_flc" and sampled_check:
+    # pid_equivalent is SL-FLC with its gains frozen: the same sampled loop
+    if reason is None and law in ("sl_flc", "pid_equivalent") and sampled_check:
         from slflc.analysis import sampled_refusal
 
         reason = sampled_refusal(scenario)

@@ -66,6 +66,18 @@ def make_setup(scenario, seeds: int = 3, duration: float | None = None, campaign
     if second is not None and second not in SECOND_OBJECTIVES:
         raise InputError(f"--second: must be one of {', '.join(SECOND_OBJECTIVES)} (got {second!r})")
     if campaign is not None:
+        tuned = {f"controller.{k}" for k in RATE_RANGES}
+        if gains:
+            tuned |= {"controller.position_gains_desired", "controller.velocity_gains_desired",
+                      "controller.position_gains_initial", "controller.velocity_gains_initial"}
+        clash = sorted({f.path for f in campaign.factors if f.path.split("[")[0] in tuned})
+        if clash:
+            raise InputError(f"--campaign: {campaign.source}: factors.{clash[0]} varies a key "
+                             "that slflc tune tunes; leave it out of the campaign")
+        if campaign.base.get("name") != base.get("name"):
+            raise InputError(f"--campaign: {campaign.source}: flies scenario "
+                             f"{campaign.base.get('name')!r}, not SCENARIO's {base.get('name')!r}; "
+                             "tune the campaign's own scenario")
         flights = []
         for f in campaigns.expand(campaign):
             if f.law == campaign.controllers[0]:
@@ -171,7 +183,14 @@ def open_study(storage: str, name: str, directions: list[str], sampler):
     import optuna
 
     try:
-        return optuna.create_study(storage=storage, study_name=name, load_if_exists=True,
+        # a heartbeat, so that the trial of a process that was killed is marked failed by the
+        # next process on the same storage instead of staying RUNNING
+        import warnings
+
+        with warnings.catch_warnings():  # the heartbeat is "experimental" in Optuna 3-5
+            warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+            rdb = optuna.storages.RDBStorage(storage, heartbeat_interval=30, grace_period=90)
+        return optuna.create_study(storage=rdb, study_name=name, load_if_exists=True,
                                    directions=directions, sampler=sampler)
     except (ImportError, ValueError, optuna.exceptions.OptunaError) as exc:
         raise InputError(f"--storage: {storage}: {' '.join(str(exc).split())}") from None
@@ -194,7 +213,7 @@ def run_tune(setup: TuneSetup, out_dir: Path, trials: int, storage: str | None =
     directions = ["minimize"] * (2 if setup.second else 1)
     study = open_study(storage, study_name(setup), directions,
                        optuna.samplers.TPESampler(seed=sampler_seed, n_startup_trials=8))
-    if not study.trials:
+    if not any(t.user_attrs.get("paper") for t in study.trials):  # once, even when shared
         study.set_user_attr("objective", {"flights": len(setup.flights), "gains": setup.gains,
                                           "second": setup.second, "law": LAW})
         study.enqueue_trial(paper_params(setup), user_attrs={"paper": True})

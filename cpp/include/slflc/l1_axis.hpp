@@ -25,6 +25,7 @@
 // by trapezoids split at each sign change (relative error about 1e-5).
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 
 #include "slflc/axis.hpp"
@@ -148,7 +149,9 @@ public:
             s.since_adaptation += dt;
             const bool every_step = std::isnan(p.adaptation_sample_time);
             if (every_step || s.since_adaptation >= p.adaptation_sample_time * (1.0 - 1e-9)) {
-                const double ts = every_step ? dt : p.adaptation_sample_time;
+                // the time since the last adaptation, at least the step: a sample time shorter
+                // than the controller's step adapts every step
+                const double ts = every_step ? dt : std::max(p.adaptation_sample_time, s.since_adaptation);
                 s.sigma_hat = clamp_to(l1_adaptation(s.x2_hat - m.velocity, p.predictor_pole, ts),
                                        lo, hi);
                 s.since_adaptation = 0.0;
