@@ -123,3 +123,12 @@ def test_analyze_analyses_what_would_not_fly(tmp_path):
                          capture_output=True, text=True)
     assert out.returncode == 0, out.stderr
     assert json.loads(out.stdout)["y"]["continuous"]["stable"] is False
+
+
+def test_pid_equivalent_is_refused_where_sl_flc_is():
+    # SL-FLC's frozen-gain PID has SL-FLC's sampled loop: refused on the same axis, naming itself
+    from slflc.scenario import ScenarioError, parse_scenario
+
+    with pytest.raises(ScenarioError, match=r"disturbance_learning_rates \(x, pid_equivalent\): the sampled loop"):
+        parse_scenario({"controllers": ["pid_equivalent"],
+                        "controller": {"disturbance_learning_rates": [50.0, 50.0, 50.0]}})

@@ -179,17 +179,18 @@ def analyze(scenario: Scenario) -> dict[str, AxisAnalysis]:
     return {a: analyze_params(p, dt, lag, a) for a, p, lag in axes}
 
 
-def sampled_refusal(scenario: Scenario) -> str | None:
+def sampled_refusal(scenario: Scenario, law: str = "sl_flc") -> str | None:
     """Why the scenario's SL-FLC would not fly (its sampled loop with the vehicle's lag is
     unstable on an axis), naming the scenario key; None when it would, or when the scenario sets
-    ``allow_unstable``. (Whether SL-FLC flies at all is the caller's: flight.check_law.)"""
+    ``allow_unstable``. ``law``: the law named, SL-FLC or pid_equivalent (its frozen-gain PID,
+    the same sampled loop). (Whether it flies at all is the caller's: flight.check_law.)"""
     if scenario.controller.allow_unstable:
         return None
     dt, axes = _axes(scenario)
     for axis, p, lag in axes:
         verdict = _verdict(p, dt, lag)
         if not verdict.stable:
-            return (f"controller.disturbance_learning_rates ({axis}, sl_flc and pid_equivalent): the sampled loop is "
+            return (f"controller.disturbance_learning_rates ({axis}, {law}): the sampled loop is "
                     f"unstable (spectral radius {verdict.spectral_radius:.4f} >= 1 at dt = {dt:g} s "
                     f"with a {lag:.3f} s response lag); lower the learning rates or gains, or set "
                     "controller.allow_unstable = true")

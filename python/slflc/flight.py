@@ -57,7 +57,7 @@ def _controller_refusal(scenario: Scenario, law: str, sampled_check: bool) -> st
     if reason is None and law in ("sl_flc", "pid_equivalent") and sampled_check:
         from slflc.analysis import sampled_refusal
 
-        reason = sampled_refusal(scenario)
+        reason = sampled_refusal(scenario, law)
     return reason
 
 
