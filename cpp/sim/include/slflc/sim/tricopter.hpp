@@ -173,8 +173,8 @@ struct TricopterState {
     Vec3 velocity{};   // world
     Quat attitude{};   // body -> world
     Vec3 rates{};      // body angular velocity (p, q, r)
-    double rotor_speed[max_rotors] = {};  // rev/s (the airframe's first rotor_count)
     double tilt = 0.0;                   // rad (the tricopter's rear rotor; 0 otherwise)
+    double rotor_speed[max_rotors] = {};  // rev/s (the airframe's first rotor_count)
 };
 
 struct ActuatorCommand {
@@ -312,10 +312,13 @@ inline TricopterState unflatten(const FlatState& f) noexcept {
     return s;
 }
 
-// a + h b, componentwise
-inline FlatState axpy(const FlatState& a, const FlatState& b, double h) noexcept {
-    FlatState r;
-    for (int i = 0; i < state_size; ++i) r.y[i] = a.y[i] + h * b.y[i];
+// The state's first components in use: the body's 14 and the airframe's rotors.
+inline int active_state_size(const TricopterParams& p) noexcept { return 14 + rotor_count(p); }
+
+// a + h b, componentwise over the first n (the rest is a's)
+inline FlatState axpy(const FlatState& a, const FlatState& b, double h, int n) noexcept {
+    FlatState r = a;
+    for (int i = 0; i < n; ++i) r.y[i] = a.y[i] + h * b.y[i];
     return r;
 }
 
@@ -333,13 +336,14 @@ inline TricopterState rk4_step(const TricopterParams& p, const TricopterState& s
                                double h) noexcept {
     const ActuatorCommand u = within_limits(p, command);
     const TiltGeometry g(s.tilt);
+    const int active = active_state_size(p);
     const FlatState y = flatten(s);
     const FlatState k1 = flatten(tricopter_derivative(p, s, u, env, g));
-    const FlatState k2 = flatten(tricopter_derivative(p, unflatten(axpy(y, k1, h / 2)), u, env, g));
-    const FlatState k3 = flatten(tricopter_derivative(p, unflatten(axpy(y, k2, h / 2)), u, env, g));
-    const FlatState k4 = flatten(tricopter_derivative(p, unflatten(axpy(y, k3, h)), u, env, g));
-    FlatState next;
-    for (int i = 0; i < state_size; ++i)
+    const FlatState k2 = flatten(tricopter_derivative(p, unflatten(axpy(y, k1, h / 2, active)), u, env, g));
+    const FlatState k3 = flatten(tricopter_derivative(p, unflatten(axpy(y, k2, h / 2, active)), u, env, g));
+    const FlatState k4 = flatten(tricopter_derivative(p, unflatten(axpy(y, k3, h, active)), u, env, g));
+    FlatState next = y;
+    for (int i = 0; i < active; ++i)
         next.y[i] = y.y[i] + h / 6 * (k1.y[i] + 2 * (k2.y[i] + k3.y[i]) + k4.y[i]);
     TricopterState n = unflatten(next);
     n.attitude = normalized(n.attitude);
