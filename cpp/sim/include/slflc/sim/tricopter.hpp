@@ -286,7 +286,9 @@ inline TricopterDerivative tricopter_derivative(const TricopterParams& p, const 
     d.rates = {net.x / J.x, net.y / J.y, net.z / J.z};
     // u is already inside the actuator limits (rk4_step clamps it once per step)
     const double inv_rotor = 1.0 / p.rotor_time_constant;
-    for (int i = 0, n = rotor_count(p); i < n; ++i)
+    // every slot (a fixed loop the compiler vectorises): an unused rotor's command and speed are
+    // both 0, so its rate is 0
+    for (int i = 0; i < max_rotors; ++i)
         d.rotor_speed[i] = (u.rotor_speed[i] - s.rotor_speed[i]) * inv_rotor;
     d.tilt = (u.tilt - s.tilt) / p.servo_time_constant;
     return d;
@@ -312,13 +314,10 @@ inline TricopterState unflatten(const FlatState& f) noexcept {
     return s;
 }
 
-// The state's first components in use: the body's 14 and the airframe's rotors.
-inline int active_state_size(const TricopterParams& p) noexcept { return 14 + rotor_count(p); }
-
-// a + h b, componentwise over the first n (the rest is a's)
-inline FlatState axpy(const FlatState& a, const FlatState& b, double h, int n) noexcept {
-    FlatState r = a;
-    for (int i = 0; i < n; ++i) r.y[i] = a.y[i] + h * b.y[i];
+// a + h b, componentwise
+inline FlatState axpy(const FlatState& a, const FlatState& b, double h) noexcept {
+    FlatState r;
+    for (int i = 0; i < state_size; ++i) r.y[i] = a.y[i] + h * b.y[i];
     return r;
 }
 
@@ -336,14 +335,13 @@ inline TricopterState rk4_step(const TricopterParams& p, const TricopterState& s
                                double h) noexcept {
     const ActuatorCommand u = within_limits(p, command);
     const TiltGeometry g(s.tilt);
-    const int active = active_state_size(p);
     const FlatState y = flatten(s);
     const FlatState k1 = flatten(tricopter_derivative(p, s, u, env, g));
-    const FlatState k2 = flatten(tricopter_derivative(p, unflatten(axpy(y, k1, h / 2, active)), u, env, g));
-    const FlatState k3 = flatten(tricopter_derivative(p, unflatten(axpy(y, k2, h / 2, active)), u, env, g));
-    const FlatState k4 = flatten(tricopter_derivative(p, unflatten(axpy(y, k3, h, active)), u, env, g));
-    FlatState next = y;
-    for (int i = 0; i < active; ++i)
+    const FlatState k2 = flatten(tricopter_derivative(p, unflatten(axpy(y, k1, h / 2)), u, env, g));
+    const FlatState k3 = flatten(tricopter_derivative(p, unflatten(axpy(y, k2, h / 2)), u, env, g));
+    const FlatState k4 = flatten(tricopter_derivative(p, unflatten(axpy(y, k3, h)), u, env, g));
+    FlatState next;
+    for (int i = 0; i < state_size; ++i)
         next.y[i] = y.y[i] + h / 6 * (k1.y[i] + 2 * (k2.y[i] + k3.y[i]) + k4.y[i]);
     TricopterState n = unflatten(next);
     n.attitude = normalized(n.attitude);
