@@ -524,8 +524,8 @@ def _report_calibrated(rep: Report, summary: dict, out_dir: Path) -> None:
     rep.paragraph(
         "`slflc calibrate` fitted the [unmodelled] dynamics (set-point delay, attitude-loop lag, "
         "level wander, vibration, battery thrust loss) so that FLC's errors in the three cases "
-        "match the paper's FLC errors; it never flew SL-FLC. The SL-FLC, FLC-I and DOB-FLC rows "
-        "below are therefore out-of-sample predictions. Fitted keys: "
+        "match the paper's FLC errors; it never flew another law. Every row below but FLC's is "
+        "therefore an out-of-sample prediction. Fitted keys: "
         + ", ".join(f"{k} = {v:.4g}" for k, v in cal["unmodelled"].items()) + ".")
     rows = []
     for case in cases:
@@ -537,7 +537,7 @@ def _report_calibrated(rep: Report, summary: dict, out_dir: Path) -> None:
                          p[0], ideal.get("mean_euclidean_error_m"), cal[case][law]["mean_euclidean_error_m"],
                          p[1], ideal.get("mean_abs_z_error_m"), cal[case][law]["mean_abs_z_error_m"]])
     rep.table(["case", "controller", "role", "paper Euclid (m)", "idealised", "calibrated",
-               "paper |z| (m)", "idealised", "calibrated"], rows)
+               "paper abs z (m)", "idealised", "calibrated"], rows)
     rep.bullets(findings.calibration_sentences(cal, experiments.PAPER, cases,
                                                REQUIRED_IMPROVEMENT))
     if cal.get("remark12"):
