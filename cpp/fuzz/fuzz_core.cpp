@@ -107,6 +107,17 @@ AxisLimits draw_limits(Rng& rng, double weird) {
 constexpr int laws = static_cast<int>(std::variant_size_v<AxisParams>);
 
 // Random parameters of each law: mostly plausible, with `weird` fields off the ordinary range.
+// d_hat(0), optional bounds on d_hat and the command limits: the fields the estimating laws share.
+template <class Params>
+void draw_estimate_and_limits(Rng& rng, double weird, Params& p) {
+    p.disturbance_estimate_initial = draw(rng, 2, weird);
+    if (rng.chance(0.3)) {
+        p.disturbance_estimate_min = draw_optional(rng, 10, weird);
+        p.disturbance_estimate_max = draw_optional(rng, 10, weird);
+    }
+    p.limits = draw_limits(rng, weird);
+}
+
 AxisParams draw_params(Rng& rng, int law, double weird) {
     switch (law) {
         case 0: {
@@ -157,12 +168,7 @@ AxisParams draw_params(Rng& rng, int law, double weird) {
             p.k1_initial = draw_positive(rng, 0.5, 50, weird);
             p.k2_initial = draw_positive(rng, 0.5, 50, weird);
             p.alpha_d = draw_positive(rng, 0.01, 5, weird);
-            p.disturbance_estimate_initial = draw(rng, 2, weird);
-            if (rng.chance(0.3)) {
-                p.disturbance_estimate_min = draw_optional(rng, 10, weird);
-                p.disturbance_estimate_max = draw_optional(rng, 10, weird);
-            }
-            p.limits = draw_limits(rng, weird);
+            draw_estimate_and_limits(rng, weird, p);
             return p;
         }
         case 5: {
@@ -173,12 +179,7 @@ AxisParams draw_params(Rng& rng, int law, double weird) {
             p.filter_bandwidth = draw_positive(rng, 0.5, 200, weird);
             p.predictor_pole = draw_positive(rng, 0.1, 100, weird);
             p.lipschitz = rng.chance(0.85) ? 0.0 : draw_positive(rng, 0.01, 10, weird);
-            p.disturbance_estimate_initial = draw(rng, 2, weird);
-            if (rng.chance(0.3)) {
-                p.disturbance_estimate_min = draw_optional(rng, 10, weird);
-                p.disturbance_estimate_max = draw_optional(rng, 10, weird);
-            }
-            p.limits = draw_limits(rng, weird);
+            draw_estimate_and_limits(rng, weird, p);
             return p;
         }
         case 6: {
@@ -194,12 +195,7 @@ AxisParams draw_params(Rng& rng, int law, double weird) {
             p.k1 = draw_positive(rng, 0.1, 100, weird);
             p.k2 = draw_positive(rng, 0.1, 100, weird);
             p.observer_gain = draw_positive(rng, 0.1, 50, weird);
-            p.disturbance_estimate_initial = draw(rng, 2, weird);
-            if (rng.chance(0.3)) {
-                p.disturbance_estimate_min = draw_optional(rng, 10, weird);
-                p.disturbance_estimate_max = draw_optional(rng, 10, weird);
-            }
-            p.limits = draw_limits(rng, weird);
+            draw_estimate_and_limits(rng, weird, p);
             return p;
         }
     }

@@ -43,7 +43,6 @@ from slflc import flight
 from slflc.errors import InputError
 
 GRAVITY = flight.GRAVITY
-MAX_DELAY_S = 0.2
 
 
 @dataclass
@@ -140,32 +139,6 @@ def thrust_and_drag(time, velocity, attitude, thrust) -> ThrustDrag:
         raise InputError("log: the thrust does not explain the vertical motion (no hover thrust)")
     return ThrustDrag(hover_thrust=float(GRAVITY / k), drag_per_mass=float(c),
                       thrust_loss_per_minute=float(kr / k), samples=int(ok.sum()))
-
-
-def attitude_response(time, commands, measured, max_delay: float = MAX_DELAY_S) -> AttitudeResponse:
-    """First-order lag after a whole-sample delay, fitted jointly on roll and pitch."""
-    t = np.asarray(time, float)
-    dt = float(np.median(np.diff(t)))
-    best = None
-    for d in range(0, int(round(max_delay / dt)) + 1):
-        x, y = [], []
-        for u, m in zip(commands, measured):
-            u, m = np.asarray(u, float), np.asarray(m, float)
-            k = np.arange(d, len(m) - 1)
-            x.append(u[k - d] - m[k])
-            y.append(m[k + 1] - m[k])
-        x, y = np.concatenate(x), np.concatenate(y)
-        ok = np.isfinite(x) & np.isfinite(y)
-        if ok.sum() < 50 or not np.any(x[ok]):
-            continue
-        a = float(np.dot(x[ok], y[ok]) / np.dot(x[ok], x[ok]))
-        residual = float(np.mean((y[ok] - a * x[ok]) ** 2))
-        if 0 < a < 1 and (best is None or residual < best[0]):
-            best = (residual, a, d, int(ok.sum()))
-    if best is None:
-        raise InputError("log: the attitude does not follow its commands (no attitude response)")
-    _, a, d, n = best
-    return AttitudeResponse(time_constant=float(-dt / math.log(1.0 - a)), delay=d * dt, samples=n)
 
 
 MIN_SPEED = 0.3  # m/s RMS: below it a log does not show the drag

@@ -33,7 +33,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from slflc import estimates
+from slflc import _core, estimates
 from slflc.errors import InputError
 from slflc.position_controller import PositionController
 
@@ -42,16 +42,14 @@ __all__ = ["SlflcControl", "euler_from_rotorpy_quaternion", "fly_circle"]
 
 def euler_from_rotorpy_quaternion(q) -> np.ndarray:
     """(roll, pitch, yaw) in rad of RotorPy's scalar-last body-to-world quaternion, for
-    R = Rz(yaw) Ry(pitch) Rx(roll) (slflc's convention)."""
+    R = Rz(yaw) Ry(pitch) Rx(roll): the core's conversion (``_core.euler_from_quaternion``) of
+    the normalised quaternion; NaN for one of zero or non-finite norm (the core then rejects
+    the step and holds its last command)."""
     x, y, z, w = (float(v) for v in q)
     n = math.sqrt(w * w + x * x + y * y + z * z)
     if not n > 0.0 or not math.isfinite(n):
-        return np.full(3, math.nan)  # the core rejects the step and holds its last command
-    w, x, y, z = w / n, x / n, y / n, z / n
-    roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
-    pitch = math.asin(max(-1.0, min(1.0, 2.0 * (w * y - z * x))))
-    yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-    return np.array([roll, pitch, yaw])
+        return np.full(3, math.nan)
+    return np.array(_core.euler_from_quaternion((w / n, x / n, y / n, z / n)))
 
 
 class SlflcControl:

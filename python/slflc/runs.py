@@ -63,10 +63,16 @@ def summarize(responses: dict[str, Response], start: float = 0.0) -> dict:
         law -> :func:`slflc.flight.metrics` merged with the response's ``info``; with both
         ``flc`` and ``sl_flc``, also ``improvement_pct`` (see :func:`improvement`).
     """
-    out = {law: {**flight.metrics(r, start), **r.info} for law, r in responses.items()}
-    if "flc" in out and "sl_flc" in out:
-        out["improvement_pct"] = improvement(out["flc"], out["sl_flc"])
-    return out
+    return with_improvement({law: {**flight.metrics(r, start), **r.info}
+                             for law, r in responses.items()})
+
+
+def with_improvement(metrics: dict) -> dict:
+    """``metrics`` (law -> metrics) with ``improvement_pct`` of SL-FLC over FLC added when it
+    has both (see :func:`improvement`); returns it."""
+    if "flc" in metrics and "sl_flc" in metrics:
+        metrics["improvement_pct"] = improvement(metrics["flc"], metrics["sl_flc"])
+    return metrics
 
 
 def improvement(baseline: dict, learner: dict) -> dict:

@@ -229,7 +229,7 @@ def reproduce(out_dir: Path, sections=SECTIONS, workers: int | None = None,
     if "statistics" in sections:
         summary.update(_statistics_summary(statistics, specs, laws, out_dir))
     if "airframes" in sections:
-        summary["airframes"] = {a: {case: _with_improvement({l: m[l] for l in laws})
+        summary["airframes"] = {a: {case: runs.with_improvement({l: m[l] for l in laws})
                                     for case, m in by_case.items()}
                                 for a, by_case in airframe_metrics.items()}
     if "calibrated" in sections:
@@ -249,12 +249,6 @@ def reproduce(out_dir: Path, sections=SECTIONS, workers: int | None = None,
                  if "sl_flc" in responses} if "cases" in sections else None)
     write_report(summary, out_dir, sections, learning)
     return summary
-
-
-def _with_improvement(metrics: dict) -> dict:
-    if "flc" in metrics and "sl_flc" in metrics:
-        metrics["improvement_pct"] = runs.improvement(metrics["flc"], metrics["sl_flc"])
-    return metrics
 
 
 def _learning(case: str, response) -> dict:

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -468,7 +469,7 @@ private:
                     ge.min_height_ratio);
             }
         }
-        if (changes_thrust(cfg_.unmodelled))
+        if (thrust_changes_)
             for (int i = 0, n = rotor_count(truth_); i < n; ++i)
                 env_.thrust_factor[i] *= unmodelled_thrust_factor(cfg_.unmodelled, i, t_);
     }
@@ -502,6 +503,7 @@ private:
     Turbulence turbulence_;
     std::vector<FanJet> jets_;  // the scenario's fans, worked out once
     Vibration vibration_, level_wander_;
+    bool thrust_changes_ = changes_thrust(cfg_.unmodelled);  // battery loss or rotor mismatch
     Random unmodelled_rng_;  // jitter, dropouts and velocity noise (drawn only when on)
     struct AttitudeSample {
         Quat attitude;
@@ -588,7 +590,7 @@ inline FlightLog simulate_flight(const FlightConfig& cfg) {
             double* const speeds[max_rotors] = {&r.rotor1, &r.rotor2, &r.rotor3,
                                                 &r.rotor4, &r.rotor5, &r.rotor6};
             for (int i = 0; i < max_rotors; ++i)
-                *speeds[i] = i < rotors ? s.rotor_speed[i] : std::nan("");
+                *speeds[i] = i < rotors ? s.rotor_speed[i] : std::numeric_limits<double>::quiet_NaN();
             r.tilt = s.tilt;
             r.mass = vehicle.mass();
             r.wind_x = env.wind.x, r.wind_y = env.wind.y, r.wind_z = env.wind.z;
