@@ -85,8 +85,8 @@ def flc_figures(unmodelled: dict, seeds: Sequence[int] = DEFAULT_SEEDS, law: str
     """``law``'s mean Euclidean and |z| errors in each case (mean over ``seeds``); a flight that
     does not complete counts as an error of 10 m."""
     out = {}
-    for case in {c for c, _ in TARGETS}:
-        values = {m: [] for _, m in TARGETS if _ == case}
+    for case in dict.fromkeys(c for c, _ in TARGETS):
+        values = {metric: [] for c, metric in TARGETS if c == case}
         for seed in seeds:
             r = flight.simulate(case_with(case, unmodelled, seed), law)
             metrics = flight.metrics(r)

@@ -80,6 +80,13 @@ def vehicle_with_airframe(vehicle, airframe: str) -> dict:
     return {**vehicle.model_dump(exclude_unset=True), "airframe": airframe}
 
 
+def with_airframe(scenario, airframe: str, source: str = "scenario"):
+    """``scenario`` flown by ``airframe`` (:func:`vehicle_with_airframe`), validated again."""
+    data = scenario.model_dump()
+    data["vehicle"] = vehicle_with_airframe(scenario.vehicle, airframe)
+    return parse_scenario(data, source)
+
+
 Vehicle = _declared(
     "Vehicle", "The simulated vehicle (default: Table 1's tricopter) and its trim errors; "
     "`airframe` picks a preset whose values fill the keys the table leaves out.",

@@ -36,10 +36,9 @@ def _fly_case(case: str, law: str):
 
 def _fly_case_on(case: str, airframe: str, law: str):
     """A case flown on another airframe: the scenario's own keys kept, the rest its preset's."""
-    from slflc.cli import with_overrides
+    from slflc.scenario import with_airframe
 
-    scenario = with_overrides(experiments.load_case(case), case, airframe=airframe)
-    r = flight.simulate(scenario, law)
+    r = flight.simulate(with_airframe(experiments.load_case(case), airframe, case), law)
     return ("airframe", (airframe, case), law, {**flight.metrics(r), **r.info})
 
 
