@@ -32,10 +32,11 @@ def rotorpy_realtime_factor(seconds: float = 10.0) -> float:
 
 
 if __name__ == "__main__":
-    from slflc import bench
+    from slflc.cli import bench
+    from slflc.report.summary import machine
 
     print(json.dumps({
         "rotorpy_realtime_factor": rotorpy_realtime_factor(),
         "slflc_flight_realtime_factor": bench.flight_realtime_factor(),
-        "machine": bench.machine(),
+        "machine": machine(),
     }))

@@ -14,8 +14,9 @@ import json
 from rotorpy.controllers.quadrotor_control import SE3Control
 from rotorpy.vehicles.hummingbird_params import quad_params
 
-from slflc import _core, bench
-from slflc.rotorpy import SlflcControl, fly_circle
+from slflc import _core
+from slflc.report.summary import machine
+from slflc.integrations.rotorpy import SlflcControl, fly_circle
 
 if __name__ == "__main__":
     parser = argparse.ArgumentParser()
@@ -29,4 +30,4 @@ if __name__ == "__main__":
     for name, r in rows.items():
         print(f"| {name} | {r['mean_euclidean_error']:.4f} | "
               f"{r['mean_abs_z_error']:.4f} | {r['max_euclidean_error']:.4f} |")
-    print(json.dumps({"machine": bench.machine(), "duration_s": duration}))
+    print(json.dumps({"machine": machine(), "duration_s": duration}))

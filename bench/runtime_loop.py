@@ -16,7 +16,7 @@ import tempfile
 import threading
 from pathlib import Path
 
-from slflc.mavlink import fault_injection
+from slflc.vehicle import fault_injection
 
 
 def main() -> None:

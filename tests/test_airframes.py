@@ -9,10 +9,11 @@ import time
 import pytest
 from pymavlink import mavutil
 
-from slflc import _core, flight
-from slflc.cli import with_overrides
-from slflc.scenario import ScenarioError, parse_scenario
-from slflc.studies import experiments
+from slflc import _core
+from slflc.sim import flight
+from slflc.cli.commands import with_overrides
+from slflc.scenario.schema import ScenarioError, parse_scenario
+from slflc.paper import case_studies
 
 from test_mavlink import free_port, hover_scenario, processes, slflc, start_pair  # noqa: F401
 
@@ -42,7 +43,7 @@ def test_an_unknown_airframe_is_one_line_naming_the_key():
 
 
 def test_changing_the_airframe_keeps_what_the_scenario_chose():
-    case = experiments.load_case("case_I")
+    case = case_studies.load_case("case_I")
     hex_ = with_overrides(case, "case_I", airframe="hex_x")
     assert hex_.vehicle.airframe == "hex_x"
     assert hex_.vehicle.mass == case.vehicle.mass == 1.875   # the case's take-off mass

@@ -13,9 +13,11 @@ import warnings
 import numpy as np
 import pytest
 
-from slflc import _core, analysis, flight
-from slflc.controllers import make_params
-from slflc.scenario import Scenario, ScenarioError, load_scenario, parse_scenario
+from slflc import _core
+from slflc.scenario import stability
+from slflc.sim import flight
+from slflc.core.laws import make_params
+from slflc.scenario.schema import Scenario, ScenarioError, load_scenario, parse_scenario
 
 CASE_III = "python/slflc/scenarios/case_III_wind.toml"
 
@@ -33,8 +35,8 @@ def test_the_sampled_model_is_the_core_s_closed_loop_step_for_step():
     p, dt, w = section_iv(3.0), 0.01, 2e-3
     run = _core.simulate_second_order(p, delta_gain=0.0, w=w, x1_0=1e-3, x2_0=0.0, duration=3.0,
                                       sample_time=dt, substeps=10)
-    plant, controller = analysis._loop_matrices(p, dt, 0.0)
-    A = analysis.closed_loop_matrix(plant, controller)
+    plant, controller = stability._loop_matrices(p, dt, 0.0)
+    A = stability.closed_loop_matrix(plant, controller)
     B = np.concatenate([plant[1][:, 1], np.zeros(3)])
     # after the first step (which learns nothing): x1, x2, x2[k-1] = x2(0), a (unused: tau = 0), d_hat(0)
     state = np.array([run["x1"][1], run["x2"][1], run["x2"][0], 0.0, 0.0])
@@ -47,7 +49,7 @@ def test_eq_30_misses_the_sampled_boundary_that_the_model_finds():
     """Eq. 30 calls Section IV's SL-FLC stable for any alpha_d; sampled at 10 ms with the raw
     difference it is stable to alpha_d dt = 1.88 and no further, as the simulation shows."""
     dt = 0.01
-    radius = {a: analysis._verdict(section_iv(a), dt, 0.0).spectral_radius for a in (180.0, 195.0)}
+    radius = {a: stability._verdict(section_iv(a), dt, 0.0).spectral_radius for a in (180.0, 195.0)}
     assert radius[180.0] < 1.0 < radius[195.0]
     for a in (180.0, 195.0):
         assert _core.stability_verdict(9, 3, 25, 10, a) == "stable"
@@ -93,7 +95,7 @@ def test_analyze_json_has_the_documented_shape_and_exports_python_control():
     p = flight.axis_params(s, "sl_flc")[0]
     b1, b2, b3 = _core.stability_coefficients(p.k1_initial, p.k2_initial, p.k1_des, p.k2_des, p.alpha_d)
     assert result["x"]["pid"] == {"kp": b2, "ki": b3, "kd": b1}
-    system = analysis.closed_loop(p, 1.0 / s.position_hz, result["x"]["lag_s"])
+    system = stability.closed_loop(p, 1.0 / s.position_hz, result["x"]["lag_s"])
     assert isinstance(system, control.StateSpace) and system.dt == pytest.approx(0.01)
     assert max(abs(system.poles())) == pytest.approx(result["x"]["sampled_with_lag"]["spectral_radius"])
 
@@ -106,7 +108,7 @@ def test_alpha_d_zero_is_accepted_by_schema_and_core_alike():
 
 def test_the_sampled_check_follows_the_law_that_flies():
     """Listed or chosen afterwards, SL-FLC with an unstable sampled loop is refused; FLC is not."""
-    from slflc.errors import InputError
+    from slflc.core.errors import InputError
 
     flc_only = parse_scenario({**case_iii(6.0), "controllers": ["flc"]})
     assert flight.simulate(flc_only, "flc").completed
@@ -127,7 +129,7 @@ def test_analyze_analyses_what_would_not_fly(tmp_path):
 
 def test_pid_equivalent_is_refused_where_sl_flc_is():
     # SL-FLC's frozen-gain PID has SL-FLC's sampled loop: refused on the same axis, naming itself
-    from slflc.scenario import ScenarioError, parse_scenario
+    from slflc.scenario.schema import ScenarioError, parse_scenario
 
     with pytest.raises(ScenarioError, match=r"disturbance_learning_rates \(x, pid_equivalent\): the sampled loop"):
         parse_scenario({"controllers": ["pid_equivalent"],

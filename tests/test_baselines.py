@@ -4,10 +4,11 @@ baselines_test.cpp tests their equations and bounds on one axis)."""
 import numpy as np
 import pytest
 
-from slflc import _core, flight
-from slflc.errors import InputError
-from slflc.scenario import parse_scenario
-from slflc.studies import experiments
+from slflc import _core
+from slflc.sim import flight
+from slflc.core.errors import InputError
+from slflc.scenario.schema import parse_scenario
+from slflc.paper import case_studies
 
 
 def _with_controller(scenario, **settings):
@@ -17,7 +18,7 @@ def _with_controller(scenario, **settings):
 def test_pid_equivalent_flies_as_slflc_with_its_gains_frozen():
     # Case I (noise, mass drops, saturation limits): SL-FLC with alpha1 = alpha2 = 0 and the PID
     # derived from the same parameters give the same commands to rounding over the whole flight
-    scenario = _with_controller(experiments.load_case("case_I"),
+    scenario = _with_controller(case_studies.load_case("case_I"),
                                 position_learning_rates=(0.0, 0.0, 0.0),
                                 velocity_learning_rates=(0.0, 0.0, 0.0))
     sl, pid = flight.simulate(scenario, "sl_flc"), flight.simulate(scenario, "pid_equivalent")
@@ -31,7 +32,7 @@ def test_pid_equivalent_flies_as_slflc_with_its_gains_frozen():
 
 
 def test_pid_equivalent_is_derived_from_slflcs_keys_only():
-    scenario = experiments.load_case("case_III")
+    scenario = case_studies.load_case("case_III")
     for sl, pid in zip(flight.axis_params(scenario, "sl_flc"),
                        flight.axis_params(scenario, "pid_equivalent")):
         kp, kd, ki = _core.pid_gains(pid)
@@ -43,7 +44,7 @@ def test_pid_equivalent_is_derived_from_slflcs_keys_only():
 
 
 def test_only_the_law_that_reads_the_accelerometer_sees_it():
-    base = experiments.load_case("case_III").model_copy(update={"duration": 20.0})
+    base = case_studies.load_case("case_III").model_copy(update={"duration": 20.0})
     noisy = base.model_copy(update={"sensors": base.sensors.model_copy(
         update={"accelerometer_noise": 1.0, "accelerometer_bias": (0.2, 0.0, 0.0)})})
     for law in ("flc", "sl_flc"):
@@ -73,7 +74,7 @@ def test_each_baseline_rejects_the_payload_drops_of_case_i(law):
     #   pid_equivalent: 2 e^{-sigma 9 s}, sigma the slowest decay of s^3 + b1 s^2 + b2 s + b3;
     #   l1: (1 - e^{-p Ts}) + 2 e^{-min(omega, sigma_bl) 9 s}, sigma_bl that of s^2 + k2 s + k1;
     #   indi: 2 e^{-sigma_bl 9 s} (no steady error).
-    scenario = experiments.load_case("case_I")
+    scenario = case_studies.load_case("case_I")
     c, z = scenario.controller, 2
     k1, k2 = c.position_gains_desired[z], c.velocity_gains_desired[z]
     sigma_bl = _slowest_decay(k2, k1)

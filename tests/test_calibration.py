@@ -9,10 +9,11 @@ import sys
 import numpy as np
 import pytest
 
-from slflc import calibration, flight
-from slflc.identification import identify
-from slflc.mavlink import flight_log
-from slflc.scenario import ScenarioError, parse_scenario, vehicle_model_preset
+from slflc.paper import calibration
+from slflc.sim import flight
+from slflc.experiments.identification import identify
+from slflc.vehicle import flight_log
+from slflc.scenario.schema import ScenarioError, parse_scenario, vehicle_model_preset
 
 from test_mavlink import processes, start_pair  # noqa: F401
 
@@ -155,8 +156,8 @@ def test_identify_recovers_a_vehicle_from_its_own_mavlink_log(tmp_path, processe
     assert d + tau == pytest.approx(0.11, abs=0.01)
     assert d == pytest.approx(0.03, abs=0.015) and tau == pytest.approx(0.08, abs=0.015)
     # the model flies as the vehicle does: FLC's errors on it are the true vehicle's
-    from slflc.identification import identified_scenario
-    from slflc.scenario import load_scenario
+    from slflc.experiments.identification import identified_scenario
+    from slflc.scenario.schema import load_scenario
 
     model = flight.metrics(flight.simulate(identified_scenario(result, load_scenario(flown)), "flc"))
     real = flight.metrics(flight.simulate(load_scenario(vehicle), "flc"))

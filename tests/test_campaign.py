@@ -11,7 +11,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from slflc import campaign as campaigns
+from slflc.experiments import campaign as campaigns
 
 SMALL = """
 name = "small"
@@ -111,7 +111,7 @@ def test_two_worker_cluster_and_an_existing_scheduler_give_the_same_rows_as_seri
 
 KILLER = """
 import os, signal, sys
-from slflc import campaign as campaigns
+from slflc.experiments import campaign as campaigns
 
 campaign = campaigns.load_campaign(sys.argv[1])
 def kill_after_two(row, writer):

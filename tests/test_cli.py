@@ -4,7 +4,7 @@ import json
 
 from click.testing import CliRunner
 
-from slflc.cli import main
+from slflc.cli.commands import main
 
 
 def test_reproduce_second_order_writes_panels_data_and_summary(tmp_path):

@@ -8,7 +8,7 @@ import sys
 
 import pytest
 
-from slflc.scenario import LAWS
+from slflc.scenario.schema import LAWS
 
 
 def run(*args, cwd=None, timeout=60):
@@ -95,11 +95,12 @@ def test_an_internal_error_is_reported_as_such(monkeypatch, tmp_path, exc, shown
     not give included, is an internal error with exit code 1, not bad input."""
     from click.testing import CliRunner
 
-    from slflc import cli, runs
+    from slflc.cli import commands
+    from slflc.report import runs
 
     monkeypatch.delenv("SLFLC_DEBUG", raising=False)
     monkeypatch.setattr(runs, "simulate_to", raise_(exc))
-    result = CliRunner().invoke(cli.main, ["simulate", "--duration", "1", "--out", str(tmp_path)])
+    result = CliRunner().invoke(commands.main, ["simulate", "--duration", "1", "--out", str(tmp_path)])
     assert result.exit_code == 1, result.output
     assert f"internal error: {shown}" in result.output
     assert "Traceback" not in result.output
@@ -108,11 +109,12 @@ def test_an_internal_error_is_reported_as_such(monkeypatch, tmp_path, exc, shown
 def test_an_os_error_on_the_users_path_is_bad_input(monkeypatch, tmp_path):
     from click.testing import CliRunner
 
-    from slflc import cli, runs
+    from slflc.cli import commands
+    from slflc.report import runs
 
     monkeypatch.setattr(runs, "simulate_to", raise_(
         OSError(28, "No space left on device", str(tmp_path / "o" / "flight.parquet"))))
-    result = CliRunner().invoke(cli.main, ["simulate", "--out", str(tmp_path / "o")])
+    result = CliRunner().invoke(commands.main, ["simulate", "--out", str(tmp_path / "o")])
     assert result.exit_code == 2, result.output
     assert result.output.startswith("error: ") and "No space left on device" in result.output
 
@@ -120,11 +122,12 @@ def test_an_os_error_on_the_users_path_is_bad_input(monkeypatch, tmp_path):
 def test_slflc_debug_shows_the_traceback_of_an_internal_error(monkeypatch, tmp_path):
     from click.testing import CliRunner
 
-    from slflc import cli, runs
+    from slflc.cli import commands
+    from slflc.report import runs
 
     monkeypatch.setenv("SLFLC_DEBUG", "1")
     monkeypatch.setattr(runs, "simulate_to", raise_(ValueError("a plain bug")))
-    result = CliRunner().invoke(cli.main, ["simulate", "--out", str(tmp_path)])
+    result = CliRunner().invoke(commands.main, ["simulate", "--out", str(tmp_path)])
     assert result.exit_code == 1
     assert isinstance(result.exception, ValueError)  # raised on, for Python to print
 
@@ -182,7 +185,7 @@ def test_a_completed_flight_exits_0(tmp_path):
     ("refused: GUID_OPTIONS: is 0", 2),
 ])
 def test_a_flights_exit_status_gives_its_exit_code(status, code):
-    from slflc.exit_codes import flight_exit_code, flight_failed
+    from slflc.sim.status import flight_exit_code, flight_failed
 
     assert flight_exit_code(status) == code
     assert flight_failed(status) == (code == 1)
@@ -193,23 +196,24 @@ def test_a_flights_exit_status_gives_its_exit_code(status, code):
 def test_simulate_time_still_works_as_a_hidden_deprecated_name_of_duration(tmp_path):
     from click.testing import CliRunner
 
-    from slflc import cli
+    from slflc.cli import commands
 
-    result = CliRunner().invoke(cli.main, ["simulate", "--controller", "flc", "--time", "0.5",
+    result = CliRunner().invoke(commands.main, ["simulate", "--controller", "flc", "--time", "0.5",
                                            "--trajectory", "hover", "--out", str(tmp_path)])
     assert result.exit_code == 0, result.output
     assert "deprecated; use --duration" in result.output
     assert "0.5 s" in result.output  # the flight's length
-    assert "--time" not in CliRunner().invoke(cli.main, ["simulate", "--help"]).output
+    assert "--time" not in CliRunner().invoke(commands.main, ["simulate", "--help"]).output
 
 
 def test_the_same_things_have_the_same_option_names_everywhere():
-    from slflc import cli, scenario
+    from slflc.cli import commands
+    from slflc.scenario import schema
 
-    assert cli.LAWS == scenario.LAWS
+    assert commands.LAWS == schema.LAWS
     options = {name: {opt for p in command.params if not getattr(p, "hidden", False)
                       for opt in p.opts}
-               for name, command in cli.main.commands.items()}
+               for name, command in commands.main.commands.items()}
     wanted = {"--out": {"reproduce", "simulate", "report", "calibrate", "identify", "campaign", "tune"},
               "--duration": {"simulate", "sitl", "fly", "tune"},
               "--seed": {"simulate", "sitl"},
@@ -219,25 +223,25 @@ def test_the_same_things_have_the_same_option_names_everywhere():
               "--signing-key": {"sitl", "fly"},
               "--mocap": {"sitl", "fly"},
               "--hover-thrust": {"sitl", "fly"}}
-    for option, commands in wanted.items():
-        assert {c for c, opts in options.items() if option in opts} == commands, option
+    for option, names in wanted.items():
+        assert {c for c, opts in options.items() if option in opts} == names, option
     assert not any("--time" in opts for opts in options.values())
     for command in ("simulate", "fly", "identify"):
-        (controller,) = [p for p in cli.main.commands[command].params if "--controller" in p.opts]
-        assert tuple(controller.type.choices) == scenario.LAWS
+        (controller,) = [p for p in commands.main.commands[command].params if "--controller" in p.opts]
+        assert tuple(controller.type.choices) == schema.LAWS
 
 
 def test_fly_flies_one_law_by_a_documented_rule():
-    from slflc.cli import fly_law
-    from slflc.errors import InputError
-    from slflc.scenario import Scenario, parse_scenario
-    from slflc.studies import experiments
+    from slflc.cli.commands import fly_law
+    from slflc.core.errors import InputError
+    from slflc.scenario.schema import Scenario, parse_scenario
+    from slflc.paper import case_studies
 
     assert fly_law(Scenario(), None) == "sl_flc"  # no scenario: SL-FLC
     assert fly_law(parse_scenario({"duration": 5}), None) == "sl_flc"  # controllers not set
     assert fly_law(parse_scenario({"controllers": ["dob_flc"]}), None) == "dob_flc"
     assert fly_law(parse_scenario({"controllers": ["dob_flc"]}), "flc") == "flc"  # --controller wins
-    case_I = experiments.load_case("case_I")  # names every law
+    case_I = case_studies.load_case("case_I")  # names every law
     assert fly_law(case_I, "sl_flc") == "sl_flc"
     with pytest.raises(InputError, match=rf"controllers: names {len(LAWS)} laws .* --controller"):
         fly_law(case_I, None, "case_I_mass.toml")

@@ -7,17 +7,19 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from slflc import flight, runs
-from slflc.cli import main
-from slflc.scenario import LAWS, ScenarioError, load_scenario, parse_scenario
-from slflc.studies import experiments, second_order
+from slflc.sim import flight
+from slflc.report import runs
+from slflc.cli.commands import main
+from slflc.scenario.schema import LAWS, ScenarioError, load_scenario, parse_scenario
+from slflc.paper import case_studies
+from slflc.paper import second_order
 
 
 @pytest.fixture(scope="module")
 def cases():
     out = {}
-    for case in experiments.CASES:
-        scenario = experiments.load_case(case)
+    for case in case_studies.CASES:
+        scenario = case_studies.load_case(case)
         out[case] = runs.summarize(runs.fly_all(scenario, ["flc", "sl_flc"]))
     return out
 
@@ -41,7 +43,7 @@ def test_every_case_flight_completes(cases):
 
 
 def test_fc_errors_accumulate_with_each_drop_and_sl_flc_recovers():
-    scenario = experiments.load_case("case_I")
+    scenario = case_studies.load_case("case_I")
     drops = scenario.disturbances.payload_drops.times
     flc, sl = flight.simulate(scenario, "flc"), flight.simulate(scenario, "sl_flc")
 
@@ -57,19 +59,19 @@ def test_fc_errors_accumulate_with_each_drop_and_sl_flc_recovers():
 
 
 def test_statistics_sl_flc_grows_less_than_flc():
-    for jobs in (experiments.mass_drop_runs(runs=2), experiments.wind_runs(runs=2)):
-        results = [experiments.fly_statistics_run(j, law) for j in jobs for law in ("flc", "sl_flc")]
+    for jobs in (case_studies.mass_drop_runs(runs=2), case_studies.wind_runs(runs=2)):
+        results = [case_studies.fly_statistics_run(j, law) for j in jobs for law in ("flc", "sl_flc")]
         levels = list(dict.fromkeys(j.level for j in jobs))
-        grouped = experiments.group_statistics(results, levels, ["flc", "sl_flc"])
-        assert experiments.growth(grouped, "sl_flc") < 0.5 * experiments.growth(grouped, "flc")
-        assert experiments.growth(grouped, "flc") > 0
+        grouped = case_studies.group_statistics(results, levels, ["flc", "sl_flc"])
+        assert case_studies.growth(grouped, "sl_flc") < 0.5 * case_studies.growth(grouped, "flc")
+        assert case_studies.growth(grouped, "flc") > 0
 
 
 def test_statistics_runs_vary_seed_and_drop_time():
-    jobs = experiments.mass_drop_runs(runs=3)
+    jobs = case_studies.mass_drop_runs(runs=3)
     assert len({j.scenario["seed"] for j in jobs}) == len(jobs)
     assert len({j.drop_time for j in jobs}) == len(jobs)
-    assert len(experiments.wind_runs(runs=10)) == 30
+    assert len(case_studies.wind_runs(runs=10)) == 30
 
 
 # ---- scenario validation ---------------------------------------------------------------------
@@ -108,12 +110,12 @@ def test_invalid_scenarios_give_one_line_naming_the_field(tmp_path, text, expect
 
 
 def test_the_shipped_scenarios_are_valid_and_as_the_paper():
-    one = experiments.load_case("case_I")
+    one = case_studies.load_case("case_I")
     assert one.controller.disturbance_learning_rates == (0.2, 0.2, 0.25)
     assert sum(one.disturbances.payload_drops.masses) == pytest.approx(0.457)
-    two = experiments.load_case("case_II")
+    two = case_studies.load_case("case_II")
     assert two.vehicle.mass == 1.410 and two.disturbances.ground_effect.enabled
-    three = experiments.load_case("case_III")
+    three = case_studies.load_case("case_III")
     assert three.controller.disturbance_learning_rates == (0.4, 0.4, 0.4)
     for fan in three.disturbances.wind.fans:
         assert 4.2 <= fan.speed_at_origin <= 4.8

@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from slflc import flight
-from slflc.cli import main
-from slflc.scenario import LAWS, Scenario, parse_scenario
+from slflc.sim import flight
+from slflc.cli.commands import main
+from slflc.scenario.schema import LAWS, Scenario, parse_scenario
 
 
 @pytest.fixture(scope="module")

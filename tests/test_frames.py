@@ -4,8 +4,8 @@ import math
 
 import pytest
 
-from slflc.mavlink import frames
-from slflc.mavlink.link import MAV
+from slflc.vehicle import frames
+from slflc.vehicle.link import MAV
 
 mav = MAV.MAVLink(None)
 NO_COVARIANCE = [math.nan] * 21
@@ -65,8 +65,8 @@ def test_attitude_to_mavlink_is_undone_by_the_runtimes_maps():
 
 @pytest.fixture
 def runtime(tmp_path):
-    from slflc.mavlink.runtime import OffboardRuntime, RuntimeOptions
-    from slflc.scenario import Scenario
+    from slflc.vehicle.runtime import OffboardRuntime, RuntimeOptions
+    from slflc.scenario.schema import Scenario
 
     rt = OffboardRuntime(Scenario(), RuntimeOptions(connection="udpin:127.0.0.1:0",
                                                     log_path=str(tmp_path / "x.csv"), quiet=True))

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 import slflc
-from slflc import flight
-from slflc.scenario import load_scenario, parse_scenario
+from slflc.sim import flight
+from slflc.scenario.schema import load_scenario, parse_scenario
 
 SCENARIOS = "python/slflc/scenarios"
 

@@ -12,10 +12,13 @@ import time
 import numpy as np
 import pytest
 
-from slflc import flight
-from slflc.mavlink import fault_injection, flight_log, frames, modes
-from slflc.mavlink.link import MAV, Link
-from slflc.studies import experiments
+from slflc.sim import flight
+from slflc.vehicle import fault_injection
+from slflc.vehicle import flight_log
+from slflc.vehicle import frames
+from slflc.vehicle import modes
+from slflc.vehicle.link import MAV, Link
+from slflc.paper import case_studies as experiments
 
 CASE_I = str(experiments.scenario_path("case_I"))
 
@@ -229,8 +232,8 @@ def test_faulty_estimates_are_rejected_and_counted_in_flight(tmp_path, processes
 
 
 def test_implausible_estimates_are_rejected(tmp_path):
-    from slflc.mavlink.runtime import OffboardRuntime, RuntimeOptions
-    from slflc.scenario import Scenario
+    from slflc.vehicle.runtime import OffboardRuntime, RuntimeOptions
+    from slflc.scenario.schema import Scenario
 
     rt = OffboardRuntime(Scenario(), RuntimeOptions(connection="udpin:127.0.0.1:0",
                                                     log_path=str(tmp_path / "x.csv"), quiet=True))
@@ -387,7 +390,7 @@ def test_real_time_flight_steps_the_core_with_the_estimates_spacing_never_the_wa
 def test_real_time_commanded_tilt_stays_near_the_in_process_flight(tmp_path, processes):
     path = tmp_path / "eight.toml"
     path.write_text('name = "eight"\nduration = 8.0\n[trajectory]\nkind = "figure_eight"\n')
-    from slflc.scenario import load_scenario
+    from slflc.scenario.schema import load_scenario
 
     local = flight.simulate(load_scenario(path), "sl_flc")
     roll, pitch = local.inputs[0], local.inputs[1]
@@ -406,8 +409,8 @@ def test_real_time_commanded_tilt_stays_near_the_in_process_flight(tmp_path, pro
 
 def test_sitl_repositions_to_a_global_target_and_holds_there():
     """MAV_CMD_DO_REPOSITION as COMMAND_INT (how ground stations send 'go to'), handled in-process."""
-    from slflc.mavlink.sitl import EARTH_RADIUS, ORIGIN, SimulatedAutopilot, SitlOptions
-    from slflc.scenario import parse_scenario
+    from slflc.vehicle.sitl import EARTH_RADIUS, ORIGIN, SimulatedAutopilot, SitlOptions
+    from slflc.scenario.schema import parse_scenario
 
     scenario = parse_scenario({"trajectory": {"kind": "hover", "center": [0.0, 0.0, 1.5]}})
     sim = SimulatedAutopilot(scenario, SitlOptions(connection=f"udpout:127.0.0.1:{free_port()}"))

@@ -12,9 +12,10 @@ import math
 
 import pytest
 
-from slflc import _core, flight
-from slflc.parameters import TABLES, parameter_table_markdown
-from slflc.scenario import Scenario, ScenarioError, parse_scenario
+from slflc import _core
+from slflc.sim import flight
+from slflc.core.parameters import TABLES, parameter_table_markdown
+from slflc.scenario.schema import Scenario, ScenarioError, parse_scenario
 
 FAN = {"position": (2.2, 0.0, 0.9), "direction": (-1.0, 0.0, 0.0)}
 BASE = {"duration": 0.5, "disturbances": {"wind": {"fans": [FAN]}}}
@@ -118,7 +119,7 @@ def test_the_parameter_tables_render_every_key():
 
 
 def test_docs_parameter_tables_are_current():
-    """docs/parameters.md is generated from the declarations (python -m slflc.parameters)."""
+    """docs/parameters.md is generated from the declarations (python -m slflc.core.parameters)."""
     import subprocess
     import sys
     from pathlib import Path
@@ -126,9 +127,9 @@ def test_docs_parameter_tables_are_current():
     docs = Path(__file__).resolve().parent.parent / "docs" / "parameters.md"
     if not docs.exists():
         pytest.skip("not run from a source tree")
-    generated = subprocess.run([sys.executable, "-m", "slflc.parameters"], capture_output=True,
+    generated = subprocess.run([sys.executable, "-m", "slflc.core.parameters"], capture_output=True,
                                text=True, check=True).stdout
-    assert docs.read_text(encoding="utf-8") == generated, "run: python -m slflc.parameters > docs/parameters.md"
+    assert docs.read_text(encoding="utf-8") == generated, "run: python -m slflc.core.parameters > docs/parameters.md"
 
 
 @pytest.mark.parametrize("data, key", [
@@ -154,7 +155,7 @@ def test_what_would_not_fly_or_not_fit_is_refused_naming_its_key(data, key):
 
 def test_a_law_chosen_after_loading_is_checked_as_if_the_scenario_named_it():
     s = parse_scenario({"controllers": ["flc"], "controller": {"integral_gains": (100.0, 100.0, 100.0)}})
-    from slflc.errors import InputError
+    from slflc.core.errors import InputError
     with pytest.raises(InputError, match=r"controller\.integral_gains \(x, flc_i\)"):
         flight.simulate(s, "flc_i")
 

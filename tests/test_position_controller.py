@@ -10,10 +10,11 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import slflc
-from slflc import _core, flight
-from slflc.errors import InputError
-from slflc.mavlink import frames
-from slflc.scenario import LAWS, Controller, Scenario, Vehicle
+from slflc import _core
+from slflc.sim import flight
+from slflc.core.errors import InputError
+from slflc.vehicle import frames
+from slflc.scenario.schema import LAWS, Controller, Scenario, Vehicle
 
 G = 9.81
 M = 1.875
@@ -56,8 +57,8 @@ def total_tilt(cmd):
 # ---- the result ------------------------------------------------------------------------------
 
 def test_exported_from_the_package():
-    assert slflc.PositionController is slflc.position_controller.PositionController
-    assert slflc.PositionCommand is slflc.position_controller.PositionCommand
+    assert slflc.PositionController is slflc.sim.position_controller.PositionController
+    assert slflc.PositionCommand is slflc.sim.position_controller.PositionCommand
 
 
 def test_result_shapes_types_and_immutability():

@@ -12,7 +12,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import slflc
-from slflc import scenario as sc
+from slflc.scenario import schema as sc
 
 BUDGET = settings(max_examples=150, deadline=None,
                   suppress_health_check=[HealthCheck.too_slow])

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from slflc import flight
-from slflc.response import Response, ResponseSet
-from slflc.scenario import Scenario
+from slflc.sim import flight
+from slflc.sim.response import Response, ResponseSet
+from slflc.scenario.schema import Scenario
 
 
 def tiny(**overrides):

@@ -9,8 +9,8 @@ from rotorpy.controllers.quadrotor_control import SE3Control
 from rotorpy.vehicles.hummingbird_params import quad_params
 
 from slflc import _core
-from slflc.errors import InputError
-from slflc.rotorpy import SlflcControl, euler_from_rotorpy_quaternion, fly_circle
+from slflc.core.errors import InputError
+from slflc.integrations.rotorpy import SlflcControl, euler_from_rotorpy_quaternion, fly_circle
 
 DURATION = 15.0
 LAWS = list(_core.laws)

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from slflc.studies.second_order import CONTROLLERS, SecondOrderStudy, run_study, simulate, summarize
+from slflc.paper.second_order import CONTROLLERS, SecondOrderStudy, run_study, simulate, summarize
 
 
 @pytest.fixture(scope="module")

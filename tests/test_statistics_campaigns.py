@@ -1,16 +1,16 @@
 """The statistics campaigns shipped in the package (Figs. 8, 9 and 12) are the paper's
-statistics runs: every point resolves to the scenario that experiments.mass_drop_runs and
+statistics runs: every point resolves to the scenario that case_studies.mass_drop_runs and
 wind_runs build, with the same level and run."""
 
 import pytest
 
-from slflc import campaign as campaigns
-from slflc.scenario import parse_scenario
-from slflc.studies import experiments
+from slflc.experiments import campaign as campaigns
+from slflc.scenario.schema import parse_scenario
+from slflc.paper import case_studies
 
 
-@pytest.mark.parametrize("name, jobs", [("stats_mass_drop.toml", experiments.mass_drop_runs),
-                                        ("stats_wind.toml", experiments.wind_runs)])
+@pytest.mark.parametrize("name, jobs", [("stats_mass_drop.toml", case_studies.mass_drop_runs),
+                                        ("stats_wind.toml", case_studies.wind_runs)])
 def test_statistics_campaign_flies_the_statistics_runs(name, jobs):
     spec = campaigns.packaged_campaign(name)
     spec.controllers = ["flc"]

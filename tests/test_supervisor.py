@@ -4,7 +4,7 @@ import math
 
 import pytest
 
-from slflc.mavlink.supervisor import (Action, FlightSupervisor, Phase, SupervisorConfig,
+from slflc.vehicle.supervisor import (Action, FlightSupervisor, Phase, SupervisorConfig,
                                       SupervisorInputs)
 
 CONFIG = SupervisorConfig(connect_timeout=10.0, stream_before_switch=1.0, mode_timeout=5.0,

@@ -8,10 +8,10 @@ import sys
 import optuna
 import pytest
 
-from slflc import campaign as campaigns
-from slflc import tune as tuning
-from slflc.scenario import load_scenario
-from slflc.studies.experiments import scenario_path
+from slflc.experiments import campaign as campaigns
+from slflc.experiments import tune as tuning
+from slflc.scenario.schema import load_scenario
+from slflc.paper.case_studies import scenario_path
 
 CASE_III = str(scenario_path("case_III"))
 

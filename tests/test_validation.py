@@ -6,8 +6,8 @@ import pytest
 from click.testing import CliRunner
 
 import slflc
-from slflc.cli import main
-from slflc.studies.second_order import SecondOrderStudy
+from slflc.cli.commands import main
+from slflc.paper.second_order import SecondOrderStudy
 
 
 def sl_params(**changes):

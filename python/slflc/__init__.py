@@ -28,8 +28,8 @@ from slflc._core import (  # noqa: F401
     stability_margin,
     stability_verdict,
 )
-from slflc.controllers import make_axis, make_params  # noqa: F401
-from slflc.position_controller import PositionCommand, PositionController  # noqa: F401
-from slflc.response import Response  # noqa: F401
+from slflc.core.laws import make_axis, make_params  # noqa: F401
+from slflc.sim.position_controller import PositionCommand, PositionController  # noqa: F401
+from slflc.sim.response import Response  # noqa: F401
 
 __version__ = "0.1.0"

@@ -1,0 +1,5 @@
+"""`python -m slflc.cli` runs the command line (as `python -m slflc` does)."""
+
+from slflc.cli.commands import main
+
+main()

@@ -1,0 +1,388 @@
+"""``slflc tune``: SL-FLC's learning rates (and optionally its gains) per axis, tuned with Optuna.
+
+The objective of a trial is the mean, over a small campaign of flights (the scenario at several
+seeds, or the flights of a campaign file), of each flight's mean Euclidean error; with
+``second`` it is two objectives, that error and the mean peak commanded tilt (``tilt``) or the
+RMS virtual control (``effort``). A trial whose SL-FLC the core's sampled-loop stability check
+refuses (:func:`slflc.scenario.stability.sampled_refusal`) is pruned before any flight, with the reason in
+its ``refused`` attribute; so is a trial in which a flight crashes or diverges. The first trial
+of a new study is the scenario's own parameters (the paper's), so the best is never worse than
+them on this objective.
+
+The study lives in ``sqlite:///DIR/study.db`` unless ``storage`` names another Optuna RDB URL
+(PostgreSQL for several machines); its name carries a digest of the objective, so a rerun with
+the same arguments resumes it and one with other arguments starts another.
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from slflc.core.errors import InputError
+
+AXES = ("x", "y", "z")
+LAW = "sl_flc"
+#: the searched ranges (log-uniform): wide enough to cross the sampled loop's stability boundary
+RATE_RANGES = {
+    "position_learning_rates": (1e-3, 2.0),
+    "velocity_learning_rates": (1e-3, 2.0),
+    "disturbance_learning_rates": (1e-2, 20.0),
+}
+GAIN_SCALE = (0.5, 2.0)  # --gains: k1_des, k2_des times this (k(0) keeps its ratio to k_des)
+SECOND_OBJECTIVES = {"tilt": "max_tilt_cmd_deg", "effort": "rms_virtual_control_m_s2"}
+
+
+@dataclass
+class TuneSetup:
+    """What one trial flies: the base scenario (a model_dump), the objective's flights (scenario
+    dumps, without the trial's parameters) and the objective's options."""
+
+    base: dict
+    flights: list[dict]
+    gains: bool = False
+    second: str | None = None
+
+    def digest(self) -> str:
+        blob = json.dumps({"flights": self.flights, "gains": self.gains, "second": self.second,
+                           "ranges": RATE_RANGES, "gain_scale": GAIN_SCALE}, sort_keys=True,
+                          default=list)
+        return hashlib.sha256(blob.encode()).hexdigest()[:10]
+
+
+def make_setup(scenario, seeds: int = 3, duration: float | None = None, campaign=None,
+               gains: bool = False, second: str | None = None) -> TuneSetup:
+    """The objective's flights: the scenario at ``seeds`` seeds from its own, or (``campaign``,
+    a :class:`slflc.experiments.campaign.Campaign`) the design points of a campaign, each flown by SL-FLC."""
+    from slflc.experiments import campaign as campaigns
+
+    base = scenario.model_dump(mode="json")  # best.toml is this with the best parameters
+    if second is not None and second not in SECOND_OBJECTIVES:
+        raise InputError(f"--second: must be one of {', '.join(SECOND_OBJECTIVES)} (got {second!r})")
+    if campaign is not None:
+        tuned = {f"controller.{k}" for k in RATE_RANGES}
+        if gains:
+            tuned |= {"controller.position_gains_desired", "controller.velocity_gains_desired",
+                      "controller.position_gains_initial", "controller.velocity_gains_initial"}
+        clash = sorted({f.path for f in campaign.factors if f.path.split("[")[0] in tuned})
+        if clash:
+            raise InputError(f"--campaign: {campaign.source}: factors.{clash[0]} varies a key "
+                             "that slflc tune tunes; leave it out of the campaign")
+        if campaign.base.get("name") != base.get("name"):
+            raise InputError(f"--campaign: {campaign.source}: flies scenario "
+                             f"{campaign.base.get('name')!r}, not SCENARIO's {base.get('name')!r}; "
+                             "tune the campaign's own scenario")
+        flights = []
+        for f in campaigns.expand(campaign):
+            if f.law == campaign.controllers[0]:
+                data = copy.deepcopy(f.scenario)
+                if duration is not None:
+                    data["duration"] = duration
+                flights.append(data)
+    else:
+        flights = []
+        for i in range(seeds):
+            data = copy.deepcopy(base)
+            data["seed"] = base["seed"] + i
+            if duration is not None:
+                data["duration"] = duration
+            flights.append(data)
+    return TuneSetup(base, flights, gains, second)
+
+
+def paper_params(setup: TuneSetup) -> dict:
+    """The base scenario's own parameters, in the study's names."""
+    c = setup.base["controller"]
+    params = {f"{key}[{i}]": float(c[key][i]) for key in RATE_RANGES for i in range(3)}
+    if setup.gains:
+        params.update({f"gain_scale_{axis}": 1.0 for axis in AXES})
+    return params
+
+
+def apply_params(data: dict, params: dict, gains: bool) -> dict:
+    """A scenario dump with a trial's parameters set (a new dict)."""
+    data = copy.deepcopy(data)
+    c = data["controller"]
+    for key in RATE_RANGES:
+        c[key] = [float(params[f"{key}[{i}]"]) for i in range(3)]
+    if gains:
+        for i, axis in enumerate(AXES):
+            s = float(params[f"gain_scale_{axis}"])
+            for desired, initial in (("position_gains_desired", "position_gains_initial"),
+                                     ("velocity_gains_desired", "velocity_gains_initial")):
+                ratio = c[initial][i] / c[desired][i]
+                c[desired] = [*c[desired][:i], c[desired][i] * s, *c[desired][i + 1:]]
+                c[initial] = [*c[initial][:i], c[desired][i] * ratio, *c[initial][i + 1:]]
+    data["controllers"] = [LAW]
+    return data
+
+
+def refusal(data: dict) -> str | None:
+    """Why the core (or its sampled-loop stability check) would not fly SL-FLC on ``data``."""
+    from slflc.scenario.schema import ScenarioError, parse_scenario
+
+    try:
+        parse_scenario(data, "trial")
+    except ScenarioError as exc:
+        return str(exc).split(": ", 1)[1]
+    return None
+
+
+def evaluate(setup: TuneSetup, params: dict, engine) -> tuple[list[float] | None, list[dict], str | None]:
+    """Fly the objective's flights with ``params``: (objective values or None, rows, why not).
+
+    None with a reason when the stability check refuses the parameters (nothing flies) or a
+    flight did not complete."""
+    from slflc.experiments import campaign as campaigns
+
+    first = apply_params(setup.flights[0], params, setup.gains)
+    reason = refusal(first)
+    if reason is not None:
+        return None, [], f"refused: {reason}"
+    specs = []
+    for i, data in enumerate(setup.flights):
+        data = apply_params(data, params, setup.gains)
+        specs.append(campaigns.Flight(i, LAW, {}, data, campaigns.flight_hash(data, LAW, False)))
+    rows = sorted((r for batch in engine.map(campaigns.fly_batch,
+                                             campaigns.batches(specs, engine.n_workers))
+                   for r in batch), key=lambda r: r["index"])
+    bad = [r for r in rows if r["exit_code"] != 0]
+    if bad:
+        return None, rows, bad[0]["exit_status"]
+    values = [float(np.mean([r["mean_euclidean_error_m"] for r in rows]))]
+    if setup.second:
+        values.append(float(np.mean([r[SECOND_OBJECTIVES[setup.second]] for r in rows])))
+    return values, rows, None
+
+
+def study_name(setup: TuneSetup) -> str:
+    return f"slflc-tune-{setup.base['name']}-{setup.digest()}"
+
+
+def _suggest(trial, setup: TuneSetup) -> dict:
+    params = {}
+    for key, (low, high) in RATE_RANGES.items():
+        for i in range(3):
+            params[f"{key}[{i}]"] = trial.suggest_float(f"{key}[{i}]", low, high, log=True)
+    if setup.gains:
+        for axis in AXES:
+            params[f"gain_scale_{axis}"] = trial.suggest_float(f"gain_scale_{axis}", *GAIN_SCALE, log=True)
+    return params
+
+
+def open_study(storage: str, name: str, directions: list[str], sampler):
+    """Create or load the Optuna study ``name`` in ``storage`` (any RDB URL Optuna accepts); a
+    URL that does not parse, a driver that is missing, a database that cannot be reached or is
+    not Optuna's is an InputError naming ``--storage``."""
+    import optuna
+
+    try:
+        # a heartbeat, so that the trial of a process that was killed is marked failed by the
+        # next process on the same storage instead of staying RUNNING
+        import warnings
+
+        with warnings.catch_warnings():  # the heartbeat is "experimental" in Optuna 3-5
+            warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+            rdb = optuna.storages.RDBStorage(storage, heartbeat_interval=30, grace_period=90)
+        return optuna.create_study(storage=rdb, study_name=name, load_if_exists=True,
+                                   directions=directions, sampler=sampler)
+    except (ImportError, ValueError, optuna.exceptions.OptunaError) as exc:
+        raise InputError(f"--storage: {storage}: {' '.join(str(exc).split())}") from None
+    except Exception as exc:  # a driver's error: cannot connect, bad database
+        if type(exc).__module__.startswith(("sqlalchemy", "psycopg", "sqlite3")):
+            raise InputError(f"--storage: {storage}: {' '.join(str(exc).split())[:200]}") from None
+        raise
+
+
+def run_tune(setup: TuneSetup, out_dir: Path, trials: int, storage: str | None = None,
+             engine=None, sampler_seed: int = 0, progress: bool = True):
+    """Run (or resume) the study until it holds ``trials`` finished trials; write DIR/best.toml,
+    DIR/trials.csv, DIR/tune.json and the figures. Returns the study."""
+    import optuna
+
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    storage = storage or f"sqlite:///{out_dir / 'study.db'}"
+    directions = ["minimize"] * (2 if setup.second else 1)
+    study = open_study(storage, study_name(setup), directions,
+                       optuna.samplers.TPESampler(seed=sampler_seed, n_startup_trials=8))
+    if not any(t.user_attrs.get("paper") for t in study.trials):  # once, even when shared
+        study.set_user_attr("objective", {"flights": len(setup.flights), "gains": setup.gains,
+                                          "second": setup.second, "law": LAW})
+        study.enqueue_trial(paper_params(setup), user_attrs={"paper": True})
+
+    def objective(trial):
+        params = _suggest(trial, setup)
+        values, rows, why = evaluate(setup, params, engine)
+        if values is None:
+            trial.set_user_attr("refused" if why.startswith("refused") else "failed", why)
+            raise optuna.TrialPruned(why)
+        trial.set_user_attr("flights", len(rows))
+        return values if setup.second else values[0]
+
+    states = (optuna.trial.TrialState.COMPLETE, optuna.trial.TrialState.PRUNED,
+              optuna.trial.TrialState.FAIL)
+    finished = len(study.get_trials(deepcopy=False, states=states))
+    if finished < trials:
+        callback = optuna.study.MaxTrialsCallback(trials, states=states)
+        study.optimize(objective, n_trials=trials - finished, callbacks=[callback],
+                       show_progress_bar=progress, catch=())
+    write_results(study, setup, out_dir)
+    return study
+
+
+def best_trial(study):
+    """The single objective's best, or the Pareto front's trial of lowest error."""
+    if len(study.directions) == 1:
+        return study.best_trial
+    return min(study.best_trials, key=lambda t: t.values[0])
+
+
+def write_results(study, setup: TuneSetup, out_dir: Path) -> None:
+    import optuna
+
+    complete = study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.COMPLETE,))
+    if not complete:
+        raise InputError("tune: no trial completed (every one was refused or failed); widen the "
+                         "scenario's stability margin or lower its learning rates")
+    best = best_trial(study)
+    params = {k: best.params[k] for k in paper_params(setup)}
+    data = apply_params(setup.base, params, setup.gains)
+    data["controllers"] = setup.base["controllers"]
+    data["name"] = f"{setup.base['name']}_tuned"
+    data["description"] = (f"{setup.base['name']} with SL-FLC's parameters tuned by slflc tune "
+                           f"(trial {best.number} of study {study.study_name})")
+    (out_dir / "best.toml").write_text(to_toml(data))
+    paper = next((t for t in study.trials if t.user_attrs.get("paper")), None)
+    summary = {
+        "study": study.study_name, "trials": len(study.trials),
+        "completed": len(complete),
+        "refused": sum("refused" in t.user_attrs for t in study.trials),
+        "failed": sum("failed" in t.user_attrs for t in study.trials),
+        "best": {"trial": best.number, "values": best.values, "params": params},
+        "paper": None if paper is None else {"trial": paper.number, "values": paper.values,
+                                             "params": paper.params, "state": paper.state.name},
+        "objectives": ["mean_euclidean_error_m"]
+                      + ([SECOND_OBJECTIVES[setup.second]] if setup.second else []),
+        "flights_per_trial": len(setup.flights),
+    }
+    (out_dir / "tune.json").write_text(json.dumps(summary, indent=2))
+    study.trials_dataframe().to_csv(out_dir / "trials.csv", index=False)
+    plot_study(study, out_dir / "figures", setup)
+
+
+def plot_study(study, figures: Path, setup: TuneSetup) -> None:
+    """The optimisation history, the Pareto front (two objectives) and the parameter
+    importances, as PNGs under ``figures``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import optuna
+
+    figures.mkdir(parents=True, exist_ok=True)
+    complete = study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.COMPLETE,))
+    numbers = [t.number for t in complete]
+    errors = [t.values[0] for t in complete]
+    fig, ax = plt.subplots(figsize=(6, 3.5))
+    ax.plot(numbers, errors, "o", ms=4, label="trial")
+    ax.plot(numbers, np.minimum.accumulate(errors), "-", label="best so far")
+    refused = [t.number for t in study.trials if "refused" in t.user_attrs]
+    if refused:
+        ax.plot(refused, [max(errors)] * len(refused), "x", color="red",
+                label="refused (unstable), not flown")
+    paper = [t for t in complete if t.user_attrs.get("paper")]
+    if paper:
+        ax.axhline(paper[0].values[0], color="grey", ls="--", lw=1, label="the scenario's parameters")
+    ax.set_xlabel("trial")
+    ax.set_ylabel("mean Euclidean error (m)")
+    ax.set_title("Optimisation history", fontsize=10)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(figures / "history.png", dpi=110)
+    plt.close(fig)
+
+    if setup.second:
+        front = {t.number for t in study.best_trials}
+        fig, ax = plt.subplots(figsize=(5, 4))
+        ax.plot([t.values[0] for t in complete], [t.values[1] for t in complete], "o", ms=4,
+                color="lightgrey", label="trial")
+        pts = sorted((t.values for t in complete if t.number in front))
+        ax.plot([p[0] for p in pts], [p[1] for p in pts], "o-", ms=5, label="Pareto front")
+        ax.set_xlabel("mean Euclidean error (m)")
+        ax.set_ylabel(SECOND_OBJECTIVES[setup.second])
+        ax.set_title("Pareto front", fontsize=10)
+        ax.legend(fontsize=7)
+        fig.tight_layout()
+        fig.savefig(figures / "pareto.png", dpi=110)
+        plt.close(fig)
+
+    if len(complete) >= 2:
+        import warnings
+
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")  # PED-ANOVA's note that low values are wanted
+                importances = optuna.importance.get_param_importances(
+                    study, target=lambda t: t.values[0],
+                    evaluator=optuna.importance.PedAnovaImportanceEvaluator())
+        except (RuntimeError, ValueError, ImportError):
+            importances = {}
+        if importances:
+            names = list(importances)[::-1]
+            fig, ax = plt.subplots(figsize=(6, 0.3 * len(names) + 1.2))
+            ax.barh(names, [importances[n] for n in names])
+            ax.set_xlabel("importance for the mean Euclidean error (PED-ANOVA)")
+            ax.set_title("Parameter importances", fontsize=10)
+            fig.tight_layout()
+            fig.savefig(figures / "importances.png", dpi=110)
+            plt.close(fig)
+
+
+# ---- TOML out ----------------------------------------------------------------------------------
+
+def _toml_value(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        if not math.isfinite(v):
+            raise ValueError(f"cannot write {v!r} to TOML")
+        return repr(v)
+    if isinstance(v, str):
+        return json.dumps(v)
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    raise TypeError(f"cannot write {type(v).__name__} to TOML")
+
+
+def to_toml(data: dict, prefix: str = "") -> str:
+    """A scenario dump as TOML (keys whose value is None are left out: unset)."""
+    lines, tables, arrays = [], [], []
+    for key, value in data.items():
+        if value is None:
+            continue
+        if isinstance(value, dict):
+            tables.append((key, value))
+        elif isinstance(value, list) and value and all(isinstance(x, dict) for x in value):
+            arrays.append((key, value))
+        else:
+            lines.append(f"{key} = {_toml_value(value)}")
+    out = "\n".join(lines)
+    for key, value in tables:
+        name = f"{prefix}{key}"
+        body = to_toml(value, name + ".")
+        out += f"\n\n[{name}]\n{body}" if body.strip() else ""
+    for key, items in arrays:
+        name = f"{prefix}{key}"
+        for item in items:
+            out += f"\n\n[[{name}]]\n" + to_toml(item, name + ".")
+    return out.strip("\n") + ("\n" if not prefix else "")

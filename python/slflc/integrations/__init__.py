@@ -1,0 +1,1 @@
+"""slflc inside other simulators (RotorPy)."""

@@ -1,0 +1,123 @@
+"""What SL-FLC's learning does, measured: Remark 12's disturbance learning rate against the
+stability boundaries, gain growth against motion-capture noise, and an hour of Case III with the
+paper's learning and with the robust preset.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from slflc.scenario import stability
+from slflc.sim import flight
+from slflc.report import plots
+from slflc.scenario.schema import parse_scenario
+from slflc.paper import case_studies
+
+#: alpha_d on all three axes for the Remark 12 sweep (Case III's, eq. 56, is 0.4)
+ALPHA_D = (0.1, 0.25, 0.4, 0.6, 1.0, 1.6, 2.0, 2.2, 2.4, 3.0, 4.0, 6.0)
+#: motion-capture position noise (m, standard deviation) for the gain-growth sweep
+NOISE = (0.0002, 0.001, 0.002, 0.005)
+LONG_FLIGHT_S = 3600.0
+#: a flight whose largest error exceeds this has lost the trajectory (m)
+LOST = 1.0
+
+
+def _case(case: str, **controller):
+    data = case_studies.load_case(case).model_dump()
+    data["controller"].update(controller)
+    data["controllers"] = ["sl_flc"]
+    return data
+
+
+def alpha_d_sweep(values=ALPHA_D) -> list[dict]:
+    """Case III flown with alpha_d = value on every axis (allow_unstable: nothing refused)."""
+    rows = []
+    for a in values:
+        s = parse_scenario(_case("case_III", disturbance_learning_rates=(a, a, a), allow_unstable=True))
+        r = flight.simulate(s, "sl_flc")
+        m = flight.metrics(r)
+        rows.append({"alpha_d": a, "mean_euclidean_error_m": m["mean_euclidean_error_m"],
+                     "max_euclidean_error_m": m["max_euclidean_error_m"], "status": r.status,
+                     "lost": (not r.completed) or m["max_euclidean_error_m"] > LOST})
+    return rows
+
+
+def boundaries(sweep: list[dict]) -> dict:
+    """alpha_d (the same on every axis, as in the sweep) at which each check says the loop loses
+    stability -- the lowest over the three axes, with the axis that sets it -- and where the
+    sweep first lost the trajectory; math.inf (None in JSON) where a check finds no boundary."""
+    s = parse_scenario(_case("case_III", allow_unstable=True))
+    params = flight.axis_params(s, "sl_flc")
+    eq30 = min(next((a for a in np.geomspace(1e-3, 1e3, 400) if _eq30_unstable(p, a)), math.inf)
+               for p in params)
+    observed = next((row["alpha_d"] for row in sweep if row["lost"]), math.inf)
+    out = {"eq30": eq30, "observed": observed}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for key, lag, upper in (("sampled", False, 1e4), ("sampled_with_lag", True, 50.0)):
+            per_axis = [stability.alpha_d_boundary(s, i, lag=lag, upper=upper) for i in range(3)]
+            out[key] = min(per_axis)
+            out[f"{key}_axis"] = stability.AXES[int(np.argmin(per_axis))]
+    return out
+
+
+def _eq30_unstable(p, alpha_d: float) -> bool:
+    from slflc import _core
+
+    return _core.stability_verdict(p.k1_initial, p.k2_initial, p.k1_des, p.k2_des, alpha_d) != "stable"
+
+
+def noise_sweep(levels=NOISE) -> list[dict]:
+    """Case I's SL-FLC with more motion-capture noise: how far its gains move, and its error."""
+    rows = []
+    for sigma in levels:
+        data = _case("case_I")
+        data["sensors"]["position_noise"] = sigma
+        r = flight.simulate(parse_scenario(data), "sl_flc")
+        growth = r.gains[:, -1] - r.gains[:, 0]
+        rows.append({"position_noise_m": sigma,
+                     **{f"growth_{name}": float(g) for name, g in zip(r.gain_names, growth)},
+                     "mean_euclidean_error_m": flight.metrics(r)["mean_euclidean_error_m"]})
+    return rows
+
+
+def long_flights(duration: float = LONG_FLIGHT_S) -> dict:
+    """Case III for ``duration`` s with the paper's learning and with the robust preset."""
+    out = {}
+    for name, robust in (("paper", False), ("robust", True)):
+        data = _case("case_III", robust_learning=robust)
+        data["duration"] = duration
+        r = flight.simulate(parse_scenario(data), "sl_flc")
+        out[name] = r
+    return out
+
+
+def run(out_dir: Path) -> dict:
+    """The whole study: figures under DIR/figures/learning/, the summary's ``learning`` object."""
+    figures = Path(out_dir) / "figures" / "learning"
+    sweep = alpha_d_sweep()
+    bounds = boundaries(sweep)
+    noise = noise_sweep()
+    hour = long_flights()
+    plots.remark_12(sweep, bounds, figures / "remark_12_alpha_d.png",
+                    paper_rate=case_studies.load_case("case_III").controller.disturbance_learning_rates[0])
+    plots.gain_growth_with_noise(noise, figures / "gain_growth_noise.png")
+    plots.long_flight_gains(hour, figures / "long_flight_gains.png")
+    finite = lambda v: None if not math.isfinite(v) else float(v)  # noqa: E731
+    return {
+        "alpha_d_sweep": sweep,
+        "alpha_d_boundaries": {k: (finite(v) if isinstance(v, float) else v) for k, v in bounds.items()},
+        "paper_alpha_d": case_studies.load_case("case_III").controller.disturbance_learning_rates[0],
+        "noise_sweep": noise,
+        "long_flight": {
+            name: {"duration_s": float(r.time[-1]),
+                   "initial_gains": [float(g) for g in r.gains[:, 0]],
+                   "final_gains": [float(g) for g in r.gains[:, -1]],
+                   "largest_gain_change": float(np.abs(r.gains - r.gains[:, :1]).max()),
+                   "mean_euclidean_error_m": flight.metrics(r)["mean_euclidean_error_m"]}
+            for name, r in hour.items()},
+    }

@@ -1,0 +1,552 @@
+"""``slflc reproduce``: Section IV, the three cases and their statistics, with a report.
+
+Simulations and figures run on an embedded Dask LocalCluster over all cores (the campaign
+engine's); the statistics (Figs. 8, 9 and 12) are the campaign files shipped in
+``slflc/campaigns/``, run by :func:`slflc.experiments.campaign.run_campaign`. A progress bar counts the jobs.
+"""
+
+from __future__ import annotations
+
+import shutil
+import time
+from pathlib import Path
+
+import pandas as pd
+from tqdm import tqdm
+
+from slflc import _core
+from slflc.experiments import campaign
+from slflc.sim import flight
+from slflc.report import plots
+from slflc.report import runs
+from slflc.report.flight_report import Report
+from slflc.scenario.schema import LAW_LABELS, LAWS
+from slflc.paper import case_studies
+from slflc.report import prose
+from slflc.paper import second_order
+from slflc.report.summary import machine, save_summary
+
+SECTIONS = ("second-order", "cases", "statistics", "learning", "airframes", "calibrated")
+#: the statistics campaigns (study -> the packaged campaign file)
+STATISTICS_CAMPAIGNS = {"mass_drop": "stats_mass_drop.toml", "wind": "stats_wind.toml"}
+#: the airframes besides the tricopter that the "airframes" section flies the three cases on
+OTHER_AIRFRAMES = tuple(a for a in _core.airframes if a != "tricopter")
+
+
+# ---- work done in the pool (top-level so that it pickles) ------------------------------------
+
+def _fly_case(case: str, law: str):
+    scenario = case_studies.load_case(case)
+    return ("case", case, law, flight.simulate(scenario, law))
+
+
+def _fly_case_on(case: str, airframe: str, law: str):
+    """A case flown on another airframe: the scenario's own keys kept, the rest its preset's."""
+    from slflc.scenario.schema import with_airframe
+
+    r = flight.simulate(with_airframe(case_studies.load_case(case), airframe, case), law)
+    return ("airframe", (airframe, case), law, {**flight.metrics(r), **r.info})
+
+
+def _fly_case_calibrated(case: str, law: str):
+    """A case flown on the calibrated vehicle (vehicle_model = "calibrated")."""
+    data = case_studies.load_case(case).model_dump(exclude_unset=True)
+    data["vehicle_model"] = "calibrated"
+    from slflc.scenario.schema import parse_scenario
+
+    return ("calibrated", case, law, flight.simulate(parse_scenario(data, case), law))
+
+
+def _remark12(model: str):
+    from slflc.paper import calibration
+    from slflc.scenario.schema import vehicle_model_preset
+
+    return ("remark12", model, None, calibration.remark12_sweep(vehicle_model_preset(model)))
+
+
+def _statistics_row(study: str, row: dict) -> dict:
+    """A statistics campaign's row as the statistics' summary reads it."""
+    return {"study": study, "level": row["level"], "run": int(row["run"]), "law": row["controller"],
+            "mean_euclidean_error_m": row["mean_euclidean_error_m"],
+            "steady_state_mean_euclidean_error_m": row["steady_state_mean_euclidean_error_m"],
+            "exit_status": row["exit_status"]}
+
+
+def _plot_case(case: str, flown: list, out_dir: Path, events: list[float]):
+    """The case's panels from its flights (the results of :func:`_fly_case`, in law order:
+    passed as futures, they stay on the workers instead of going through the client)."""
+    responses = {law: response for _, _, law, response in flown}
+    plots.flight_panels(responses, out_dir, title=f"{case}: {case_studies.load_case(case).description}",
+                        events=events)
+    return ("figures", case, None, None)
+
+
+def _second_order(out_dir: Path):
+    return ("second_order", None, None, second_order.reproduce(out_dir))
+
+
+def _learning_study(out_dir: Path):
+    from slflc.paper import learning
+
+    return ("learning", None, None, learning.run(out_dir))
+
+
+# ---- orchestration ---------------------------------------------------------------------------
+
+def statistics_campaigns(laws: list[str]) -> dict:
+    """study -> the packaged statistics campaign, flown by ``laws``."""
+    specs = {}
+    for study, name in STATISTICS_CAMPAIGNS.items():
+        spec = campaign.packaged_campaign(name)
+        spec.controllers = list(laws)
+        specs[study] = spec
+    return specs
+
+
+def reproduce(out_dir: Path, sections=SECTIONS, workers: int | None = None,
+              progress: bool = True) -> dict:
+    """Run the paper's studies on an embedded Dask cluster; write the report, summary, figures
+    and data.
+
+    Parameters
+    ----------
+    out_dir : pathlib.Path
+        The folder (made if missing): report.md, report.html, summary.json, figures/, data/
+        (the statistics campaigns' datasets under data/campaigns/, flown afresh each time).
+    sections : sequence of str
+        Some of :data:`SECTIONS`.
+    workers : int, optional
+        Worker processes; default: all cores.
+    progress : bool
+        Show a progress bar.
+
+    Returns
+    -------
+    dict
+        What summary.json holds (one object a study), plus ``elapsed_s``.
+    """
+    from distributed import as_completed, wait
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    started = time.perf_counter()
+    laws = list(LAWS)
+    case_responses: dict[str, dict] = {case: {} for case in case_studies.CASES}
+    statistics: dict[str, list[dict]] = {"mass_drop": [], "wind": []}
+    specs = statistics_campaigns(laws) if "statistics" in sections else {}
+    stats_flights = sum(len(campaign.expand(spec)) for spec in specs.values())
+    summary: dict = {}
+    airframe_jobs = ([(case, a) for a in OTHER_AIRFRAMES for case in case_studies.CASES]
+                     if "airframes" in sections else [])
+    airframe_metrics: dict = {a: {case: {} for case in case_studies.CASES} for a in OTHER_AIRFRAMES}
+    calibrated: dict[str, dict] = {case: {} for case in case_studies.CASES}
+    calibrated_futures: dict[str, dict] = {case: {} for case in case_studies.CASES}
+    remark12: dict[str, list] = {}
+    calibrated_jobs = len(case_studies.CASES) * (len(laws) + 1) + 2 if "calibrated" in sections else 0
+
+    total = (("second-order" in sections) + ("learning" in sections)
+             + ("cases" in sections) * len(case_studies.CASES) * (len(laws) + 1) + stats_flights
+             + len(airframe_jobs) * len(laws) + calibrated_jobs)
+    with campaign.Engine(None, workers) as engine, tqdm(
+        total=total, desc="slflc reproduce", unit="job", disable=not progress, leave=True
+    ) as bar:
+        pending = as_completed()
+
+        case_futures: dict[str, dict] = {case: {} for case in case_studies.CASES}
+
+        def submit(fn, *args):
+            future = engine.client.submit(fn, *args, pure=False)
+            pending.add(future)
+            return future
+
+        if "learning" in sections:  # the longest job: first
+            submit(_learning_study, out_dir)
+        if "calibrated" in sections:
+            for model in ("ideal", "calibrated"):
+                submit(_remark12, model)
+        if "second-order" in sections:
+            submit(_second_order, out_dir)
+        if "cases" in sections:
+            for case in case_studies.CASES:
+                for law in laws:
+                    case_futures[case][law] = submit(_fly_case, case, law)
+        for case, airframe in airframe_jobs:
+            for law in laws:
+                submit(_fly_case_on, case, airframe, law)
+        if "calibrated" in sections:
+            for model in ("ideal", "calibrated"):
+                submit(_remark12, model)
+            for case in case_studies.CASES:
+                for law in laws:
+                    calibrated_futures[case][law] = submit(_fly_case_calibrated, case, law)
+        handled: set[str] = set()
+
+        def handle(future):
+            if future.key in handled:
+                return
+            handled.add(future.key)
+            kind, key, law, value = future.result()
+            bar.update(1)
+            if kind == "second_order":
+                summary["second_order"] = value
+            elif kind == "learning":
+                summary["learning"] = value
+            elif kind == "case":
+                case_responses[key][law] = value
+                if len(case_responses[key]) == len(laws):
+                    ordered = {l: case_responses[key][l] for l in laws}
+                    case_responses[key] = ordered
+                    events = case_studies.load_case(key).disturbances.payload_drops.times
+                    submit(_plot_case, key, [case_futures[key][l] for l in laws],
+                           out_dir / "figures" / key, events)
+            elif kind == "airframe":
+                airframe_metrics[key[0]][key[1]][law] = value
+            elif kind == "remark12":
+                remark12[key] = value
+            elif kind == "calibrated":
+                calibrated[key][law] = value
+                if len(calibrated[key]) == len(laws):
+                    calibrated[key] = {l: calibrated[key][l] for l in laws}
+                    events = case_studies.load_case(key).disturbances.payload_drops.times
+                    submit(_plot_case, key, [calibrated_futures[key][l] for l in laws],
+                           out_dir / "figures" / "calibrated" / key, events)
+
+        # the cases' flights are short: their panels start before the statistics fly
+        for futures in case_futures.values():
+            wait(list(futures.values()))
+            for future in futures.values():
+                handle(future)
+        for study, spec in specs.items():  # on the same workers, beside the jobs above
+            data = out_dir / "data" / "campaigns" / spec.name
+            shutil.rmtree(data, ignore_errors=True)
+            campaign.run_campaign(
+                spec, data, engine=engine, progress=False,
+                on_row=lambda row, writer, study=study: (
+                    statistics[study].append(_statistics_row(study, row)), bar.update(1)))
+        for future in pending:
+            handle(future)
+
+    if "cases" in sections:
+        data = out_dir / "data"
+        for case, responses in case_responses.items():
+            runs.write_responses(responses, data / f"{case}.parquet")
+            summary[case] = runs.summarize(responses)
+    if "statistics" in sections:
+        summary.update(_statistics_summary(statistics, specs, laws, out_dir))
+    if "airframes" in sections:
+        summary["airframes"] = {a: {case: runs.with_improvement({l: m[l] for l in laws})
+                                    for case, m in by_case.items()}
+                                for a, by_case in airframe_metrics.items()}
+    if "calibrated" in sections:
+        from slflc.scenario.schema import vehicle_model_preset
+
+        for case, responses in calibrated.items():
+            runs.write_responses(responses, out_dir / "data" / f"calibrated_{case}.parquet")
+        summary["calibrated"] = {"unmodelled": vehicle_model_preset("calibrated"),
+                                 "remark12": remark12,
+                                 **{case: runs.summarize(r) for case, r in calibrated.items()}}
+    for key, value in summary.items():
+        save_summary(out_dir, key, value)
+    elapsed = time.perf_counter() - started
+    summary["elapsed_s"] = elapsed
+    save_summary(out_dir, "elapsed_s", elapsed)
+    learning = ({case: _learning(case, responses["sl_flc"]) for case, responses in case_responses.items()
+                 if "sl_flc" in responses} if "cases" in sections else None)
+    write_report(summary, out_dir, sections, learning)
+    return summary
+
+
+def _learning(case: str, response) -> dict:
+    controller = case_studies.load_case(case).controller
+    return prose.learning(response, controller.dead_zone_position, controller.dead_zone_velocity)
+
+
+def _levels(spec) -> list[str]:
+    return list(dict.fromkeys(spec.tags["level"]))
+
+
+def _statistics_summary(statistics, specs, laws, out_dir: Path) -> dict:
+    mass_jobs, wind_jobs = specs["mass_drop"], specs["wind"]
+    levels = {l: i for i, l in enumerate(_levels(mass_jobs) + _levels(wind_jobs))}
+    frame = pd.DataFrame(sorted(statistics["mass_drop"] + statistics["wind"],  # in run order
+                                key=lambda r: (levels[r["level"]], r["run"], laws.index(r["law"]))))
+    (out_dir / "data").mkdir(parents=True, exist_ok=True)
+    frame.to_parquet(out_dir / "data" / "statistics.parquet", index=False)
+    mass = case_studies.group_statistics(statistics["mass_drop"], _levels(mass_jobs), laws)
+    mass_ss = case_studies.group_statistics(statistics["mass_drop"], _levels(mass_jobs), laws,
+                                           "steady_state_mean_euclidean_error_m")
+    wind = case_studies.group_statistics(statistics["wind"], _levels(wind_jobs), laws)
+    figures = out_dir / "figures" / "statistics"
+    plots.box_plot(mass, figures / "fig8_mass_drop.png",
+                   "Fig. 8: mean Euclidean error, four abrupt weight drops x 10 runs")
+    plots.box_plot(mass_ss, figures / "fig9_mass_drop_steady_state.png",
+                   f"Fig. 9: steady-state (last {case_studies.STEADY_STATE_WINDOW_S:g} s) mean Euclidean error",
+                   "steady-state mean Euclidean error (m)")
+    plots.box_plot(wind, figures / "fig12_wind.png",
+                   "Fig. 12: mean Euclidean error, three fan speeds x 10 runs")
+    return {
+        "stats_mass_drop": mass,
+        "stats_mass_drop_steady_state": mass_ss,
+        "stats_wind": wind,
+        "stats_growth_m": {
+            "mass_drop": {law: case_studies.growth(mass, law) for law in laws},
+            "wind": {law: case_studies.growth(wind, law) for law in laws},
+        },
+    }
+
+
+# ---- the report ------------------------------------------------------------------------------
+# One function a section; every sentence that compares or quotes a number comes from
+# slflc.report.prose, computed from the summary (and, for SL-FLC's learning, the flights).
+
+# the order of the cases' table: the paper's two, then the baselines it does not fly
+REPORT_LAWS = ("flc", "sl_flc", "flc_i", "dob_flc", "pid_equivalent", "l1", "indi")
+#: The improvement of SL-FLC over FLC each case must show: (measure, at least %, the paper's key).
+REQUIRED_IMPROVEMENT = {"case_I": ("mean_abs_z_error", 60.0, "z_improvement_pct"),
+                        "case_II": ("mean_abs_z_error", 25.0, "z_improvement_pct"),
+                        "case_III": ("mean_euclidean_error", 40.0, "euclidean_improvement_pct")}
+CASE_FIGURES = {"case_I": 7, "case_II": 10, "case_III": 11}
+
+
+def _pct(value) -> str:
+    return "-" if value is None else f"{value:.2f} %"
+
+
+def write_report(summary: dict, out_dir: Path, sections=SECTIONS,
+                 learning: dict[str, dict] | None = None) -> None:
+    """Write DIR/report.md and DIR/report.html from a reproduce summary.
+
+    Parameters
+    ----------
+    summary : dict
+        The objects of summary.json (plus ``elapsed_s``); a section is reported when its objects
+        are present.
+    out_dir : pathlib.Path
+        The reproduce folder: the report goes here, its figures are read from DIR/figures/.
+    sections : sequence of str
+        The sections that ran (kept for the caller; what is reported follows ``summary``).
+    learning : dict, optional
+        case -> :func:`slflc.report.prose.learning` of SL-FLC's flight; without it the
+        report says nothing of SL-FLC's gains.
+    """
+    out_dir = Path(out_dir)
+    rep = Report("slflc reproduce: SL-FLC (Mehndiratta et al., IEEE Access 2020) in simulation")
+    _report_intro(rep, summary, out_dir)
+    if "second_order" in summary:
+        _report_second_order(rep, summary["second_order"], out_dir)
+    cases = [c for c in case_studies.CASES if c in summary]
+    if cases:
+        _report_cases(rep, summary, cases)
+        _report_improvements(rep, summary, cases)
+        _report_differences(rep, summary, cases, learning)
+        _report_case_figures(rep, cases, out_dir)
+    if "stats_mass_drop" in summary:
+        _report_statistics(rep, summary["stats_growth_m"], out_dir)
+    if "learning" in summary:
+        _report_learning(rep, summary["learning"], out_dir)
+    if "airframes" in summary:
+        _report_airframes(rep, summary)
+    if "calibrated" in summary:
+        _report_calibrated(rep, summary, out_dir)
+    rep.write(out_dir)
+
+
+def _report_intro(rep: Report, summary: dict, out_dir: Path) -> None:
+    rep.paragraph(
+        f"Generated by `slflc reproduce --out {out_dir}` in {summary.get('elapsed_s', 0):.1f} s on "
+        f"{machine()}. All numbers are "
+        "simulated; the paper's are from flights of the real tricopter. Gains and learning rates "
+        "are the paper's (eqs. 45-56), not retuned per case."
+    )
+
+
+def _report_second_order(rep: Report, s: dict, out_dir: Path) -> None:
+    rep.heading("Section IV: the second-order example (Fig. 2)")
+    rep.table(
+        ["controller", "final x1", "final x2", "RMS of x1 - NCP's x1"],
+        [[second_order.LABELS[k], v["final_x1"], v["final_x2"], v["rms_deviation_from_ncp"]]
+         for k, v in s.items()],
+    )
+    study, sl = second_order.SecondOrderStudy(), s["sl_flc"]
+    rep.paragraph(
+        f"The paper predicts FLC settling at x1 = d/k1 = {study.w / study.k1_des:g}, FLC-I reaching "
+        f"0 after an overshoot, and SL-FLC following the nominal response with d_hat -> {study.w:g}. "
+        f"We get SL-FLC d_hat = {sl['final_d_hat']:.4f}, gains k = [{sl['final_k1']:.2f}, "
+        f"{sl['final_k2']:.2f}]. " + prose.second_order_sentence(s, second_order.LABELS)
+        + " " + prose.second_order_pid_sentence(s, second_order.LABELS)
+    )
+    rep.figures(sorted((out_dir / "figures" / "second_order").glob("*.png")), "Fig. 2 panels a-f")
+
+
+def _report_cases(rep: Report, summary: dict, cases: list[str]) -> None:
+    rep.heading("Section V-B: the three experiments, ours beside the paper's")
+    rows = []
+    for case in cases:
+        ours, paper = summary[case], case_studies.PAPER[case]
+        for law in (law for law in REPORT_LAWS if law in ours):
+            p = paper.get(law, (None, None))
+            rows.append([case, LAW_LABELS[law], p[0], ours[law]["mean_euclidean_error_m"],
+                         p[1], ours[law]["mean_abs_z_error_m"]])
+    rep.table(["case", "controller", "paper Euclidean (m)", "ours Euclidean (m)",
+               "paper mean abs z (m)", "ours mean abs z (m)"], rows)
+    laws = [law for law in REPORT_LAWS if all(law in summary[c] for c in cases)]
+    rep.paragraph("PID-equivalent is SL-FLC's PID of eq. 29 at its initial gains (its learning "
+                  "of gains switched off); L1 is FLC with L1 adaptive augmentation (Hovakimyan "
+                  "and Cao 2010; Wu et al. 2023); INDI increments the command from the measured "
+                  "acceleration (Smeur et al. 2016; Tal and Karaman 2021) and alone reads the "
+                  "simulated accelerometer.")
+    rep.paragraph(prose.lowest_sentence(summary, cases, laws) + " "
+                  + prose.dominance_sentence(summary, cases, laws))
+
+
+def _report_improvements(rep: Report, summary: dict, cases: list[str]) -> None:
+    rows = []
+    for case in cases:
+        measure, need, paper_key = REQUIRED_IMPROVEMENT[case]
+        got = summary[case]["improvement_pct"][measure]
+        rows.append([case, measure.replace("_", " "), _pct(case_studies.PAPER[case][paper_key]),
+                     _pct(got), f">= {need:.0f} %", "met" if got >= need else "NOT met"])
+    rep.paragraph("Improvement of SL-FLC over FLC in the paper's measure of each case:")
+    rep.table(["case", "measure", "paper", "ours", "required", "verdict"], rows)
+
+
+def _report_differences(rep: Report, summary: dict, cases: list[str],
+                        learning: dict[str, dict] | None) -> None:
+    scenarios = {case: case_studies.load_case(case) for case in cases}
+    controllers = [s.controller for s in scenarios.values()]
+    bullets = [prose.horizontal_against_paper(summary, case_studies.PAPER, cases)]
+    if "case_II" in cases and case_studies.PAPER["case_II"]["flc"][1] is not None:
+        height, factor = _lowest_ground_effect(scenarios["case_II"])
+        bullets.append(prose.ground_effect_sentence(
+            summary["case_II"]["flc"]["mean_abs_z_error_m"], case_studies.PAPER["case_II"]["flc"][1],
+            100.0 * (factor - 1.0), height))
+    if learning:
+        bullets.append(prose.learning_sentence(
+            learning, prose.span([v for c in controllers for v in c.dead_zone_position], "m"),
+            prose.span([v for c in controllers for v in c.dead_zone_velocity], "m/s")))
+    laws = [law for law in ("flc_i", "dob_flc", "pid_equivalent", "l1", "indi")
+            if all(law in summary[c] for c in cases)]
+    if "dob_flc" in laws and all("sl_flc" in summary[c] for c in cases):
+        bandwidth = prose.span([v for c in controllers for v in c.observer_gains], "/s")
+        bullets.append(prose.baselines_sentence(summary, case_studies.PAPER, cases, laws, bandwidth))
+    if all("sl_flc" in summary[c] and "pid_equivalent" in summary[c] for c in cases):
+        bullets.append(prose.learning_against_pid(summary, cases,
+                                                     growth=summary.get("stats_growth_m")))
+    bullets.append(
+        "We did not tune the plant to hit the paper's figures; the trim errors of the vehicle "
+        "are set only so that FLC hovers offset-free with the paper's d_hat(0), as it did on "
+        "the real vehicle (see the scenario files).")
+    rep.heading("Where our numbers differ from the paper's, and why", 3)
+    rep.bullets(bullets)
+
+
+def _lowest_ground_effect(scenario) -> tuple[float, float]:
+    """The rotors' height above the ground at the lowest reference point of a ground-effect
+    scenario, and the thrust factor the simulator's model gives there."""
+    ge, z_low = scenario.disturbances.ground_effect, scenario.trajectory.z_low
+    height = z_low + ge.rotor_plane_offset - ge.ground_height
+    return height, _core.ground_effect_factor(height, scenario.vehicle.rotor_radius,
+                                              ge.min_height_ratio)
+
+
+def _report_case_figures(rep: Report, cases: list[str], out_dir: Path) -> None:
+    for case in cases:
+        rep.heading(f"{case}: panel set (Fig. {CASE_FIGURES[case]})", 3)
+        rep.figures(sorted((out_dir / "figures" / case).glob("*.png")))
+
+
+def _report_statistics(rep: Report, growth: dict, out_dir: Path) -> None:
+    rep.heading("Statistics (Figs. 8, 9 and 12)")
+    rows = [[study, LAW_LABELS[law], value] for study in ("mass_drop", "wind")
+            for law, value in growth[study].items()]
+    rep.paragraph(
+        "Rise of the median per-run mean Euclidean error from the lowest to the highest level "
+        "(m); the paper reports that SL-FLC's error grows much less than FLC's. "
+        + prose.growth_sentence(growth)
+    )
+    rep.table(["campaign", "controller", "growth (m)"], rows)
+    rep.figures(sorted((out_dir / "figures" / "statistics").glob("*.png")))
+
+
+def _report_learning(rep: Report, s: dict, out_dir: Path) -> None:
+    rep.heading("What the learning does (Remark 12, noise, an hour of flight)")
+    rep.paragraph(prose.pid_equivalence_sentence())
+    b = s["alpha_d_boundaries"]
+    rep.paragraph(prose.alpha_d_sentence(s["alpha_d_sweep"], {**b, "paper_alpha_d": s.get("paper_alpha_d", 0.4)}))
+    rep.table(["alpha_d (all axes)", "mean Euclid (m)", "max Euclid (m)", "status"],
+              [[row["alpha_d"], row["mean_euclidean_error_m"], row["max_euclidean_error_m"],
+                row["status"] + (" (trajectory lost)" if row["lost"] and row["status"] == "completed" else "")]
+               for row in s["alpha_d_sweep"]])
+    rep.paragraph(prose.noise_sentence(s["noise_sweep"]))
+    rep.paragraph(prose.long_flight_sentence(s["long_flight"]))
+    rep.figures(sorted((out_dir / "figures" / "learning").glob("*.png")))
+
+
+def _report_airframes(rep: Report, summary: dict) -> None:
+    rep.heading("The three cases on other multirotors")
+    airframes = summary["airframes"]
+    cases = [c for c in case_studies.CASES if all(c in airframes[a] for a in airframes)]
+    rep.paragraph(
+        "The same scenarios (trajectories, payloads, fans, gains, learning rates, trim errors) "
+        "flown with another airframe's preset in place of the tricopter's (PX4's X500 quadrotor "
+        "and Typhoon H480 hexarotor: mass, inertia, rotor constants and geometry; the scenario's "
+        "own take-off mass is kept). They have no tilting rear rotor, so neither its side force "
+        "nor its drag-torque trim, and faster rotors (12.5 ms against 30 ms).")
+    rows = []
+    for case in cases:
+        for law in REPORT_LAWS:
+            row = [case, LAW_LABELS[law]]
+            for a in ("tricopter", *airframes):
+                m = summary[case][law] if a == "tricopter" else airframes[a][case][law]
+                row += [m["mean_euclidean_error_m"], m["mean_abs_z_error_m"]]
+            rows.append(row)
+    header = ["case", "controller"]
+    for a in ("tricopter", *airframes):
+        header += [f"{a} Euclidean (m)", f"{a} abs z (m)"]
+    if all(c in summary for c in cases):
+        rep.table(header, rows)
+    sentences = [prose.airframe_sentence({c: summary[c] for c in cases if c in summary},
+                                            airframes[a], cases, REQUIRED_IMPROVEMENT,
+                                            _core.airframes[a]["label"])
+                 for a in airframes]
+    sentences += [f"On the {_core.airframes[a]['label']}: "
+                  + prose.lowest_sentence(airframes[a], cases, list(REPORT_LAWS)) for a in airframes]
+    if len(airframes) > 1:
+        sentences.append(prose.airframes_agree_sentence(airframes, cases, list(REPORT_LAWS)))
+    rep.bullets(sentences)
+
+
+def _report_calibrated(rep: Report, summary: dict, out_dir: Path) -> None:
+    cal = summary["calibrated"]
+    cases = [c for c in case_studies.CASES if c in cal]
+    rep.heading("The calibrated vehicle: FLC fitted to the paper, the other laws predicted")
+    rep.paragraph(
+        "`slflc calibrate` fitted the [unmodelled] dynamics (set-point delay, attitude-loop lag, "
+        "level wander, vibration, battery thrust loss) so that FLC's errors in the three cases "
+        "match the paper's FLC errors; it never flew another law. Every row below but FLC's is "
+        "therefore an out-of-sample prediction. Fitted keys: "
+        + ", ".join(f"{k} = {v:.4g}" for k, v in cal["unmodelled"].items()) + ".")
+    rows = []
+    for case in cases:
+        paper = case_studies.PAPER[case]
+        for law in REPORT_LAWS:
+            p = paper.get(law, (None, None))
+            ideal = summary.get(case, {}).get(law, {})
+            rows.append([case, LAW_LABELS[law], "fitted" if law == "flc" else "predicted",
+                         p[0], ideal.get("mean_euclidean_error_m"), cal[case][law]["mean_euclidean_error_m"],
+                         p[1], ideal.get("mean_abs_z_error_m"), cal[case][law]["mean_abs_z_error_m"]])
+    rep.table(["case", "controller", "role", "paper Euclid (m)", "idealised", "calibrated",
+               "paper abs z (m)", "idealised", "calibrated"], rows)
+    rep.bullets(prose.calibration_sentences(cal, case_studies.PAPER, cases,
+                                               REQUIRED_IMPROVEMENT))
+    if cal.get("remark12"):
+        rep.paragraph(prose.remark12_sentence(cal["remark12"]))
+        rep.table(["alpha_d", "idealised: mean Euclid (m)", "d_hat oscillation (m/s^2)",
+                   "calibrated: mean Euclid (m)", "d_hat oscillation (m/s^2)"],
+                  [[a["alpha_d"], a["mean_euclidean_error_m"], a["d_hat_oscillation"],
+                    b["mean_euclidean_error_m"], b["d_hat_oscillation"]]
+                   for a, b in zip(cal["remark12"]["ideal"], cal["remark12"]["calibrated"])])
+    for case in cases:
+        rep.heading(f"{case} on the calibrated vehicle: panels, gains and d_hat "
+                    f"(Fig. {CASE_FIGURES[case]})", 3)
+        rep.figures(sorted((out_dir / "figures" / "calibrated" / case).glob("*.png")))

@@ -1,0 +1,182 @@
+"""The flight log of ``slflc fly``: one CSV row per control cycle, written line-buffered so that
+every completed row reaches the operating system at once; a process killed with SIGKILL leaves
+a log that reads back up to its last cycle (at worst a truncated final line, which is dropped)."""
+
+from __future__ import annotations
+
+import io
+import math
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from slflc import _core
+from slflc.sim import flight
+from slflc.core.errors import InputError
+
+#: The log's columns: the wall clock, the runtime's phase and the autopilot's mode, then every
+#: field of the core's flight record that a flight fills (declared once, in flight.hpp).
+COLUMNS = ("wall_time", "phase", "mode") + tuple(
+    f["name"] for f in _core.flight_record() if f["recorded"] in ("both", "flight"))
+TEXT_COLUMNS = {"phase", "mode"}
+
+
+class FlightLogWriter:
+    """Writes the log of ``slflc fly``: the header at once, then one line-buffered row a cycle.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The CSV file, created (with its folder) or overwritten.
+
+    Raises
+    ------
+    OSError
+        When the file cannot be created.
+    """
+
+    def __init__(self, path: str | Path):
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._file = open(self.path, "w", buffering=1, newline="")  # line-buffered
+        self._file.write(",".join(COLUMNS) + "\n")
+
+    def write(self, row: dict) -> None:
+        """Append one cycle.
+
+        Parameters
+        ----------
+        row : dict
+            Column name -> value; missing columns are written as NaN, names not in
+            :data:`COLUMNS` are ignored.
+
+        Raises
+        ------
+        ValueError
+            When the writer is closed, or a numeric column's value is a string that is not a
+            number.
+        TypeError
+            When a numeric column's value cannot be made a float at all (None, say).
+        """
+        values = []
+        for name in COLUMNS:
+            v = row.get(name, math.nan)
+            values.append(str(v) if name in TEXT_COLUMNS else repr(float(v)))
+        self._file.write(",".join(values) + "\n")
+
+    def close(self) -> None:
+        """Close the file; closing again does nothing."""
+        if not self._file.closed:
+            self._file.close()
+
+
+def read_log(path: str | Path) -> pd.DataFrame:
+    """The log as a table; a final line cut short by a kill is dropped.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        A log written by :class:`FlightLogWriter`.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row a cycle, the columns of :data:`COLUMNS` (and any others the file has).
+
+    Raises
+    ------
+    OSError
+        When the file cannot be read.
+    InputError
+        When it is not UTF-8 text, not CSV, or lacks a column of :data:`COLUMNS`.
+    """
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except UnicodeDecodeError:
+        raise InputError(f"{path}: not an slflc flight log (not UTF-8 text)") from None
+    if not text.endswith("\n"):
+        text = text[: text.rfind("\n") + 1]
+    try:
+        frame = pd.read_csv(io.StringIO(text))
+    except (pd.errors.ParserError, pd.errors.EmptyDataError) as exc:
+        raise InputError(f"{path}: not an slflc flight log ({' '.join(str(exc).split())})") from None
+    missing = [c for c in COLUMNS if c not in frame.columns]
+    if missing:
+        raise InputError(f"{path}: not an slflc flight log: missing column(s) "
+                         f"{', '.join(missing[:5])}{' ...' if len(missing) > 5 else ''}")
+    for c in COLUMNS:
+        if c not in TEXT_COLUMNS and not pd.api.types.is_numeric_dtype(frame[c]):
+            bad = next(v for v in frame[c] if not _is_number(v))
+            raise InputError(f"{path}: not an slflc flight log: column {c} holds {str(bad)[:20]!r}, "
+                             "not a number")
+    return frame
+
+
+def _is_number(value) -> bool:
+    try:
+        float(value)
+        return True
+    except (TypeError, ValueError):
+        return False
+
+
+def response_from_log(frame: pd.DataFrame, label: str = "flight"):
+    """The controlled part of a flight (phase 'offboard') as a Response, for panels and metrics.
+
+    Parameters
+    ----------
+    frame : pandas.DataFrame
+        As returned by :func:`read_log`.
+    label : str
+        The response's label.
+
+    Returns
+    -------
+    Response
+        Status 'completed'; the rotor thrust, which the autopilot does not report, is NaN.
+
+    Raises
+    ------
+    InputError
+        When no cycle was under offboard control.
+    """
+    active = frame[frame["phase"] == "offboard"]
+    if active.empty:
+        raise InputError("log: no cycle under offboard control")
+    columns = {c: active[c].to_numpy(dtype=float) for c in active.columns if c not in TEXT_COLUMNS}
+    columns["thrust"] = np.full(len(active), np.nan)  # not measured by the autopilot's messages
+    return flight.response_from_columns(label, columns, "completed: flight log")
+
+
+def timing_summary(frame: pd.DataFrame) -> dict:
+    """The control loop's timing over the offboard cycles of a log.
+
+    Parameters
+    ----------
+    frame : pandas.DataFrame
+        As returned by :func:`read_log`.
+
+    Returns
+    -------
+    dict
+        Cycles, mean period, jitter (standard deviation and largest), overruns, skipped and held
+        cycles, largest compute time (s) and commanded tilt (deg); empty when no offboard cycle
+        has a finite period.
+    """
+    active = frame[frame["phase"] == "offboard"]
+    period = active["loop_period"].to_numpy(dtype=float)
+    period = period[np.isfinite(period)]
+    if period.size == 0:
+        return {}
+    return {
+        "cycles": int(len(active)),
+        "mean_period_s": float(period.mean()),
+        "jitter_std_s": float(active["loop_jitter"].std()),
+        "max_abs_jitter_s": float(active["loop_jitter"].abs().max()),
+        "overruns": int(active["overruns"].max()),
+        "skipped": int(active["skipped"].max()),
+        "held": int(active["held"].max()),
+        "max_compute_time_s": float(active["compute_time"].max()),
+        "max_tilt_cmd_deg": float(np.degrees(active["tilt_cmd"].max())),
+    }
