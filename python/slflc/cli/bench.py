@@ -6,7 +6,10 @@ import time
 
 from slflc import _core
 from slflc.report.summary import machine
-from slflc.paper import second_order
+from slflc.paper import reproduce, second_order
+from slflc.scenario.configuration import flight_config
+from slflc.scenario.files import parse_scenario
+from slflc.experiments import campaign as campaigns
 
 
 def best_of(repeats: int, fn) -> float:
@@ -38,9 +41,6 @@ def second_order_study_s() -> float:
 
 def flight_realtime_factor(repeats: int = 5, airframe: str = "tricopter") -> float:
     """Simulated seconds per wall second: a 60 s 8-shape flight with SL-FLC on one core."""
-    from slflc.sim.flight import flight_config
-    from slflc.scenario.schema import parse_scenario
-
     scenario = parse_scenario({"duration": 60.0, "vehicle": {"airframe": airframe}})
     config = flight_config(scenario, "sl_flc")
     return 60.0 / best_of(repeats, lambda: _core.simulate_flight(config))
@@ -51,7 +51,6 @@ def reproduce_s() -> float:
     import tempfile
     from pathlib import Path
 
-    from slflc.paper import reproduce
 
     with tempfile.TemporaryDirectory() as out:
         start = time.perf_counter()
@@ -66,7 +65,6 @@ def campaign_throughput(flights: int = 256, duration: float = 60.0, workers: int
     time against the flights' own times, and the cluster's against the serial run)."""
     import tempfile
 
-    from slflc.experiments import campaign as campaigns
 
     spec = campaigns.parse_campaign({
         "name": "bench", "scenario": "case_III_wind.toml", "controllers": ["sl_flc"],

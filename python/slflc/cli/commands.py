@@ -12,10 +12,9 @@ import click
 from slflc import _core
 from slflc.sim.status import BAD_INPUT, COMPLETED, FAILED, flight_exit_code
 
-from slflc.paper.reproduce import SECTIONS  # noqa: E402
-# the control laws' names, as the core declares them (slflc/controller.hpp)
-LAWS = tuple(_core.laws)
-FLY_DEFAULT_LAW = "sl_flc"  # what `slflc fly` flies when neither --controller nor the scenario says
+from slflc.paper.reproduce import SECTIONS
+from slflc.scenario.overrides import FLY_DEFAULT_LAW, fly_law, with_overrides
+from slflc.scenario.schema import LAWS
 
 
 class ConfigurationError(click.ClickException):
@@ -292,87 +291,10 @@ def scenario_from(path: Path | None):
     slflc.scenario.schema.Scenario
         The validated scenario (a bad file is an InputError naming it).
     """
-    from slflc.scenario.schema import Scenario, load_scenario
+    from slflc.scenario.schema import Scenario
+    from slflc.scenario.files import load_scenario
 
     return load_scenario(path) if path else Scenario()
-
-
-def with_overrides(scenario, source: str = "scenario", **overrides):
-    """``scenario`` with the command-line options that override its values.
-
-    Parameters
-    ----------
-    scenario : slflc.scenario.schema.Scenario
-        The scenario to start from.
-    source : str
-        Its name in messages (the file's path).
-    **overrides
-        ``trajectory`` (the trajectory's kind), ``airframe`` (of ``[vehicle]``: the keys the
-        scenario takes from its airframe's preset take the new one's), ``hover_thrust`` (of
-        ``[flight]``) and top-level
-        fields (``duration``, ``seed``); None leaves the scenario's value.
-
-    Returns
-    -------
-    slflc.scenario.schema.Scenario
-        The scenario validated again with the overrides (an InputError names a bad one), or
-        ``scenario`` itself when nothing is overridden.
-    """
-    from slflc.scenario.schema import parse_scenario
-
-    given = {k: v for k, v in overrides.items() if v is not None}
-    if not given:
-        return scenario
-    data = scenario.model_dump()
-    if "trajectory" in given:
-        data["trajectory"]["kind"] = given.pop("trajectory")
-    if "airframe" in given:
-        from slflc.scenario.schema import vehicle_with_airframe
-
-        data["vehicle"] = vehicle_with_airframe(scenario.vehicle, given.pop("airframe"))
-    if "hover_thrust" in given:
-        data["flight"]["hover_thrust"] = given.pop("hover_thrust")
-    data.update(given)
-    return parse_scenario(data, source)
-
-
-def fly_law(scenario, controller: str | None, source: str = "scenario") -> str:
-    """The one law ``slflc fly`` flies.
-
-    ``--controller`` wins; else the scenario's ``controllers`` if it names exactly one; else, when
-    the scenario does not set ``controllers`` (or there is no scenario), SL-FLC. A scenario that
-    names several laws is ambiguous for a flight of one: bad input.
-
-    Parameters
-    ----------
-    scenario : slflc.scenario.schema.Scenario
-        The scenario as loaded from its file (before any override).
-    controller : str or None
-        The ``--controller`` option.
-    source : str
-        The scenario's name in messages (its path).
-
-    Returns
-    -------
-    str
-        One of :data:`LAWS`.
-
-    Raises
-    ------
-    slflc.core.errors.InputError
-        When the scenario names several laws and ``--controller`` does not choose one.
-    """
-    from slflc.core.errors import InputError
-
-    if controller:
-        return controller
-    if "controllers" not in scenario.model_fields_set:
-        return FLY_DEFAULT_LAW
-    if len(scenario.controllers) == 1:
-        return scenario.controllers[0]
-    raise InputError(f"{source}: controllers: names {len(scenario.controllers)} laws "
-                     f"({', '.join(scenario.controllers)}) and fly flies one; choose it with "
-                     "--controller")
 
 
 @main.command()
@@ -552,7 +474,8 @@ def analyze(scenario_file, as_json: bool) -> None:
     import warnings
 
     from slflc.scenario import stability
-    from slflc.scenario.schema import Scenario, load_scenario
+    from slflc.scenario.schema import Scenario
+    from slflc.scenario.files import load_scenario
 
     scenario = (load_scenario(scenario_file, sampled_check=False, law_checks=False)
                 if scenario_file else Scenario())
@@ -660,7 +583,7 @@ def tune(scenario_file, trials, out_dir, storage, scheduler, workers, serial, se
     """
     from slflc.experiments import campaign as campaigns
     from slflc.experiments import tune as tuning
-    from slflc.scenario.schema import load_scenario
+    from slflc.scenario.files import load_scenario
 
     scenario = load_scenario(scenario_file)
     spec = campaigns.load_campaign(campaign_file) if campaign_file else None

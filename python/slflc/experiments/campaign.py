@@ -53,6 +53,11 @@ from pathlib import Path
 import numpy as np
 
 from slflc.core.errors import InputError
+from slflc.scenario.schema import LAWS, ScenarioError
+from slflc.scenario.files import load_scenario, parse_scenario
+from slflc.sim import flight
+from slflc.sim.status import BAD_INPUT, FAILED, flight_exit_code
+from slflc.sim.response import ResponseSet
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -274,8 +279,6 @@ def parse_campaign(data: dict, source: str = "campaign", path: Path | None = Non
     InputError
         One line: ``SOURCE: field: message``.
     """
-    from slflc.scenario.schema import LAWS, ScenarioError, load_scenario, parse_scenario
-
     unknown = set(data) - _TOP_KEYS
     if unknown:
         raise _err(source, sorted(unknown)[0], "unknown key (allowed: " + ", ".join(sorted(_TOP_KEYS)) + ")")
@@ -462,8 +465,6 @@ def expand(campaign: Campaign) -> list[Flight]:
     InputError
         For a point whose scenario the schema refuses (naming the factors' values).
     """
-    from slflc.scenario.schema import ScenarioError, parse_scenario
-
     flights = []
     for number, point in enumerate(design_points(campaign)):
         tags = {tag: values[number] for tag, values in campaign.tags.items()}
@@ -493,8 +494,6 @@ METRICS = ("mean_euclidean_error_m", "mean_abs_z_error_m", "max_euclidean_error_
 
 def flight_metrics(response, duration: float) -> dict:
     """A flight's row metrics: the paper's errors and the counters (see :data:`METRICS`)."""
-    from slflc.sim import flight
-
     e = flight.euclidean_error(response)
     steady = response.time >= duration - STEADY_STATE_WINDOW_S
     a = np.vstack([response.signal(f"a_cmd_{c}") for c in "xyz"])
@@ -518,23 +517,17 @@ def flight_metrics(response, duration: float) -> dict:
 def fly(flight_spec: Flight, series_dir: str | None = None) -> dict:
     """Fly one campaign flight and return its row. Never raises: a refused configuration, a
     crash or an error in the worker is the row's ``exit_status``."""
-    from slflc.sim import flight as flights
-    from slflc.sim.status import BAD_INPUT, FAILED, flight_exit_code
-    from slflc.scenario.schema import parse_scenario
-
     started = time.perf_counter()
     row = {"hash": flight_spec.hash, "index": flight_spec.index, "controller": flight_spec.law,
            **{k: _cell(v) for k, v in flight_spec.factors.items()}, **flight_spec.tags}
     metrics = dict.fromkeys(METRICS, float("nan"))
     try:
         scenario = parse_scenario(flight_spec.scenario, flight_spec.scenario["name"], law_checks=False)
-        response = flights.simulate(scenario, flight_spec.law)
+        response = flight.simulate(scenario, flight_spec.law)
         metrics.update(flight_metrics(response, scenario.duration))
         status = response.exit_status
         code = flight_exit_code(status)
         if series_dir is not None and flight_spec.time_series:
-            from slflc.sim.response import ResponseSet
-
             Path(series_dir).mkdir(parents=True, exist_ok=True)
             ResponseSet({flight_spec.law: response}).to_pandas().to_parquet(
                 Path(series_dir) / f"{flight_spec.hash}.parquet", index=False)

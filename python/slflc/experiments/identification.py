@@ -35,12 +35,18 @@ import json
 import math
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pandas as pd
 
 from slflc.sim import flight
+from slflc.scenario import configuration
 from slflc.core.errors import InputError
+from slflc import _core
+from slflc.scenario.files import parse_scenario, scenario_toml
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 GRAVITY = flight.GRAVITY
 
@@ -150,9 +156,7 @@ def replay_attitude_error(scenario, law: str, signals: dict, hover_thrust: float
                           setpoint_delay: float, attitude_time_constant: float) -> float:
     """Mean squared roll and pitch error (rad^2) of the logged commands replayed through the
     simulated vehicle with the two [unmodelled] keys (see the module's notes)."""
-    from slflc import _core
-
-    cfg = flight.flight_config(scenario, law)
+    cfg = configuration.flight_config(scenario, law)
     cfg.unmodelled.setpoint_delay = setpoint_delay
     cfg.unmodelled.attitude_time_constant = attitude_time_constant
     t, (roll_cmd, pitch_cmd), (roll, pitch) = signals["time"], signals["commands"], signals["measured"]
@@ -199,6 +203,8 @@ def velocity_noise(velocity) -> float:
 
 def _signals(source) -> dict:
     """time, velocity (N x 3), attitude (roll, pitch, yaw), commands (roll, pitch), thrust."""
+    import pandas as pd  # here: `slflc --help` need not import pandas
+
     if isinstance(source, pd.DataFrame):
         f = _offboard(source)
         col = lambda name: f[name].to_numpy(float)  # noqa: E731
@@ -238,7 +244,6 @@ def identify(frame: pd.DataFrame, scenario, law: str, mass: float | None = None)
                          measured["thrust"])
     noise = velocity_noise(measured["velocity"])
 
-    from slflc.scenario.schema import parse_scenario
 
     data = scenario.model_dump(exclude_unset=True)
     data.pop("unmodelled", None)
@@ -280,8 +285,6 @@ def identify(frame: pd.DataFrame, scenario, law: str, mass: float | None = None)
 
 def identified_scenario(result: Identification, scenario):
     """``scenario`` with the identified tables merged in (validated: it loads and flies)."""
-    from slflc.scenario.schema import parse_scenario
-
     data = scenario.model_dump(exclude_unset=True)
     data["vehicle_model"] = "ideal"
     for table, keys in result.tables.items():
@@ -293,8 +296,6 @@ def write(result: Identification, scenario, out_dir: Path) -> Path:
     """DIR/scenario.toml (``scenario`` with the identified tables: `slflc simulate` and `slflc
     sitl` fly it), DIR/vehicle.toml (the tables alone) and DIR/identification.json (every fit).
     Returns the scenario's path."""
-    from slflc.scenario.schema import scenario_toml
-
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     model = identified_scenario(result, scenario)

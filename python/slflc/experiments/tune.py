@@ -26,6 +26,10 @@ from pathlib import Path
 import numpy as np
 
 from slflc.core.errors import InputError
+from slflc.experiments import campaign as campaigns
+from slflc.scenario.schema import ScenarioError
+from slflc.scenario.files import parse_scenario
+from slflc.report.plots import fit_texts
 
 AXES = ("x", "y", "z")
 LAW = "sl_flc"
@@ -60,8 +64,6 @@ def make_setup(scenario, seeds: int = 3, duration: float | None = None, campaign
                gains: bool = False, second: str | None = None) -> TuneSetup:
     """The objective's flights: the scenario at ``seeds`` seeds from its own, or (``campaign``,
     a :class:`slflc.experiments.campaign.Campaign`) the design points of a campaign, each flown by SL-FLC."""
-    from slflc.experiments import campaign as campaigns
-
     base = scenario.model_dump(mode="json")  # best.toml is this with the best parameters
     if second is not None and second not in SECOND_OBJECTIVES:
         raise InputError(f"--second: must be one of {', '.join(SECOND_OBJECTIVES)} (got {second!r})")
@@ -125,8 +127,6 @@ def apply_params(data: dict, params: dict, gains: bool) -> dict:
 
 def refusal(data: dict) -> str | None:
     """Why the core (or its sampled-loop stability check) would not fly SL-FLC on ``data``."""
-    from slflc.scenario.schema import ScenarioError, parse_scenario
-
     try:
         parse_scenario(data, "trial")
     except ScenarioError as exc:
@@ -139,8 +139,6 @@ def evaluate(setup: TuneSetup, params: dict, engine) -> tuple[list[float] | None
 
     None with a reason when the stability check refuses the parameters (nothing flies) or a
     flight did not complete."""
-    from slflc.experiments import campaign as campaigns
-
     first = apply_params(setup.flights[0], params, setup.gains)
     reason = refusal(first)
     if reason is not None:
@@ -305,7 +303,7 @@ def plot_study(study, figures: Path, setup: TuneSetup) -> None:
     ax.set_ylabel("mean Euclidean error (m)")
     ax.set_title("Optimisation history", fontsize=10)
     ax.legend(fontsize=7)
-    fig.tight_layout()
+    fit_texts(fig)
     fig.savefig(figures / "history.png", dpi=110)
     plt.close(fig)
 
@@ -320,7 +318,7 @@ def plot_study(study, figures: Path, setup: TuneSetup) -> None:
         ax.set_ylabel(SECOND_OBJECTIVES[setup.second])
         ax.set_title("Pareto front", fontsize=10)
         ax.legend(fontsize=7)
-        fig.tight_layout()
+        fit_texts(fig)
         fig.savefig(figures / "pareto.png", dpi=110)
         plt.close(fig)
 
@@ -341,7 +339,7 @@ def plot_study(study, figures: Path, setup: TuneSetup) -> None:
             ax.barh(names, [importances[n] for n in names])
             ax.set_xlabel("importance for the mean Euclidean error (PED-ANOVA)")
             ax.set_title("Parameter importances", fontsize=10)
-            fig.tight_layout()
+            fit_texts(fig)
             fig.savefig(figures / "importances.png", dpi=110)
             plt.close(fig)
 

@@ -37,6 +37,8 @@ from slflc import _core
 from slflc.core import estimates
 from slflc.core.errors import InputError
 from slflc.sim.position_controller import PositionController
+from slflc.scenario import checks, configuration
+from slflc.scenario.schema import Scenario
 
 __all__ = ["SlflcControl", "euler_from_rotorpy_quaternion", "fly_circle"]
 
@@ -77,9 +79,6 @@ class SlflcControl:
 
     def __init__(self, quad_params: Mapping[str, Any], law: str = "sl_flc", scenario=None,
                  rate_hz: float = 100.0) -> None:
-        from slflc.sim import flight
-        from slflc.scenario.schema import Scenario
-
         if not isinstance(quad_params, Mapping) or "mass" not in quad_params:
             raise InputError("quad_params: must be RotorPy's parameter dict with a 'mass' (kg)")
         scenario = Scenario() if scenario is None else scenario
@@ -87,13 +86,13 @@ class SlflcControl:
             raise InputError(f"scenario: must be a slflc.scenario.schema.Scenario (got {type(scenario).__name__})")
         if not (isinstance(rate_hz, (int, float)) and 1.0 <= rate_hz <= 1e5):
             raise InputError(f"rate_hz: must be in [1, 1e5] Hz (got {rate_hz!r})")
-        reason = flight.check_law(scenario, law) if isinstance(law, str) else None
+        reason = checks.check_law(scenario, law) if isinstance(law, str) else None
         if reason is not None:
             raise InputError(reason)
         c = scenario.controller
         self.law = law
         self.position_controller = PositionController(
-            law, *flight.axis_params(scenario, law), mass=quad_params["mass"],
+            law, *configuration.axis_params(scenario, law), mass=quad_params["mass"],
             tilt_max_deg=c.tilt_max_deg, thrust_min_ratio=c.thrust_min_ratio,
             thrust_max_ratio=c.thrust_max_ratio, body_rate_terms=c.body_rate_terms)
         self._dt0 = 1.0 / float(rate_hz)

@@ -24,8 +24,10 @@ import numpy as np
 
 from slflc.sim import flight
 from slflc.core.errors import InputError
-from slflc.scenario.schema import parse_scenario
+from slflc.scenario.files import parse_scenario
 from slflc.paper import case_studies
+from slflc.experiments.tune import open_study
+from slflc.report.plots import fit_texts
 
 #: The keys fitted and their search ranges (within the declared ones); log: searched in log scale.
 FITTED = {
@@ -134,7 +136,6 @@ def calibrate(out_dir: Path, trials: int = 300, seeds: Sequence[int] = DEFAULT_S
     out_dir.mkdir(parents=True, exist_ok=True)
     storage = storage or f"sqlite:///{out_dir / 'calibration.db'}"
     optuna.logging.set_verbosity(optuna.logging.WARNING)
-    from slflc.experiments.tune import open_study
 
     study = open_study(storage, "slflc-calibrate", ["minimize"],
                        optuna.samplers.TPESampler(seed=sampler_seed))
@@ -176,7 +177,7 @@ def _plot(study, result: Calibration, figures: Path) -> None:
     ax.set_yscale("log")
     ax.legend()
     ax.set_title("slflc calibrate: FLC against the paper")
-    fig.tight_layout()
+    fit_texts(fig)
     fig.savefig(figures / "calibration_history.png", dpi=120)
     plt.close(fig)
 
@@ -189,7 +190,7 @@ def _plot(study, result: Calibration, figures: Path) -> None:
     ax.set_xticks(x, [f"{c}\n{'Euclid' if 'euclid' in m else '|z|'}" for c, m in keys])
     ax.set_ylabel("FLC mean error (m)")
     ax.legend()
-    fig.tight_layout()
+    fit_texts(fig)
     fig.savefig(figures / "calibration_flc.png", dpi=120)
     plt.close(fig)
 

@@ -11,11 +11,12 @@ from pathlib import Path
 
 import numpy as np
 
-from slflc.scenario import stability
+from slflc.scenario import configuration, stability
 from slflc.sim import flight
 from slflc.report import plots
-from slflc.scenario.schema import parse_scenario
+from slflc.scenario.files import parse_scenario
 from slflc.paper import case_studies
+from slflc import _core
 
 #: alpha_d on all three axes for the Remark 12 sweep (Case III's, eq. 56, is 0.4)
 ALPHA_D = (0.1, 0.25, 0.4, 0.6, 1.0, 1.6, 2.0, 2.2, 2.4, 3.0, 4.0, 6.0)
@@ -51,7 +52,7 @@ def boundaries(sweep: list[dict]) -> dict:
     stability -- the lowest over the three axes, with the axis that sets it -- and where the
     sweep first lost the trajectory; math.inf (None in JSON) where a check finds no boundary."""
     s = parse_scenario(_case("case_III", allow_unstable=True))
-    params = flight.axis_params(s, "sl_flc")
+    params = configuration.axis_params(s, "sl_flc")
     eq30 = min(next((a for a in np.geomspace(1e-3, 1e3, 400) if _eq30_unstable(p, a)), math.inf)
                for p in params)
     observed = next((row["alpha_d"] for row in sweep if row["lost"]), math.inf)
@@ -66,8 +67,6 @@ def boundaries(sweep: list[dict]) -> dict:
 
 
 def _eq30_unstable(p, alpha_d: float) -> bool:
-    from slflc import _core
-
     return _core.stability_verdict(p.k1_initial, p.k2_initial, p.k1_des, p.k2_des, alpha_d) != "stable"
 
 

@@ -11,20 +11,17 @@ import shutil
 import time
 from pathlib import Path
 
-import pandas as pd
 from tqdm import tqdm
 
 from slflc import _core
 from slflc.experiments import campaign
 from slflc.sim import flight
-from slflc.report import plots
-from slflc.report import runs
+from slflc.report import plots, prose, runs
 from slflc.report.flight_report import Report
-from slflc.scenario.schema import LAW_LABELS, LAWS
-from slflc.paper import case_studies
-from slflc.report import prose
-from slflc.paper import second_order
+from slflc.scenario.schema import LAWS, LAW_LABELS, vehicle_model_preset
+from slflc.paper import calibration, case_studies, learning, second_order
 from slflc.report.summary import machine, save_summary
+from slflc.scenario.files import parse_scenario, with_airframe
 
 SECTIONS = ("second-order", "cases", "statistics", "learning", "airframes", "calibrated")
 #: the statistics campaigns (study -> the packaged campaign file)
@@ -42,8 +39,6 @@ def _fly_case(case: str, law: str):
 
 def _fly_case_on(case: str, airframe: str, law: str):
     """A case flown on another airframe: the scenario's own keys kept, the rest its preset's."""
-    from slflc.scenario.schema import with_airframe
-
     r = flight.simulate(with_airframe(case_studies.load_case(case), airframe, case), law)
     return ("airframe", (airframe, case), law, {**flight.metrics(r), **r.info})
 
@@ -52,15 +47,11 @@ def _fly_case_calibrated(case: str, law: str):
     """A case flown on the calibrated vehicle (vehicle_model = "calibrated")."""
     data = case_studies.load_case(case).model_dump(exclude_unset=True)
     data["vehicle_model"] = "calibrated"
-    from slflc.scenario.schema import parse_scenario
 
     return ("calibrated", case, law, flight.simulate(parse_scenario(data, case), law))
 
 
 def _remark12(model: str):
-    from slflc.paper import calibration
-    from slflc.scenario.schema import vehicle_model_preset
-
     return ("remark12", model, None, calibration.remark12_sweep(vehicle_model_preset(model)))
 
 
@@ -86,8 +77,6 @@ def _second_order(out_dir: Path):
 
 
 def _learning_study(out_dir: Path):
-    from slflc.paper import learning
-
     return ("learning", None, None, learning.run(out_dir))
 
 
@@ -238,8 +227,6 @@ def reproduce(out_dir: Path, sections=SECTIONS, workers: int | None = None,
                                     for case, m in by_case.items()}
                                 for a, by_case in airframe_metrics.items()}
     if "calibrated" in sections:
-        from slflc.scenario.schema import vehicle_model_preset
-
         for case, responses in calibrated.items():
             runs.write_responses(responses, out_dir / "data" / f"calibrated_{case}.parquet")
         summary["calibrated"] = {"unmodelled": vehicle_model_preset("calibrated"),
@@ -266,6 +253,8 @@ def _levels(spec) -> list[str]:
 
 
 def _statistics_summary(statistics, specs, laws, out_dir: Path) -> dict:
+    import pandas as pd  # here: `slflc --help` need not import it
+
     mass_jobs, wind_jobs = specs["mass_drop"], specs["wind"]
     levels = {l: i for i, l in enumerate(_levels(mass_jobs) + _levels(wind_jobs))}
     frame = pd.DataFrame(sorted(statistics["mass_drop"] + statistics["wind"],  # in run order

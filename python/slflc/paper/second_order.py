@@ -233,7 +233,7 @@ def write_outputs(responses: dict[str, Response], out_dir: Path) -> dict:
         As :func:`summarize`.
     """
     out_dir = Path(out_dir)
-    plots.second_order_panels(responses, out_dir / "figures" / "second_order")
+    plots.second_order_panels(responses, out_dir / "figures" / "second_order", LABELS)
     data_dir = out_dir / "data"
     data_dir.mkdir(parents=True, exist_ok=True)
     import pandas as pd

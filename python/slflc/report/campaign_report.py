@@ -11,17 +11,24 @@ equal bins.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pandas as pd
 
 from slflc.report.flight_report import Report
+from slflc.scenario.schema import LAW_LABELS
+from slflc.report.plots import fit_texts
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 MAX_LEVELS = 8
 VALUE = "mean_euclidean_error_m"
 
 
 def _numeric(series: pd.Series) -> bool:
+    import pandas as pd  # here: `slflc --help` need not import pandas
+
     return pd.api.types.is_numeric_dtype(series)
 
 
@@ -34,6 +41,8 @@ def report_axes(campaign, rows: pd.DataFrame) -> list[str]:
 
 
 def _levels(series: pd.Series) -> pd.Series:
+    import pandas as pd
+
     if _numeric(series) and series.nunique() > MAX_LEVELS:
         cut = pd.cut(series, MAX_LEVELS)
         return cut.apply(lambda iv: round(float(iv.mid), 4)).astype(float)
@@ -85,7 +94,7 @@ def _heat_map(table: pd.DataFrame, title: str, xlabel: str, ylabel: str, path: P
                     color="black" if diverging else "white")
     fig.colorbar(image, ax=ax, label=unit)
     ax.set_title(title, fontsize=9)
-    fig.tight_layout()
+    fit_texts(fig)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -94,7 +103,7 @@ def _heat_map(table: pd.DataFrame, title: str, xlabel: str, ylabel: str, path: P
 
 def write_campaign_report(campaign, rows: pd.DataFrame, out_dir: Path, result=None) -> Path:
     """Write DIR/report.html, DIR/report.md and the maps under DIR/figures/; return the HTML's path."""
-    from slflc.scenario.schema import LAW_LABELS
+    import pandas as pd
 
     out_dir = Path(out_dir)
     figures = out_dir / "figures"

@@ -3,6 +3,7 @@ per law; Fig. 2 of the second-order example; the statistics' box plots."""
 
 from __future__ import annotations
 
+import textwrap
 from pathlib import Path
 from typing import Mapping, Sequence
 
@@ -33,6 +34,25 @@ def _color(name: str) -> str | None:
     return COLORS.get(name)
 
 
+def fit_texts(fig) -> None:
+    """Lay ``fig`` out tightly with every title and label inside the canvas: a title (the
+    figure's, or an axes') wider than the room it has is wrapped onto more lines, and the layout is
+    done again (a first tight layout can leave an axis label off the edge: the ticks it measured
+    change once the axes have moved)."""
+    fig.tight_layout()
+    renderer = fig.canvas.get_renderer()
+    suptitle = getattr(fig, "_suptitle", None)
+    titles = [(suptitle, 0.96 * fig.bbox.width)] if suptitle is not None and suptitle.get_text() else []
+    titles += [(ax.title, ax.get_window_extent(renderer).width) for ax in fig.axes if ax.title.get_text()]
+    for text, room in titles:
+        original = text.get_text()
+        width = len(original)
+        while text.get_window_extent(renderer).width > room and width > 12:
+            width = int(width * 0.85)
+            text.set_text(textwrap.fill(original, width))
+    fig.tight_layout()
+
+
 class _PanelFiles:
     """Where a panel set goes, and how each figure is finished and saved."""
 
@@ -51,7 +71,7 @@ class _PanelFiles:
             ax.grid(True, alpha=0.3)
         if self.title:
             fig.suptitle(self.title, fontsize=10)
-        fig.tight_layout()
+        fit_texts(fig)
         path = self.out_dir / f"{self.prefix}{name}"
         fig.savefig(path, dpi=self.dpi)
         self.plt.close(fig)
@@ -194,7 +214,8 @@ SECOND_ORDER_COLORS = {"ncp": "black", "flc": "tab:blue", "flc_i": "tab:green", 
                        "pid_equivalent": "tab:orange", "l1": "tab:brown", "indi": "tab:olive"}
 
 
-def second_order_panels(responses: Mapping[str, Response], out_dir: str | Path) -> list[Path]:
+def second_order_panels(responses: Mapping[str, Response], out_dir: str | Path,
+                        labels: Mapping[str, str]) -> list[Path]:
     """Write the six panels of Fig. 2 (the second-order example of Section IV) as PNG files.
 
     Parameters
@@ -203,6 +224,8 @@ def second_order_panels(responses: Mapping[str, Response], out_dir: str | Path) 
         The study's runs by controller ('ncp', 'flc', 'flc_i', 'sl_flc'); 'sl_flc' is required.
     out_dir : str or pathlib.Path
         The folder for the PNG files (made if missing).
+    labels : mapping of str to str
+        Each controller's name in the legends (the study's own, ``'ncp'`` included).
 
     Returns
     -------
@@ -214,18 +237,12 @@ def second_order_panels(responses: Mapping[str, Response], out_dir: str | Path) 
     files = _PanelFiles(plt, Path(out_dir), dpi=110)
     for panel, index, symbol in (("a", 0, "e_1"), ("b", 1, "e_2")):
         files.save(f"fig2{panel}_{symbol.replace('_', '')}.png",
-                   _fig2_error(plt, responses, panel, index, symbol))
-    files.save("fig2c_abs_errors.png", _fig2_abs_errors(plt, responses))
-    files.save("fig2d_phase_portrait.png", _fig2_phase_portrait(plt, responses))
+                   _fig2_error(plt, responses, labels, panel, index, symbol))
+    files.save("fig2c_abs_errors.png", _fig2_abs_errors(plt, responses, labels))
+    files.save("fig2d_phase_portrait.png", _fig2_phase_portrait(plt, responses, labels))
     files.save("fig2e_gains.png", _fig2_gains(plt, responses["sl_flc"]))
-    files.save("fig2f_control_input.png", _fig2_control_input(plt, responses))
+    files.save("fig2f_control_input.png", _fig2_control_input(plt, responses, labels))
     return files.paths
-
-
-def _fig2_label(name: str) -> str:
-    from slflc.paper.second_order import LABELS
-
-    return LABELS[name]
 
 
 def _tracking_error_states(r: Response):
@@ -233,24 +250,25 @@ def _tracking_error_states(r: Response):
     return -r.state("x1"), -r.state("x2")
 
 
-def _fig2_error(plt, responses: Mapping[str, Response], panel: str, index: int, symbol: str):
+def _fig2_error(plt, responses: Mapping[str, Response], labels: Mapping[str, str], panel: str,
+                index: int, symbol: str):
     """Fig. 2a or 2b: e1 or e2 over time."""
     fig, ax = plt.subplots(figsize=(6, 3.6))
     for name, r in responses.items():
         ax.plot(r.time, _tracking_error_states(r)[index], color=SECOND_ORDER_COLORS[name],
-                label=_fig2_label(name))
+                label=labels[name])
     ax.set(xlabel="time (s)", ylabel=f"${symbol}$", title=f"Fig. 2{panel}: ${symbol}$")
     ax.grid(True, alpha=0.3)
     ax.legend()
     return fig
 
 
-def _fig2_abs_errors(plt, responses: Mapping[str, Response]):
+def _fig2_abs_errors(plt, responses: Mapping[str, Response], labels: Mapping[str, str]):
     """Fig. 2c: |e1| and |e2| on a log scale."""
     fig, axes = plt.subplots(2, 1, figsize=(6, 5), sharex=True)
     for name, r in responses.items():
         e1, e2 = _tracking_error_states(r)
-        color, label = SECOND_ORDER_COLORS[name], _fig2_label(name)
+        color, label = SECOND_ORDER_COLORS[name], labels[name]
         axes[0].semilogy(r.time, np.abs(e1) + 1e-12, color=color, label=label)
         axes[1].semilogy(r.time, np.abs(e2) + 1e-12, color=color, label=label)
     axes[0].set(ylabel="$|e_1|$", title="Fig. 2c: absolute errors")
@@ -262,12 +280,12 @@ def _fig2_abs_errors(plt, responses: Mapping[str, Response]):
     return fig
 
 
-def _fig2_phase_portrait(plt, responses: Mapping[str, Response]):
+def _fig2_phase_portrait(plt, responses: Mapping[str, Response], labels: Mapping[str, str]):
     """Fig. 2d: e2 against e1."""
     fig, ax = plt.subplots(figsize=(5, 4.5))
     for name, r in responses.items():
         e1, e2 = _tracking_error_states(r)
-        ax.plot(e1, e2, color=SECOND_ORDER_COLORS[name], label=_fig2_label(name))
+        ax.plot(e1, e2, color=SECOND_ORDER_COLORS[name], label=labels[name])
     ax.set(xlabel="$e_1$", ylabel="$e_2$", title="Fig. 2d: phase portrait")
     ax.grid(True, alpha=0.3)
     ax.legend()
@@ -287,11 +305,11 @@ def _fig2_gains(plt, sl: Response):
     return fig
 
 
-def _fig2_control_input(plt, responses: Mapping[str, Response]):
+def _fig2_control_input(plt, responses: Mapping[str, Response], labels: Mapping[str, str]):
     """Fig. 2f: the control input u, its axis cut to the 0.5-99.5 percentiles."""
     fig, ax = plt.subplots(figsize=(6, 3.6))
     for name, r in responses.items():
-        ax.plot(r.time, r.inputs[0], color=SECOND_ORDER_COLORS[name], label=_fig2_label(name))
+        ax.plot(r.time, r.inputs[0], color=SECOND_ORDER_COLORS[name], label=labels[name])
     ax.set(xlabel="time (s)", ylabel="u", title="Fig. 2f: control input")
     ax.set_ylim(np.percentile(np.concatenate([r.inputs[0] for r in responses.values()]), [0.5, 99.5]))
     ax.grid(True, alpha=0.3)
@@ -340,7 +358,7 @@ def box_plot(
     ax.set_title(title, fontsize=10)
     ax.grid(True, axis="y", alpha=0.3)
     ax.legend(fontsize=8)
-    fig.tight_layout()
+    fit_texts(fig)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=100)
@@ -351,7 +369,7 @@ def box_plot(
 def _save(plt, fig, path: str | Path) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.tight_layout()
+    fit_texts(fig)
     fig.savefig(path, dpi=100)
     plt.close(fig)
     return path

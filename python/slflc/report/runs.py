@@ -6,7 +6,6 @@ import json
 from pathlib import Path
 from typing import Iterable
 
-import pandas as pd
 
 from slflc.sim import flight
 from slflc.report import plots

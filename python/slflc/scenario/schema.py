@@ -13,8 +13,7 @@ import sys
 from pathlib import Path
 from typing import Annotated, Literal
 
-from pydantic import (BaseModel, ConfigDict, Field, ValidationError, create_model, field_validator,
-                      model_validator)
+from pydantic import BaseModel, ConfigDict, Field, create_model, field_validator, model_validator
 
 from slflc import _core
 from slflc.core.parameters import schema_fields
@@ -78,13 +77,6 @@ def vehicle_with_airframe(vehicle, airframe: str) -> dict:
     """The [vehicle] table of the Vehicle section ``vehicle`` moved to ``airframe``: the keys the
     scenario gave carry over, the others take the new airframe's preset."""
     return {**vehicle.model_dump(exclude_unset=True), "airframe": airframe}
-
-
-def with_airframe(scenario, airframe: str, source: str = "scenario"):
-    """``scenario`` flown by ``airframe`` (:func:`vehicle_with_airframe`), validated again."""
-    data = scenario.model_dump()
-    data["vehicle"] = vehicle_with_airframe(scenario.vehicle, airframe)
-    return parse_scenario(data, source)
 
 
 Vehicle = _declared(
@@ -211,118 +203,3 @@ Scenario = create_model(
     "trajectory, sensors, disturbances and the runtime's settings.", **schema_fields("FlightConfig"))
 
 
-def _printable(text: str) -> str:
-    """``text`` on one line: control characters (a newline in a key, say) as escapes."""
-    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
-
-
-def _one_line(exc: ValidationError) -> str:
-    err = exc.errors()[0]
-    location = ".".join(str(p) for p in err["loc"]) or "scenario"
-    message = err["msg"]
-    if err["type"] == "extra_forbidden":
-        message = "unknown key"
-    elif "input" in err and isinstance(err["input"], (int, float, str, bool)) and not isinstance(err["input"], dict):
-        message += f" (got {_printable(repr(err['input']))[:40]})"
-    allowed = err.get("ctx") or {}
-    hint = ""
-    if "expected" in allowed:
-        hint = f" (allowed: {allowed['expected']})"
-    extra = f" ({len(exc.errors()) - 1} more)" if len(exc.errors()) > 1 else ""
-    return f"{location}: {message}{hint}{extra}"
-
-
-def _error(message: str) -> ScenarioError:
-    return ScenarioError(_printable(message))
-
-
-def parse_scenario(data: dict, source: str = "scenario", sampled_check: bool = True,
-                   law_checks: bool = True) -> Scenario:
-    """Validate ``data`` (a scenario's TOML tables): against the schema, then against the core's
-    own checks of what relates one field to another, so that what loads also flies.
-
-    Parameters
-    ----------
-    data : dict
-        The scenario's tables, as TOML gives them.
-    source : str
-        What to name in error messages (the file).
-    sampled_check : bool
-        Also refuse an SL-FLC whose sampled loop is unstable (:func:`slflc.scenario.stability.sampled_refusal`)
-        unless the scenario sets ``controller.allow_unstable``.
-    law_checks : bool
-        Check the scenario as each of its controllers flies it (False: the schema alone, for
-        analysing what would not fly).
-
-    Raises
-    ------
-    ScenarioError
-        One line naming the scenario key.
-    """
-    try:
-        scenario = Scenario.model_validate(data)
-    except ValidationError as exc:
-        raise _error(f"{source}: {_one_line(exc)}") from None
-    except RecursionError:
-        raise _error(f"{source}: scenario: nested too deeply") from None
-    from slflc.sim.flight import check_scenario  # flight builds on this module
-
-    reason = check_scenario(scenario, sampled_check) if law_checks else None
-    if reason is not None:
-        raise _error(f"{source}: {reason}")
-    return scenario
-
-
-def load_scenario(path: str | Path, sampled_check: bool = True, law_checks: bool = True) -> Scenario:
-    """The scenario of the TOML file ``path`` (see :func:`parse_scenario`)."""
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise _error(f"{path}: cannot read ({exc.strerror})") from None
-    except UnicodeDecodeError as exc:
-        raise _error(f"{path}: not UTF-8 text ({exc.reason} at byte {exc.start})") from None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise _error(f"{path}: not valid TOML ({exc})") from None
-    except RecursionError:
-        raise _error(f"{path}: not valid TOML (nested too deeply)") from None
-    return parse_scenario(data, str(path), sampled_check, law_checks)
-
-
-def _toml_value(v) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, (int, float)):
-        if isinstance(v, float) and not math.isfinite(v):
-            raise ValueError(f"not representable in TOML: {v!r}")
-        return repr(v)
-    if isinstance(v, str):
-        return '"' + v.replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n") + '"'
-    if isinstance(v, (list, tuple)):
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
-    raise ValueError(f"not representable in TOML: {v!r}")
-
-
-def scenario_toml(data: dict, header: str = "") -> str:
-    """A scenario's tables (as ``model_dump`` gives them) as TOML that :func:`load_scenario`
-    reads back; unset (None) keys are left out."""
-    lines = [f"# {line}" for line in header.splitlines()]
-
-    def table(path: str, d: dict) -> None:
-        scalars = {k: v for k, v in d.items() if v is not None and not isinstance(v, dict)
-                   and not (isinstance(v, list) and v and all(isinstance(x, dict) for x in v))}
-        if path and scalars:
-            lines.append(f"\n[{path}]")
-        lines.extend(f"{k} = {_toml_value(v)}" for k, v in scalars.items())
-        for k, v in d.items():
-            if isinstance(v, dict):
-                table(f"{path}.{k}" if path else k, v)
-            elif isinstance(v, list) and v and all(isinstance(x, dict) for x in v):
-                for item in v:
-                    lines.append(f"\n[[{path}.{k}]]" if path else f"\n[[{k}]]")
-                    lines.extend(f"{ik} = {_toml_value(iv)}" for ik, iv in item.items() if iv is not None)
-
-    table("", data)
-    return "\n".join(lines) + "\n"

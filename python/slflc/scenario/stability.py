@@ -24,6 +24,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from slflc import _core
+from slflc.scenario import configuration
 from slflc.scenario.schema import Scenario
 
 AXES = ("x", "y", "z")
@@ -161,10 +162,8 @@ def analyze_params(p, dt: float, lag: float, axis: str = "x") -> AxisAnalysis:
 
 def _axes(scenario: Scenario):
     """The controller's sample time, and per axis its name, SL-FLC parameters and response lag."""
-    from slflc.sim import flight
-
-    lags = _core.acceleration_response_time_constants(flight.flight_config(scenario, "flc"))
-    return 1.0 / scenario.position_hz, list(zip(AXES, flight.axis_params(scenario, "sl_flc"), lags))
+    lags = _core.acceleration_response_time_constants(configuration.flight_config(scenario, "flc"))
+    return 1.0 / scenario.position_hz, list(zip(AXES, configuration.axis_params(scenario, "sl_flc"), lags))
 
 
 def analyze(scenario: Scenario) -> dict[str, AxisAnalysis]:
@@ -183,7 +182,7 @@ def sampled_refusal(scenario: Scenario, law: str = "sl_flc") -> str | None:
     """Why the scenario's SL-FLC would not fly (its sampled loop with the vehicle's lag is
     unstable on an axis), naming the scenario key; None when it would, or when the scenario sets
     ``allow_unstable``. ``law``: the law named, SL-FLC or pid_equivalent (its frozen-gain PID,
-    the same sampled loop). (Whether it flies at all is the caller's: flight.check_law.)"""
+    the same sampled loop). (Whether it flies at all is the caller's: checks.check_law.)"""
     if scenario.controller.allow_unstable:
         return None
     dt, axes = _axes(scenario)

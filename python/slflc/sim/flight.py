@@ -6,15 +6,14 @@ only translates a validated :class:`~slflc.scenario.schema.Scenario` into the co
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from slflc import _core
-from slflc.sim.response import Response, ResponseSet
-from slflc.scenario.schema import LAW_LABELS, Scenario
 from slflc.core.errors import InputError
-from slflc.core.parameters import copy_declared
+from slflc.scenario.checks import check_law
+from slflc.scenario.configuration import flight_config
+from slflc.scenario.schema import Scenario
+from slflc.sim.response import Response, ResponseSet
 
 GRAVITY = _core.standard_gravity
 POSITION = ("x", "y", "z")
@@ -22,132 +21,6 @@ STATE_NAMES = ("x", "y", "z", "vx", "vy", "vz")
 INPUT_NAMES = ("roll_cmd", "pitch_cmd", "thrust_cmd")
 GAIN_NAMES = ("k_x", "k_y", "k_z", "k_u", "k_v", "k_w")
 DISTURBANCE_NAMES = ("d_hat_u", "d_hat_v", "d_hat_w")
-
-
-def controller_settings(scenario: Scenario) -> _core.ControllerSettings:
-    """The scenario's [controller] section as the core's struct."""
-    return copy_declared(_core.ControllerSettings(), scenario.controller, "ControllerSettings")
-
-
-def axis_params(scenario: Scenario, law: str) -> list:
-    """The core's parameters of the three axes (x, y, z) for ``law``."""
-    if law not in LAW_LABELS:
-        raise InputError(f"controller: must be one of {', '.join(LAW_LABELS)} (got {law!r})")
-    settings = controller_settings(scenario)
-    return [_core.axis_params(settings, law, axis) for axis in range(3)]
-
-
-def model_mass(scenario: Scenario) -> float:
-    """The controller's model mass: [controller] mass, else the vehicle's (as the core chooses)."""
-    return position_controller_params(scenario).mass
-
-
-def position_controller_params(scenario: Scenario) -> _core.PositionControllerParams:
-    """Eqs. 39-41's parameters: model mass, tilt and thrust limits."""
-    return _core.position_controller_params(controller_settings(scenario), scenario.vehicle.mass)
-
-
-def _controller_refusal(scenario: Scenario, law: str, sampled_check: bool) -> str | None:
-    """Why the core would not fly [controller] with ``law`` (or, for SL-FLC with
-    ``sampled_check``, why its sampled loop is unstable), naming the key; None if it would."""
-    if law not in LAW_LABELS:
-        return f"controller: must be one of {', '.join(LAW_LABELS)} (got {law!r})"
-    reason = _core.check_controller(controller_settings(scenario), law)
-    # pid_equivalent is SL-FLC with its gains frozen: the same sampled loop
-    if reason is None and law in ("sl_flc", "pid_equivalent") and sampled_check:
-        from slflc.scenario.stability import sampled_refusal
-
-        reason = sampled_refusal(scenario, law)
-    return reason
-
-
-def _configured(scenario: Scenario, law: str) -> _core.PositionController:
-    try:
-        return _core.PositionController(position_controller_params(scenario), *axis_params(scenario, law))
-    except ValueError as exc:
-        raise InputError(f"{scenario.name}: {law}: {exc}") from None
-
-
-def position_controller(scenario: Scenario, law: str, sampled_check: bool = True) -> _core.PositionController:
-    """The core's outer loop for ``law`` configured from the scenario; a configuration the core
-    refuses (or, for SL-FLC, whose sampled loop is unstable: slflc.scenario.stability.sampled_refusal) is
-    an InputError naming the scenario's key."""
-    reason = _controller_refusal(scenario, law, sampled_check)
-    if reason is not None:
-        raise InputError(f"{scenario.name}: {reason}")
-    return _configured(scenario, law)
-
-
-def trajectory_params(scenario: Scenario, offset=(0.0, 0.0, 0.0)) -> _core.TrajectoryParams:
-    t = scenario.trajectory
-    p = copy_declared(_core.TrajectoryParams(), t, "TrajectoryParams")
-    p.kind = getattr(_core.TrajectoryKind, t.kind)
-    p.center = tuple(c + o for c, o in zip(t.center, offset))
-    return p
-
-
-def reference_filter_params(scenario: Scenario) -> _core.ReferenceFilterParams:
-    return copy_declared(_core.ReferenceFilterParams(), scenario.sensors, "ReferenceFilterParams")
-
-
-def reference_generator(scenario: Scenario, offset=(0.0, 0.0, 0.0)) -> _core.ReferenceGenerator:
-    """The trajectory through the footnote-2 filter, as the position controller follows it."""
-    return _core.ReferenceGenerator(trajectory_params(scenario, offset),
-                                    reference_filter_params(scenario))
-
-
-def flight_config(scenario: Scenario, law: str, seed: int | None = None) -> _core.FlightConfig:
-    """Translate a scenario into the core's FlightConfig for one law."""
-    s = scenario
-    cfg = copy_declared(_core.FlightConfig(), s, "FlightConfig")
-    cfg.seed = s.seed if seed is None else seed
-    cfg.vehicle = copy_declared(_core.TricopterParams(), s.vehicle, "TricopterParams")
-    cfg.vehicle.airframe = getattr(_core.Airframe, s.vehicle.airframe)
-    cfg.errors = copy_declared(_core.VehicleErrors(), s.vehicle, "VehicleErrors")
-    cfg.mocap = copy_declared(_core.MotionCaptureParams(), s.sensors, "MotionCaptureParams")
-    cfg.unmodelled = copy_declared(_core.UnmodelledDynamics(), s.unmodelled, "UnmodelledDynamics")
-    cfg.reference = reference_filter_params(s)
-    cfg.position = position_controller_params(s)
-    for i, p in enumerate(axis_params(s, law)):
-        cfg.set_axis(i, p)
-    cfg.trajectory = trajectory_params(s)
-
-    d = s.disturbances
-    cfg.disturbances.drops = [_core.MassDrop(t, m) for t, m in zip(d.payload_drops.times,
-                                                                   d.payload_drops.masses)]
-    cfg.disturbances.ground_effect = copy_declared(_core.GroundEffectParams(), d.ground_effect,
-                                                   "GroundEffectParams")
-    cfg.disturbances.fans = [copy_declared(_core.FanParams(), f, "FanParams") for f in d.wind.fans]
-    cfg.disturbances.turbulence = copy_declared(_core.TurbulenceParams(), d.wind, "TurbulenceParams")
-    return cfg
-
-
-def check_law(scenario: Scenario, law: str, sampled_check: bool = True,
-              config: _core.FlightConfig | None = None) -> str | None:
-    """None if the core accepts ``scenario`` flown by ``law`` (and, for SL-FLC with
-    ``sampled_check``, its sampled loop is stable), else the one-line reason naming the key.
-    ``config``: the scenario's FlightConfig for ``law`` when the caller has built it already."""
-    reason = _controller_refusal(scenario, law, sampled_check)
-    if reason is not None:
-        return reason
-    reason = _core.check_flight_config(config if config is not None else flight_config(scenario, law))
-    if reason is not None:
-        return reason
-    try:
-        _configured(scenario, law)
-    except InputError as exc:
-        return str(exc)
-    return None
-
-
-def check_scenario(scenario: Scenario, sampled_check: bool = True) -> str | None:
-    """None if the core accepts ``scenario`` for each of its controllers, else the one-line reason
-    (naming the scenario's key) of the first refusal."""
-    for law in scenario.controllers:
-        reason = check_law(scenario, law, sampled_check)
-        if reason is not None:
-            return reason
-    return None
 
 
 REFERENCE_NAMES = ("x_ref", "y_ref", "z_ref")

@@ -25,6 +25,8 @@ from slflc import _core
 from slflc.core.laws import LAWS, make_params
 from slflc.core.errors import InputError
 from slflc.core.parameters import declarations
+from slflc.scenario import checks, configuration
+from slflc.scenario.schema import Scenario
 
 GRAVITY = _core.standard_gravity
 _DECLARED = {p["name"]: p for p in declarations("ControllerSettings")}
@@ -231,16 +233,13 @@ class PositionController:
         slflc.core.errors.InputError
             An unknown law, or parameters the core refuses (the message names the field).
         """
-        from slflc.sim import flight  # here: it imports the scenario machinery (pydantic)
-        from slflc.scenario.schema import Scenario
-
         if not isinstance(scenario, Scenario):
             raise InputError(f"scenario: must be a slflc.scenario.schema.Scenario (got {type(scenario).__name__})")
         if not isinstance(law, str) or law not in LAWS:
             raise InputError(f"law: must be one of {', '.join(LAWS)} (got {law!r})")
         c = scenario.controller
         self = cls.__new__(cls)
-        self._setup(law, flight.position_controller(scenario, law), flight.model_mass(scenario),
+        self._setup(law, checks.position_controller(scenario, law), configuration.model_mass(scenario),
                     c.tilt_max_deg, c.thrust_min_ratio, c.thrust_max_ratio, c.body_rate_terms)
         return self
 

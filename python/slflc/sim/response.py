@@ -7,10 +7,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Iterator, Mapping, Sequence
+from typing import TYPE_CHECKING, Iterator, Mapping, Sequence
 
 import numpy as np
-import pandas as pd
+
+if TYPE_CHECKING:
+    import pandas
 
 #: The values of :attr:`Response.status`: the core's ExitStatus names, and ``failed`` for a real
 #: flight that ended in a failsafe or was refused.
@@ -145,11 +147,13 @@ class Response:
         unit = self.units.get(name, "")
         return f"{name} ({unit})" if unit else name
 
-    def to_pandas(self) -> pd.DataFrame:
+    def to_pandas(self) -> "pandas.DataFrame":
         """A table with one row per sample and one column per signal (``time`` first)."""
         columns: dict[str, np.ndarray] = {"time": self.time}
         for name in self.signal_names:
             columns[name] = self.signal(name)
+        import pandas as pd  # here: pandas costs a third of a second to import
+
         frame = pd.DataFrame(columns)
         frame.attrs.update(label=self.label, status=self.status, exit_status=self.exit_status)
         return frame
@@ -207,8 +211,10 @@ class ResponseSet(Mapping[str, Response]):
     def __repr__(self) -> str:
         return f"ResponseSet({', '.join(self._responses)})"
 
-    def to_pandas(self) -> pd.DataFrame:
+    def to_pandas(self) -> "pandas.DataFrame":
         """Every response's table stacked, with a ``controller`` column (empty for no response)."""
+        import pandas as pd
+
         if not self._responses:
             return pd.DataFrame({"time": [], "controller": []})
         return pd.concat([r.to_pandas().assign(controller=law) for law, r in self.items()],

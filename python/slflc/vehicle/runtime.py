@@ -22,6 +22,8 @@ from dataclasses import dataclass, field
 from slflc import _core
 from slflc.core import estimates
 from slflc.sim import flight
+from slflc.scenario import checks
+from slflc.scenario import configuration
 from slflc.vehicle import frames
 from slflc.vehicle import modes
 from slflc.vehicle.flight_log import FlightLogWriter
@@ -89,8 +91,8 @@ class OffboardRuntime:
         self.scenario = scenario
         self.options = options
         self.config = scenario.flight
-        self.controller = flight.position_controller(scenario, options.law)
-        self.mass = flight.model_mass(scenario)
+        self.controller = checks.position_controller(scenario, options.law)
+        self.mass = configuration.model_mass(scenario)
         self.period = 1.0 / self.config.rate_hz
         self.log = FlightLogWriter(options.log_path)
         try:
@@ -457,9 +459,9 @@ class _ControlledFlight:
         rt = self.rt
         offset = (0.0, 0.0, 0.0)
         if rt.config.anchor == "current":
-            start = flight.trajectory_params(rt.scenario).center
+            start = configuration.trajectory_params(rt.scenario).center
             offset = tuple(p - c for p, c in zip(rt.estimate.position, start))
-        self.reference = flight.reference_generator(rt.scenario, offset)
+        self.reference = configuration.reference_generator(rt.scenario, offset)
         self.t0 = clock
         rt.say(f"{modes.offboard_mode(rt.autopilot)}: flying {rt.scenario.name} with "
                f"{rt.options.law} for {self.duration:g} s")

@@ -40,6 +40,8 @@ from dataclasses import dataclass, field
 
 from slflc import _core
 from slflc.sim import flight
+from slflc.scenario import checks
+from slflc.scenario import configuration
 from slflc.core.errors import InputError
 from slflc.sim.status import COMPLETED, flight_exit_code
 from slflc.vehicle import frames
@@ -186,18 +188,18 @@ class SimulatedAutopilot:
         self.options = options
         self.autopilot = modes.PX4 if options.autopilot == "px4" else modes.ARDUPILOT
         try:
-            self.vehicle = _core.SimulatedVehicle(flight.flight_config(scenario, "flc"))
+            self.vehicle = _core.SimulatedVehicle(configuration.flight_config(scenario, "flc"))
         except ValueError as exc:
             raise InputError(f"{scenario.name}: {exc}") from None
         # the autopilot's own position control (hold, land, takeoff, return, position set-points)
-        self.hold_controller = flight.position_controller(scenario, "flc")
+        self.hold_controller = checks.position_controller(scenario, "flc")
         self.link = Link(options.connection, options.system_id, MAV.MAV_COMP_ID_AUTOPILOT1,
                          lock_on_autopilot=False, signing_key=options.signing_key)
         self.mocap = (Link(options.mocap_connection, 200, 1, lock_on_autopilot=False)
                       if options.mocap_connection else None)
         hover = options.hover_thrust if options.hover_thrust is not None else scenario.flight.hover_thrust
         self.params = parameter_table(self.autopilot, options, hover)
-        self.mass = flight.model_mass(scenario)
+        self.mass = configuration.model_mass(scenario)
         self.period = 1.0 / options.estimate_rate
         self.counters = Counters()
         self.events: list[str] = []

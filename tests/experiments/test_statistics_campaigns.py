@@ -5,7 +5,7 @@ wind_runs build, with the same level and run."""
 import pytest
 
 from slflc.experiments import campaign as campaigns
-from slflc.scenario.schema import parse_scenario
+from slflc.scenario.files import parse_scenario
 from slflc.paper import case_studies
 
 

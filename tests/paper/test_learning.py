@@ -8,7 +8,7 @@ import pytest
 
 import slflc
 from slflc.sim import flight
-from slflc.scenario.schema import load_scenario, parse_scenario
+from slflc.scenario.files import load_scenario, parse_scenario
 
 SCENARIOS = "python/slflc/scenarios"
 
@@ -41,6 +41,7 @@ def hour():
             for learning in ("paper", "robust") for noise in (None, 0.005)}
 
 
+@pytest.mark.slow
 def test_the_paper_s_learning_drifts_over_an_hour(hour):
     """A property of the method: the velocity gains keep rising (k_u 3.80 -> about 5.2), and with
     5 mm of noise they grow by two orders of magnitude and the error multiplies."""
@@ -54,6 +55,7 @@ def test_the_paper_s_learning_drifts_over_an_hour(hour):
     assert flight.metrics(noisy)["mean_euclidean_error_m"] > 0.3
 
 
+@pytest.mark.slow
 def test_the_robust_preset_keeps_every_gain_bounded_over_an_hour(hour):
     for noise in (None, 0.005):
         s, r = hour[("robust", noise)]

@@ -10,7 +10,7 @@ import pytest
 
 from slflc.experiments import campaign as campaigns
 from slflc.experiments import tune as tuning
-from slflc.scenario.schema import load_scenario
+from slflc.scenario.files import load_scenario
 from slflc.paper.case_studies import scenario_path
 
 CASE_III = str(scenario_path("case_III"))
@@ -28,6 +28,7 @@ def objective_of(setup, params):
     return values[0]
 
 
+@pytest.mark.slow
 def test_a_small_study_is_no_worse_than_the_paper_resumes_and_writes_a_loadable_best(tmp_path, setup):
     with campaigns.Engine("serial") as engine:
         study = tuning.run_tune(setup, tmp_path, trials=5, engine=engine, progress=False)
@@ -74,6 +75,7 @@ def test_an_unstable_trial_is_refused_before_any_flight(tmp_path, setup, monkeyp
     assert len(flown) == 2  # the paper's two flights; none for the refused trial
 
 
+@pytest.mark.slow
 def test_tune_command_two_objectives(tmp_path):
     out = subprocess.run(
         [sys.executable, "-m", "slflc.cli", "tune", CASE_III, "--trials", "3", "--out",

@@ -137,6 +137,7 @@ def test_slflc_debug_shows_the_traceback_of_an_internal_error(monkeypatch, tmp_p
 WEAK = 'name = "weak"\nduration = 5\ncontrollers = ["sl_flc"]\n[vehicle]\nrotor_speed_max = 25\n'
 
 
+@pytest.mark.slow
 def test_simulate_exits_1_when_the_vehicle_crashes(tmp_path):
     """Rotors that cannot lift the vehicle: it falls from 1.5 m and hits the ground in 0.6 s."""
     (tmp_path / "weak.toml").write_text(WEAK)
@@ -164,6 +165,7 @@ def test_sitl_exits_1_when_the_vehicle_crashes(tmp_path):
     assert "landed" not in result.stdout
 
 
+@pytest.mark.slow
 def test_a_completed_flight_exits_0(tmp_path):
     result = run("simulate", "--controller", "flc", "--duration", "1", "--trajectory", "hover",
                  "--out", str(tmp_path / "o"))
@@ -232,9 +234,10 @@ def test_the_same_things_have_the_same_option_names_everywhere():
 
 
 def test_fly_flies_one_law_by_a_documented_rule():
-    from slflc.cli.commands import fly_law
+    from slflc.scenario.overrides import fly_law
     from slflc.core.errors import InputError
-    from slflc.scenario.schema import Scenario, parse_scenario
+    from slflc.scenario.schema import Scenario
+    from slflc.scenario.files import parse_scenario
     from slflc.paper import case_studies
 
     assert fly_law(Scenario(), None) == "sl_flc"  # no scenario: SL-FLC

@@ -13,9 +13,10 @@ from slflc.paper import calibration
 from slflc.sim import flight
 from slflc.experiments.identification import identify
 from slflc.vehicle import flight_log
-from slflc.scenario.schema import ScenarioError, parse_scenario, vehicle_model_preset
+from slflc.scenario.schema import ScenarioError, vehicle_model_preset
+from slflc.scenario.files import parse_scenario
 
-from test_mavlink import processes, start_pair  # noqa: F401
+from loopback import start_pair
 
 G = flight.GRAVITY
 
@@ -104,6 +105,7 @@ def test_the_shipped_calibration_brings_flc_closer_to_the_paper():
     assert fitted < 0.25 * ideal
 
 
+@pytest.mark.slow
 def test_calibrate_flies_only_flc_and_writes_a_preset_that_loads(tmp_path, monkeypatch):
     flown = set()
     simulate = flight.simulate
@@ -157,7 +159,7 @@ def test_identify_recovers_a_vehicle_from_its_own_mavlink_log(tmp_path, processe
     assert d == pytest.approx(0.03, abs=0.015) and tau == pytest.approx(0.08, abs=0.015)
     # the model flies as the vehicle does: FLC's errors on it are the true vehicle's
     from slflc.experiments.identification import identified_scenario
-    from slflc.scenario.schema import load_scenario
+    from slflc.scenario.files import load_scenario
 
     model = flight.metrics(flight.simulate(identified_scenario(result, load_scenario(flown)), "flc"))
     real = flight.metrics(flight.simulate(load_scenario(vehicle), "flc"))
@@ -197,6 +199,7 @@ def test_identify_recovers_a_vehicle_from_its_own_mavlink_log(tmp_path, processe
         assert r.returncode == 2 and message in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
 
 
+@pytest.mark.slow
 def test_calibrate_refuses_a_bad_storage_in_one_line(tmp_path):
     for url in ("foo", f"sqlite:///{tmp_path}/missing/dir/x.db"):
         r = subprocess.run([sys.executable, "-m", "slflc.cli", "calibrate", "--trials", "1",

@@ -14,8 +14,10 @@ import pytest
 
 from slflc import _core
 from slflc.sim import flight
+from slflc.scenario import configuration
 from slflc.core.parameters import TABLES, parameter_table_markdown
-from slflc.scenario.schema import Scenario, ScenarioError, parse_scenario
+from slflc.scenario.schema import Scenario, ScenarioError
+from slflc.scenario.files import parse_scenario
 
 FAN = {"position": (2.2, 0.0, 0.9), "direction": (-1.0, 0.0, 0.0)}
 BASE = {"duration": 0.5, "disturbances": {"wind": {"fans": [FAN]}}}
@@ -63,11 +65,11 @@ def core_accepts(struct: str, name: str, value, kind: str) -> str | None:
     given = (value,) * 3 if kind == "vector" else value
     scenario = parse_scenario(BASE)
     if struct == "ControllerSettings":  # checked law by law, as each law configures it
-        settings = flight.controller_settings(scenario)
+        settings = configuration.controller_settings(scenario)
         setattr(settings, name, given)
         reasons = [_core.check_controller(settings, law) for law in scenario.controllers]
         return next((r for r in reasons if r is not None), None)
-    config = flight.flight_config(scenario, "flc")
+    config = configuration.flight_config(scenario, "flc")
     setattr(CORE_PATH[struct](config), name, given)
     return _core.check_flight_config(config)
 
@@ -92,7 +94,7 @@ def test_schema_and_core_agree_at_the_ends_of_every_range(struct, p, value, insi
 
 def test_defaults_are_declared_once():
     """The scenario's defaults are the core's: a default scenario builds the default structs."""
-    config = flight.flight_config(Scenario(), "flc")
+    config = configuration.flight_config(Scenario(), "flc")
     for struct in ("TricopterParams", "MotionCaptureParams", "ReferenceFilterParams"):
         core_default = getattr(_core, struct)()
         for p in TABLES[struct]["parameters"]:
@@ -124,7 +126,7 @@ def test_docs_parameter_tables_are_current():
     import sys
     from pathlib import Path
 
-    docs = Path(__file__).resolve().parent.parent / "docs" / "parameters.md"
+    docs = Path(__file__).resolve().parents[2] / "docs" / "parameters.md"
     if not docs.exists():
         pytest.skip("not run from a source tree")
     generated = subprocess.run([sys.executable, "-m", "slflc.core.parameters"], capture_output=True,
@@ -187,4 +189,4 @@ def load_case_data(name: str) -> dict:
     import tomllib
     from pathlib import Path
 
-    return tomllib.loads((Path(__file__).resolve().parent.parent / "python/slflc/scenarios" / name).read_text())
+    return tomllib.loads((Path(__file__).resolve().parents[2] / "python/slflc/scenarios" / name).read_text())

@@ -9,7 +9,8 @@ from click.testing import CliRunner
 
 from slflc.sim import flight
 from slflc.cli.commands import main
-from slflc.scenario.schema import LAWS, Scenario, parse_scenario
+from slflc.scenario.schema import LAWS, Scenario
+from slflc.scenario.files import parse_scenario
 
 
 @pytest.fixture(scope="module")

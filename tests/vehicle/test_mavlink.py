@@ -5,8 +5,6 @@ import os
 import re
 import signal
 import socket
-import subprocess
-import sys
 import time
 
 import numpy as np
@@ -20,25 +18,9 @@ from slflc.vehicle import modes
 from slflc.vehicle.link import MAV, Link
 from slflc.paper import case_studies as experiments
 
+from loopback import free_port, hover_scenario, slflc, start_pair
+
 CASE_I = str(experiments.scenario_path("case_I"))
-
-
-def free_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def slflc(*args, **kw) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, "-m", "slflc.cli", *args], stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT, text=True, **kw)
-
-
-def hover_scenario(tmp_path, duration=30.0):
-    path = tmp_path / "hover.toml"
-    path.write_text(f'name = "hover"\nduration = {duration}\n[trajectory]\nkind = "hover"\n'
-                    'center = [0.0, 0.0, 1.5]\n')
-    return str(path)
 
 
 def wait_for_offboard(log, seconds, timeout=20.0):
@@ -56,29 +38,6 @@ def wait_for_offboard(log, seconds, timeout=20.0):
                     return
         time.sleep(0.05)
     raise AssertionError("the runtime never flew under offboard control")
-
-
-def start_pair(processes, scenario, log, sitl_args=(), fly_args=()):
-    """Start `slflc sitl` and `slflc fly` on a fresh loopback port; returns (sitl, fly, port)."""
-    port = free_port()
-    sitl = slflc("sitl", scenario, "--connection", f"udpout:127.0.0.1:{port}", *sitl_args)
-    processes.append(sitl)
-    fly = slflc("fly", scenario, "--connection", f"udpin:127.0.0.1:{port}", "--log", str(log),
-                *fly_args)
-    processes.append(fly)
-    return sitl, fly, port
-
-
-@pytest.fixture
-def processes():
-    started = []
-    yield started
-    for p in started:
-        if p.poll() is None:
-            p.send_signal(signal.SIGCONT)
-            p.kill()
-        p.wait(timeout=5)
-        p.stdout.close()
 
 
 def test_case_I_through_mavlink_tracks_the_in_process_flight(tmp_path, processes):
@@ -390,7 +349,7 @@ def test_real_time_flight_steps_the_core_with_the_estimates_spacing_never_the_wa
 def test_real_time_commanded_tilt_stays_near_the_in_process_flight(tmp_path, processes):
     path = tmp_path / "eight.toml"
     path.write_text('name = "eight"\nduration = 8.0\n[trajectory]\nkind = "figure_eight"\n')
-    from slflc.scenario.schema import load_scenario
+    from slflc.scenario.files import load_scenario
 
     local = flight.simulate(load_scenario(path), "sl_flc")
     roll, pitch = local.inputs[0], local.inputs[1]
@@ -410,7 +369,7 @@ def test_real_time_commanded_tilt_stays_near_the_in_process_flight(tmp_path, pro
 def test_sitl_repositions_to_a_global_target_and_holds_there():
     """MAV_CMD_DO_REPOSITION as COMMAND_INT (how ground stations send 'go to'), handled in-process."""
     from slflc.vehicle.sitl import EARTH_RADIUS, ORIGIN, SimulatedAutopilot, SitlOptions
-    from slflc.scenario.schema import parse_scenario
+    from slflc.scenario.files import parse_scenario
 
     scenario = parse_scenario({"trajectory": {"kind": "hover", "center": [0.0, 0.0, 1.5]}})
     sim = SimulatedAutopilot(scenario, SitlOptions(connection=f"udpout:127.0.0.1:{free_port()}"))

@@ -6,8 +6,9 @@ import pytest
 
 from slflc import _core
 from slflc.sim import flight
+from slflc.scenario import configuration
 from slflc.core.errors import InputError
-from slflc.scenario.schema import parse_scenario
+from slflc.scenario.files import parse_scenario
 from slflc.paper import case_studies
 
 
@@ -33,8 +34,8 @@ def test_pid_equivalent_flies_as_slflc_with_its_gains_frozen():
 
 def test_pid_equivalent_is_derived_from_slflcs_keys_only():
     scenario = case_studies.load_case("case_III")
-    for sl, pid in zip(flight.axis_params(scenario, "sl_flc"),
-                       flight.axis_params(scenario, "pid_equivalent")):
+    for sl, pid in zip(configuration.axis_params(scenario, "sl_flc"),
+                       configuration.axis_params(scenario, "pid_equivalent")):
         kp, kd, ki = _core.pid_gains(pid)
         b1, b2, b3 = _core.stability_coefficients(sl.k1_initial, sl.k2_initial, sl.k1_des,
                                                   sl.k2_des, sl.alpha_d)

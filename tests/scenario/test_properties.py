@@ -13,6 +13,7 @@ from hypothesis import strategies as st
 
 import slflc
 from slflc.scenario import schema as sc
+from slflc.scenario import files
 
 BUDGET = settings(max_examples=150, deadline=None,
                   suppress_health_check=[HealthCheck.too_slow])
@@ -148,7 +149,7 @@ def assert_one_line_or_scenario(call):
 @BUDGET
 @given(scenario_dicts())
 def test_parse_scenario_gives_a_scenario_or_a_one_line_value_error(data):
-    assert_one_line_or_scenario(lambda: sc.parse_scenario(data, "random.toml"))
+    assert_one_line_or_scenario(lambda: files.parse_scenario(data, "random.toml"))
 
 
 def toml_value(draw):
@@ -185,25 +186,25 @@ def test_load_scenario_gives_a_scenario_or_a_one_line_value_error(text):
         path = os.path.join(tmp, "random.toml")
         with open(path, "wb") as f:
             f.write(text if isinstance(text, bytes) else text.encode("utf-8", "surrogatepass"))
-        assert_one_line_or_scenario(lambda: sc.load_scenario(path))
+        assert_one_line_or_scenario(lambda: files.load_scenario(path))
 
 
 def test_load_scenario_names_the_file_for_bad_encoding_and_deep_nesting(tmp_path):
     bad = tmp_path / "bad.toml"
     bad.write_bytes(b"name = \"\xff\xfe\"\n")
     with pytest.raises(ValueError, match=r"bad\.toml: not UTF-8") as exc:
-        sc.load_scenario(bad)
+        files.load_scenario(bad)
     assert "\n" not in str(exc.value)
     deep = tmp_path / "deep.toml"
     deep.write_text("duration = " + "[" * 100000 + "]" * 100000 + "\n")
     with pytest.raises(ValueError, match=r"deep\.toml: ") as exc:
-        sc.load_scenario(deep)
+        files.load_scenario(deep)
     assert "\n" not in str(exc.value)
 
 
 def test_unknown_key_with_a_newline_stays_on_one_line():
     with pytest.raises(ValueError) as exc:
-        sc.parse_scenario({"vehicle": {"ma\nss": 1}}, "x.toml")
+        files.parse_scenario({"vehicle": {"ma\nss": 1}}, "x.toml")
     assert "\n" not in str(exc.value) and "x.toml" in str(exc.value)
 
 

@@ -2,11 +2,13 @@
 
 import json
 
+import pytest
 from click.testing import CliRunner
 
 from slflc.cli.commands import main
 
 
+@pytest.mark.slow
 def test_reproduce_second_order_writes_panels_data_and_summary(tmp_path):
     result = CliRunner().invoke(main, ["reproduce", "--only", "second-order", "--out", str(tmp_path)])
     assert result.exit_code == 0, result.output
@@ -18,6 +20,7 @@ def test_reproduce_second_order_writes_panels_data_and_summary(tmp_path):
     assert "SL-FLC" in result.output
 
 
+@pytest.mark.slow
 def test_bench_json_has_the_figures():
     result = CliRunner().invoke(main, ["bench", "--json", "--quick"])
     assert result.exit_code == 0, result.output

@@ -24,6 +24,7 @@ def flights():
     return out
 
 
+@pytest.mark.slow
 def test_every_law_flies_the_circle(flights):
     for name, f in flights.items():
         assert f["finite"], name
@@ -34,6 +35,7 @@ def test_every_law_flies_the_circle(flights):
         assert f["max_euclidean_error"] < 1.0, (name, f)
 
 
+@pytest.mark.slow
 def test_learning_and_integral_laws_remove_the_winds_offset(flights):
     # constant wind is a nearly constant drag force: FLC (PD) keeps a steady offset d / k1,
     # while d_hat (SL-FLC), the integral (FLC-I) and the observer (DOB-FLC) cancel it

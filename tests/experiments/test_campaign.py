@@ -84,6 +84,7 @@ def test_per_axis_index_sets_one_axis_only(tmp_path):
     assert flight.scenario["controller"]["position_learning_rates"] == [0.02, 0.05, 0.03]
 
 
+@pytest.mark.slow
 def test_two_worker_cluster_and_an_existing_scheduler_give_the_same_rows_as_serial(tmp_path):
     campaign = campaigns.load_campaign(write(tmp_path, SMALL))
     serial = campaigns.run_campaign(campaign, tmp_path / "serial", "serial", progress=False)
@@ -197,6 +198,7 @@ def test_a_bad_campaign_is_one_line_naming_the_field(tmp_path, factor, expected)
     assert not (tmp_path / "out" / "flights").exists()
 
 
+@pytest.mark.slow
 def test_campaign_command_writes_the_dataset_and_the_maps(tmp_path):
     path = write(tmp_path, SMALL)
     out = run_cli("campaign", str(path), "--out", str(tmp_path / "out"), "--serial", "--no-progress")

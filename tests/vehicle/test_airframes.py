@@ -10,12 +10,13 @@ import pytest
 from pymavlink import mavutil
 
 from slflc import _core
-from slflc.sim import flight
-from slflc.cli.commands import with_overrides
-from slflc.scenario.schema import ScenarioError, parse_scenario
+from slflc.scenario import configuration
+from slflc.scenario.overrides import with_overrides
+from slflc.scenario.schema import ScenarioError
+from slflc.scenario.files import parse_scenario
 from slflc.paper import case_studies
 
-from test_mavlink import free_port, hover_scenario, processes, slflc, start_pair  # noqa: F401
+from loopback import free_port, slflc, start_pair
 
 MAV_TYPES = {"tricopter": mavutil.mavlink.MAV_TYPE_TRICOPTER,
              "quad_x": mavutil.mavlink.MAV_TYPE_QUADROTOR,
@@ -32,7 +33,7 @@ def test_a_preset_fills_the_keys_a_scenario_leaves_out():
     assert quad.vehicle.inertia == pytest.approx((0.0216667, 0.0216667, 0.04), rel=1e-4)  # X500
     assert quad.vehicle.rotor_speed_max == pytest.approx(1000 / (2 * 3.141592653589793))
     assert parse_scenario({}).vehicle.airframe == "tricopter"
-    cfg = flight.flight_config(quad, "flc")
+    cfg = configuration.flight_config(quad, "flc")
     assert cfg.vehicle.airframe == _core.Airframe.quad_x
 
 
@@ -53,6 +54,7 @@ def test_changing_the_airframe_keeps_what_the_scenario_chose():
     assert with_overrides(hex_, "h", airframe="tricopter").vehicle.inertia == case.vehicle.inertia
 
 
+@pytest.mark.slow
 def test_simulate_flies_an_airframe_from_the_command_line(tmp_path):
     out = subprocess.run([sys.executable, "-m", "slflc.cli", "simulate", "--airframe", "hex_x",
                           "--duration", "5", "--controller", "sl_flc", "--out", str(tmp_path)],

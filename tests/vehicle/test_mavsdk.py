@@ -5,7 +5,6 @@ telemetry, parameters, arming and takeoff, goto_location, offboard attitude and 
 control, stop into hold, landing and disarming."""
 
 import math
-import socket
 import subprocess
 import sys
 import time
@@ -20,13 +19,9 @@ from mavsdk.plugins.offboard import Attitude, AttitudeRate, Offboard  # noqa: E4
 from mavsdk.plugins.param import Param  # noqa: E402
 from mavsdk.plugins.telemetry import FlightMode, LandedState, Telemetry  # noqa: E402
 
-pytestmark = pytest.mark.timeout(60)
+from loopback import free_port  # noqa: E402
 
-
-def free_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
+pytestmark = [pytest.mark.timeout(60), pytest.mark.realtime]
 
 
 def wait_for(condition, timeout=10.0, period=0.05):

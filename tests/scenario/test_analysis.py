@@ -16,8 +16,11 @@ import pytest
 from slflc import _core
 from slflc.scenario import stability
 from slflc.sim import flight
+from slflc.scenario import checks
+from slflc.scenario import configuration
 from slflc.core.laws import make_params
-from slflc.scenario.schema import Scenario, ScenarioError, load_scenario, parse_scenario
+from slflc.scenario.schema import Scenario, ScenarioError
+from slflc.scenario.files import load_scenario, parse_scenario
 
 CASE_III = "python/slflc/scenarios/case_III_wind.toml"
 
@@ -80,6 +83,7 @@ def test_the_tricopter_refused_by_the_sampled_check_diverges_and_the_paper_s_con
     assert paper.completed and flight.metrics(paper)["max_euclidean_error_m"] < 0.3
 
 
+@pytest.mark.slow
 def test_analyze_json_has_the_documented_shape_and_exports_python_control():
     import control
 
@@ -92,7 +96,7 @@ def test_analyze_json_has_the_documented_shape_and_exports_python_control():
         assert {"stable", "margin"} <= set(axis["continuous"])
         assert set(axis["sampled"]) == {"stable", "spectral_radius"}
     s = load_scenario(CASE_III)
-    p = flight.axis_params(s, "sl_flc")[0]
+    p = configuration.axis_params(s, "sl_flc")[0]
     b1, b2, b3 = _core.stability_coefficients(p.k1_initial, p.k2_initial, p.k1_des, p.k2_des, p.alpha_d)
     assert result["x"]["pid"] == {"kp": b2, "ki": b3, "kd": b1}
     system = stability.closed_loop(p, 1.0 / s.position_hz, result["x"]["lag_s"])
@@ -115,7 +119,7 @@ def test_the_sampled_check_follows_the_law_that_flies():
     with pytest.raises(InputError, match=r"disturbance_learning_rates \(x, sl_flc\): the sampled loop"):
         flight.simulate(flc_only, "sl_flc")
     with pytest.raises(InputError, match="the sampled loop is unstable"):
-        flight.position_controller(flc_only, "sl_flc")  # what `slflc fly --controller sl_flc` builds
+        checks.position_controller(flc_only, "sl_flc")  # what `slflc fly --controller sl_flc` builds
 
 
 def test_analyze_analyses_what_would_not_fly(tmp_path):
@@ -129,7 +133,8 @@ def test_analyze_analyses_what_would_not_fly(tmp_path):
 
 def test_pid_equivalent_is_refused_where_sl_flc_is():
     # SL-FLC's frozen-gain PID has SL-FLC's sampled loop: refused on the same axis, naming itself
-    from slflc.scenario.schema import ScenarioError, parse_scenario
+    from slflc.scenario.schema import ScenarioError
+    from slflc.scenario.files import parse_scenario
 
     with pytest.raises(ScenarioError, match=r"disturbance_learning_rates \(x, pid_equivalent\): the sampled loop"):
         parse_scenario({"controllers": ["pid_equivalent"],

@@ -10,7 +10,8 @@ from click.testing import CliRunner
 from slflc.sim import flight
 from slflc.report import runs
 from slflc.cli.commands import main
-from slflc.scenario.schema import LAWS, ScenarioError, load_scenario, parse_scenario
+from slflc.scenario.schema import LAWS, ScenarioError
+from slflc.scenario.files import load_scenario, parse_scenario
 from slflc.paper import case_studies
 from slflc.paper import second_order
 
@@ -121,6 +122,7 @@ def test_the_shipped_scenarios_are_valid_and_as_the_paper():
         assert 4.2 <= fan.speed_at_origin <= 4.8
 
 
+@pytest.mark.slow
 def test_user_scenario_runs_from_the_cli(tmp_path):
     path = write(tmp_path, """
         name = "mine"
@@ -140,6 +142,7 @@ def test_user_scenario_runs_from_the_cli(tmp_path):
     assert list(summary["controllers"]) == ["sl_flc"]
 
 
+@pytest.mark.slow
 def test_reproduce_writes_report_data_and_summary(tmp_path):
     result = CliRunner().invoke(main, ["reproduce", "--out", str(tmp_path), "--no-progress"])
     assert result.exit_code == 0, result.output

@@ -11,7 +11,8 @@ from hypothesis import strategies as st
 
 import slflc
 from slflc import _core
-from slflc.sim import flight
+from slflc.scenario import checks
+from slflc.scenario import configuration
 from slflc.core.errors import InputError
 from slflc.vehicle import frames
 from slflc.scenario.schema import LAWS, Controller, Scenario, Vehicle
@@ -149,7 +150,7 @@ def assert_same(cmd, raw, mass):
 def test_from_scenario_steps_exactly_as_the_core_the_simulation_flies(law):
     scenario = Scenario()
     pc = slflc.PositionController.from_scenario(scenario, law)
-    raw = flight.position_controller(scenario, law)
+    raw = checks.position_controller(scenario, law)
     rng = np.random.default_rng(11)
     for k in range(300):
         p, v, att, rates, rp, rv, ra, yaw, dt = random_inputs(rng, k)
@@ -184,8 +185,8 @@ def test_a_scenarios_axis_parameters_give_the_same_controller():
     scenario = Scenario()
     c = scenario.controller
     for law in LAWS:
-        plain = slflc.PositionController(law, *flight.axis_params(scenario, law),
-                                         mass=flight.model_mass(scenario),
+        plain = slflc.PositionController(law, *configuration.axis_params(scenario, law),
+                                         mass=configuration.model_mass(scenario),
                                          tilt_max_deg=c.tilt_max_deg,
                                          thrust_min_ratio=c.thrust_min_ratio,
                                          thrust_max_ratio=c.thrust_max_ratio)
@@ -221,7 +222,7 @@ any_triple = st.lists(any_float, min_size=3, max_size=3)
        high=st.one_of(st.none(), st.floats(1.01, 5)))
 def test_limits_hold_for_any_inputs(law, inputs, yaw, tilt, low, high):
     pc = slflc.PositionController(
-        law, *flight.axis_params(Scenario(), law), mass=M, tilt_max_deg=tilt,
+        law, *configuration.axis_params(Scenario(), law), mass=M, tilt_max_deg=tilt,
         thrust_min_ratio=low, thrust_max_ratio=high)
     p, v, att, rates, rp, rv, ra = inputs
     for _ in range(3):

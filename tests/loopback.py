@@ -1,0 +1,37 @@
+"""Helpers of the tests that fly `slflc sitl` and `slflc fly` as processes on loopback (the
+fixture that stops them, ``processes``, is in conftest.py)."""
+
+import socket
+import subprocess
+import sys
+
+
+def free_port() -> int:
+    """A UDP port on 127.0.0.1 that nothing holds now."""
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def slflc(*args, **kw) -> subprocess.Popen:
+    """`python -m slflc.cli ARGS` as a process whose output (stdout and stderr) is a text pipe."""
+    return subprocess.Popen([sys.executable, "-m", "slflc.cli", *args], stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True, **kw)
+
+
+def hover_scenario(tmp_path, duration=30.0):
+    path = tmp_path / "hover.toml"
+    path.write_text(f'name = "hover"\nduration = {duration}\n[trajectory]\nkind = "hover"\n'
+                    'center = [0.0, 0.0, 1.5]\n')
+    return str(path)
+
+
+def start_pair(processes, scenario, log, sitl_args=(), fly_args=()):
+    """Start `slflc sitl` and `slflc fly` on a fresh loopback port; returns (sitl, fly, port)."""
+    port = free_port()
+    sitl = slflc("sitl", scenario, "--connection", f"udpout:127.0.0.1:{port}", *sitl_args)
+    processes.append(sitl)
+    fly = slflc("fly", scenario, "--connection", f"udpin:127.0.0.1:{port}", "--log", str(log),
+                *fly_args)
+    processes.append(fly)
+    return sitl, fly, port

@@ -1,0 +1,65 @@
+"""Every figure keeps its titles and axis labels inside the canvas, however long the title (a
+scenario's description is the panel set's title)."""
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import pytest  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
+
+from slflc.paper import second_order  # noqa: E402
+from slflc.report import plots  # noqa: E402
+from slflc.scenario.schema import Scenario  # noqa: E402
+from slflc.sim import flight  # noqa: E402
+
+LONG = ("case_I: the 8-shape (2.6 m x 1.3 m at 1.5 m, 14 s a lap) with four blocks of the "
+        "payload released one after another while every law flies the same seed and noise")
+
+
+@pytest.fixture
+def outside(monkeypatch):
+    """The texts found outside their figure's canvas, checked as each figure is saved."""
+    found = []
+    save = Figure.savefig
+
+    def checked(fig, *args, **kwargs):
+        renderer = fig.canvas.get_renderer()
+        canvas = fig.bbox
+        texts = [fig._suptitle] if fig._suptitle is not None else []
+        for ax in fig.axes:
+            texts += [ax.title, ax.xaxis.label, ax.yaxis.label]
+        for text in texts:
+            if text.get_text() and text.get_visible():
+                box = text.get_window_extent(renderer)
+                if box.x0 < canvas.x0 - 0.5 or box.x1 > canvas.x1 + 0.5 or box.y0 < canvas.y0 - 0.5 \
+                        or box.y1 > canvas.y1 + 0.5:
+                    found.append((str(args[0]), text.get_text()))
+        return save(fig, *args, **kwargs)
+
+    monkeypatch.setattr(Figure, "savefig", checked)
+    return found
+
+
+def test_a_flights_panels_keep_a_long_title_inside(tmp_path, outside):
+    responses = {"sl_flc": flight.simulate(Scenario(duration=1.0), "sl_flc")}
+    paths = plots.flight_panels(responses, tmp_path, title=LONG)
+    assert len(paths) == 7
+    assert outside == []
+
+
+def test_the_second_order_panels_keep_their_titles_inside(tmp_path, outside):
+    paths = plots.second_order_panels(second_order.run_study(), tmp_path, second_order.LABELS)
+    assert len(paths) == 6
+    assert outside == []
+
+
+def test_the_check_sees_a_title_that_runs_off_the_canvas(tmp_path, outside):
+    """Without fit_texts, the same title on a narrow figure is reported."""
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(4, 3))
+    fig.suptitle(LONG, fontsize=10)
+    fig.savefig(tmp_path / "clipped.png")
+    plt.close(fig)
+    assert outside and outside[0][1] == LONG
