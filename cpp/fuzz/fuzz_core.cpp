@@ -1,4 +1,4 @@
-// Fuzz harness of the control core: the four laws, the position controller and configure().
+// Fuzz harness of the control core: every law, the position controller and configure().
 //
 // Inputs are drawn from a mix of ordinary values, log-uniform magnitudes up to 1e308, denormals,
 // +-0, +-Inf and NaN. After every step it checks that the command and the internal state are

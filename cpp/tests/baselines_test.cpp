@@ -1,4 +1,4 @@
-// The baselines of issue 15: SL-FLC's equivalent PID, L1 adaptive augmentation and INDI. What
+// The baselines (not in the paper): SL-FLC's equivalent PID, L1 adaptive augmentation and INDI. What
 // theory predicts for each: the PID coincides with SL-FLC when SL-FLC's gains are frozen; L1's
 // piecewise-constant law leaves a steady error of exactly (1 - e^{-p Ts}) of FLC's; the PID and
 // INDI leave none; every law rejects bad input, keeps its limits and does not wind up.

@@ -37,7 +37,7 @@ TEST(NoAllocation, AxisAndOuterLoopStepsAllocateNothing) {
     ASSERT_TRUE(outer.configure({}, slflc::sim::section_iv_slflc_params(), slflc::FlcParams{},
                                 slflc::DobFlcParams{})
                     .ok);
-    // the baselines of issue 15, on an outer loop of their own (INDI with a measured acceleration)
+    // the baselines (not in the paper), on an outer loop of their own (INDI with a measured acceleration)
     slflc::PositionController baselines;
     slflc::IndiParams indi;
     ASSERT_TRUE(baselines

@@ -1,4 +1,4 @@
-"""The baselines of issue 15 in flight: SL-FLC's equivalent PID, L1 and INDI (cpp/tests/
+"""The baselines (not in the paper) in flight: SL-FLC's equivalent PID, L1 and INDI (cpp/tests/
 baselines_test.cpp tests their equations and bounds on one axis)."""
 
 import numpy as np

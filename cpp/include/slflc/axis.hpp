@@ -315,7 +315,7 @@ inline bool winds_up(const AxisOutput& out, double delta, double effect_sign) no
     return (raw > out.command && push > 0.0) || (raw < out.command && push < 0.0);
 }
 
-// What the four laws share, written once: configuration (the law's check; on failure the old
+// What the laws share, written once: configuration (the law's check; on failure the old
 // parameters stay), reset, and the frame of every step -- screen the inputs, form the errors and
 // the acceleration estimate, let the law compute its feedback and update what it learns, then
 // reject the step as an overflow (restoring everything) if any of it left its range.

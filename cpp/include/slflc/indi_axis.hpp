@@ -1,4 +1,4 @@
-// Incremental nonlinear dynamic inversion (INDI) of the outer loop on one axis (issue 15; not in
+// Incremental nonlinear dynamic inversion (INDI) of the outer loop on one axis (not in
 // the paper), after Smeur, Chu and de Croon (2016/2018) and Tal and Karaman (2021). The plant
 // x2' = G v + d is not inverted through a model of d: the command is incremented from the one
 // applied, by the difference between the desired and the measured acceleration,

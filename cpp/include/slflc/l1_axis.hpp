@@ -1,4 +1,4 @@
-// L1 adaptive augmentation of FLC on one axis (issue 15; not in the paper), after Hovakimyan and
+// L1 adaptive augmentation of FLC on one axis (not in the paper), after Hovakimyan and
 // Cao, "L1 Adaptive Control Theory" (SIAM 2010), and Wu et al., "L1Quad" (2023): a state
 // predictor of the velocity, the piecewise-constant adaptation law at the adaptation sample time
 // Ts, and a low-pass filter C(s) = omega / (s + omega) on the compensation (laws.hpp). On top of

@@ -91,7 +91,7 @@ inline double observer_state_step(double gain, double z, double x2, double v, do
     return decay * z + (1.0 - decay) * forcing / gain;
 }
 
-// ---- The equivalent PID (issue 15; not in the paper) ---------------------------------------
+// ---- The equivalent PID (not in the paper) ------------------------------------------------
 // With its gains frozen, SL-FLC is a PID: integrating eq. 19 gives
 // d_hat = d_hat(0) - alpha_d (e2 + k2_des e1 + k1_des integral(e1)) + const, so eq. 10 becomes
 // u_b = b2 e1 + b1 e2 + b3 integral(e1) + const with b1, b2, b3 of eq. 29 (stability.hpp). The

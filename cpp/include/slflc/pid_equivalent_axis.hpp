@@ -1,4 +1,4 @@
-// The PID that SL-FLC is when its gains are frozen (issue 15): the baseline that tells what
+// The PID that SL-FLC is when its gains are frozen (not in the paper): the baseline that tells what
 // SL-FLC's learning adds. Its gains are not tuned: they are eq. 29's b2, b1, b3 at SL-FLC's
 // initial gains k(0), computed by the core's stability_coefficients() from SL-FLC's own
 // parameters (k1_des, k2_des, k1(0), k2(0), alpha_d, d_hat(0)):

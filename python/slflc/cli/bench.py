@@ -35,7 +35,7 @@ def python_step_us(steps: int = 100_000) -> float:
 
 
 def second_order_study_s() -> float:
-    """Wall time of the whole Section IV simulation (four controllers), without figures."""
+    """Wall time of the whole Section IV simulation (every controller of the study), without figures."""
     return best_of(5, second_order.run_study)
 
 

@@ -163,8 +163,6 @@ def reproduce(out_dir: Path, sections=SECTIONS, workers: int | None = None,
             for law in laws:
                 submit(_fly_case_on, case, airframe, law)
         if "calibrated" in sections:
-            for model in ("ideal", "calibrated"):
-                submit(_remark12, model)
             for case in case_studies.CASES:
                 for law in laws:
                     calibrated_futures[case][law] = submit(_fly_case_calibrated, case, law)

@@ -1,5 +1,5 @@
 """Section IV: the second-order example of eq. 33 flown by NCP, FLC, FLC-I and SL-FLC (Fig. 2),
-and by the baselines of issue 15 (SL-FLC's equivalent PID, L1, INDI).
+and by baselines that are not in the paper (SL-FLC's equivalent PID, L1, INDI).
 
 NCP ("nominal control performance") is traditional FLC with k = k_des on the undisturbed plant;
 the others fly the plant with Delta(x) = x1^2 and w = 5. The PID is derived from SL-FLC's
