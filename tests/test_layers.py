@@ -79,7 +79,7 @@ def test_every_import_points_down_the_layers():
 
 
 #: the command line imports a command's modules when the command runs, so that `slflc --help`
-#: and each command start without loading every layer (0.65 s against 1.0 s, measured)
+#: and each command start without loading every layer (0.6 s against 1.3-1.8 s, measured)
 LAZY_LAYERS = ("cli",)
 
 
