@@ -172,6 +172,29 @@ void bind_runtime(nb::module_& m) {
              "filter"_a)
         .def("update", &ReferenceGenerator::update, "t"_a, "dt"_a);
 
+    nb::class_<TargetApproachParams>(m, "TargetApproachParams")
+        .def(nb::init<>())
+        .def_rw("horizontal_speed", &TargetApproachParams::horizontal_speed)
+        .def_rw("horizontal_acceleration", &TargetApproachParams::horizontal_acceleration)
+        .def_rw("vertical_speed", &TargetApproachParams::vertical_speed)
+        .def_rw("vertical_acceleration", &TargetApproachParams::vertical_acceleration);
+
+    nb::class_<TargetApproach>(m, "TargetApproach",
+                               "The simulated autopilot's speed- and acceleration-limited way to a target")
+        .def(nb::init<const TargetApproachParams&>(), "params"_a)
+        .def(
+            "reset",
+            [](TargetApproach& a, const Triple& position, const Triple& velocity) {
+                a.reset(as_vec3(position), as_vec3(velocity));
+            },
+            "position"_a, "velocity"_a)
+        .def(
+            "update",
+            [](TargetApproach& a, const Triple& target, double dt) { return a.update(as_vec3(target), dt); },
+            "target"_a, "dt"_a)
+        .def_prop_ro("position", [](const TargetApproach& a) { return as_triple(a.position()); })
+        .def_prop_ro("velocity", [](const TargetApproach& a) { return as_triple(a.velocity()); });
+
     nb::class_<SimulatedVehicle>(m, "SimulatedVehicle",
                                  "The simulated tricopter under attitude-and-thrust commands")
         .def("__init__",

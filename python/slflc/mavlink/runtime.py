@@ -6,10 +6,15 @@ the links within a per-cycle budget of datagrams and time, so that no input rate
 deadline that has already passed is skipped and counted, never replayed. Each cycle asks the
 :class:`~slflc.mavlink.supervisor.FlightSupervisor` what to do and does it.
 
-The core is stepped once per *fresh* estimate, with ``dt`` the spacing of the estimates' own
-timestamps (bounded to [period / 4, estimate_timeout]); a cycle without a fresh estimate sends the
-last set-point again. The wall-clock gap between cycles never reaches the core: a backward
-difference over a short, jittery gap is a spike in e2'.
+The commands do not depend on the host's timing. Every accepted estimate is kept, as the core
+sees it (with the attitude and rates known when its position arrived), and the core is stepped
+once per estimate, in order, with ``dt`` the spacing of the estimates' own timestamps (bounded to
+[period / 4, estimate_timeout]). The reference, its set-point filter and the controller all
+advance on that clock: the trajectory's time is the sum of those ``dt``, never the wall clock. A
+late cycle steps the core over the estimates that arrived meanwhile and sends the last command;
+it may delay a command, never change it. A cycle without a fresh estimate sends the last set-point
+again (counted as held). The flight's samples begin with the first estimate that arrives after
+the autopilot reported its current mode.
 """
 
 from __future__ import annotations
@@ -17,6 +22,7 @@ from __future__ import annotations
 import math
 import signal
 import time
+from collections import deque
 from dataclasses import dataclass, field
 
 from slflc import _core, estimates, flight
@@ -34,6 +40,7 @@ READ_TIME_FRACTION = 0.5         # of the period spent reading at most
 READ_CHUNK = 16                  # datagrams per poll, between two looks at the budget
 AUTOPILOT_ESTIMATES = ("LOCAL_POSITION_NED", "ODOMETRY")   # what the autopilot's link may give
 MOCAP_ESTIMATES = ("ODOMETRY", "ATT_POS_MOCAP", "VISION_POSITION_ESTIMATE")  # the mocap link's
+PENDING_ESTIMATES = 64           # estimates kept for the core between two cycles at most
 
 
 @dataclass
@@ -54,6 +61,17 @@ class RuntimeOptions:
     signing_key: bytes | None = None
 
 
+@dataclass(frozen=True)
+class EstimateSample:
+    """One accepted estimate as the core steps on it: its position and velocity, and the attitude
+    and body rates known when it arrived."""
+    position: tuple
+    velocity: tuple
+    attitude: tuple
+    rates: tuple
+    stamp: float                     # s, the estimate's own timestamp
+
+
 @dataclass
 class Estimate:
     position: tuple | None = None
@@ -71,6 +89,8 @@ class LoopCounters:
     skipped: int = 0        # deadlines missed entirely (not replayed)
     overruns: int = 0       # cycles that started more than half a period late
     held: int = 0           # controlled cycles without a fresh estimate (last set-point resent)
+    dropped: int = 0        # estimates that arrived beyond PENDING_ESTIMATES in one cycle
+    caught_up: int = 0      # cycles that stepped the core over more than one estimate
     read_budget_hits: int = 0  # cycles whose reading stopped at the budget
 
 
@@ -104,6 +124,7 @@ class OffboardRuntime:
         self._mocap_velocity = _core.FilteredDifference3()  # the core's filter, started at rest
         self._mocap_velocity.seed((0.0, 0.0, 0.0))
         self.estimate = Estimate()
+        self.pending: deque[EstimateSample] = deque()  # accepted, not yet stepped on
         self.autopilot: int | None = None
         self.mode = "unknown"
         self.mode_denied = False
@@ -169,7 +190,10 @@ class OffboardRuntime:
             kind = msg.get_type()
             if kind == "HEARTBEAT":
                 self.autopilot = msg.autopilot
-                self.mode = modes.mode_name(msg.autopilot, msg.custom_mode)
+                mode = modes.mode_name(msg.autopilot, msg.custom_mode)
+                if mode != self.mode:  # what arrived before is of the previous mode
+                    self.pending.clear()
+                self.mode = mode
             elif kind == "COMMAND_ACK" and msg.command == MAV.MAV_CMD_DO_SET_MODE:
                 self.mode_denied = msg.result != MAV.MAV_RESULT_ACCEPTED
             elif kind in AUTOPILOT_ESTIMATES:
@@ -228,9 +252,11 @@ class OffboardRuntime:
             self.take_rates(rates)
 
     def accept(self, position, velocity, stamp: float) -> bool:
-        """Reject NaN, Inf and implausible jumps; count them."""
+        """Reject NaN, Inf and implausible jumps (over the estimates' own time, not the host's);
+        count them; keep what passes for the core."""
         e = self.estimate
-        gap = max(self.period, time.monotonic() - e.received) if e.position is not None else 0.0
+        gap = stamp - e.stamp
+        gap = max(self.period, gap if math.isfinite(gap) else 0.0) if e.position is not None else 0.0
         if not (math.isfinite(stamp) and
                 estimates.plausible(position, velocity, e.position, gap, self.config.max_speed)):
             e.rejected += 1
@@ -238,7 +264,23 @@ class OffboardRuntime:
         e.position, e.velocity = tuple(position), tuple(velocity)
         e.stamp = stamp
         e.received = time.monotonic()
+        if e.attitude is not None:
+            if len(self.pending) >= PENDING_ESTIMATES:
+                self.pending.popleft()
+                self.loop.dropped += 1
+            self.pending.append(self.sample())
         return True
+
+    def sample(self) -> EstimateSample:
+        """The estimate as it stands now, for the core."""
+        e = self.estimate
+        return EstimateSample(e.position, e.velocity, e.attitude, e.rates, e.stamp)
+
+    def take_pending(self) -> list[EstimateSample]:
+        """The estimates accepted since the last call, oldest first."""
+        samples = list(self.pending)
+        self.pending.clear()
+        return samples
 
     def estimate_age(self) -> float:
         return time.monotonic() - self.estimate.received
@@ -389,13 +431,16 @@ class OffboardRuntime:
 
 
 class _ControlledFlight:
-    """What one flight does with the supervisor's decisions: set-points, the reference, the log."""
+    """What one flight does with the supervisor's decisions: set-points, the reference, the log.
+
+    The trajectory's time (``elapsed``) is the sum of the controller's steps, each the spacing
+    of two estimates' own timestamps: the reference and the controller advance on one clock."""
 
     def __init__(self, runtime: OffboardRuntime):
         self.rt = runtime
         self.duration = runtime.options.duration or runtime.scenario.duration
         self.reference = None
-        self.t0: float | None = None
+        self.elapsed: float | None = None   # s of trajectory flown (None: not started)
         self.last_stamp = math.nan
         self.last_setpoint = None
 
@@ -408,7 +453,7 @@ class _ControlledFlight:
                f"{rt.link.peer_component}){where}, mode {rt.mode}")
 
     def trajectory_done(self, clock: float) -> bool:
-        return self.t0 is not None and clock - self.t0 >= self.duration
+        return self.elapsed is not None and self.elapsed >= self.duration - 1e-9
 
     def act(self, decision: Decision, started: float, period: float) -> None:
         """Do what the supervisor decided: hand back, nothing, neutral set-points or control."""
@@ -417,15 +462,16 @@ class _ControlledFlight:
             rt.hand_back(decision.status, decision.handback)
             return
         if decision.action in (Action.stop, Action.wait):
+            rt.pending.clear()
             return
         row = self.log_row(decision, period)
-        clock = rt.estimate.stamp if rt.options.clock == "vehicle" else started
         if decision.action == Action.stream_neutral:
+            rt.pending.clear()  # the flight's samples start once it controls
             self.stream_neutral(decision, row)
             return
         if decision.entered_offboard:
-            self.start(clock)
-        self.control(row, clock, started)
+            self.start()
+        self.control(row, started)
 
     def log_row(self, decision: Decision, period: float) -> dict:
         """The log row's fields that every streaming cycle has: phase, estimate, loop counters."""
@@ -435,11 +481,17 @@ class _ControlledFlight:
                "estimate_age": rt.estimate_age(),
                "rejected": e.rejected + rt.controller.rejected, "loop_period": period,
                "loop_jitter": period - rt.period, "overruns": rt.loop.overruns,
-               "skipped": rt.loop.skipped, "held": rt.loop.held}
-        row.update(zip(("x", "y", "z"), e.position))
-        row.update(zip(("vx", "vy", "vz"), e.velocity))
-        row.update(zip(("roll", "pitch", "yaw"), e.attitude))
+               "skipped": rt.loop.skipped, "held": rt.loop.held,
+               "caught_up": rt.loop.caught_up}
+        row.update(self.estimate_fields(rt.sample()))
         return row
+
+    @staticmethod
+    def estimate_fields(sample: EstimateSample) -> dict:
+        fields = dict(zip(("x", "y", "z"), sample.position))
+        fields.update(zip(("vx", "vy", "vz"), sample.velocity))
+        fields.update(zip(("roll", "pitch", "yaw"), sample.attitude))
+        return fields
 
     def stream_neutral(self, decision: Decision, row: dict) -> None:
         """Neutral set-points: level at the current heading, hover thrust; nothing adapts."""
@@ -450,61 +502,74 @@ class _ControlledFlight:
         row["time"] = 0.0
         rt.log.write(row)
 
-    def start(self, clock: float) -> None:
+    def start(self) -> None:
+        rt = self.rt
+        self.reference = None  # made at the first step, from the estimate it steps on
+        self.elapsed = None
+        rt.say(f"{modes.offboard_mode(rt.autopilot)}: flying {rt.scenario.name} with "
+               f"{rt.options.law} for {self.duration:g} s")
+
+    def reference_from(self, sample: EstimateSample):
+        """The trajectory, anchored (with ``anchor = "current"``) at the first estimate flown."""
         rt = self.rt
         offset = (0.0, 0.0, 0.0)
         if rt.config.anchor == "current":
             start = flight.trajectory_params(rt.scenario).center
-            offset = tuple(p - c for p, c in zip(rt.estimate.position, start))
-        self.reference = flight.reference_generator(rt.scenario, offset)
-        self.t0 = clock
-        rt.say(f"{modes.offboard_mode(rt.autopilot)}: flying {rt.scenario.name} with "
-               f"{rt.options.law} for {self.duration:g} s")
+            offset = tuple(p - c for p, c in zip(sample.position, start))
+        return flight.reference_generator(rt.scenario, offset)
 
-    def controller_dt(self) -> float | None:
-        """The spacing of the estimate's own timestamps since the last controller step, bounded;
-        None when no fresh estimate arrived."""
-        stamp, last = self.rt.estimate.stamp, self.last_stamp
-        if stamp == last:
-            return None
-        self.last_stamp = stamp
-        gap = stamp - last
-        if not (math.isfinite(gap) and gap > 0):  # the first step, or the autopilot restarted
+    def step_dt(self, stamp: float) -> float:
+        """The spacing of the estimate's own timestamp from the last step's, bounded; a period
+        for the first step or after the autopilot restarted."""
+        # timestamps have microsecond resolution at best: the difference rounded to it
+        gap, self.last_stamp = round(stamp - self.last_stamp, 6), stamp
+        if not (math.isfinite(gap) and gap > 0):
             return self.rt.period
         return min(max(gap, 0.25 * self.rt.period), self.rt.config.estimate_timeout)
 
-    def control(self, row: dict, clock: float, started: float) -> None:
-        """One controlled cycle: the reference at the trajectory's time, the set-point, the log."""
-        t = clock - self.t0
-        ref = self.reference.update(t, self.rt.period)
-        dt = self.controller_dt()
-        command, thrust = self.setpoint(ref, dt)
-        self.rt.send_setpoint(command.roll, command.pitch, command.yaw, thrust)
-        self.log_control(row, t, ref, command, thrust, dt, started)
-
-    def setpoint(self, ref, dt: float | None) -> tuple:
-        """The core's (command, normalised thrust) for a fresh estimate; without one, the last
-        set-point again (counted as held)."""
+    def control(self, row: dict, started: float) -> None:
+        """One controlled cycle: the core stepped over every estimate that arrived since the
+        last cycle, oldest first, each logged; the last command sent. Without a fresh estimate,
+        the last set-point again (counted as held); before the first, the neutral one."""
         rt = self.rt
-        if dt is None and self.last_setpoint is not None:
+        samples = rt.take_pending()
+        if not samples and self.last_setpoint is None:  # no estimate yet since offboard began
+            rt.send_setpoint(0.0, 0.0, rt.estimate.attitude[2], rt.config.hover_thrust)
+            rt.log.write({**row, "time": 0.0})
+            return
+        if not samples:
             rt.loop.held += 1
-            return self.last_setpoint
-        command = rt.controller.update(self.core_estimate(), ref, dt or rt.period)
-        thrust = frames.normalised_thrust(command.thrust, rt.mass, flight.GRAVITY,
-                                          rt.config.hover_thrust)
-        self.last_setpoint = (command, thrust)
-        return self.last_setpoint
+            command, thrust, ref = self.last_setpoint
+            self.log_control(row, ref, command, thrust, math.nan, started)
+        elif len(samples) > 1:
+            rt.loop.caught_up += 1
+        for sample in samples:
+            if self.trajectory_done(0.0):  # a late cycle never steps past the trajectory's end
+                break
+            if self.reference is None:
+                self.reference = self.reference_from(sample)
+            dt = self.step_dt(sample.stamp)
+            self.elapsed = 0.0 if self.elapsed is None else self.elapsed + dt
+            ref = self.reference.update(self.elapsed, dt)
+            command = rt.controller.update(core_estimate(sample), ref, dt)
+            thrust = frames.normalised_thrust(command.thrust, rt.mass, flight.GRAVITY,
+                                              rt.config.hover_thrust)
+            self.last_setpoint = (command, thrust, ref)
+            step_row = {**row, **self.estimate_fields(sample), "estimate_stamp": sample.stamp}
+            self.log_control(step_row, ref, command, thrust, dt, started)
+        command, thrust, _ = self.last_setpoint
+        rt.send_setpoint(command.roll, command.pitch, command.yaw, thrust)
 
-    def log_control(self, row: dict, t: float, ref, command, thrust: float, dt: float | None,
+    def log_control(self, row: dict, ref, command, thrust: float, dt: float,
                     started: float) -> None:
-        """Write the cycle's row: commands, reference, gains, estimates and timing."""
+        """Write one row: commands, reference, gains, estimates and timing (controller_dt NaN on
+        a held cycle)."""
         rt = self.rt
-        row.update(time=t, roll_cmd=command.roll, pitch_cmd=command.pitch, yaw_cmd=command.yaw,
-                   thrust_cmd=command.thrust, thrust_normalised=thrust,
+        row.update(time=self.elapsed, roll_cmd=command.roll, pitch_cmd=command.pitch,
+                   yaw_cmd=command.yaw, thrust_cmd=command.thrust, thrust_normalised=thrust,
                    tilt_cmd=_core.total_tilt(command.roll, command.pitch),
                    tilt_limited=float(command.tilt_limited), thrust_limited=float(command.thrust_limited),
-                   controller_dt=dt if dt is not None else math.nan,
-                   compute_time=time.monotonic() - started)
+                   controller_dt=dt, compute_time=time.monotonic() - started)
         row.update(zip(("x_ref", "y_ref", "z_ref"), ref.position))
         row.update(zip(("vx_ref", "vy_ref", "vz_ref"), ref.velocity))
         row.update(zip(flight.GAIN_NAMES, rt.controller.gains))
@@ -512,9 +577,10 @@ class _ControlledFlight:
         row.update(zip(("c_x", "c_y", "c_z"), command.learning_signals))
         rt.log.write(row)
 
-    def core_estimate(self):
-        e = self.rt.estimate
-        est = _core.VehicleEstimate()
-        est.position, est.velocity, est.rates = e.position, e.velocity, e.rates
-        est.roll, est.pitch, est.yaw = e.attitude
-        return est
+
+def core_estimate(sample: EstimateSample):
+    """The core's VehicleEstimate of one sample."""
+    est = _core.VehicleEstimate()
+    est.position, est.velocity, est.rates = sample.position, sample.velocity, sample.rates
+    est.roll, est.pitch, est.yaw = sample.attitude
+    return est

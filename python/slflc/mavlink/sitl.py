@@ -48,7 +48,10 @@ from slflc.scenario import Scenario
 LOCKSTEP_IDLE = 0.05   # s of wall time after which a silent lockstep simulation steps on its own
 REST_HEIGHT = 0.06     # m: the centre of mass above the ground, standing on the landing gear
 TAKEOFF_SPEED = 1.0    # m/s
-CRUISE_SPEED = 2.0     # m/s horizontally, to a far hold target (return, reposition)
+CRUISE_SPEED = 2.0     # m/s horizontally, to a hold target (return, reposition, position set-point)
+CRUISE_ACCELERATION = 2.0  # m/s^2 horizontally (PX4 MPC_ACC_HOR is 3, ArduCopter WPNAV_ACCEL 2.5)
+CLIMB_SPEED = 1.5      # m/s vertically at most (above either autopilot's landing speed)
+CLIMB_ACCELERATION = 1.5   # m/s^2
 CRASH_SPEED = 3.5      # m/s: a touchdown faster than the fastest landing either autopilot allows
 SETPOINT_STREAM = 0.5  # s: offboard needs a set-point at least this recent (PX4: > 2 Hz)
 FORCED_DISARM = 21196  # MAV_CMD_COMPONENT_ARM_DISARM param2 that disarms in the air
@@ -140,6 +143,13 @@ FLYABLE = {modes.PX4: {"posctl", "altctl", "loiter", "ready", "takeoff", "land",
                              "land", "rtl", "smart_rtl", "auto_rtl"}}
 
 
+def approach_params() -> _core.TargetApproachParams:
+    p = _core.TargetApproachParams()
+    p.horizontal_speed, p.horizontal_acceleration = CRUISE_SPEED, CRUISE_ACCELERATION
+    p.vertical_speed, p.vertical_acceleration = CLIMB_SPEED, CLIMB_ACCELERATION
+    return p
+
+
 def encode_param(autopilot: int, p: Parameter) -> float:
     """PX4 puts an integer's bytes in the float field; ArduPilot casts the value."""
     if p.kind == MAV.MAV_PARAM_TYPE_INT32 and autopilot == modes.PX4:
@@ -207,6 +217,8 @@ class SimulatedAutopilot:
             self.vehicle.place_at_rest(x, y, REST_HEIGHT)
         self.mode = "posctl" if self.autopilot == modes.PX4 else "loiter"
         self.target = list(self.vehicle.position)  # what hold, land, takeoff and rtl fly to
+        self.approach = _core.TargetApproach(approach_params())  # the way there
+        self.approach.reset(self.vehicle.position, self.vehicle.velocity)
         self.setpoint: Setpoint | None = None
         self.intervals = dict(DEFAULT_INTERVALS)
         self.next_send = {name: 0.0 for name in self.intervals}
@@ -262,6 +274,7 @@ class SimulatedAutopilot:
             self.target = [self.home[0], self.home[1], max(z, self.home[2] + 1.0)]
         if name != self.mode:
             self.taking_off = False
+            self.approach.reset(self.vehicle.position, self.vehicle.velocity)
             self.event(f"mode {self.mode} -> {name}")
             self.next_send["HEARTBEAT"] = 0.0  # announce the new mode at once
         self.mode = name
@@ -314,8 +327,18 @@ class SimulatedAutopilot:
         return sp.command
 
     def position_command(self, sp: Setpoint):
-        """PX4 offboard position / velocity / acceleration control, by the core's FLC."""
+        """PX4 offboard position / velocity / acceleration control, by the core's FLC: a position
+        alone is approached at the cruise speed and acceleration; with a velocity the set-point
+        is followed as it is."""
         e = self.vehicle.estimate()
+        if all(math.isfinite(v) for v in sp.position) and not any(math.isfinite(v) for v in sp.velocity):
+            self.target = list(sp.position)
+            reference = self.approach.update(tuple(sp.position), self.period)
+            reference.acceleration = tuple(a + (f if math.isfinite(f) else 0.0)
+                                           for a, f in zip(reference.acceleration, sp.acceleration))
+            reference.yaw = sp.yaw if math.isfinite(sp.yaw) else e.yaw
+            return self.hold_controller.update(e, reference, self.period)
+        self.approach.reset(self.vehicle.position, self.vehicle.velocity)
         reference = _core.PositionReference()
         position = list(self.target)
         velocity = [0.0, 0.0, 0.0]
@@ -336,9 +359,7 @@ class SimulatedAutopilot:
     def mode_command(self):
         """Hold, land, take off or return with the core's FLC."""
         e = self.vehicle.estimate()
-        reference = _core.PositionReference()
         x, y, z = self.target
-        vz = 0.0
         if self.mode == "land" or (self.mode in RTL_MODES and math.dist(e.position[:2], (x, y)) < 0.3):
             if self.mode != "land":
                 self.set_mode("land")
@@ -353,13 +374,9 @@ class SimulatedAutopilot:
             else:
                 vz = TAKEOFF_SPEED
                 z = self.target[2] = min(goal, self.target[2] + vz * self.period)
-        # a far target (return home, reposition) is approached through a point at most 1.5 s
-        # ahead at CRUISE_SPEED, not by one saturated step; RTL flies at the current altitude
-        dx, dy = x - e.position[0], y - e.position[1]
-        reach = min(1.0, CRUISE_SPEED * 1.5 / max(math.hypot(dx, dy), 1e-9))
-        x, y = e.position[0] + reach * dx, e.position[1] + reach * dy
-        reference.position = (x, y, z)
-        reference.velocity = (0.0, 0.0, vz)
+        # the target (home, a reposition, the climb or descent) is approached at the cruise
+        # speed and acceleration, not by one saturated step; RTL flies at the current altitude
+        reference = self.approach.update((x, y, z), self.period)
         reference.yaw = e.yaw
         return self.hold_controller.update(e, reference, self.period)
 
@@ -379,6 +396,7 @@ class SimulatedAutopilot:
         if standing:  # on the gear: the physics runs, the ground holds the vehicle
             self.vehicle.place_at_rest(x, y, REST_HEIGHT)
             self.hold_controller.reset()
+            self.approach.reset(self.vehicle.position, (0.0, 0.0, 0.0))
         elif z < REST_HEIGHT and self.vehicle.velocity[2] <= 0.0:  # touched down
             if -self.vehicle.velocity[2] > CRASH_SPEED:  # fell: a crash, not a landing
                 self.crashed = (f"crashed: hit the ground at {-self.vehicle.velocity[2]:.1f} m/s "

@@ -114,13 +114,15 @@ SLFLC_DECLARE_PARAMETERS(FlightConfig, "", SLFLC_FLIGHT_PARAMETERS)
     F(wind_y, "m/s", simulation, "wind y")                                                 \
     F(wind_z, "m/s", simulation, "wind z")                                                 \
     F(ground_effect, "", simulation, "mean ground-effect thrust factor")                   \
-    F(controller_dt, "s", flight, "dt given to the core")                                  \
+    F(controller_dt, "s", flight, "dt given to the core (NaN: no fresh estimate, held)")   \
+    F(estimate_stamp, "s", flight, "the estimate's own timestamp (the core's clock)")      \
     F(loop_period, "s", flight, "wall time since the previous cycle")                      \
     F(loop_jitter, "s", flight, "lateness of the cycle against its deadline")              \
     F(compute_time, "s", flight, "time spent computing the set-point")                     \
     F(overruns, "", flight, "cycles that ran past their period, so far")                   \
     F(skipped, "", flight, "deadlines skipped, so far")                                    \
     F(held, "", flight, "cycles without a fresh estimate, so far")                         \
+    F(caught_up, "", flight, "cycles that stepped the core over several estimates, so far") \
     F(estimate_age, "s", flight, "age of the estimate used")                               \
     F(rejected, "", both, "estimates the core rejected, so far")
 

@@ -6,6 +6,7 @@
 // p_theta theta''.
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 
 #include "slflc/filtered_difference.hpp"
@@ -183,6 +184,81 @@ public:
 private:
     TrajectoryParams trajectory_;
     ReferenceFilter filter_;
+};
+
+// The simulated autopilot's way to a position target (hold, go-to, return, take-off, landing,
+// position set-points), as PX4's trajectory generator (MPC_XY_CRUISE, MPC_ACC_HOR) and
+// ArduCopter's position controller (WPNAV_SPEED, WPNAV_ACCEL) shape theirs, in the simplest form:
+// the reference moves towards the target at most at the cruise speed, changes its velocity at
+// most by the acceleration limit per second, and brakes so as to stop at the target
+// (v = sqrt(2 a d)). Horizontal and vertical motion have limits of their own.
+struct TargetApproachParams {
+    double horizontal_speed = 2.0;         // m/s
+    double horizontal_acceleration = 2.0;  // m/s^2
+    double vertical_speed = 1.0;           // m/s
+    double vertical_acceleration = 1.5;    // m/s^2
+};
+
+class TargetApproach {
+public:
+    explicit TargetApproach(const TargetApproachParams& p = {}) : p_(p) {}
+
+    // Start from where the vehicle is, moving as it moves.
+    void reset(const Vec3& position, const Vec3& velocity) noexcept {
+        position_ = position;
+        velocity_ = velocity;
+    }
+
+    PositionReference update(const Vec3& target, double dt) noexcept {
+        PositionReference out;
+        if (!(dt > 0.0)) dt = 1e-3;
+        const Vec3 before = velocity_;
+        // horizontal: towards the target along the straight line
+        const double dx = target.x - position_.x, dy = target.y - position_.y;
+        const double d = std::hypot(dx, dy);
+        double wx = 0.0, wy = 0.0;  // the wanted horizontal velocity
+        if (d > 1e-9) {
+            const double v = std::min(p_.horizontal_speed, std::sqrt(2.0 * p_.horizontal_acceleration * d));
+            wx = v * dx / d;
+            wy = v * dy / d;
+        }
+        const double ex = wx - velocity_.x, ey = wy - velocity_.y, e = std::hypot(ex, ey);
+        const double step = p_.horizontal_acceleration * dt;
+        const double k = e > step ? step / e : 1.0;
+        velocity_.x += k * ex;
+        velocity_.y += k * ey;
+        // vertical
+        const double dz = target.z - position_.z;
+        const double wz = std::copysign(
+            std::min(p_.vertical_speed, std::sqrt(2.0 * p_.vertical_acceleration * std::fabs(dz))), dz);
+        const double vstep = p_.vertical_acceleration * dt;
+        velocity_.z += std::clamp(wz - velocity_.z, -vstep, vstep);
+        position_ += velocity_ * dt;
+        // at the target (within one step's travel): hold it exactly
+        if (d <= std::hypot(velocity_.x, velocity_.y) * dt + 1e-6 && std::hypot(wx, wy) <= step) {
+            position_.x = target.x;
+            position_.y = target.y;
+            velocity_.x = velocity_.y = 0.0;
+        }
+        if (std::fabs(dz) <= std::fabs(velocity_.z) * dt + 1e-6 && std::fabs(wz) <= vstep) {
+            position_.z = target.z;
+            velocity_.z = 0.0;
+        }
+        const Vec3 acceleration = (velocity_ - before) * (1.0 / dt);
+        for (int i = 0; i < 3; ++i) {
+            out.position[i] = position_[i];
+            out.velocity[i] = velocity_[i];
+            out.acceleration[i] = acceleration[i];
+        }
+        return out;
+    }
+
+    const Vec3& position() const noexcept { return position_; }
+    const Vec3& velocity() const noexcept { return velocity_; }
+
+private:
+    TargetApproachParams p_;
+    Vec3 position_{}, velocity_{};
 };
 
 }  // namespace slflc::sim

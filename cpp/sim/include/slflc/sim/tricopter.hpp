@@ -352,8 +352,10 @@ inline TricopterState rk4_step(const TricopterParams& p, const TricopterState& s
 // From a collective thrust T (N, body z) and body torques to rotor speeds and the tilt angle.
 // With A = T1 cos(mu), B = T1 sin(mu) and D = T2 - T3 = -tau_x / l2, the wrench equations
 //   A + T2 + T3 = T,  l1 A - l3 (T2 + T3) - kappa B = tau_y,  -l1 B - kappa A + kappa D = tau_z
-// are linear and solved exactly. Saturation: if a rotor leaves [min, max], the roll and pitch
-// torques are scaled down (bisection) keeping thrust and yaw; what still does not fit is clamped.
+// are linear and solved exactly. Saturation, in PX4's order of priority (roll and pitch before
+// thrust): a rotor above its maximum first lowers the collective thrust (bisection) until the
+// full roll and pitch torques fit; if they still do not, they are scaled down (bisection)
+// keeping thrust and yaw; what still does not fit is clamped.
 struct MixerResult {
     ActuatorCommand command;
     double torque_scale = 1.0;  // roll and pitch torques: 1 = demands met
@@ -383,6 +385,22 @@ inline bool mixer_feasible(const TricopterParams& p, const MixerSolution& m, dou
     return std::fabs(m.tilt) <= p.tilt_max;
 }
 
+inline bool above_maximum(const MixerSolution& m, double tmax) noexcept {
+    return m.thrust[0] > tmax || m.thrust[1] > tmax || m.thrust[2] > tmax;
+}
+
+// The largest collective thrust at most `collective` at which no rotor is above its maximum
+// under `torque` (each rotor's thrust grows with the collective).
+inline double desaturated_collective(const TricopterParams& p, double collective,
+                                     const Vec3& torque, double tmax) noexcept {
+    double lo = 0.0, hi = collective;
+    for (int i = 0; i < 30; ++i) {
+        const double mid = 0.5 * (lo + hi);
+        (above_maximum(solve_mixer(p, mid, torque), tmax) ? hi : lo) = mid;
+    }
+    return lo;
+}
+
 inline MixerResult mix_tricopter(const TricopterParams& p, double collective,
                                  const Vec3& torque) noexcept {
     const double kf = p.thrust_coefficient;
@@ -390,6 +408,14 @@ inline MixerResult mix_tricopter(const TricopterParams& p, double collective,
     const double tmax = kf * p.rotor_speed_max * p.rotor_speed_max;
     MixerResult r;
     MixerSolution m = solve_mixer(p, collective, torque);
+    if (!mixer_feasible(p, m, tmin, tmax) && above_maximum(m, tmax)) {
+        const MixerSolution lowered =
+            solve_mixer(p, desaturated_collective(p, collective, torque, tmax), torque);
+        if (mixer_feasible(p, lowered, tmin, tmax)) {
+            r.saturated = true;
+            m = lowered;
+        }
+    }
     if (!mixer_feasible(p, m, tmin, tmax)) {
         r.saturated = true;
         double lo = 0.0, hi = 1.0;
