@@ -252,11 +252,16 @@ class OffboardRuntime:
             self.take_rates(rates)
 
     def accept(self, position, velocity, stamp: float) -> bool:
-        """Reject NaN, Inf and implausible jumps (over the estimates' own time, not the host's);
-        count them; keep what passes for the core."""
+        """Reject NaN, Inf and implausible jumps; count them; keep what passes for the core.
+
+        The jump allowed grows with the shorter of the estimates' own spacing and the host's
+        (at least a period): a stamp far ahead buys no larger jump, nor does a late cycle."""
         e = self.estimate
-        gap = stamp - e.stamp
-        gap = max(self.period, gap if math.isfinite(gap) else 0.0) if e.position is not None else 0.0
+        gap = 0.0
+        if e.position is not None:
+            own = stamp - e.stamp
+            gap = max(self.period, min(own if math.isfinite(own) else 0.0,
+                                       time.monotonic() - e.received))
         if not (math.isfinite(stamp) and
                 estimates.plausible(position, velocity, e.position, gap, self.config.max_speed)):
             e.rejected += 1

@@ -42,6 +42,7 @@ from slflc import _core, flight
 from slflc.errors import InputError
 from slflc.exit_codes import COMPLETED, flight_exit_code
 from slflc.mavlink import frames, modes
+from slflc.mavlink.mission import MISSION_MODE, MissionServer, item_goal
 from slflc.mavlink.link import MAV, Link
 from slflc.scenario import Scenario
 
@@ -49,7 +50,7 @@ LOCKSTEP_IDLE = 0.05   # s of wall time after which a silent lockstep simulation
 REST_HEIGHT = 0.06     # m: the centre of mass above the ground, standing on the landing gear
 TAKEOFF_SPEED = 1.0    # m/s
 CRUISE_SPEED = 2.0     # m/s horizontally, to a hold target (return, reposition, position set-point)
-CRUISE_ACCELERATION = 2.0  # m/s^2 horizontally (PX4 MPC_ACC_HOR is 3, ArduCopter WPNAV_ACCEL 2.5)
+CRUISE_ACCELERATION = 1.5  # m/s^2 horizontally (PX4 MPC_ACC_HOR 3, ArduCopter WPNAV_ACCEL 2.5: gentler, for the FLC hold)
 CLIMB_SPEED = 1.5      # m/s vertically at most (above either autopilot's landing speed)
 CLIMB_ACCELERATION = 1.5   # m/s^2
 CRASH_SPEED = 3.5      # m/s: a touchdown faster than the fastest landing either autopilot allows
@@ -70,7 +71,8 @@ SENSORS = (MAV.MAV_SYS_STATUS_SENSOR_3D_GYRO | MAV.MAV_SYS_STATUS_SENSOR_3D_ACCE
            | MAV.MAV_SYS_STATUS_AHRS | MAV.MAV_SYS_STATUS_PREARM_CHECK)
 CAPABILITIES = (MAV.MAV_PROTOCOL_CAPABILITY_MAVLINK2 | MAV.MAV_PROTOCOL_CAPABILITY_SET_ATTITUDE_TARGET
                 | MAV.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
-                | MAV.MAV_PROTOCOL_CAPABILITY_COMMAND_INT | MAV.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT)
+                | MAV.MAV_PROTOCOL_CAPABILITY_COMMAND_INT | MAV.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT
+                | MAV.MAV_PROTOCOL_CAPABILITY_MISSION_INT)
 
 # SET_ATTITUDE_TARGET type_mask bits
 IGNORE_ROLL_RATE, IGNORE_PITCH_RATE, IGNORE_YAW_RATE = 1, 2, 4
@@ -86,6 +88,7 @@ FORCE_SETPOINT = 512
 DEFAULT_INTERVALS = {
     "HEARTBEAT": 1.0, "SYS_STATUS": 0.5, "EXTENDED_SYS_STATE": 0.2, "HOME_POSITION": 2.0,
     "GLOBAL_POSITION_INT": 0.02, "GPS_RAW_INT": 0.2, "ATTITUDE": 0.02, "BATTERY_STATUS": 1.0,
+    "MISSION_CURRENT": 1.0,
 }
 ESTIMATE_MESSAGES = ("LOCAL_POSITION_NED", "ATTITUDE_QUATERNION")
 
@@ -138,9 +141,10 @@ PX4_OFFBOARD_LOSS = {0: "posctl", 1: "altctl", 2: "posctl", 3: "rtl", 4: "land",
 HOLD_MODES = {"posctl", "altctl", "loiter", "ready", "poshold", "alt_hold", "brake"}
 RTL_MODES = {"rtl", "smart_rtl", "auto_rtl"}
 SETPOINT_MODES = {modes.PX4: {"offboard"}, modes.ARDUPILOT: {"guided", "guided_nogps"}}
-FLYABLE = {modes.PX4: {"posctl", "altctl", "loiter", "ready", "takeoff", "land", "rtl", "offboard"},
+FLYABLE = {modes.PX4: {"posctl", "altctl", "loiter", "ready", "takeoff", "land", "rtl", "offboard",
+                       "mission"},
            modes.ARDUPILOT: {"guided", "guided_nogps", "loiter", "poshold", "alt_hold", "brake",
-                             "land", "rtl", "smart_rtl", "auto_rtl"}}
+                             "land", "rtl", "smart_rtl", "auto_rtl", "auto"}}
 
 
 def approach_params() -> _core.TargetApproachParams:
@@ -218,6 +222,8 @@ class SimulatedAutopilot:
         self.mode = "posctl" if self.autopilot == modes.PX4 else "loiter"
         self.target = list(self.vehicle.position)  # what hold, land, takeoff and rtl fly to
         self.approach = _core.TargetApproach(approach_params())  # the way there
+        self.mission = MissionServer(self.link, self.autopilot, self.event)
+        self.reached_at: float | None = None  # when the current mission item's goal was reached
         self.approach.reset(self.vehicle.position, self.vehicle.velocity)
         self.setpoint: Setpoint | None = None
         self.intervals = dict(DEFAULT_INTERVALS)
@@ -231,7 +237,8 @@ class SimulatedAutopilot:
                          "HOME_POSITION": self.home_position,
                          "GLOBAL_POSITION_INT": self.global_position, "GPS_RAW_INT": self.gps_raw,
                          "ATTITUDE": self.attitude, "BATTERY_STATUS": self.battery,
-                         "AUTOPILOT_VERSION": self.autopilot_version}
+                         "AUTOPILOT_VERSION": self.autopilot_version,
+                         "MISSION_CURRENT": self.mission.current_message}
 
     # ---- parameters ----------------------------------------------------------------------
     @property
@@ -265,6 +272,13 @@ class SimulatedAutopilot:
             return MAV.MAV_RESULT_DENIED  # PX4 refuses offboard unless set-points already stream
         if name == "takeoff" and not (self.armed and self.landed):
             return MAV.MAV_RESULT_DENIED
+        if name == MISSION_MODE[self.autopilot]:
+            if not self.mission.flyable():
+                self.statustext("mission refused: no mission stored")
+                return MAV.MAV_RESULT_DENIED
+            if name != self.mode:
+                self.mission.restart_if_finished()
+                self.reached_at = None
         x, y, z = self.vehicle.position
         if name in HOLD_MODES or name in SETPOINT_MODES[self.autopilot]:
             self.target = [x, y, z]
@@ -357,8 +371,10 @@ class SimulatedAutopilot:
         return self.hold_controller.update(e, reference, self.period)
 
     def mode_command(self):
-        """Hold, land, take off or return with the core's FLC."""
+        """Hold, land, take off, return or fly the mission with the core's FLC."""
         e = self.vehicle.estimate()
+        if self.mode == MISSION_MODE[self.autopilot]:
+            self.fly_mission(e.position)
         x, y, z = self.target
         if self.mode == "land" or (self.mode in RTL_MODES and math.dist(e.position[:2], (x, y)) < 0.3):
             if self.mode != "land":
@@ -379,6 +395,38 @@ class SimulatedAutopilot:
         reference = self.approach.update((x, y, z), self.period)
         reference.yaw = e.yaw
         return self.hold_controller.update(e, reference, self.period)
+
+    def fly_mission(self, here) -> None:
+        """Set the target for the current mission item; go on to the next once it is done. A
+        return or a landing hands over to that mode (PX4 reports no item reached for it)."""
+        m = self.mission
+        for _ in range(len(m.items) + 1):  # items that move nothing are done at once
+            item = m.current_item()
+            if item is None:  # finished: hold where the last item ended
+                return
+            goal = item_goal(item, self.local, ORIGIN[2] + self.home[2], tuple(here))
+            if goal.kind == "skip":
+                m.advance()
+                continue
+            if goal.kind in ("rtl", "land"):
+                m.advance()
+                self.set_mode(goal.kind)
+                return
+            self.target = list(goal.position)
+            if goal.kind == "takeoff":
+                done = here[2] >= goal.position[2] - 0.3
+            else:
+                # reached once the set-point has stopped at the waypoint and the vehicle is
+                # within the acceptance radius (a waypoint that is not flown through)
+                arrived = not any(self.approach.velocity)
+                if (self.reached_at is None and arrived
+                        and math.dist(here, goal.position) <= goal.acceptance):
+                    self.reached_at = self.vehicle.time
+                done = self.reached_at is not None and self.vehicle.time - self.reached_at >= goal.hold
+            if not done:
+                return
+            self.reached_at = None
+            m.advance()
 
     def advance(self) -> bool:
         """One period of the vehicle; False once it crashed."""
@@ -424,6 +472,10 @@ class SimulatedAutopilot:
     def handle(self, msg) -> bool:
         """Returns True for a set-point (which advances a lockstep clock)."""
         kind = msg.get_type()
+        if kind.startswith("MISSION_"):
+            if self.for_me(msg):
+                self.mission.handle(msg)
+            return False
         handler = {
             "SET_ATTITUDE_TARGET": self.on_attitude_target,
             "SET_POSITION_TARGET_LOCAL_NED": self.on_position_target,
@@ -526,6 +578,10 @@ class SimulatedAutopilot:
             result = self.set_mode("rtl")
         elif c == MAV.MAV_CMD_DO_REPOSITION:
             result = self.reposition(msg)
+        elif c == MAV.MAV_CMD_DO_SET_MISSION_CURRENT:
+            result = self.mission.set_current_command(p[0])
+        elif c == MAV.MAV_CMD_MISSION_START:
+            result = self.set_mode(MISSION_MODE[self.autopilot])
         elif c == MAV.MAV_CMD_REQUEST_MESSAGE:
             result = self.send_named(self.message_name(p[0]))
         elif c == MAV.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES:
@@ -689,7 +745,9 @@ class SimulatedAutopilot:
 
     def sys_status(self):
         voltage, current, remaining = self.battery_state()
-        return self.link.mav.sys_status_encode(SENSORS, SENSORS, SENSORS, 200,
+        # the geofence bit is healthy (no breach) though no fence is present, as ArduPilot
+        # reports it: ground stations read a clear health bit as a breach
+        return self.link.mav.sys_status_encode(SENSORS, SENSORS, SENSORS | MAV.MAV_SYS_STATUS_GEOFENCE, 200,
                                                int(voltage * 1000), int(current * 100), remaining,
                                                0, 0, 0, 0, 0, 0)
 
@@ -760,6 +818,7 @@ class SimulatedAutopilot:
 
     def publish(self) -> None:
         now, wall = self.vehicle.time, time.monotonic()
+        self.mission.poll(wall)
         for name, interval in self.intervals.items():
             due = now >= self.next_send[name]
             if name == "HEARTBEAT" and wall - self.last_heartbeat_wall >= 1.0:
