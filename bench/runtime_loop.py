@@ -1,13 +1,21 @@
-"""The offboard runtime's loop timing in real time against `slflc sitl`, idle or under a flood of
-datagrams spoofed from the autopilot's own address (needs root for the raw socket).
+"""The offboard runtime's loop in real time against `slflc sitl`: idle, beside CPU-bound
+processes, or under a flood of datagrams spoofed from the autopilot's own address (needs root
+for the raw socket).
 
-    python bench/runtime_loop.py --seconds 110 [--flood 50000]
+    python bench/runtime_loop.py --seconds 60 [--cpu-load 2] [--flood 50000] [--runs 5]
+                                 [--priority high]
 
-Prints `slflc report`'s loop summary (period, jitter, overruns, skipped and held cycles, maximum
-commanded tilt) and the runtime's counters.
+Each run flies the 8-shape for --seconds and prints one row: the loop's period, jitter,
+overruns, skipped, held and caught-up cycles, the largest compute time, and the largest commanded
+tilt beside the in-process flight's (the same scenario and law through `slflc simulate`'s
+closed loop), with the load average while it flew.
 """
 
+from __future__ import annotations
+
 import argparse
+import multiprocessing
+import os
 import re
 import socket
 import subprocess
@@ -16,28 +24,35 @@ import tempfile
 import threading
 from pathlib import Path
 
+import numpy as np
+
+from slflc import flight
 from slflc.mavlink import fault_injection
+from slflc.mavlink.flight_log import read_log, timing_summary
+from slflc.scenario import load_scenario
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--seconds", type=float, default=110.0)
-    ap.add_argument("--flood", type=float, default=0.0, help="datagrams per second (0: none)")
-    ap.add_argument("--kind", default="mixed", choices=["garbage", "foreign", "mixed"])
-    a = ap.parse_args()
+def burn() -> None:  # a CPU-bound process
+    x = 0
+    while True:
+        x += 1
+
+
+def free_port() -> int:
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
         s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
-    tmp = Path(tempfile.mkdtemp())
-    scenario = tmp / "hover.toml"
-    scenario.write_text(f'name = "hover"\nduration = {a.seconds}\n[trajectory]\nkind = "hover"\n'
-                        'center = [0.0, 0.0, 1.5]\n')
+        return s.getsockname()[1]
+
+
+def one_flight(scenario: Path, tmp: Path, a, name: str) -> dict:
+    port = free_port()
     run = [sys.executable, "-m", "slflc.cli"]
     sitl = subprocess.Popen(run + ["sitl", str(scenario), "--connection", f"udpout:127.0.0.1:{port}"],
                             stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
-    log = tmp / "flight.csv"
+    log = tmp / f"{name}.csv"
     fly = subprocess.Popen(run + ["fly", str(scenario), "--connection", f"udpin:127.0.0.1:{port}",
-                                  "--log", str(log)], stdout=subprocess.PIPE, text=True)
+                                  "--log", str(log), "--priority", a.priority],
+                           stdout=subprocess.PIPE, text=True)
     lines = []
     for line in fly.stdout:
         lines.append(line)
@@ -49,8 +64,47 @@ def main() -> None:
     fly.wait()
     sitl.terminate()
     sitl.wait()
-    print("".join(lines[-3:]), end="")
-    subprocess.run(run + ["report", str(log), "--out", str(tmp / "report")], check=False)
+    summary = timing_summary(read_log(log)) if log.exists() else {}
+    summary["status"] = next((l.split(";")[0] for l in reversed(lines) if "; log:" in l), "?").strip()
+    summary["load"] = os.getloadavg()[0]
+    return summary
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--seconds", type=float, default=60.0)
+    ap.add_argument("--runs", type=int, default=1)
+    ap.add_argument("--cpu-load", type=int, default=0, help="CPU-bound processes beside it")
+    ap.add_argument("--flood", type=float, default=0.0, help="datagrams per second (0: none)")
+    ap.add_argument("--kind", default="mixed", choices=["garbage", "foreign", "mixed"])
+    ap.add_argument("--priority", default="high", choices=["normal", "high", "realtime"])
+    a = ap.parse_args()
+    tmp = Path(tempfile.mkdtemp())
+    scenario = tmp / "eight.toml"
+    scenario.write_text(f'name = "eight"\nduration = {a.seconds}\n[trajectory]\nkind = "figure_eight"\n')
+    local = flight.simulate(load_scenario(scenario), "sl_flc")
+    in_process = float(np.degrees(np.arccos(np.cos(local.inputs[0]) * np.cos(local.inputs[1])).max()))
+    burners = [multiprocessing.Process(target=burn, daemon=True) for _ in range(a.cpu_load)]
+    for b in burners:
+        b.start()
+    try:
+        print(f"{os.cpu_count()} cores, {a.cpu_load} CPU-bound processes beside it, flood "
+              f"{a.flood:g}/s, priority {a.priority}; in-process max tilt {in_process:.2f} deg")
+        print("run  load  period_ms  jitter_std_ms  max_jitter_ms  overruns  skipped  held  "
+              "max_compute_ms  max_tilt_deg  ratio  status")
+        for i in range(a.runs):
+            s = one_flight(scenario, tmp, a, f"run{i}")
+            if "mean_period_s" not in s:
+                print(f"{i + 1:3d}  {s['load']:4.1f}  no offboard cycle: {s['status']}")
+                continue
+            print(f"{i + 1:3d}  {s['load']:4.1f}  {1e3 * s['mean_period_s']:9.3f}  "
+                  f"{1e3 * s['jitter_std_s']:13.3f}  {1e3 * s['max_abs_jitter_s']:13.2f}  "
+                  f"{s['overruns']:8d}  {s['skipped']:7d}  {s['held']:4d}  "
+                  f"{1e3 * s['max_compute_time_s']:14.2f}  {s['max_tilt_cmd_deg']:12.2f}  "
+                  f"{s['max_tilt_cmd_deg'] / in_process:5.2f}  {s['status']}")
+    finally:
+        for b in burners:
+            b.terminate()
 
 
 if __name__ == "__main__":

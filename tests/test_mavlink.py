@@ -356,7 +356,8 @@ def test_signed_links_ignore_an_unsigned_autopilot(tmp_path, processes):
                            ("--clock", "vehicle", "--signing-key", str(key)))
     out, _ = fly.communicate(timeout=60)
     assert fly.returncode == 2 and "no autopilot heartbeat" in out, out
-    assert counter(out, "link_bad_data") > 0
+    assert counter(out, "link_bad_signature") > 0  # refused as unsigned, not as garbage
+    assert counter(out, "link_bad_data") == 0
 
 
 def real_time_flight(tmp_path, processes, scenario, name):
@@ -384,7 +385,17 @@ def test_real_time_flight_steps_the_core_with_the_estimates_spacing_never_the_wa
     assert np.abs(active["loop_period"] - 0.01).max() > 1e-5  # the wall periods did vary
 
 
+def cpu_bound():  # a process that keeps one core busy
+    while True:
+        pass
+
+
 def test_real_time_commanded_tilt_stays_near_the_in_process_flight(tmp_path, processes):
+    """With two CPU-bound processes beside it on this (2-core) host, the real-time flight's
+    largest commanded tilt stays within 1.5 times the in-process flight's: a late cycle delays
+    commands, never changes them (before, one 16.9 ms cycle commanded 35 deg against 6.4)."""
+    import multiprocessing
+
     path = tmp_path / "eight.toml"
     path.write_text('name = "eight"\nduration = 8.0\n[trajectory]\nkind = "figure_eight"\n')
     from slflc.scenario import load_scenario
@@ -392,16 +403,15 @@ def test_real_time_commanded_tilt_stays_near_the_in_process_flight(tmp_path, pro
     local = flight.simulate(load_scenario(path), "sl_flc")
     roll, pitch = local.inputs[0], local.inputs[1]
     in_process = np.degrees(np.arccos(np.cos(roll) * np.cos(pitch)).max())
-    # A busy 2-core CI machine can hold up the simulator or the runtime for tens of
-    # milliseconds, and the flight then truly tilts more; up to three flights tell such a
-    # host from the runtime's own behaviour (the wall-clock dt of old gave 27 deg against
-    # 4.6 deg on every flight).
-    flights = []
-    for attempt in range(3):
-        flights.append(real_time_flight(tmp_path, processes, str(path), f"eight{attempt}")[1])
-        if flights[-1]["max_tilt_deg"] <= 1.5 * in_process:
-            break
-    assert flights[-1]["max_tilt_deg"] <= 1.5 * in_process, (in_process, flights)
+    busy = [multiprocessing.Process(target=cpu_bound, daemon=True) for _ in range(2)]
+    for p in busy:
+        p.start()
+    try:
+        _, result = real_time_flight(tmp_path, processes, str(path), "eight")
+    finally:
+        for p in busy:
+            p.terminate()
+    assert result["max_tilt_deg"] <= 1.5 * in_process, (in_process, result)
 
 
 def test_sitl_repositions_to_a_global_target_and_holds_there():

@@ -185,8 +185,14 @@ def signing_key_option(fn):
                              "accept only frames signed with it.")(fn)
 
 
-def hover_thrust_option(help: str, low: float, high: float):
-    return click.option("--hover-thrust", type=FiniteFloat(low, high), help=help)
+def hover_thrust_option(help: str):
+    """--hover-thrust, in the range [flight] hover_thrust declares (the scenario's schema)."""
+    from slflc.scenario import FlightRuntime
+
+    bounds = {type(m).__name__: m for m in FlightRuntime.model_fields["hover_thrust"].metadata}
+    low, high = bounds["Gt"].gt, bounds["Lt"].lt
+    return click.option("--hover-thrust", type=FiniteFloat(low, high, min_open=True, max_open=True),
+                        help=help)
 
 
 def deprecated_time(ctx, param, value):
@@ -426,14 +432,19 @@ def simulate(scenario_file, laws, trajectory, airframe, duration, old_duration, 
 @duration_option("Seconds of trajectory (default: the scenario's).")
 @click.option("--target-system", default=1, show_default=True, type=click.IntRange(1, 255),
               help="The autopilot's MAVLink system id (`slflc sitl --system-id`).")
-@hover_thrust_option("Overrides [flight] hover_thrust.", 0.05, 0.95)
+@hover_thrust_option("Overrides [flight] hover_thrust.")
 @click.option("--mocap", "mocap_connection", default=None,
               help="A motion-capture stream (ODOMETRY, ATT_POS_MOCAP or VISION_POSITION_ESTIMATE) "
                    "on its own link, e.g. udpin:0.0.0.0:14550; it replaces the autopilot's estimate.")
+@click.option("--priority", type=click.Choice(["normal", "high", "realtime"]), default="high",
+              show_default=True,
+              help="Scheduling priority of the control loop: high is nice -10, realtime is "
+                   "SCHED_FIFO (both need root or CAP_SYS_NICE; without, it says so and flies at "
+                   "normal priority).")
 @signing_key_option
 @fail_on_value_error
 def fly(scenario_file, connection, law, log_path, clock, duration, target_system, hover_thrust,
-        mocap_connection, signing_key) -> None:
+        mocap_connection, priority, signing_key) -> None:
     """Fly a real (or MAVLink-simulated) vehicle: attitude and thrust set-points at 100 Hz.
 
     The trajectory comes from SCENARIO_FILE (default: the 8-shape). It flies one law:
@@ -452,7 +463,7 @@ def fly(scenario_file, connection, law, log_path, clock, duration, target_system
     scenario = with_overrides(scenario, source, hover_thrust=hover_thrust)
     result = OffboardRuntime(scenario, RuntimeOptions(
         connection=connection, law=law, log_path=str(log_path), clock=clock, duration=duration,
-        target_system=target_system, mocap_connection=mocap_connection,
+        target_system=target_system, mocap_connection=mocap_connection, priority=priority,
         signing_key=read_signing_key(signing_key) if signing_key else None)).run()
     sys.exit(result.exit_code)
 
@@ -474,8 +485,8 @@ def fly(scenario_file, connection, law, log_path, clock, duration, target_system
 @click.option("--mocap", "mocap_connection", default=None,
               help="Also stream ATT_POS_MOCAP to this link (udpout:HOST:PORT), as a mocap bridge.")
 @click.option("--on-ground", is_flag=True, help="Start standing on the ground, disarmed.")
-@hover_thrust_option("Initial MPC_THR_HOVER / MOT_THST_HOVER (default: the scenario's [flight] "
-                     "hover_thrust).", 0.1, 0.8)
+@hover_thrust_option("Initial MPC_THR_HOVER / MOT_THST_HOVER, within that parameter's range "
+                     "(default: the scenario's [flight] hover_thrust).")
 @click.option("--system-id", default=1, show_default=True, type=click.IntRange(1, 255),
               help="The simulated autopilot's MAVLink system id (`slflc fly --target-system`).")
 @signing_key_option
@@ -533,7 +544,8 @@ def report(log_file, out_dir) -> None:
     if timing:
         click.echo(f"loop: mean period {timing['mean_period_s'] * 1000:.2f} ms, jitter std "
                    f"{timing['jitter_std_s'] * 1000:.2f} ms, overruns {timing['overruns']}, "
-                   f"skipped {timing['skipped']}, held {timing['held']}, max compute "
+                   f"skipped {timing['skipped']}, held {timing['held']}, caught up "
+                   f"{timing['caught_up']}, max compute "
                    f"{timing['max_compute_time_s'] * 1000:.2f} ms, max commanded tilt "
                    f"{timing['max_tilt_cmd_deg']:.1f} deg")
     click.echo(f"wrote {out_dir}/figures/, {out_dir}/summary.json")

@@ -159,11 +159,13 @@ def timing_summary(frame: pd.DataFrame) -> dict:
     Returns
     -------
     dict
-        Cycles, mean period, jitter (standard deviation and largest), overruns, skipped and held
-        cycles, largest compute time (s) and commanded tilt (deg); empty when no offboard cycle
-        has a finite period.
+        Cycles, mean period, jitter (standard deviation and largest), overruns, skipped, held and
+        caught-up cycles, largest compute time (s) and commanded tilt (deg); empty when no
+        offboard cycle has a finite period.
     """
-    active = frame[frame["phase"] == "offboard"]
+    steps = frame[frame["phase"] == "offboard"]
+    # one row per controller step: the rows of one cycle share its wall time
+    active = steps.drop_duplicates("wall_time", keep="last")
     period = active["loop_period"].to_numpy(dtype=float)
     period = period[np.isfinite(period)]
     if period.size == 0:
@@ -176,6 +178,7 @@ def timing_summary(frame: pd.DataFrame) -> dict:
         "overruns": int(active["overruns"].max()),
         "skipped": int(active["skipped"].max()),
         "held": int(active["held"].max()),
+        "caught_up": int(active["caught_up"].max()),
         "max_compute_time_s": float(active["compute_time"].max()),
-        "max_tilt_cmd_deg": float(np.degrees(active["tilt_cmd"].max())),
+        "max_tilt_cmd_deg": float(np.degrees(steps["tilt_cmd"].max())),
     }

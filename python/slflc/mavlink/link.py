@@ -116,6 +116,9 @@ class Link:
             self.mav.signing.sign_outgoing = True
             self.mav.signing.link_id = 0
             self.mav.signing.timestamp = int((time.time() - SIGNING_EPOCH) * 1e5)
+            # an unsigned frame is refused as unsigned (counted with the bad signatures), not
+            # left to the parser as undecodable bytes
+            self.mav.signing.allow_unsigned_callback = lambda mav, msg_id: False
         if self.kind == "serial":
             self._open_serial(host, port, source_system, source_component)
             return
@@ -236,7 +239,8 @@ class Link:
             self.counters.bad_data += 1
             return []
         if self.mav.signing.reject_count + self.mav.signing.badsig_count > rejected:
-            self.counters.bad_signature += 1
+            self.counters.bad_signature += 1  # the parser's BAD_DATA for it is the same frame
+            messages = [msg for msg in messages if msg.get_type() != "BAD_DATA"]
         return [msg for msg in messages if self._admit(msg)]
 
     def _admit(self, msg) -> bool:

@@ -59,6 +59,28 @@ class RuntimeOptions:
     mocap_connection: str | None = None  # a motion-capture stream on its own link
     mocap_velocity_tau: float = 0.03     # s, filter on differenced mocap positions
     signing_key: bytes | None = None
+    priority: str = "normal"             # "high" (nice -10) or "realtime" (SCHED_FIFO): `slflc fly`'s is high
+
+
+PRIORITY_NICE = -10       # "high": ahead of the ordinary processes of a busy companion computer
+PRIORITY_FIFO = 10        # "realtime": a SCHED_FIFO priority below the kernel's own threads
+
+
+def raise_priority(priority: str) -> str:
+    """Raise this process's scheduling priority; returns what it now runs at, in words. Without
+    the right (root or CAP_SYS_NICE) it stays as it was, and says so."""
+    import os
+
+    try:
+        if priority == "realtime":
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(PRIORITY_FIFO))
+            return f"real-time priority (SCHED_FIFO {PRIORITY_FIFO})"
+        if priority == "high":
+            os.setpriority(os.PRIO_PROCESS, 0, min(os.getpriority(os.PRIO_PROCESS, 0), PRIORITY_NICE))
+            return f"high priority (nice {os.getpriority(os.PRIO_PROCESS, 0)})"
+    except (PermissionError, AttributeError, OSError) as exc:
+        return f"normal priority ({priority} refused: {getattr(exc, 'strerror', None) or exc}; needs root or CAP_SYS_NICE)"
+    return "normal priority"
 
 
 @dataclass(frozen=True)
@@ -347,6 +369,7 @@ class OffboardRuntime:
     def run(self) -> FlightResult:
         previous = {s: signal.signal(s, self.on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
         try:
+            self.say(f"running at {raise_priority(self.options.priority)}")
             self.say(f"waiting for an autopilot heartbeat on {self.options.connection}")
             return self.fly()
         finally:

@@ -203,12 +203,17 @@ class SimulatedAutopilot:
             raise InputError(f"{scenario.name}: {exc}") from None
         # the autopilot's own position control (hold, land, takeoff, return, position set-points)
         self.hold_controller = flight.position_controller(scenario, "flc")
+        hover = options.hover_thrust if options.hover_thrust is not None else scenario.flight.hover_thrust
+        self.params = parameter_table(self.autopilot, options, hover)
+        name = "MPC_THR_HOVER" if self.autopilot == modes.PX4 else "MOT_THST_HOVER"
+        p = self.params[name]
+        if not p.minimum <= hover <= p.maximum:
+            raise InputError(f"hover thrust: {hover:g} is outside {name}'s range "
+                             f"[{p.minimum:g}, {p.maximum:g}]")
         self.link = Link(options.connection, options.system_id, MAV.MAV_COMP_ID_AUTOPILOT1,
                          lock_on_autopilot=False, signing_key=options.signing_key)
         self.mocap = (Link(options.mocap_connection, 200, 1, lock_on_autopilot=False)
                       if options.mocap_connection else None)
-        hover = options.hover_thrust if options.hover_thrust is not None else scenario.flight.hover_thrust
-        self.params = parameter_table(self.autopilot, options, hover)
         self.mass = flight.model_mass(scenario)
         self.period = 1.0 / options.estimate_rate
         self.counters = Counters()
