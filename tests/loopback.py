@@ -4,6 +4,7 @@ fixture that stops them, ``processes``, is in conftest.py)."""
 import socket
 import subprocess
 import sys
+import time
 
 
 def free_port() -> int:
@@ -35,3 +36,15 @@ def start_pair(processes, scenario, log, sitl_args=(), fly_args=()):
                 *fly_args)
     processes.append(fly)
     return sitl, fly, port
+
+
+def wait_for(condition, timeout=10.0, period=0.05):
+    """The first true value of ``condition()`` within ``timeout`` s (polled every ``period``),
+    else its last value."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        value = condition()
+        if value:
+            return value
+        time.sleep(period)
+    return condition()

@@ -19,19 +19,9 @@ from mavsdk.plugins.offboard import Attitude, AttitudeRate, Offboard  # noqa: E4
 from mavsdk.plugins.param import Param  # noqa: E402
 from mavsdk.plugins.telemetry import FlightMode, LandedState, Telemetry  # noqa: E402
 
-from loopback import free_port  # noqa: E402
+from loopback import free_port, wait_for  # noqa: E402
 
 pytestmark = [pytest.mark.timeout(60), pytest.mark.realtime]
-
-
-def wait_for(condition, timeout=10.0, period=0.05):
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        value = condition()
-        if value:
-            return value
-        time.sleep(period)
-    return condition()
 
 
 class Session:

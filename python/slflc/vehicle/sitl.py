@@ -47,12 +47,16 @@ from slflc.sim.status import COMPLETED, flight_exit_code
 from slflc.vehicle import frames
 from slflc.vehicle import modes
 from slflc.vehicle.link import MAV, Link
+from slflc.vehicle.mission import MISSION_MODE, MissionServer, item_goal
 from slflc.scenario.schema import Scenario
 
 LOCKSTEP_IDLE = 0.05   # s of wall time after which a silent lockstep simulation steps on its own
 REST_HEIGHT = 0.06     # m: the centre of mass above the ground, standing on the landing gear
 TAKEOFF_SPEED = 1.0    # m/s
-CRUISE_SPEED = 2.0     # m/s horizontally, to a far hold target (return, reposition)
+CRUISE_SPEED = 2.0     # m/s horizontally, to a hold target (return, reposition, position set-point)
+CRUISE_ACCELERATION = 1.5  # m/s^2 horizontally (PX4 MPC_ACC_HOR 3, ArduCopter WPNAV_ACCEL 2.5: gentler, for the FLC hold)
+CLIMB_SPEED = 1.5      # m/s vertically at most (above either autopilot's landing speed)
+CLIMB_ACCELERATION = 1.5   # m/s^2
 CRASH_SPEED = 3.5      # m/s: a touchdown faster than the fastest landing either autopilot allows
 SETPOINT_STREAM = 0.5  # s: offboard needs a set-point at least this recent (PX4: > 2 Hz)
 FORCED_DISARM = 21196  # MAV_CMD_COMPONENT_ARM_DISARM param2 that disarms in the air
@@ -71,7 +75,8 @@ SENSORS = (MAV.MAV_SYS_STATUS_SENSOR_3D_GYRO | MAV.MAV_SYS_STATUS_SENSOR_3D_ACCE
            | MAV.MAV_SYS_STATUS_AHRS | MAV.MAV_SYS_STATUS_PREARM_CHECK)
 CAPABILITIES = (MAV.MAV_PROTOCOL_CAPABILITY_MAVLINK2 | MAV.MAV_PROTOCOL_CAPABILITY_SET_ATTITUDE_TARGET
                 | MAV.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
-                | MAV.MAV_PROTOCOL_CAPABILITY_COMMAND_INT | MAV.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT)
+                | MAV.MAV_PROTOCOL_CAPABILITY_COMMAND_INT | MAV.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT
+                | MAV.MAV_PROTOCOL_CAPABILITY_MISSION_INT)
 
 # SET_ATTITUDE_TARGET type_mask bits
 IGNORE_ROLL_RATE, IGNORE_PITCH_RATE, IGNORE_YAW_RATE = 1, 2, 4
@@ -87,6 +92,7 @@ FORCE_SETPOINT = 512
 DEFAULT_INTERVALS = {
     "HEARTBEAT": 1.0, "SYS_STATUS": 0.5, "EXTENDED_SYS_STATE": 0.2, "HOME_POSITION": 2.0,
     "GLOBAL_POSITION_INT": 0.02, "GPS_RAW_INT": 0.2, "ATTITUDE": 0.02, "BATTERY_STATUS": 1.0,
+    "MISSION_CURRENT": 1.0,
 }
 ESTIMATE_MESSAGES = ("LOCAL_POSITION_NED", "ATTITUDE_QUATERNION")
 
@@ -139,9 +145,17 @@ PX4_OFFBOARD_LOSS = {0: "posctl", 1: "altctl", 2: "posctl", 3: "rtl", 4: "land",
 HOLD_MODES = {"posctl", "altctl", "loiter", "ready", "poshold", "alt_hold", "brake"}
 RTL_MODES = {"rtl", "smart_rtl", "auto_rtl"}
 SETPOINT_MODES = {modes.PX4: {"offboard"}, modes.ARDUPILOT: {"guided", "guided_nogps"}}
-FLYABLE = {modes.PX4: {"posctl", "altctl", "loiter", "ready", "takeoff", "land", "rtl", "offboard"},
+FLYABLE = {modes.PX4: {"posctl", "altctl", "loiter", "ready", "takeoff", "land", "rtl", "offboard",
+                       "mission"},
            modes.ARDUPILOT: {"guided", "guided_nogps", "loiter", "poshold", "alt_hold", "brake",
-                             "land", "rtl", "smart_rtl", "auto_rtl"}}
+                             "land", "rtl", "smart_rtl", "auto_rtl", "auto"}}
+
+
+def approach_params() -> _core.TargetApproachParams:
+    p = _core.TargetApproachParams()
+    p.horizontal_speed, p.horizontal_acceleration = CRUISE_SPEED, CRUISE_ACCELERATION
+    p.vertical_speed, p.vertical_acceleration = CLIMB_SPEED, CLIMB_ACCELERATION
+    return p
 
 
 def encode_param(autopilot: int, p: Parameter) -> float:
@@ -193,12 +207,17 @@ class SimulatedAutopilot:
             raise InputError(f"{scenario.name}: {exc}") from None
         # the autopilot's own position control (hold, land, takeoff, return, position set-points)
         self.hold_controller = checks.position_controller(scenario, "flc")
+        hover = options.hover_thrust if options.hover_thrust is not None else scenario.flight.hover_thrust
+        self.params = parameter_table(self.autopilot, options, hover)
+        name = "MPC_THR_HOVER" if self.autopilot == modes.PX4 else "MOT_THST_HOVER"
+        p = self.params[name]
+        if not p.minimum <= hover <= p.maximum:
+            raise InputError(f"hover thrust: {hover:g} is outside {name}'s range "
+                             f"[{p.minimum:g}, {p.maximum:g}]")
         self.link = Link(options.connection, options.system_id, MAV.MAV_COMP_ID_AUTOPILOT1,
                          lock_on_autopilot=False, signing_key=options.signing_key)
         self.mocap = (Link(options.mocap_connection, 200, 1, lock_on_autopilot=False)
                       if options.mocap_connection else None)
-        hover = options.hover_thrust if options.hover_thrust is not None else scenario.flight.hover_thrust
-        self.params = parameter_table(self.autopilot, options, hover)
         self.mass = configuration.model_mass(scenario)
         self.period = 1.0 / options.estimate_rate
         self.counters = Counters()
@@ -211,6 +230,10 @@ class SimulatedAutopilot:
             self.vehicle.place_at_rest(x, y, REST_HEIGHT)
         self.mode = "posctl" if self.autopilot == modes.PX4 else "loiter"
         self.target = list(self.vehicle.position)  # what hold, land, takeoff and rtl fly to
+        self.approach = _core.TargetApproach(approach_params())  # the way there
+        self.mission = MissionServer(self.link, self.autopilot, self.event)
+        self.reached_at: float | None = None  # when the current mission item's goal was reached
+        self.approach.reset(self.vehicle.position, self.vehicle.velocity)
         self.setpoint: Setpoint | None = None
         self.intervals = dict(DEFAULT_INTERVALS)
         self.next_send = {name: 0.0 for name in self.intervals}
@@ -223,7 +246,8 @@ class SimulatedAutopilot:
                          "HOME_POSITION": self.home_position,
                          "GLOBAL_POSITION_INT": self.global_position, "GPS_RAW_INT": self.gps_raw,
                          "ATTITUDE": self.attitude, "BATTERY_STATUS": self.battery,
-                         "AUTOPILOT_VERSION": self.autopilot_version}
+                         "AUTOPILOT_VERSION": self.autopilot_version,
+                         "MISSION_CURRENT": self.mission.current_message}
 
     # ---- parameters ----------------------------------------------------------------------
     @property
@@ -257,6 +281,13 @@ class SimulatedAutopilot:
             return MAV.MAV_RESULT_DENIED  # PX4 refuses offboard unless set-points already stream
         if name == "takeoff" and not (self.armed and self.landed):
             return MAV.MAV_RESULT_DENIED
+        if name == MISSION_MODE[self.autopilot]:
+            if not self.mission.flyable():
+                self.statustext("mission refused: no mission stored")
+                return MAV.MAV_RESULT_DENIED
+            if name != self.mode:
+                self.mission.restart_if_finished()
+                self.reached_at = None
         x, y, z = self.vehicle.position
         if name in HOLD_MODES or name in SETPOINT_MODES[self.autopilot]:
             self.target = [x, y, z]
@@ -266,6 +297,7 @@ class SimulatedAutopilot:
             self.target = [self.home[0], self.home[1], max(z, self.home[2] + 1.0)]
         if name != self.mode:
             self.taking_off = False
+            self.approach.reset(self.vehicle.position, self.vehicle.velocity)
             self.event(f"mode {self.mode} -> {name}")
             self.next_send["HEARTBEAT"] = 0.0  # announce the new mode at once
         self.mode = name
@@ -318,8 +350,18 @@ class SimulatedAutopilot:
         return sp.command
 
     def position_command(self, sp: Setpoint):
-        """PX4 offboard position / velocity / acceleration control, by the core's FLC."""
+        """PX4 offboard position / velocity / acceleration control, by the core's FLC: a position
+        alone is approached at the cruise speed and acceleration; with a velocity the set-point
+        is followed as it is."""
         e = self.vehicle.estimate()
+        if all(math.isfinite(v) for v in sp.position) and not any(math.isfinite(v) for v in sp.velocity):
+            self.target = list(sp.position)
+            reference = self.approach.update(tuple(sp.position), self.period)
+            reference.acceleration = tuple(a + (f if math.isfinite(f) else 0.0)
+                                           for a, f in zip(reference.acceleration, sp.acceleration))
+            reference.yaw = sp.yaw if math.isfinite(sp.yaw) else e.yaw
+            return self.hold_controller.update(e, reference, self.period)
+        self.approach.reset(self.vehicle.position, self.vehicle.velocity)
         reference = _core.PositionReference()
         position = list(self.target)
         velocity = [0.0, 0.0, 0.0]
@@ -338,11 +380,11 @@ class SimulatedAutopilot:
         return self.hold_controller.update(e, reference, self.period)
 
     def mode_command(self):
-        """Hold, land, take off or return with the core's FLC."""
+        """Hold, land, take off, return or fly the mission with the core's FLC."""
         e = self.vehicle.estimate()
-        reference = _core.PositionReference()
+        if self.mode == MISSION_MODE[self.autopilot]:
+            self.fly_mission(e.position)
         x, y, z = self.target
-        vz = 0.0
         if self.mode == "land" or (self.mode in RTL_MODES and math.dist(e.position[:2], (x, y)) < 0.3):
             if self.mode != "land":
                 self.set_mode("land")
@@ -357,15 +399,43 @@ class SimulatedAutopilot:
             else:
                 vz = TAKEOFF_SPEED
                 z = self.target[2] = min(goal, self.target[2] + vz * self.period)
-        # a far target (return home, reposition) is approached through a point at most 1.5 s
-        # ahead at CRUISE_SPEED, not by one saturated step; RTL flies at the current altitude
-        dx, dy = x - e.position[0], y - e.position[1]
-        reach = min(1.0, CRUISE_SPEED * 1.5 / max(math.hypot(dx, dy), 1e-9))
-        x, y = e.position[0] + reach * dx, e.position[1] + reach * dy
-        reference.position = (x, y, z)
-        reference.velocity = (0.0, 0.0, vz)
+        # the target (home, a reposition, the climb or descent) is approached at the cruise
+        # speed and acceleration, not by one saturated step; RTL flies at the current altitude
+        reference = self.approach.update((x, y, z), self.period)
         reference.yaw = e.yaw
         return self.hold_controller.update(e, reference, self.period)
+
+    def fly_mission(self, here) -> None:
+        """Set the target for the current mission item; go on to the next once it is done. A
+        return or a landing hands over to that mode (PX4 reports no item reached for it)."""
+        m = self.mission
+        for _ in range(len(m.items) + 1):  # items that move nothing are done at once
+            item = m.current_item()
+            if item is None:  # finished: hold where the last item ended
+                return
+            goal = item_goal(item, self.local, ORIGIN[2] + self.home[2], tuple(here))
+            if goal.kind == "skip":
+                m.advance()
+                continue
+            if goal.kind in ("rtl", "land"):
+                m.advance()
+                self.set_mode(goal.kind)
+                return
+            self.target = list(goal.position)
+            if goal.kind == "takeoff":
+                done = here[2] >= goal.position[2] - 0.3
+            else:
+                # reached once the set-point has stopped at the waypoint and the vehicle is
+                # within the acceptance radius (a waypoint that is not flown through)
+                arrived = not any(self.approach.velocity)
+                if (self.reached_at is None and arrived
+                        and math.dist(here, goal.position) <= goal.acceptance):
+                    self.reached_at = self.vehicle.time
+                done = self.reached_at is not None and self.vehicle.time - self.reached_at >= goal.hold
+            if not done:
+                return
+            self.reached_at = None
+            m.advance()
 
     def advance(self) -> bool:
         """One period of the vehicle; False once it crashed."""
@@ -383,6 +453,7 @@ class SimulatedAutopilot:
         if standing:  # on the gear: the physics runs, the ground holds the vehicle
             self.vehicle.place_at_rest(x, y, REST_HEIGHT)
             self.hold_controller.reset()
+            self.approach.reset(self.vehicle.position, (0.0, 0.0, 0.0))
         elif z < REST_HEIGHT and self.vehicle.velocity[2] <= 0.0:  # touched down
             if -self.vehicle.velocity[2] > CRASH_SPEED:  # fell: a crash, not a landing
                 self.crashed = (f"crashed: hit the ground at {-self.vehicle.velocity[2]:.1f} m/s "
@@ -410,6 +481,10 @@ class SimulatedAutopilot:
     def handle(self, msg) -> bool:
         """Returns True for a set-point (which advances a lockstep clock)."""
         kind = msg.get_type()
+        if kind.startswith("MISSION_"):
+            if self.for_me(msg):
+                self.mission.handle(msg)
+            return False
         handler = {
             "SET_ATTITUDE_TARGET": self.on_attitude_target,
             "SET_POSITION_TARGET_LOCAL_NED": self.on_position_target,
@@ -512,6 +587,10 @@ class SimulatedAutopilot:
             result = self.set_mode("rtl")
         elif c == MAV.MAV_CMD_DO_REPOSITION:
             result = self.reposition(msg)
+        elif c == MAV.MAV_CMD_DO_SET_MISSION_CURRENT:
+            result = self.mission.set_current_command(p[0])
+        elif c == MAV.MAV_CMD_MISSION_START:
+            result = self.set_mode(MISSION_MODE[self.autopilot])
         elif c == MAV.MAV_CMD_REQUEST_MESSAGE:
             result = self.send_named(self.message_name(p[0]))
         elif c == MAV.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES:
@@ -675,7 +754,9 @@ class SimulatedAutopilot:
 
     def sys_status(self):
         voltage, current, remaining = self.battery_state()
-        return self.link.mav.sys_status_encode(SENSORS, SENSORS, SENSORS, 200,
+        # the geofence bit is healthy (no breach) though no fence is present, as ArduPilot
+        # reports it: ground stations read a clear health bit as a breach
+        return self.link.mav.sys_status_encode(SENSORS, SENSORS, SENSORS | MAV.MAV_SYS_STATUS_GEOFENCE, 200,
                                                int(voltage * 1000), int(current * 100), remaining,
                                                0, 0, 0, 0, 0, 0)
 
@@ -746,6 +827,7 @@ class SimulatedAutopilot:
 
     def publish(self) -> None:
         now, wall = self.vehicle.time, time.monotonic()
+        self.mission.poll(wall)
         for name, interval in self.intervals.items():
             due = now >= self.next_send[name]
             if name == "HEARTBEAT" and wall - self.last_heartbeat_wall >= 1.0:
