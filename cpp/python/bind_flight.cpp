@@ -2,11 +2,13 @@
 // fills them from validated configuration) and the closed loop, returned as numpy columns.
 #include <nanobind/nanobind.h>
 #include <nanobind/ndarray.h>
+#include <nanobind/stl/array.h>
 #include <nanobind/stl/string.h>
 #include <nanobind/stl/tuple.h>
 #include <nanobind/stl/variant.h>
 #include <nanobind/stl/vector.h>
 
+#include <array>
 #include <cmath>
 #include <iterator>
 #include <type_traits>
@@ -194,7 +196,16 @@ void bind_runtime(nb::module_& m) {
         .def(
             "place_at_rest",
             [](SimulatedVehicle& v, double x, double y, double z) { v.place_at_rest({x, y, z}); },
-            "x"_a, "y"_a, "z"_a, "Stand the vehicle still at (x, y, z), level, rotors at hover trim.")
+            "x"_a, "y"_a, "z"_a,
+            "Stand the vehicle still at (x, y, z), level, rotors at hover trim (clears a crash).")
+        .def(
+            "place_at",
+            [](SimulatedVehicle& v, std::array<double, 3> p, std::array<double, 3> vel, double roll,
+               double pitch, double yaw) {
+                v.place_at({p[0], p[1], p[2]}, {vel[0], vel[1], vel[2]}, {roll, pitch, yaw});
+            },
+            "position"_a, "velocity"_a, "roll"_a, "pitch"_a, "yaw"_a,
+            "Start the vehicle at a logged state (position, velocity, attitude; clears a crash).")
         .def_prop_ro("time", &SimulatedVehicle::time)
         .def_prop_ro("mass", &SimulatedVehicle::mass)
         .def_prop_ro("running", &SimulatedVehicle::running)

@@ -378,17 +378,34 @@ public:
     }
 
     // Put the vehicle at rest at `position` (level at its current heading, zero velocity, rotors
-    // at the mixer's hover trim), as it stands on its landing gear; the clock runs on.
+    // at the mixer's hover trim), as it stands on its landing gear; the clock runs on. A crash or
+    // divergence before it is cleared, and the 50 m guard is measured from `position`.
     void place_at_rest(const Vec3& position) noexcept {
-        const double yaw = to_euler(state_.attitude).yaw;
+        place_at(position, {}, {0.0, 0.0, to_euler(state_.attitude).yaw});
+    }
+
+    // Put the vehicle at `position` moving at `velocity` (world) with `attitude`, body rates zero
+    // and rotors at the mixer's hover trim, its attitude set-point already at `attitude` (a
+    // replay window starting from a logged state); the clock runs on. Clears a crash or
+    // divergence before it, and the 50 m guard is measured from `position`.
+    void place_at(const Vec3& position, const Vec3& velocity, const Euler& attitude) noexcept {
         state_ = hover_state(belief_, position);
-        state_.attitude = quaternion_from_euler(0.0, 0.0, yaw);
-        mocap_.initialise(position);
+        state_.velocity = velocity;
+        state_.attitude = quaternion_from_euler(attitude.roll, attitude.pitch, attitude.yaw);
+        mocap_.initialise(position, velocity, attitude);
         for (int i = 0; i < max_rotors; ++i) actuators_.rotor_speed[i] = state_.rotor_speed[i];
         actuators_.tilt = state_.tilt;
         attitude_.reset();
         reset_unmodelled();
+        lagged_roll_ = attitude.roll;
+        lagged_pitch_ = attitude.pitch;
+        delivered_.roll = attitude.roll;
+        delivered_.pitch = attitude.pitch;
         acceleration_ = {};
+        start_ = position;
+        running_ = true;
+        status_ = ExitStatus::running;
+        exit_status_ = "running";
     }
 
     double time() const noexcept { return t_; }

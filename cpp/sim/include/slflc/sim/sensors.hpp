@@ -112,12 +112,13 @@ public:
                 acceleration.z + bias.z + nz};
     }
 
-    // Start the velocity filter at rest at a known position (the vehicle is already hovering).
-    void initialise(const Vec3& position) noexcept {
+    // Start the velocity filter at a known position, velocity and attitude (at rest by default:
+    // the vehicle is already hovering).
+    void initialise(const Vec3& position, const Vec3& velocity = {}, const Euler& attitude = {}) noexcept {
         last_time_ = -1.0;
         velocity_.reset();
-        velocity_.seed({});
-        estimate_ = {position, {}, {}, true};
+        velocity_.seed(velocity);
+        estimate_ = {position, velocity, attitude, true};
     }
 
     std::uint64_t faults() const noexcept { return faults_; }
