@@ -12,7 +12,8 @@ Equation-error fits on the offboard part of the log (every number is the log's, 
   ``--mass``), not identified.
 - **The attitude response** (output error, through the simulator itself). The logged attitude
   commands and thrust are replayed into the core's ``SimulatedVehicle`` in 4 s windows, each
-  started at rest at the logged position, for a grid of ``setpoint_delay`` and
+  started at the logged position, velocity and attitude (a window that crashes or diverges is
+  reported and left out), for a grid of ``setpoint_delay`` and
   ``attitude_time_constant`` and then a finer one around the best; the pair whose roll and pitch
   follow the logged ones best (least squares, after 1 s of each window, the replay's attitude
   read through its simulated sensors as the runtime reads the vehicle's) is kept. The
@@ -146,10 +147,21 @@ REPLAY_WINDOW_S = 4.0
 REPLAY_SETTLE_S = 1.0
 
 
+@dataclass
+class ReplayError:
+    """The replay's mean squared roll and pitch error over the windows that flew, and the windows
+    that ended early (crashed or diverged), which are reported and left out."""
+
+    mean_square: float  # rad^2; inf when no window flew
+    windows: int
+    failed: list        # (window start time in s, the simulator's exit status)
+
+
 def replay_attitude_error(scenario, law: str, signals: dict, hover_thrust: float,
-                          setpoint_delay: float, attitude_time_constant: float) -> float:
-    """Mean squared roll and pitch error (rad^2) of the logged commands replayed through the
-    simulated vehicle with the two [unmodelled] keys (see the module's notes)."""
+                          setpoint_delay: float, attitude_time_constant: float) -> ReplayError:
+    """The logged commands replayed through the simulated vehicle with the two [unmodelled] keys
+    (see the module's notes). Each window starts at the logged position (height above the
+    segment's ground), velocity and attitude; a window that crashes or diverges is left out."""
     from slflc import _core
 
     cfg = flight.flight_config(scenario, law)
@@ -157,36 +169,46 @@ def replay_attitude_error(scenario, law: str, signals: dict, hover_thrust: float
     cfg.unmodelled.attitude_time_constant = attitude_time_constant
     t, (roll_cmd, pitch_cmd), (roll, pitch) = signals["time"], signals["commands"], signals["measured"]
     yaw_cmd, position, u = signals["yaw_cmd"], signals["position"], signals["thrust"]
+    velocity, yaw = signals["velocity"], signals["attitude"][2]
+    ground = min(0.0, float(np.min(position[:, 2])))  # an EKF origin above the lowest point
     weight = cfg.vehicle.mass * GRAVITY / hover_thrust
     vehicle = _core.SimulatedVehicle(cfg)
-    errors, start = [], 0
+    total, count, windows, failed, start = 0.0, 0, 0, [], 0
     while start < len(t) - 2:
         end = int(np.searchsorted(t, t[start] + REPLAY_WINDOW_S))
-        vehicle.place_at_rest(*position[start])
+        p = position[start]
+        vehicle.place_at((p[0], p[1], p[2] - ground), tuple(velocity[start]), roll[start],
+                         pitch[start], yaw[start])
+        windows += 1
+        errors = []
         for k in range(start, min(end, len(t) - 1)):
             command = _core.AttitudeThrustCommand(roll_cmd[k], pitch_cmd[k], yaw_cmd[k], u[k] * weight)
             if not vehicle.advance(command, t[k + 1] - t[k]):
-                return math.inf
+                failed.append((float(t[start]), vehicle.exit_status))
+                errors = []
+                break
             if t[k + 1] - t[start] >= REPLAY_SETTLE_S:
                 e = vehicle.estimate()  # as the runtime reads it: through the simulated sensors
                 errors.append((e.roll - roll[k + 1]) ** 2 + (e.pitch - pitch[k + 1]) ** 2)
+        total += float(np.sum(errors))
+        count += len(errors)
         start = end
-    return float(np.mean(errors)) / 2 if errors else math.inf
+    return ReplayError(total / count / 2 if count else math.inf, windows, failed)
 
 
-def fit_attitude(scenario, law: str, signals: dict, hover_thrust: float) -> tuple[float, float, float]:
-    """(setpoint_delay, attitude_time_constant, rms error in rad) by replay: a coarse grid, then
-    a finer one around its best."""
+def fit_attitude(scenario, law: str, signals: dict, hover_thrust: float) -> tuple[float, float, float, ReplayError]:
+    """(setpoint_delay, attitude_time_constant, rms error in rad, the best replay) by replay: a
+    coarse grid, then a finer one around its best."""
     def err(d, tau):
         return replay_attitude_error(scenario, law, signals, hover_thrust, d, tau)
 
     grid = [(d, tau) for d in np.arange(0.0, 0.121, 0.01) for tau in np.arange(0.0, 0.241, 0.03)]
-    best = min(grid, key=lambda p: err(*p))
+    best = min(grid, key=lambda p: err(*p).mean_square)
     fine = [(d, tau) for d in np.arange(max(0.0, best[0] - 0.01), best[0] + 0.0101, 0.0025)
             for tau in np.arange(max(0.0, best[1] - 0.03), best[1] + 0.0301, 0.0075)]
     scored = [(err(d, tau), d, tau) for d, tau in fine]
-    e, d, tau = min(scored)
-    return float(d), float(tau), float(math.sqrt(e))
+    r, d, tau = min(scored, key=lambda s: s[0].mean_square)
+    return float(d), float(tau), float(math.sqrt(r.mean_square)), r
 
 
 def velocity_noise(velocity) -> float:
@@ -247,12 +269,17 @@ def identify(frame: pd.DataFrame, scenario, law: str, mass: float | None = None)
     data["duration"] = max(5.0, min(duration, scenario.duration))
     ideal = parse_scenario(data, "baseline")
     base_noise = velocity_noise(_signals(flight.simulate(ideal, law))["velocity"])
-    delay, lag, rms = fit_attitude(ideal, law, measured, td.hover_thrust)
+    delay, lag, rms, replay = fit_attitude(ideal, law, measured, td.hover_thrust)
     if not math.isfinite(rms):
+        why = f" (first: {replay.failed[0][1]})" if replay.failed else ""
         raise InputError("log: replaying its commands through the simulator did not follow the "
-                         "logged attitude at any delay and lag (is it a log of this scenario?)")
+                         f"logged attitude in any window at any delay and lag{why}")
     att = AttitudeResponse(time_constant=lag, delay=delay, samples=len(measured["time"]))
     warnings = []
+    if replay.failed:
+        t0, why = replay.failed[0]
+        warnings.append(f"replay: {len(replay.failed)} of {replay.windows} windows ended early and "
+                        f"were left out (the first, from t = {t0:.1f} s: {why})")
     speed = float(np.sqrt(np.mean(np.sum(measured["velocity"] ** 2, axis=1))))
     drag = td.drag_per_mass * float(scenario.vehicle.mass if mass is None else mass)
     if td.drag_per_mass < 0 or speed < MIN_SPEED:
