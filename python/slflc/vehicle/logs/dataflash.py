@@ -115,6 +115,11 @@ def read(path) -> table.FlightTable:
     # the barometer and accelerometers' inertial nav: height above home and climb rate (cm/s)
     alt = table.interpolate(base, t_ctun, _column(ctun, "Alt", path, "CTUN"))
     climb = table.interpolate(base, t_ctun, _column(ctun, "CRt", path, "CTUN") / 100.0)
+    # the barometer's own climb rate (BarAlt averaged over 1 s, differenced), to check the estimator's against
+    baro = _column(ctun, "BarAlt", path, "CTUN")
+    width = max(1, int(round(table.rate_hz(t_ctun))))
+    smooth = np.convolve(baro, np.ones(width) / width, mode="same")
+    baro_climb = table.interpolate(base, t_ctun, np.gradient(smooth, t_ctun))
     if parameters.get("AHRS_EKF_USE") == 0:  # flown on DCM and the inertial nav: the EKF is a bystander
         z, vz = alt, climb
         estimator = (f"height and climb rate from the inertial nav (CTUN Alt, CRt), horizontal "
@@ -124,7 +129,7 @@ def read(path) -> table.FlightTable:
         thr = thr / 1000.0
     columns = {"x": x, "y": y, "z": z, "vx": vx, "vy": vy, "vz": vz, "roll": roll, "pitch": pitch,
                "yaw": yaw, "roll_cmd": roll_cmd, "pitch_cmd": pitch_cmd, "yaw_cmd": yaw_cmd,
-               "thrust": table.interpolate(base, t_ctun, thr), "height": alt, "climb_check": climb}
+               "thrust": table.interpolate(base, t_ctun, thr), "height": alt, "climb_check": baro_climb}
     rates = {"ATT": table.rate_hz(t_att), est_kind: table.rate_hz(t_ekf), "CTUN": table.rate_hz(t_ctun)}
 
     events = [(r["_t"], int(r.get("Id", -1))) for r in msgs.get("EV", [])]
