@@ -124,12 +124,20 @@ def read(path) -> table.FlightTable:
         z, vz = alt, climb
         estimator = (f"height and climb rate from the inertial nav (CTUN Alt, CRt), horizontal "
                      f"position and velocity from {estimator} (AHRS_EKF_USE = 0: logged, not flown on)")
+    if all(n in ekf[0] for n in ("Roll", "Pitch", "Yaw")):  # the EKF's own attitude: its velocity's frame
+        ea = [_column(ekf, n, path, est_kind) * deg for n in ("Roll", "Pitch", "Yaw")]
+        ea[2] = np.unwrap(ea[2])
+        columns_nav = dict(zip(("nav_roll", "nav_pitch", "nav_yaw"),
+                               table.angles_ned_to_core(*(table.interpolate(base, t_ekf, a) for a in ea))))
+    else:
+        columns_nav = {}
     thr = _column(ctun, "ThrOut", path, "CTUN")
     if np.nanmax(thr) > 1.5:  # 0-1000 before ArduCopter 3.6
         thr = thr / 1000.0
     columns = {"x": x, "y": y, "z": z, "vx": vx, "vy": vy, "vz": vz, "roll": roll, "pitch": pitch,
                "yaw": yaw, "roll_cmd": roll_cmd, "pitch_cmd": pitch_cmd, "yaw_cmd": yaw_cmd,
-               "thrust": table.interpolate(base, t_ctun, thr), "height": alt, "climb_check": baro_climb}
+               "thrust": table.interpolate(base, t_ctun, thr), "height": alt, "climb_check": baro_climb,
+               **columns_nav}
     rates = {"ATT": table.rate_hz(t_att), est_kind: table.rate_hz(t_ekf), "CTUN": table.rate_hz(t_ctun)}
 
     events = [(r["_t"], int(r.get("Id", -1))) for r in msgs.get("EV", [])]

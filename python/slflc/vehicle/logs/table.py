@@ -8,7 +8,9 @@ states (armed, landed, mode) held from their last change.
 
 Columns of :attr:`FlightTable.frame` (SI units, rad):
 ``time`` (s from the log's first sample), ``x y z`` (m), ``vx vy vz`` (m/s, the estimator's),
-``roll pitch yaw`` (the estimator's attitude), ``roll_cmd pitch_cmd yaw_cmd`` (the attitude
+``roll pitch yaw`` (the attitude the attitude loop flew on), ``nav_roll nav_pitch nav_yaw``
+(the attitude of the estimator that gave the velocity, in whose frame the velocity is: the same
+as ``roll pitch yaw`` unless the log has both), ``roll_cmd pitch_cmd yaw_cmd`` (the attitude
 loop's set-point), ``thrust`` (the collective command, 0-1), ``height`` (m above the take-off point where the log
 has its own, else NaN), ``climb_check`` (m/s up, an independent climb rate to check the
 estimator's against, NaN where absent), ``armed`` (0/1), ``landed`` (0/1, NaN where the log does
@@ -122,6 +124,9 @@ def assemble(path, source, estimator, base, columns: dict, rates, parameters, ai
     for name in SIGNALS:
         frame[name] = np.asarray(columns.get(name, np.full(len(base), np.nan)), float)
     frame["yaw_cmd"], frame["yaw"] = unwrap_like(frame["yaw_cmd"].to_numpy(), frame["yaw"].to_numpy())
+    for name in ("roll", "pitch", "yaw"):
+        frame[f"nav_{name}"] = np.asarray(columns.get(f"nav_{name}", frame[name].to_numpy()), float)
+    frame["nav_yaw"] = unwrap_like(frame["nav_yaw"].to_numpy(), frame["yaw"].to_numpy())[0]
     for name in ("height", "climb_check"):
         frame[name] = np.asarray(columns.get(name, np.full(len(base), np.nan)), float)
     frame["armed"] = np.asarray(columns.get("armed", np.ones(len(base))), float)

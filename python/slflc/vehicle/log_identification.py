@@ -1,0 +1,169 @@
+"""``slflc identify`` on a real autopilot's log: segment, fit the multirotor model on the first
+part of each flight, and report it on the held-out rest beside two baselines.
+
+Held out: the last ``holdout`` of the airborne time (in time order, across segments). Reported
+per axis, as variance accounted for (VAF = 1 - var(y - y_hat) / var(y)) and NRMSE
+(rms(y - y_hat) / std(y)):
+
+- **attitude** (roll, pitch) over each held-out stretch, predicted from the logged commands
+  alone (started at the measured attitude), beside "attitude unchanged" (its value at the
+  stretch's start) and "attitude = command" (the double integrator's attitude);
+- **velocity change** over :data:`multirotor_model.HORIZON_S` windows from every held-out
+  sample, predicted from the velocity at the window's start with the logged thrust and the
+  attitude predicted from the logged commands (``model``) or the measured attitude
+  (``model_measured_attitude``), beside "velocity unchanged" (dv = 0) and "a double integrator
+  on the commanded attitude and the mean thrust" (dv = integral of (T b3(command) - g e_z), T =
+  g / mean(cos roll cos pitch) over the training part).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict
+
+import numpy as np
+from scipy import signal
+
+from slflc.errors import InputError
+from slflc.vehicle import multirotor_model as mm
+from slflc.vehicle.logs import segments as seg
+from slflc.vehicle.logs.table import FlightTable
+
+MIN_PIECE_S = 3.0
+AXES = ("x", "y", "z")
+
+
+def split(tab: FlightTable, segments, holdout: float):
+    """(training, held-out) lists of index arrays: the last ``holdout`` of the airborne time held out."""
+    t = tab.frame["time"].to_numpy()
+    total = sum(s.duration for s in segments)
+    budget = (1.0 - holdout) * total
+    train, test = [], []
+    for s in segments:
+        idx = np.arange(s.start, s.stop)
+        if budget >= s.duration:
+            train.append(idx)
+        elif budget <= 0:
+            test.append(idx)
+        else:
+            cut = np.searchsorted(t[idx], s.t0 + budget)
+            train.append(idx[:cut]), test.append(idx[cut:])
+        budget -= s.duration
+    keep = lambda pieces: [p for p in pieces if len(p) > 2 and t[p[-1]] - t[p[0]] >= MIN_PIECE_S]  # noqa: E731
+    return keep(train), keep(test)
+
+
+def vaf(y, y_hat) -> float:
+    y, y_hat = np.asarray(y, float), np.asarray(y_hat, float)
+    var = np.var(y)
+    return float(1.0 - np.var(y - y_hat) / var) if var > 0 else math.nan
+
+
+def nrmse(y, y_hat) -> float:
+    y, y_hat = np.asarray(y, float), np.asarray(y_hat, float)
+    sd = np.std(y)
+    return float(np.sqrt(np.mean((y - y_hat) ** 2)) / sd) if sd > 0 else math.nan
+
+
+def score(y, predictions: dict) -> dict:
+    return {name: {"vaf": vaf(y, p), "nrmse": nrmse(y, p)} for name, p in predictions.items()}
+
+
+def simulate_attitude(axis: mm.AttitudeAxis, t_piece, c_piece, t, y0):
+    """The attitude on samples ``t`` from the piece's command (delayed, through the lag, with
+    the bias), started at ``y0``."""
+    h = float(np.median(np.diff(t_piece)))
+    u = np.interp(t - axis.delay, t_piece, c_piece) + axis.bias
+    b, a = mm.first_order_filter(h, axis.time_constant)
+    return signal.lfilter(b, a, u, zi=[y0 - b[0] * u[0]])[0]
+
+
+def identify_log(tab: FlightTable, holdout: float = 0.3, seed: int = 1) -> dict:
+    """The model and its held-out validation (see the module's notes), as a JSON-ready dict."""
+    if not 0.05 <= holdout <= 0.8:
+        raise InputError(f"--holdout must be in [0.05, 0.8] (got {holdout:g})")
+    segments = seg.usable_flight(tab)
+    train, test = split(tab, segments, holdout)
+    if not train or not test:
+        raise InputError(f"{tab.path}: too little flight to hold {holdout:.0%} of it out")
+    f = tab.frame
+    col = lambda n: f[n].to_numpy(float)  # noqa: E731
+    t = col("time")
+    v = np.stack([col("vx"), col("vy"), col("vz")], axis=1)
+    att = (col("roll"), col("pitch"), col("yaw"))
+    nav = (col("nav_roll"), col("nav_pitch"), col("nav_yaw"))  # the velocity's frame
+    cmd = {"roll": col("roll_cmd"), "pitch": col("pitch_cmd")}
+    u = col("thrust")
+    t0 = float(t[segments[0].start])
+    rng = np.random.default_rng(seed)
+    attitude = {name: mm.fit_attitude_axis(t, cmd[name], col(name), train, rng) for name in ("roll", "pitch")}
+    tdw = mm.fit_thrust_drag_wind(t, v, nav, u, train, t0, rng)
+    tr = np.concatenate(train)
+    noise = mm.estimate_noise(t[tr], v[tr], tuple(a[tr] for a in nav), u[tr], tdw, t0)
+
+    # held out: attitude over each stretch
+    validation = {"holdout": holdout, "horizon_s": mm.HORIZON_S, "attitude": {}, "velocity_change": {}}
+    for name in ("roll", "pitch"):
+        y, pm, pu, pc = [], [], [], []
+        for p in test:
+            y.append(col(name)[p])
+            pm.append(simulate_attitude(attitude[name], t[p], cmd[name][p], t[p], col(name)[p][0]))
+            pu.append(np.full(len(p), col(name)[p][0]))
+            pc.append(cmd[name][p])
+        validation["attitude"][name] = score(np.concatenate(y), {
+            "model": np.concatenate(pm), "unchanged": np.concatenate(pu), "command": np.concatenate(pc)})
+    # held out: velocity change over the horizon
+    mean_tilt = np.mean(np.cos(nav[0][tr]) * np.cos(nav[1][tr]))
+    thrust_mean = mm.GRAVITY / mean_tilt
+    dv, pm, pmm, pdi = [], [], [], []
+    for p in test:
+        tp, vp, up = t[p], v[p], u[p]
+        s, e = mm.windows(tp)
+        if len(s) == 0:
+            continue
+        yawp = nav[2][p]
+
+        def from_commands(a, b, p=p, tp=tp):
+            """Roll and pitch predicted from the commands, in the velocity's frame (the offset
+            of the estimator's attitude from the loop's at the window's start carried along)."""
+            ts = tp[a:b + 1]
+            r = simulate_attitude(attitude["roll"], tp, cmd["roll"][p], ts, att[0][p][a])
+            q = simulate_attitude(attitude["pitch"], tp, cmd["pitch"][p], ts, att[1][p][a])
+            return (r + nav[0][p][a] - att[0][p][a], q + nav[1][p][a] - att[1][p][a], yawp[a:b + 1])
+
+        measured = lambda a, b, p=p: tuple(x[p][a:b + 1] for x in nav)  # noqa: E731
+        dv.append(vp[e] - vp[s])
+        pm.append(mm.predict_velocity_change(tdw, tp, vp, from_commands, up, t0, s, e))
+        pmm.append(mm.predict_velocity_change(tdw, tp, vp, measured, up, t0, s, e))
+        b3c = mm.body_z(cmd["roll"][p], cmd["pitch"][p], yawp)
+        acc = thrust_mean * b3c - np.array([0.0, 0.0, mm.GRAVITY])
+        cum = mm._cumulative(tp, acc)
+        pdi.append(cum[e] - cum[s])
+    dv, pm, pmm, pdi = (np.concatenate(x) for x in (dv, pm, pmm, pdi))
+    for i, axis in enumerate(AXES):
+        validation["velocity_change"][axis] = score(dv[:, i], {
+            "model": pm[:, i], "model_measured_attitude": pmm[:, i], "unchanged": np.zeros(len(dv)),
+            "double_integrator": pdi[:, i]})
+    warnings = []
+    for group, axes, baselines in (("attitude", ("roll", "pitch"), ("unchanged", "command")),
+                                   ("velocity_change", AXES, ("unchanged", "double_integrator"))):
+        for a in axes:
+            r = validation[group][a]
+            beaten = [b for b in baselines if not r["model"]["vaf"] > r[b]["vaf"]]
+            if beaten:
+                warnings.append(f"held out: the model does not beat {' and '.join(beaten)} on {group} "
+                                f"{a} (VAF {r['model']['vaf']:.2f} against "
+                                + ", ".join(f"{r[b]['vaf']:.2f}" for b in beaten) + ")")
+    return {
+        "log": tab.path, "source": tab.source, "estimator": tab.estimator, "rates_hz": tab.rates,
+        "airframe": tab.airframe,
+        "thrust_curve": {k: tab.parameters[k] for k in ("MOT_THST_EXPO", "THR_MDL_FAC", "MOT_THST_HOVER",
+                                                          "MPC_THR_HOVER", "THR_MID") if k in tab.parameters},
+        "segments": [{"t0": s.t0, "t1": s.t1, "ground_z": s.ground, "modes": s.modes} for s in segments],
+        "airborne_s": sum(s.duration for s in segments),
+        "training_s": float(sum(t[p[-1]] - t[p[0]] for p in train)),
+        "held_out_s": float(sum(t[p[-1]] - t[p[0]] for p in test)),
+        "attitude": {k: asdict(a) for k, a in attitude.items()},
+        "thrust_drag_wind": asdict(tdw), "estimate_noise": asdict(noise),
+        "validation": validation, "warnings": warnings,
+    }

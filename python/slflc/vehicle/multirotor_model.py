@@ -1,0 +1,294 @@
+"""The model a real multirotor needs, fitted to a flight table's airborne samples.
+
+- **Attitude response, per axis (roll, pitch):** the attitude follows the command through a
+  total delay ``d`` and a first-order lag ``tau``, with a constant bias ``b``
+  (a trim or a sensor offset): ``tau y' = c(t - d) + b - y`` (unit gain: the attitude loop's
+  integrators hold the command; a gain fitted on hover, where the command itself answers the
+  disturbances, comes out below 1 and fails on large manoeuvres). It is fitted as the log's own
+  samples show it, by simulating the exact discretisation of that equation for a command linear
+  between samples (first-order hold: no half-sample error at 10 Hz) on the log's time base and
+  choosing ``d``, ``tau`` on a grid (5 ms, 10 ms) with ``b`` by least squares at each.
+  ``d + tau`` is the total lag from the command to the attitude (not relative to any simulator).
+- **Thrust, drag and wind:** Newton along the body z axis of the measured attitude, integrated
+  over windows of :data:`HORIZON_S` (the EKF's velocity is low-pass, so differences of single
+  samples are mostly noise): ``dv = integral of (k u (1 - r t) b3 - g e_z - c (v - w))`` with
+  ``u`` the collective command, ``k = g / hover_thrust``, ``r`` the battery's thrust loss per
+  minute, ``c`` the linear drag per unit mass and ``w`` a constant horizontal wind, so that the
+  wind is not absorbed into drag: linear least squares in ``k, k r, c, c w_x, c w_y``.
+- **The estimate's noise:** Welch's spectrum of the velocity's one-sample residual from that
+  model; its standard deviation and the frequency where the spectrum falls to half of its
+  low-frequency level (an EKF's velocity noise is low-pass, not white).
+- **Uncertainty:** a block bootstrap (10 s blocks) of every fit, reported as the standard
+  deviation over :data:`BOOTSTRAP` resamples.
+
+The mass is an input (``--mass``): motion and commands give thrust and drag per unit mass only.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+from scipy import signal
+
+GRAVITY = 9.80665
+HORIZON_S = 1.0
+BLOCK_S = 10.0
+BOOTSTRAP = 200
+DELAYS = np.arange(0.0, 0.4001, 0.005)
+LAGS = np.concatenate([np.arange(0.01, 0.2, 0.01), np.arange(0.2, 0.61, 0.02)])
+SETTLE_S = 2.0  # of each simulated stretch left out of the attitude fit (its start-up)
+
+
+@dataclass
+class AttitudeAxis:
+    delay: float
+    time_constant: float
+    bias: float
+    total_lag: float
+    delay_std: float
+    time_constant_std: float
+    total_lag_std: float
+    bias_std: float
+    train_vaf: float
+
+
+@dataclass
+class ThrustDragWind:
+    hover_thrust: float
+    thrust_loss_per_minute: float
+    drag_per_mass: float            # horizontal, 1/s
+    wind_x: float                   # m/s, core frame
+    wind_y: float
+    horizontal_thrust_ratio: float  # horizontal acceleration per unit thrust tilt, over the vertical's
+    vertical_drag_per_mass: float   # 1/s
+    thrust_offset: float            # T/(m g) at zero command: the thrust curve's intercept
+    hover_thrust_std: float
+    thrust_loss_per_minute_std: float
+    drag_per_mass_std: float
+    wind_x_std: float
+    wind_y_std: float
+    horizontal_thrust_ratio_std: float
+    vertical_drag_per_mass_std: float
+    thrust_offset_std: float
+    samples: int
+
+
+@dataclass
+class EstimateNoise:
+    velocity_noise: float   # m/s, standard deviation of the one-sample velocity residual / sqrt 2
+    bandwidth_hz: float     # where its spectrum falls to half of its low-frequency level
+    nyquist_hz: float
+
+
+def _blocks(t, pieces, block_s=BLOCK_S):
+    """Block index of each sample of the concatenated pieces (10 s blocks within each piece)."""
+    out, offset = [], 0
+    for p in pieces:
+        tt = t[p] - t[p][0]
+        out.append(offset + (tt // block_s).astype(int))
+        offset = out[-1].max() + 1
+    return np.concatenate(out), offset
+
+
+def first_order_filter(h: float, tau: float):
+    """(b, a) of the exact discretisation of tau y' = u - y at step h for u linear between samples."""
+    a = math.exp(-h / tau)
+    beta = 1.0 - tau * (1.0 - a) / h
+    return np.array([beta, 1.0 - a - beta]), np.array([1.0, -a])
+
+
+def respond(t, command, delay, tau):
+    """The unit-gain response of the delayed command on ``t`` (a uniform-ish time base), started
+    at rest at the command's first value."""
+    h = float(np.median(np.diff(t)))
+    u = np.interp(t - delay, t, command)
+    b, a = first_order_filter(h, tau)
+    zi = signal.lfilter_zi(b, a) * u[0]
+    return signal.lfilter(b, a, u, zi=zi)[0]
+
+
+def _attitude_stats(t, command, measured, pieces, block):
+    """Per grid point and block: sums for the least squares of y = K s + b."""
+    nb = block.max() + 1
+    stats = np.zeros((len(DELAYS), len(LAGS), nb, 6))
+    y_parts = [measured[p] for p in pieces]
+    keep = np.concatenate([(t[p] - t[p][0]) >= SETTLE_S for p in pieces])
+    y = np.concatenate(y_parts)[keep]
+    blk = block[keep]
+    for i, d in enumerate(DELAYS):
+        for j, tau in enumerate(LAGS):
+            s = np.concatenate([respond(t[p], command[p], d, tau) for p in pieces])[keep]
+            for k, col in enumerate((s * s, s, np.ones_like(s), s * y, y, y * y)):
+                stats[i, j, :, k] = np.bincount(blk, col, minlength=nb)
+    return stats
+
+
+def _solve(stats):
+    """b and the squared error of y = s + b (unit gain: the attitude loop's integrators hold the
+    command at steady state) from summed sums (..., 6)."""
+    ss, s1, n, sy, y1, yy = (stats[..., k] for k in range(6))
+    b = (y1 - s1) / n
+    sse = yy - 2 * sy + ss - n * b * b  # sum (y - s)^2 - n b^2
+    return np.ones_like(b), b, sse, n
+
+
+def fit_attitude_axis(t, command, measured, pieces, rng) -> AttitudeAxis:
+    block, nb = _blocks(t, pieces)
+    stats = _attitude_stats(t, command, measured, pieces, block)
+
+    def best(weights):
+        K, b, sse, n = _solve(np.tensordot(stats, weights, axes=([2], [0])))
+        sse = np.where(np.isfinite(sse), sse, np.inf)
+        i, j = np.unravel_index(int(np.argmin(sse)), sse.shape)
+        return i, j, K[i, j], b[i, j], sse[i, j], n[i, j]
+
+    i, j, K, b, sse, n = best(np.ones(nb))
+    total = stats.sum(axis=2)[i, j]
+    var_y = total[5] / total[2] - (total[4] / total[2]) ** 2
+    boots = []
+    for _ in range(BOOTSTRAP):
+        w = np.bincount(rng.integers(0, nb, nb), minlength=nb).astype(float)
+        bi, bj, _, bb, *_ = best(w)
+        boots.append((DELAYS[bi], LAGS[bj], bb))
+    boots = np.array(boots)
+    return AttitudeAxis(delay=float(DELAYS[i]), time_constant=float(LAGS[j]), bias=float(b), total_lag=float(DELAYS[i] + LAGS[j]),
+                        delay_std=float(boots[:, 0].std()), time_constant_std=float(boots[:, 1].std()),
+                        total_lag_std=float((boots[:, 0] + boots[:, 1]).std()),
+                        bias_std=float(boots[:, 2].std()),
+                        train_vaf=float(1.0 - sse / n / var_y) if var_y > 0 else math.nan)
+
+
+def body_z(roll, pitch, yaw):
+    """World components of the body z axis for R = Rz(yaw) Ry(pitch) Rx(roll) (core frame)."""
+    cr, sr, cp, sp, cy, sy = np.cos(roll), np.sin(roll), np.cos(pitch), np.sin(pitch), np.cos(yaw), np.sin(yaw)
+    return np.stack([cy * sp * cr + sy * sr, sy * sp * cr - cy * sr, cp * cr], axis=-1)
+
+
+def _cumulative(t, x):
+    """Trapezoidal running integral of x (N, ...) over t."""
+    dt = np.diff(t).reshape((-1,) + (1,) * (x.ndim - 1))
+    return np.concatenate([np.zeros((1,) + x.shape[1:]), np.cumsum(0.5 * dt * (x[1:] + x[:-1]), axis=0)])
+
+
+def windows(t, horizon=HORIZON_S):
+    """(start, end) index pairs of windows of ``horizon`` s on ``t`` (every start that fits)."""
+    end = np.searchsorted(t, t + horizon - 1e-6)
+    start = np.flatnonzero(end < len(t))
+    return start, end[start]
+
+
+PARAMS = ("k", "k_r", "c_z", "k_h", "c", "c_wx", "c_wy", "k_0")
+
+
+def _thrust_rows(t, v, attitude, u, t0):
+    """Per window: regressors (3 axes x PARAMS) and the right-hand side dv + g H e_z."""
+    b3 = body_z(*attitude)
+    minutes = (t - t0) / 60.0
+    I_ub3 = _cumulative(t, u[:, None] * b3)
+    I_tub3 = _cumulative(t, (minutes * u)[:, None] * b3)
+    I_v = _cumulative(t, v)
+    I_b3 = _cumulative(t, b3[:, 2])
+    s, e = windows(t)
+    H = t[e] - t[s]
+    rows, rhs = [], []
+    for axis in range(3):
+        X = np.zeros((len(s), len(PARAMS)))
+        if axis == 2:  # vertical: thrust with the battery's loss, vertical drag
+            X[:, 0] = I_ub3[e, 2] - I_ub3[s, 2]
+            X[:, 1] = -(I_tub3[e, 2] - I_tub3[s, 2])
+            X[:, 2] = -(I_v[e, 2] - I_v[s, 2])
+            X[:, 7] = I_b3[e] - I_b3[s]
+        else:  # horizontal: the thrust's tilt, drag through the constant wind
+            X[:, 3] = I_ub3[e, axis] - I_ub3[s, axis]
+            X[:, 4] = -(I_v[e, axis] - I_v[s, axis])
+            X[:, 5 + axis] = H
+        rows.append(X)
+        rhs.append(v[e, axis] - v[s, axis] + (GRAVITY * H if axis == 2 else 0.0))
+    return rows, rhs, s
+
+
+def _thrust_params(theta):
+    k, kr, cz, kh, c, cwx, cwy, k0 = theta
+    wind = (cwx / c, cwy / c) if c > 1e-3 else (0.0, 0.0)
+    hover = (GRAVITY - k0) / k
+    return (hover, kr / k, c, wind[0], wind[1], kh / k, cz, k0 / GRAVITY)
+
+
+def fit_thrust_drag_wind(t, v, attitude, u, pieces, t0, rng) -> ThrustDragWind:
+    count = 0
+    Xs, ys, bl = [], [], []
+    block, nb = _blocks(t, pieces)
+    per_piece = np.split(block, np.cumsum([len(p) for p in pieces])[:-1])
+    for p, pb in zip(pieces, per_piece):
+        rows, rhs, s = _thrust_rows(t[p], v[p], tuple(a[p] for a in attitude), u[p], t0)
+        for X, y in zip(rows, rhs):
+            Xs.append(X), ys.append(y), bl.append(pb[s])
+        count += len(s)
+    X, y, bl = np.concatenate(Xs), np.concatenate(ys), np.concatenate(bl)
+    ok = np.all(np.isfinite(X), axis=1) & np.isfinite(y)
+    X, y, bl = X[ok], y[ok], bl[ok]
+    n = len(PARAMS)
+    XtX = np.zeros((nb, n, n))
+    Xty = np.zeros((nb, n))
+    for k in range(nb):
+        m = bl == k
+        XtX[k], Xty[k] = X[m].T @ X[m], X[m].T @ y[m]
+
+    def solve(w):
+        A = np.tensordot(w, XtX, axes=1)
+        return np.linalg.lstsq(A, np.tensordot(w, Xty, axes=1), rcond=None)[0]
+
+    theta = solve(np.ones(nb))
+    boots = np.array([_thrust_params(solve(np.bincount(rng.integers(0, nb, nb), minlength=nb).astype(float)))
+                      for _ in range(BOOTSTRAP)])
+    sd = boots.std(axis=0)
+    return ThrustDragWind(*map(float, _thrust_params(theta)), *map(float, sd), samples=int(count))
+
+
+def acceleration(td: ThrustDragWind, u, b3, v, minutes):
+    """World acceleration (N x 3) of the fitted thrust, drag and wind model."""
+    k = GRAVITY * (1.0 - td.thrust_offset) / td.hover_thrust
+    thrust = k * u * (1.0 - td.thrust_loss_per_minute * minutes) + GRAVITY * td.thrust_offset
+    b3 = np.asarray(b3, float)
+    acc = np.empty(np.broadcast_shapes(b3.shape, np.shape(v)))
+    acc[..., 0] = td.horizontal_thrust_ratio * k * u * b3[..., 0] - td.drag_per_mass * (v[..., 0] - td.wind_x)
+    acc[..., 1] = td.horizontal_thrust_ratio * k * u * b3[..., 1] - td.drag_per_mass * (v[..., 1] - td.wind_y)
+    acc[..., 2] = thrust * b3[..., 2] - td.vertical_drag_per_mass * v[..., 2] - GRAVITY
+    return acc
+
+
+def predict_velocity_change(td, t, v, attitude_windows, u, t0, s, e):
+    """dv over each window (s, e) from the velocity at its start, integrating the thrust, drag
+    and wind model (explicit Euler on the log's samples) along ``attitude_windows(k0, k1)``:
+    a function giving (roll, pitch, yaw) over samples k0..k1 inclusive."""
+    out = np.zeros((len(s), 3))
+    for n, (a, b) in enumerate(zip(s, e)):
+        b3 = body_z(*attitude_windows(a, b))
+        vel = v[a].copy()
+        for i in range(b - a):
+            kk = a + i
+            acc = acceleration(td, u[kk], b3[i], vel, (t[kk] - t0) / 60.0)
+            vel = vel + (t[kk + 1] - t[kk]) * acc
+        out[n] = vel - v[a]
+    return out
+
+
+def estimate_noise(t, v, attitude, u, model: ThrustDragWind, t0) -> EstimateNoise:
+    """The velocity's one-sample residual from the model, through Welch's spectrum."""
+    h = float(np.median(np.diff(t)))
+    acc = acceleration(model, u, body_z(*attitude), v, (t - t0) / 60.0)
+    resid = np.diff(v, axis=0) - h * acc[:-1]
+    resid = resid[np.all(np.isfinite(resid), axis=1)]
+    f, p = signal.welch(resid, fs=1.0 / h, axis=0, nperseg=min(256, len(resid)))
+    p = p.mean(axis=1)
+    std = float(np.sqrt(np.mean(resid ** 2) / 2.0))
+    low = p[1:4].mean() if len(p) > 4 else p.mean()
+    below = np.flatnonzero(p[1:] < 0.5 * low)
+    bandwidth = float(f[1:][below[0]]) if below.size else float(f[-1])
+    return EstimateNoise(std, bandwidth, float(0.5 / h))
+
+
+def as_dict(x):
+    return asdict(x)
