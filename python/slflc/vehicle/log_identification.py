@@ -9,8 +9,10 @@ per axis, as variance accounted for (VAF = 1 - var(y - y_hat) / var(y)) and NRMS
   alone (started at the measured attitude), beside "attitude unchanged" (its value at the
   stretch's start) and "attitude = command" (the double integrator's attitude);
 - **velocity change** over :data:`multirotor_model.HORIZON_S` windows from every held-out
-  sample, predicted from the velocity at the window's start with the logged thrust and the
-  attitude predicted from the logged commands (``model``) or the measured attitude
+  sample (but those where the collective command saturates), predicted from the velocity at
+  the window's start with the logged thrust and the attitude predicted from the logged commands
+  (``model``: the attitude model's response to the commands, shifted to the measured attitude at
+  the window's start) or the measured attitude
   (``model_measured_attitude``), beside "velocity unchanged" (dv = 0) and "a double integrator
   on the commanded attitude and the mean thrust" (dv = integral of (T b3(command) - g e_z), T =
   g / mean(cos roll cos pitch) over the training part).
@@ -71,9 +73,9 @@ def score(y, predictions: dict) -> dict:
 
 def simulate_attitude(axis: mm.AttitudeAxis, t_piece, c_piece, t, y0):
     """The attitude on samples ``t`` from the piece's command (delayed, through the lag, with
-    the bias), started at ``y0``."""
+    gain and bias), started at ``y0``."""
     h = float(np.median(np.diff(t_piece)))
-    u = np.interp(t - axis.delay, t_piece, c_piece) + axis.bias
+    u = axis.gain * np.interp(t - axis.delay, t_piece, c_piece) + axis.bias
     b, a = mm.first_order_filter(h, axis.time_constant)
     return signal.lfilter(b, a, u, zi=[y0 - b[0] * u[0]])[0]
 
@@ -115,21 +117,25 @@ def identify_log(tab: FlightTable, holdout: float = 0.3, seed: int = 1) -> dict:
     # held out: velocity change over the horizon
     mean_tilt = np.mean(np.cos(nav[0][tr]) * np.cos(nav[1][tr]))
     thrust_mean = mm.GRAVITY / mean_tilt
-    dv, pm, pmm, pdi = [], [], [], []
+    dv, pm, pmm, pdi, all_windows = [], [], [], [], 0
     for p in test:
         tp, vp, up = t[p], v[p], u[p]
-        s, e = mm.windows(tp)
+        s, e = mm.windows(tp, u=up)
+        all_windows += len(mm.windows(tp)[0])
         if len(s) == 0:
             continue
         yawp = nav[2][p]
 
-        def from_commands(a, b, p=p, tp=tp):
-            """Roll and pitch predicted from the commands, in the velocity's frame (the offset
-            of the estimator's attitude from the loop's at the window's start carried along)."""
-            ts = tp[a:b + 1]
-            r = simulate_attitude(attitude["roll"], tp, cmd["roll"][p], ts, att[0][p][a])
-            q = simulate_attitude(attitude["pitch"], tp, cmd["pitch"][p], ts, att[1][p][a])
-            return (r + nav[0][p][a] - att[0][p][a], q + nav[1][p][a] - att[1][p][a], yawp[a:b + 1])
+        # the attitude the model predicts from the commands over the whole stretch, its
+        # offset from the measured one at a window's start held over the window (the
+        # disturbance that the attitude shows but the command does not persists over 1 s)
+        free = [simulate_attitude(attitude[n], tp, cmd[n][p], tp, col(n)[p][0]) for n in ("roll", "pitch")]
+
+        def from_commands(a, b, p=p, free=free):
+            """Roll and pitch predicted from the commands, in the velocity's frame."""
+            r = free[0][a:b + 1] + (nav[0][p][a] - free[0][a])
+            q = free[1][a:b + 1] + (nav[1][p][a] - free[1][a])
+            return r, q, yawp[a:b + 1]
 
         measured = lambda a, b, p=p: tuple(x[p][a:b + 1] for x in nav)  # noqa: E731
         dv.append(vp[e] - vp[s])
@@ -140,6 +146,8 @@ def identify_log(tab: FlightTable, holdout: float = 0.3, seed: int = 1) -> dict:
         cum = mm._cumulative(tp, acc)
         pdi.append(cum[e] - cum[s])
     dv, pm, pmm, pdi = (np.concatenate(x) for x in (dv, pm, pmm, pdi))
+    validation["velocity_change_windows"] = len(dv)
+    validation["velocity_change_windows_saturated"] = all_windows - len(dv)
     for i, axis in enumerate(AXES):
         validation["velocity_change"][axis] = score(dv[:, i], {
             "model": pm[:, i], "model_measured_attitude": pmm[:, i], "unchanged": np.zeros(len(dv)),

@@ -2,12 +2,12 @@
 
 - **Attitude response, per axis (roll, pitch):** the attitude follows the command through a
   total delay ``d`` and a first-order lag ``tau``, with a constant bias ``b``
-  (a trim or a sensor offset): ``tau y' = c(t - d) + b - y`` (unit gain: the attitude loop's
-  integrators hold the command; a gain fitted on hover, where the command itself answers the
-  disturbances, comes out below 1 and fails on large manoeuvres). It is fitted as the log's own
+  (a trim or a sensor offset) and a gain ``K``: ``tau y' = K c(t - d) + b - y``. (``K`` comes
+  out below 1 on these logs: in hover the command partly answers disturbances the attitude
+  already shows; a unit gain predicts the held-out attitude worse.) It is fitted as the log's own
   samples show it, by simulating the exact discretisation of that equation for a command linear
   between samples (first-order hold: no half-sample error at 10 Hz) on the log's time base and
-  choosing ``d``, ``tau`` on a grid (5 ms, 10 ms) with ``b`` by least squares at each.
+  choosing ``d``, ``tau`` on a grid (5 ms, 10 ms) with ``K``, ``b`` by least squares at each.
   ``d + tau`` is the total lag from the command to the attitude (not relative to any simulator).
 - **Thrust, drag and wind:** Newton along the body z axis of the measured attitude, integrated
   over windows of :data:`HORIZON_S` (the EKF's velocity is low-pass, so differences of single
@@ -34,6 +34,7 @@ from scipy import signal
 
 GRAVITY = 9.80665
 HORIZON_S = 1.0
+SATURATED = 0.95  # a collective command at or above it: the mixer clips, the thrust is unknown
 BLOCK_S = 10.0
 BOOTSTRAP = 200
 DELAYS = np.arange(0.0, 0.4001, 0.005)
@@ -45,11 +46,13 @@ SETTLE_S = 2.0  # of each simulated stretch left out of the attitude fit (its st
 class AttitudeAxis:
     delay: float
     time_constant: float
+    gain: float
     bias: float
     total_lag: float
     delay_std: float
     time_constant_std: float
     total_lag_std: float
+    gain_std: float
     bias_std: float
     train_vaf: float
 
@@ -126,12 +129,14 @@ def _attitude_stats(t, command, measured, pieces, block):
 
 
 def _solve(stats):
-    """b and the squared error of y = s + b (unit gain: the attitude loop's integrators hold the
-    command at steady state) from summed sums (..., 6)."""
+    """K, b and the squared error of y = K s + b from summed sums (..., 6)."""
     ss, s1, n, sy, y1, yy = (stats[..., k] for k in range(6))
-    b = (y1 - s1) / n
-    sse = yy - 2 * sy + ss - n * b * b  # sum (y - s)^2 - n b^2
-    return np.ones_like(b), b, sse, n
+    det = ss * n - s1 * s1
+    det = np.where(np.abs(det) > 1e-12, det, np.nan)
+    K = (sy * n - s1 * y1) / det
+    b = (ss * y1 - s1 * sy) / det
+    sse = yy - K * sy - b * y1
+    return K, b, sse, n
 
 
 def fit_attitude_axis(t, command, measured, pieces, rng) -> AttitudeAxis:
@@ -150,13 +155,13 @@ def fit_attitude_axis(t, command, measured, pieces, rng) -> AttitudeAxis:
     boots = []
     for _ in range(BOOTSTRAP):
         w = np.bincount(rng.integers(0, nb, nb), minlength=nb).astype(float)
-        bi, bj, _, bb, *_ = best(w)
-        boots.append((DELAYS[bi], LAGS[bj], bb))
+        bi, bj, bK, bb, *_ = best(w)
+        boots.append((DELAYS[bi], LAGS[bj], bK, bb))
     boots = np.array(boots)
-    return AttitudeAxis(delay=float(DELAYS[i]), time_constant=float(LAGS[j]), bias=float(b), total_lag=float(DELAYS[i] + LAGS[j]),
+    return AttitudeAxis(delay=float(DELAYS[i]), time_constant=float(LAGS[j]), gain=float(K), bias=float(b), total_lag=float(DELAYS[i] + LAGS[j]),
                         delay_std=float(boots[:, 0].std()), time_constant_std=float(boots[:, 1].std()),
                         total_lag_std=float((boots[:, 0] + boots[:, 1]).std()),
-                        bias_std=float(boots[:, 2].std()),
+                        gain_std=float(boots[:, 2].std()), bias_std=float(boots[:, 3].std()),
                         train_vaf=float(1.0 - sse / n / var_y) if var_y > 0 else math.nan)
 
 
@@ -172,11 +177,17 @@ def _cumulative(t, x):
     return np.concatenate([np.zeros((1,) + x.shape[1:]), np.cumsum(0.5 * dt * (x[1:] + x[:-1]), axis=0)])
 
 
-def windows(t, horizon=HORIZON_S):
-    """(start, end) index pairs of windows of ``horizon`` s on ``t`` (every start that fits)."""
+def windows(t, horizon=HORIZON_S, u=None):
+    """(start, end) index pairs of windows of ``horizon`` s on ``t`` (every start that fits),
+    without those where the collective command ``u`` reaches :data:`SATURATED`."""
     end = np.searchsorted(t, t + horizon - 1e-6)
     start = np.flatnonzero(end < len(t))
-    return start, end[start]
+    end = end[start]
+    if u is not None:
+        sat = np.concatenate([[0], np.cumsum(np.asarray(u) >= SATURATED)])
+        ok = sat[end + 1] - sat[start] == 0
+        start, end = start[ok], end[ok]
+    return start, end
 
 
 PARAMS = ("k", "k_r", "c_z", "k_h", "c", "c_wx", "c_wy", "k_0")
@@ -190,7 +201,7 @@ def _thrust_rows(t, v, attitude, u, t0):
     I_tub3 = _cumulative(t, (minutes * u)[:, None] * b3)
     I_v = _cumulative(t, v)
     I_b3 = _cumulative(t, b3[:, 2])
-    s, e = windows(t)
+    s, e = windows(t, u=u)
     H = t[e] - t[s]
     rows, rhs = [], []
     for axis in range(3):
