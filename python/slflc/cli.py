@@ -692,21 +692,59 @@ def tune(scenario_file, trials, out_dir, storage, scheduler, workers, serial, se
 @click.option("--controller", "law", type=click.Choice(LAWS),
               help="The law the log flew (default: as `slflc fly` chooses from the scenario).")
 @click.option("--mass", type=FiniteFloat(0.3, 10.0),
-              help="The vehicle's mass in kg (default: the scenario's; motion and commands alone "
-                   "give thrust and drag per unit mass).")
+              help="The vehicle's mass in kg, which no log holds (default: the scenario's; motion "
+                   "and commands alone give thrust and drag per unit mass).")
+@click.option("--holdout", type=FiniteFloat(0.05, 0.8), default=0.3, show_default=True,
+              help="The last part of each flight (of its airborne time) held out of the fit and "
+                   "predicted to validate it.")
 @out_option("identified", "Folder for scenario.toml, vehicle.toml and identification.json.")
 @fail_on_value_error
-def identify(log_file, scenario_file, law, mass, out_dir) -> None:
-    """Fit a model of the vehicle that flew a `slflc fly` log: hover thrust, drag, attitude
-    lag and delay, vibration in the estimate.
+def identify(log_file, scenario_file, law, mass, holdout, out_dir) -> None:
+    """Fit a model of the vehicle that flew a log: a PX4 ULog, an ArduPilot DataFlash .BIN or a
+    `slflc fly` CSV (told apart by content).
 
-    Writes DIR/scenario.toml: the scenario with [vehicle] linear_drag and thrust_model_error,
-    [flight] hover_thrust and [unmodelled] keys that `slflc simulate` and `slflc sitl` fly.
+    A real autopilot's log: airborne segments, the attitude's total delay and lag per axis,
+    hover thrust, battery loss, drag and wind, the estimate's noise, each with its bootstrap
+    spread, validated on the held-out rest of each flight beside two baselines. An slflc log:
+    also the replay through the simulator. Writes DIR/scenario.toml (flies in `slflc simulate`
+    and `slflc sitl`), DIR/vehicle.toml and DIR/identification.json.
     """
+    from slflc.vehicle.logs.read import log_format
+
+    scenario = scenario_from(scenario_file)
+    if log_format(log_file) != "csv":
+        from slflc.vehicle import log_identification
+        from slflc.vehicle.logs.read import read_flight
+
+        table = read_flight(log_file)
+        result = log_identification.identify_log(table, holdout)
+        tables, warnings = log_identification.scenario_tables(result, scenario, mass)
+        path = log_identification.write(result, tables, scenario, out_dir)
+        click.echo(table.describe())
+        click.echo(f"airborne {result['airborne_s']:.0f} s in {len(result['segments'])} segment(s); "
+                   f"fitted on {result['training_s']:.0f} s, validated on {result['held_out_s']:.0f} s")
+        for axis, a in result["attitude"].items():
+            click.echo(f"{axis}: total lag {a['total_lag'] * 1000:.0f} +- {a['total_lag_std'] * 1000:.0f} ms "
+                       f"(delay {a['delay'] * 1000:.0f} ms, lag {a['time_constant'] * 1000:.0f} ms), gain "
+                       f"{a['gain']:.2f} +- {a['gain_std']:.2f}")
+        td = result["thrust_drag_wind"]
+        click.echo(f"hover thrust {td['hover_thrust']:.3f} +- {td['hover_thrust_std']:.3f}, battery "
+                   f"{td['thrust_loss_per_minute'] * 100:.1f} +- {td['thrust_loss_per_minute_std'] * 100:.1f} %/min, "
+                   f"drag {td['drag_per_mass']:.3f} +- {td['drag_per_mass_std']:.3f} /s, wind "
+                   f"({td['wind_x']:.1f}, {td['wind_y']:.1f}) m/s")
+        v = result["validation"]
+        for group in ("attitude", "velocity_change"):
+            for axis, r in v[group].items():
+                click.echo(f"held out {group} {axis}: VAF " + ", ".join(
+                    f"{name} {m['vaf']:.2f}" for name, m in r.items()))
+        for warning in warnings + result["warnings"]:
+            click.echo(f"warning: {warning}", err=True)
+        click.echo(f"wrote {path}, {out_dir}/vehicle.toml, {out_dir}/identification.json")
+        return
+
     from slflc import identification
     from slflc.mavlink import flight_log
 
-    scenario = scenario_from(scenario_file)
     law = fly_law(scenario, law, str(scenario_file or "scenario"))
     result = identification.identify(flight_log.read_log(log_file), scenario, law, mass)
     path = identification.write(result, scenario, out_dir)

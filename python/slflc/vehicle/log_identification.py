@@ -175,3 +175,108 @@ def identify_log(tab: FlightTable, holdout: float = 0.3, seed: int = 1) -> dict:
         "thrust_drag_wind": asdict(tdw), "estimate_noise": asdict(noise),
         "validation": validation, "warnings": warnings,
     }
+
+
+SIM_WINDOW_S = 4.0
+
+
+def simulator_attitude_response(scenario, seed: int = 7) -> dict:
+    """The simulated vehicle's own attitude response (its attitude loop, rotors and sensors),
+    fitted by the same delay + lag fit as a log: random roll and pitch steps (+-0.1 rad, every
+    0.3-1.5 s) at hover thrust, read through its sensors at 50 Hz in 4 s windows from rest."""
+    from slflc import _core, flight
+
+    cfg = flight.flight_config(scenario, "flc")
+    vehicle = _core.SimulatedVehicle(cfg)
+    rng = np.random.default_rng(seed)
+    h, weight = 0.02, cfg.vehicle.mass * mm.GRAVITY
+    t, rc, pc, r, p, pieces = [], [], [], [], [], []
+    clock = 0.0
+    for _ in range(12):
+        vehicle.place_at_rest(0.0, 0.0, 5.0)
+        start = len(t)
+        roll = pitch = 0.0
+        next_step = 0.0
+        for k in range(int(SIM_WINDOW_S / h)):
+            if k * h >= next_step:
+                roll, pitch = rng.uniform(-0.1, 0.1, 2)
+                next_step = k * h + rng.uniform(0.3, 1.5)
+            if not vehicle.advance(_core.AttitudeThrustCommand(roll, pitch, 0.0, weight), h):
+                break
+            e = vehicle.estimate()
+            t.append(clock), rc.append(roll), pc.append(pitch), r.append(e.roll), p.append(e.pitch)
+            clock += h
+        clock += 1.0
+        pieces.append(np.arange(start, len(t)))
+    t = np.asarray(t)
+    fits = {name: mm.fit_attitude_axis(t, np.asarray(c), np.asarray(y), pieces, rng)
+            for name, c, y in (("roll", rc, r), ("pitch", pc, p))}
+    return {k: {"delay": a.delay, "time_constant": a.time_constant, "total_lag": a.total_lag}
+            for k, a in fits.items()}
+
+
+def scenario_tables(result: dict, scenario, mass: float | None) -> tuple[dict, list]:
+    """The scenario tables of the identified vehicle, and warnings: the hover thrust, the drag,
+    the battery's loss and the estimate's noise as fitted; the attitude's delay and lag beyond
+    what the simulated vehicle's own loop already has (:func:`simulator_attitude_response`)."""
+    warnings = []
+    airframe = result["airframe"].get("simulated_airframe")
+    if airframe:
+        from slflc.scenario import with_airframe
+
+        scenario = with_airframe(scenario, airframe, "the log's airframe")
+    if mass is None:
+        mass = float(scenario.vehicle.mass)
+        warnings.append(f"mass: logs do not hold it; the scenario's {mass:g} kg is used (give --mass)")
+    own = simulator_attitude_response(scenario)
+    result["simulator_attitude_response"] = own
+    att = result["attitude"]
+    delay = np.mean([att[a]["delay"] - own[a]["delay"] for a in ("roll", "pitch")])
+    lag = np.mean([att[a]["time_constant"] - own[a]["time_constant"] for a in ("roll", "pitch")])
+    total = np.mean([att[a]["total_lag"] for a in ("roll", "pitch")])
+    own_total = np.mean([own[a]["total_lag"] for a in ("roll", "pitch")])
+    if total < own_total:
+        warnings.append(f"attitude: the log's total lag {total * 1000:.0f} ms is shorter than the simulated "
+                        f"vehicle's own {own_total * 1000:.0f} ms: [unmodelled] adds none")
+    td = result["thrust_drag_wind"]
+    noise = result["estimate_noise"]
+    tables = {
+        "vehicle": {"airframe": airframe or scenario.vehicle.airframe, "mass": round(mass, 4),
+                    "linear_drag": round(float(min(5.0, max(0.0, td["drag_per_mass"] * mass))), 5),
+                    "thrust_model_error": 0.0},
+        "flight": {"hover_thrust": round(float(min(0.95, max(0.05, td["hover_thrust"]))), 5)},
+        "unmodelled": {
+            "setpoint_delay": round(float(max(0.0, delay)), 4),
+            "attitude_time_constant": round(float(max(0.0, lag)), 4),
+            "velocity_noise": round(float(min(1.0, noise["velocity_noise"])), 5),
+            "thrust_loss_per_minute": round(float(min(0.2, max(0.0, td["thrust_loss_per_minute"]))), 5),
+        },
+    }
+    return tables, warnings
+
+
+def write(result: dict, tables: dict, scenario, out_dir) -> "Path":
+    """DIR/scenario.toml (``scenario`` with the identified tables), DIR/vehicle.toml (the tables)
+    and DIR/identification.json (the fit, its uncertainty and its held-out validation)."""
+    import json
+    from pathlib import Path
+
+    from slflc.scenario import parse_scenario, scenario_toml
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    data = scenario.model_dump(exclude_unset=True)
+    data["vehicle_model"] = "ideal"
+    for table, keys in tables.items():
+        data[table] = {**data.get(table, {}), **keys}
+    model = parse_scenario(data, "identified")
+    path = out_dir / "scenario.toml"
+    path.write_text(scenario_toml(model.model_dump(exclude_unset=True),
+                                  f"The vehicle `slflc identify` found in {result['log']}."), encoding="utf-8")
+    lines = [f"# A model of the vehicle that flew {result['log']}, from `slflc identify`."]
+    for table, keys in tables.items():
+        lines += ["", f"[{table}]"] + [f"{k} = {v!r}" for k, v in keys.items()]
+    (out_dir / "vehicle.toml").write_text("\n".join(lines) + "\n", encoding="utf-8")
+    (out_dir / "identification.json").write_text(
+        json.dumps({**result, "tables": tables}, indent=2, allow_nan=False, default=float), encoding="utf-8")
+    return path

@@ -76,7 +76,9 @@ def _airframe(msgs, parameters) -> dict:
             return {"kind": "helicopter", "evidence": "FRAME_CLASS = 6", "firmware": firmware}
         evidence = (f"FRAME_CLASS = {int(fc)} ({COPTER_FRAME_CLASS.get(int(fc), '?')})" if fc is not None
                     else f"ArduCopter, FRAME = {int(parameters.get('FRAME', 1))}")
-        return {"kind": "multirotor", "evidence": evidence, "firmware": firmware}
+        # before FRAME_CLASS (ArduCopter 3.5) the firmware was built per frame: these are quads
+        preset = {1: "quad_x", 2: "hex_x", 7: "tricopter"}.get(int(fc) if fc is not None else 1)
+        return {"kind": "multirotor", "evidence": evidence, "firmware": firmware, "simulated_airframe": preset}
     return {"kind": "unknown", "evidence": "no firmware message or frame parameter", "firmware": firmware}
 
 

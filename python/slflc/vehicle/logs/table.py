@@ -136,6 +136,17 @@ def assemble(path, source, estimator, base, columns: dict, rates, parameters, ai
     return FlightTable(str(path), source, estimator, frame, rates, parameters, airframe)
 
 
-def airframe_of_mav_type(mav_type, evidence: str) -> dict:
+#: the simulated airframe (slflc's presets) nearest to a MAV_TYPE
+MAV_TYPE_AIRFRAME = {2: "quad_x", 13: "hex_x", 15: "tricopter"}
+#: PX4 SYS_AUTOSTART ranges (ROMFS airframes) and the preset nearest to them
+AUTOSTART_AIRFRAME = ((4000, 5999, "quad_x"), (6000, 7999, "hex_x"), (10000, 10999, "quad_x"),
+                      (11000, 11999, "hex_x"), (14000, 15999, "tricopter"))
+
+
+def airframe_of_mav_type(mav_type, evidence: str, autostart=None) -> dict:
     kind = MAV_TYPE_KIND.get(int(mav_type), "other") if mav_type is not None and math.isfinite(mav_type) else "unknown"
-    return {"kind": kind, "mav_type": int(mav_type) if kind != "unknown" else None, "evidence": evidence}
+    preset = MAV_TYPE_AIRFRAME.get(int(mav_type)) if kind == "multirotor" else None
+    if autostart is not None:
+        preset = next((a for lo, hi, a in AUTOSTART_AIRFRAME if lo <= autostart <= hi), preset)
+    return {"kind": kind, "mav_type": int(mav_type) if kind != "unknown" else None, "evidence": evidence,
+            "simulated_airframe": preset}

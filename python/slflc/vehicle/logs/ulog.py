@@ -52,7 +52,7 @@ def read(path) -> table.FlightTable:
     evidence = f"MAV_TYPE = {int(mav_type)}" if mav_type is not None else "no MAV_TYPE"
     if "SYS_AUTOSTART" in parameters:
         evidence += f", SYS_AUTOSTART = {int(parameters['SYS_AUTOSTART'])}"
-    airframe = table.airframe_of_mav_type(mav_type, evidence)
+    airframe = table.airframe_of_mav_type(mav_type, evidence, parameters.get("SYS_AUTOSTART"))
     is_vtol = _field(status, "is_vtol") if status is not None else None
     if is_vtol is not None and np.any(is_vtol > 0):
         airframe = {**airframe, "kind": "VTOL", "evidence": evidence + ", vehicle_status.is_vtol"}
