@@ -9,6 +9,8 @@ MSG (the firmware: ArduCopter, ArduPlane ...). The time base is ATT's.
 
 from __future__ import annotations
 
+import contextlib
+import io
 import math
 from collections import defaultdict
 
@@ -29,13 +31,47 @@ COPTER_FRAME_CLASS = {1: "quad", 2: "hexa", 3: "octa", 4: "octaquad", 5: "Y6", 7
                       16: "6DoF"}
 
 
+def _why(exc) -> str:
+    """An exception's text on one line, printable ASCII only (a damaged file's bytes are not)."""
+    text = " ".join(str(exc).split())
+    return "".join(ch for ch in text if 32 <= ord(ch) < 127)[:80]
+
+
 def _messages(path) -> dict:
+    """The wanted messages of the log; DFReader's complaints about bad records (it prints one
+    line per skipped byte) are swallowed: a log that yields nothing usable is refused below."""
+    with quiet():
+        return _read_messages(path)
+
+
+@contextlib.contextmanager
+def quiet():
+    """Standard output and error (the file descriptors: pymavlink's C indexer writes to them)
+    sent to the null device."""
+    import os
+    import sys
+
+    sys.stdout.flush(), sys.stderr.flush()
+    saved = [os.dup(1), os.dup(2)]
+    null = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(null, 1), os.dup2(null, 2)
+        with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
+            yield
+    finally:
+        sys.stdout.flush(), sys.stderr.flush()
+        os.dup2(saved[0], 1), os.dup2(saved[1], 2)
+        for fd in (*saved, null):
+            os.close(fd)
+
+
+def _read_messages(path) -> dict:
     from pymavlink import DFReader
 
     try:
         reader = DFReader.DFReader_binary(str(path), zero_time_base=False)
     except Exception as exc:  # noqa: BLE001 -- pymavlink raises anything on a damaged file
-        raise InputError(f"{path}: not a readable DataFlash log ({' '.join(str(exc).split())[:80]})") from None
+        raise InputError(f"{path}: not a readable DataFlash log ({_why(exc)})") from None
     out = defaultdict(list)
     try:
         while True:
@@ -49,7 +85,7 @@ def _messages(path) -> dict:
                 out[kind].append(d)
     except Exception as exc:  # noqa: BLE001 -- a truncated or corrupt record: keep what came before
         if not out.get("ATT"):
-            raise InputError(f"{path}: not a readable DataFlash log ({' '.join(str(exc).split())[:80]})") from None
+            raise InputError(f"{path}: not a readable DataFlash log ({_why(exc)})") from None
     return out
 
 

@@ -17,6 +17,7 @@ import numpy as np
 from slflc.errors import InputError
 from slflc.mavlink import frames
 from slflc.vehicle.logs import table
+from slflc.vehicle.logs.dataflash import quiet
 
 MAGIC = b"ULog\x01\x12\x35"
 ARMED = 2  # vehicle_status.arming_state, in old and new PX4
@@ -43,9 +44,11 @@ def read(path) -> table.FlightTable:
     from pyulog import ULog
 
     try:
-        ulog = ULog(str(path))
+        with quiet():
+            ulog = ULog(str(path))
     except Exception as exc:  # noqa: BLE001 -- pyulog raises anything on a damaged file
-        raise InputError(f"{path}: not a readable ULog ({' '.join(str(exc).split())[:80]})") from None
+        why = "".join(ch for ch in " ".join(str(exc).split()) if 32 <= ord(ch) < 127)[:80]
+        raise InputError(f"{path}: not a readable ULog ({why})") from None
     parameters = {k: float(v) for k, v in ulog.initial_parameters.items()}
     status = _topic(ulog, "vehicle_status")
     mav_type = parameters.get("MAV_TYPE")
