@@ -208,3 +208,110 @@ def test_bad_logs_give_one_line_naming_the_file(tmp_path):
         assert r.returncode == 2 and "Traceback" not in r.stderr, (path, r.stderr)
         lines = r.stderr.strip().splitlines()
         assert len(lines) == 1 and path.name in lines[0] and says in lines[0], (path, r.stderr)
+
+
+# --- a simulated vehicle of known parameters, written as an ArduPilot DataFlash log -----------
+
+DF_FORMATS = {  # ArduCopter 3.3's (from the real logs above): name -> (type, format, columns)
+    "FMT": (128, "BBnNZ", "Type,Length,Name,Format,Columns"),
+    "PARM": (129, "Nf", "Name,Value"),
+    "MSG": (132, "Z", "Message"),
+    "EV": (13, "B", "Id"),
+    "ATT": (1, "IccccCCCC", "TimeMS,DesRoll,Roll,DesPitch,Pitch,DesYaw,Yaw,ErrRP,ErrYaw"),
+    "CTUN": (4, "Ihhhffecchh", "TimeMS,ThrIn,AngBst,ThrOut,DAlt,Alt,BarAlt,DSAlt,SAlt,DCRt,CRt"),
+    "EKF1": (140, "IccCffffffccc", "TimeMS,Roll,Pitch,Yaw,VN,VE,VD,PN,PE,PD,GX,GY,GZ"),
+}
+_STRUCT = {"B": ("B", 1), "I": ("I", 1), "f": ("f", 1), "h": ("h", 1), "c": ("h", 100), "C": ("H", 100),
+           "e": ("i", 100), "n": ("4s", 1), "N": ("16s", 1), "Z": ("64s", 1)}
+
+
+def _df_record(name, *values):
+    import struct
+
+    kind, fmt, _ = DF_FORMATS[name]
+    packed = b""
+    for ch, v in zip(fmt, values):
+        code, scale = _STRUCT[ch]
+        packed += struct.pack("<" + code, v.encode() if isinstance(v, str) else
+                              (int(round(v * scale)) if code not in ("f",) else float(v)))
+    return bytes([0xA3, 0x95, kind]) + packed
+
+
+def write_dataflash(path, rows, parameters):
+    import struct
+
+    out = bytearray()
+    for name, (kind, fmt, cols) in DF_FORMATS.items():
+        length = 3 + sum(struct.calcsize("<" + _STRUCT[c][0]) for c in fmt)
+        out += _df_record("FMT", kind, length, name, fmt, cols)
+    out += _df_record("MSG", "ArduCopter V3.3 (slflc's simulated vehicle)")
+    for k, v in parameters.items():
+        out += _df_record("PARM", k, v)
+    out += _df_record("EV", 10)  # armed
+    for r in rows:
+        out += _df_record(*r)
+    Path(path).write_bytes(bytes(out))
+
+
+KNOWN = {"setpoint_delay": 0.05, "attitude_time_constant": 0.05, "linear_drag": 0.3, "mass": 2.0,
+         "hover_thrust": 0.5}
+
+
+def fly_known_vehicle(rate_hz=50.0, duration=120.0, seed=5):
+    """The simulated vehicle (the core's, with KNOWN's unmodelled delay and lag and drag) under
+    random roll and pitch steps damped by its speed, thrust varying about hover; its true state
+    logged at ``rate_hz`` as ArduCopter would (NED, degrees, ThrOut 0-1000)."""
+    from slflc import _core, flight
+    from slflc.scenario import parse_scenario
+
+    # a quadrotor (the tricopter's tilted tail rotor pushes sideways: its thrust is not along body z)
+    scenario = parse_scenario({"name": "known", "vehicle": {"airframe": "quad_x", "mass": KNOWN["mass"],
+                                                           "linear_drag": KNOWN["linear_drag"]},
+                               "unmodelled": {"setpoint_delay": KNOWN["setpoint_delay"],
+                                              "attitude_time_constant": KNOWN["attitude_time_constant"]}}, "known")
+    vehicle = _core.SimulatedVehicle(flight.flight_config(scenario, "flc"))
+    vehicle.place_at_rest(0.0, 0.0, 5.0)
+    rng = np.random.default_rng(seed)
+    h, g, m = 1.0 / rate_hz, 9.80665, KNOWN["mass"]
+    rows, step, next_step, extra = [], np.zeros(2), 0.0, 0.0
+    for k in range(int(duration * rate_hz)):
+        t = k * h
+        x, y, z = vehicle.position
+        vx, vy, vz = vehicle.velocity
+        roll, pitch, yaw = vehicle.attitude
+        if t >= next_step:
+            step = rng.uniform(-0.08, 0.08, 2)
+            extra = rng.uniform(-0.08, 0.08)
+            next_step = t + rng.uniform(0.4, 2.0)
+        roll_cmd, pitch_cmd = step[0] + 0.1 * vy, step[1] - 0.1 * vx
+        thrust = m * g * (1.0 + extra - 0.3 * vz - 0.1 * (z - 5.0)) / (np.cos(roll) * np.cos(pitch))
+        u = KNOWN["hover_thrust"] * thrust / (m * g)
+        ms = int(round(1000 * t)) + 1000
+        deg = np.degrees
+        rows.append(("ATT", ms, deg(roll_cmd), deg(roll), deg(-pitch_cmd), deg(-pitch), deg(-yaw) % 360,
+                     deg(-yaw) % 360, 0, 0))
+        rows.append(("EKF1", ms, deg(roll), deg(-pitch), deg(-yaw) % 360, vx, -vy, -vz, x, -y, -z, 0, 0, 0))
+        rows.append(("CTUN", ms, int(u * 1000), 0, int(round(u * 1000)), 0.0, z, z, 0, 0, 0, int(round(vz * 100))))
+        assert vehicle.advance(_core.AttitudeThrustCommand(roll_cmd, pitch_cmd, 0.0, thrust), h), vehicle.exit_status
+    return scenario, rows
+
+
+def test_a_known_vehicle_logged_as_dataflash_is_recovered(tmp_path):
+    from slflc.scenario import parse_scenario
+    from slflc.vehicle import log_identification as li
+    from slflc.vehicle.logs.read import log_format, read_flight
+
+    scenario, rows = fly_known_vehicle()
+    path = tmp_path / "known.log"  # no .BIN: the format is told by content
+    write_dataflash(path, rows, {"FRAME": 1.0, "AHRS_EKF_USE": 1.0})
+    assert log_format(path) == "dataflash"
+    result = li.identify_log(read_flight(path))
+    own = li.simulator_attitude_response(parse_scenario({"name": "own", "vehicle": {"airframe": "quad_x"}}, "own"))
+    td = result["thrust_drag_wind"]
+    assert td["hover_thrust"] == pytest.approx(KNOWN["hover_thrust"], abs=0.01)
+    assert td["drag_per_mass"] == pytest.approx(KNOWN["linear_drag"] / KNOWN["mass"], abs=0.03)
+    assert abs(td["wind_x"]) < 0.3 and abs(td["wind_y"]) < 0.3
+    for axis in ("roll", "pitch"):
+        # the simulator's own loop plus the known delay and lag (lags add at low frequency)
+        expected = own[axis]["total_lag"] + KNOWN["setpoint_delay"] + KNOWN["attitude_time_constant"]
+        assert result["attitude"][axis]["total_lag"] == pytest.approx(expected, abs=0.02), (axis, own)
