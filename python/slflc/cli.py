@@ -739,7 +739,7 @@ def identify(log_file, scenario_file, law, mass, holdout, out_dir) -> None:
                     f"{name} {m['vaf']:.2f}" for name, m in r.items()))
         for warning in warnings + result["warnings"]:
             click.echo(f"warning: {warning}", err=True)
-        click.echo(f"wrote {path}, {out_dir}/vehicle.toml, {out_dir}/identification.json")
+        click.echo(f"wrote {path}, {out_dir}/vehicle.toml, {out_dir}/identification.json, {out_dir}/figures/")
         return
 
     from slflc import identification

@@ -105,6 +105,7 @@ def identify_log(tab: FlightTable, holdout: float = 0.3, seed: int = 1) -> dict:
 
     # held out: attitude over each stretch
     validation = {"holdout": holdout, "horizon_s": mm.HORIZON_S, "attitude": {}, "velocity_change": {}}
+    series = {"time": np.concatenate([t[p] for p in test])}  # held out, for the figures
     for name in ("roll", "pitch"):
         y, pm, pu, pc = [], [], [], []
         for p in test:
@@ -112,12 +113,13 @@ def identify_log(tab: FlightTable, holdout: float = 0.3, seed: int = 1) -> dict:
             pm.append(simulate_attitude(attitude[name], t[p], cmd[name][p], t[p], col(name)[p][0]))
             pu.append(np.full(len(p), col(name)[p][0]))
             pc.append(cmd[name][p])
+        series[name] = {"logged": np.concatenate(y), "model": np.concatenate(pm), "command": np.concatenate(pc)}
         validation["attitude"][name] = score(np.concatenate(y), {
             "model": np.concatenate(pm), "unchanged": np.concatenate(pu), "command": np.concatenate(pc)})
     # held out: velocity change over the horizon
     mean_tilt = np.mean(np.cos(nav[0][tr]) * np.cos(nav[1][tr]))
     thrust_mean = mm.GRAVITY / mean_tilt
-    dv, pm, pmm, pdi, all_windows = [], [], [], [], 0
+    dv, pm, pmm, pdi, all_windows, tw = [], [], [], [], 0, []
     for p in test:
         tp, vp, up = t[p], v[p], u[p]
         s, e = mm.windows(tp, u=up)
@@ -139,6 +141,7 @@ def identify_log(tab: FlightTable, holdout: float = 0.3, seed: int = 1) -> dict:
 
         measured = lambda a, b, p=p: tuple(x[p][a:b + 1] for x in nav)  # noqa: E731
         dv.append(vp[e] - vp[s])
+        tw.append(tp[s])
         pm.append(mm.predict_velocity_change(tdw, tp, vp, from_commands, up, t0, s, e))
         pmm.append(mm.predict_velocity_change(tdw, tp, vp, measured, up, t0, s, e))
         b3c = mm.body_z(cmd["roll"][p], cmd["pitch"][p], yawp)
@@ -148,7 +151,10 @@ def identify_log(tab: FlightTable, holdout: float = 0.3, seed: int = 1) -> dict:
     dv, pm, pmm, pdi = (np.concatenate(x) for x in (dv, pm, pmm, pdi))
     validation["velocity_change_windows"] = len(dv)
     validation["velocity_change_windows_saturated"] = all_windows - len(dv)
+    series["window_time"] = np.concatenate(tw)
     for i, axis in enumerate(AXES):
+        series[f"dv{axis}"] = {"logged": dv[:, i], "model": pm[:, i], "model_measured_attitude": pmm[:, i],
+                               "double_integrator": pdi[:, i]}
         validation["velocity_change"][axis] = score(dv[:, i], {
             "model": pm[:, i], "model_measured_attitude": pmm[:, i], "unchanged": np.zeros(len(dv)),
             "double_integrator": pdi[:, i]})
@@ -173,7 +179,7 @@ def identify_log(tab: FlightTable, holdout: float = 0.3, seed: int = 1) -> dict:
         "held_out_s": float(sum(t[p[-1]] - t[p[0]] for p in test)),
         "attitude": {k: asdict(a) for k, a in attitude.items()},
         "thrust_drag_wind": asdict(tdw), "estimate_noise": asdict(noise),
-        "validation": validation, "warnings": warnings,
+        "validation": validation, "warnings": warnings, "_series": series,
     }
 
 
@@ -277,6 +283,55 @@ def write(result: dict, tables: dict, scenario, out_dir) -> "Path":
     for table, keys in tables.items():
         lines += ["", f"[{table}]"] + [f"{k} = {v!r}" for k, v in keys.items()]
     (out_dir / "vehicle.toml").write_text("\n".join(lines) + "\n", encoding="utf-8")
+    saved = {k: v for k, v in result.items() if not k.startswith("_")}
     (out_dir / "identification.json").write_text(
-        json.dumps({**result, "tables": tables}, indent=2, allow_nan=False, default=float), encoding="utf-8")
+        json.dumps({**saved, "tables": tables}, indent=2, allow_nan=False, default=float), encoding="utf-8")
+    if "_series" in result:
+        figures(result, out_dir / "figures")
     return path
+
+
+def figures(result: dict, out_dir) -> list:
+    """PNG figures of the held-out part: logged attitude against the model's (from the commands)
+    and the command, and the velocity change over the horizon against the model's and the
+    double integrator's; with the VAF of each in its legend."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from pathlib import Path
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    s, v = result["_series"], result["validation"]
+    paths = []
+    fig, axes = plt.subplots(2, 1, figsize=(10, 6), sharex=True)
+    for ax, name in zip(axes, ("roll", "pitch")):
+        ax.plot(s["time"], np.degrees(s[name]["logged"]), "k", lw=1, label="logged")
+        for key, style in (("model", "C0"), ("command", "C1:")):
+            ax.plot(s["time"], np.degrees(s[name][key]), style, lw=1,
+                    label=f"{key} (VAF {v['attitude'][name][key]['vaf']:.2f})")
+        ax.set_ylabel(f"{name} (deg)")
+        ax.legend(loc="upper right", fontsize=8)
+    axes[-1].set_xlabel("time in the log (s), held out")
+    fig.suptitle(f"{Path(result['log']).name}: attitude from the commands, held out")
+    fig.tight_layout()
+    paths.append(out_dir / "held_out_attitude.png")
+    fig.savefig(paths[-1], dpi=110)
+    plt.close(fig)
+    fig, axes = plt.subplots(3, 1, figsize=(10, 8), sharex=True)
+    for ax, axis in zip(axes, AXES):
+        d = s[f"dv{axis}"]
+        ax.plot(s["window_time"], d["logged"], "k", lw=1, label="logged")
+        for key, style in (("model", "C0"), ("model_measured_attitude", "C2"), ("double_integrator", "C1:")):
+            ax.plot(s["window_time"], d[key], style, lw=1,
+                    label=f"{key} (VAF {v['velocity_change'][axis][key]['vaf']:.2f})")
+        ax.set_ylabel(f"dv{axis} over {v['horizon_s']:g} s (m/s)")
+        ax.legend(loc="upper right", fontsize=8)
+    axes[-1].set_xlabel("window start in the log (s), held out")
+    fig.suptitle(f"{Path(result['log']).name}: velocity change, held out")
+    fig.tight_layout()
+    paths.append(out_dir / "held_out_velocity_change.png")
+    fig.savefig(paths[-1], dpi=110)
+    plt.close(fig)
+    return paths

@@ -15,9 +15,9 @@
   ``u`` the collective command, ``k = g / hover_thrust``, ``r`` the battery's thrust loss per
   minute, ``c`` the linear drag per unit mass and ``w`` a constant horizontal wind, so that the
   wind is not absorbed into drag: linear least squares in ``k, k r, c, c w_x, c w_y``.
-- **The estimate's noise:** Welch's spectrum of the velocity's one-sample residual from that
-  model; its standard deviation and the frequency where the spectrum falls to half of its
-  low-frequency level (an EKF's velocity noise is low-pass, not white).
+- **The estimate's noise:** from Welch's spectrum of the velocity's one-sample residual from that
+  model (:func:`estimate_noise`): its standard deviation and bandwidth (an EKF's velocity
+  noise is low-pass, not white).
 - **Uncertainty:** a block bootstrap (10 s blocks) of every fit, reported as the standard
   deviation over :data:`BOOTSTRAP` resamples.
 
@@ -30,7 +30,7 @@ import math
 from dataclasses import asdict, dataclass
 
 import numpy as np
-from scipy import signal
+from scipy import integrate, signal
 
 GRAVITY = 9.80665
 HORIZON_S = 1.0
@@ -80,7 +80,7 @@ class ThrustDragWind:
 
 @dataclass
 class EstimateNoise:
-    velocity_noise: float   # m/s, standard deviation of the one-sample velocity residual / sqrt 2
+    velocity_noise: float   # m/s, the noise's standard deviation above NOISE_FLOOR_HZ
     bandwidth_hz: float     # where its spectrum falls to half of its low-frequency level
     nyquist_hz: float
 
@@ -286,19 +286,27 @@ def predict_velocity_change(td, t, v, attitude_windows, u, t0, s, e):
     return out
 
 
+NOISE_FLOOR_HZ = 0.5  # below it the residual is the model's error more than the estimate's noise
+
+
 def estimate_noise(t, v, attitude, u, model: ThrustDragWind, t0) -> EstimateNoise:
-    """The velocity's one-sample residual from the model, through Welch's spectrum."""
+    """The estimate's velocity noise from the spectrum of the velocity's one-sample residual
+    from the model, r[k] = n[k+1] - n[k] + (model error): the noise's spectrum is
+    S_n(f) = S_r(f) / (2 sin(pi f h))^2 (Welch, averaged over the axes), integrated from
+    :data:`NOISE_FLOOR_HZ` to Nyquist; its bandwidth is where S_n falls to half of its level
+    at the floor (an EKF's velocity noise is low-pass: a bandwidth well below Nyquist)."""
     h = float(np.median(np.diff(t)))
     acc = acceleration(model, u, body_z(*attitude), v, (t - t0) / 60.0)
     resid = np.diff(v, axis=0) - h * acc[:-1]
     resid = resid[np.all(np.isfinite(resid), axis=1)]
-    f, p = signal.welch(resid, fs=1.0 / h, axis=0, nperseg=min(256, len(resid)))
+    f, p = signal.welch(resid, fs=1.0 / h, axis=0, nperseg=min(512, len(resid)))
     p = p.mean(axis=1)
-    std = float(np.sqrt(np.mean(resid ** 2) / 2.0))
-    low = p[1:4].mean() if len(p) > 4 else p.mean()
-    below = np.flatnonzero(p[1:] < 0.5 * low)
-    bandwidth = float(f[1:][below[0]]) if below.size else float(f[-1])
-    return EstimateNoise(std, bandwidth, float(0.5 / h))
+    keep = f >= NOISE_FLOOR_HZ
+    f, p = f[keep], p[keep] / (2.0 * np.sin(np.pi * f[keep] * h)) ** 2
+    variance = float(integrate.trapezoid(p, f)) if len(f) > 1 else math.nan
+    below = np.flatnonzero(p < 0.5 * p[0]) if len(p) else np.array([], int)
+    bandwidth = float(f[below[0]]) if below.size else float(0.5 / h)
+    return EstimateNoise(float(np.sqrt(variance)), bandwidth, float(0.5 / h))
 
 
 def as_dict(x):
