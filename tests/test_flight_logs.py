@@ -315,3 +315,23 @@ def test_a_known_vehicle_logged_as_dataflash_is_recovered(tmp_path):
         # the simulator's own loop plus the known delay and lag (lags add at low frequency)
         expected = own[axis]["total_lag"] + KNOWN["setpoint_delay"] + KNOWN["attitude_time_constant"]
         assert result["attitude"][axis]["total_lag"] == pytest.approx(expected, abs=0.02), (axis, own)
+
+
+def test_replay_of_the_known_vehicle_through_itself_follows_its_log(tmp_path):
+    """Each window starts at the logged state (place_at), so the vehicle that wrote the log,
+    fed its commands again, stays on the logged attitude and velocity."""
+    from slflc.vehicle import replay
+    from slflc.vehicle.logs.read import read_flight
+
+    scenario, rows = fly_known_vehicle(duration=40.0)
+    path = tmp_path / "known.BIN"
+    write_dataflash(path, rows, {"FRAME": 1.0, "AHRS_EKF_USE": 1.0})
+    assert scenario.flight.hover_thrust == KNOWN["hover_thrust"]
+    result = replay.replay(read_flight(path), scenario)
+    assert result["windows"] >= 9 and not result["failed"], result["failed"]
+    assert result["rms"]["roll"] < 0.01 and result["rms"]["pitch"] < 0.01, result["rms"]  # rad
+    # m/s; about 0.04 (the set-points in the link's 50 ms delay at a window's start are not in
+    # the log); windows started at rest instead reach 0.25
+    assert max(result["rms"][n] for n in ("vx", "vy", "vz")) < 0.08, result["rms"]
+    paths = replay.write(result, tmp_path / "out")
+    assert all(p.exists() for p in paths)

@@ -762,6 +762,30 @@ def identify(log_file, scenario_file, law, mass, holdout, out_dir) -> None:
 
 
 @main.command()
+@click.argument("log_file", type=click.Path(exists=True, dir_okay=False, path_type=Path))
+@click.option("--scenario", "scenario_file", type=click.Path(exists=True, dir_okay=False, path_type=Path),
+              help="The vehicle to replay through, e.g. identify's scenario.toml (default: the "
+                   "8-shape defaults).")
+@out_option("replayed", "Folder for replay.json and figures/replay.png.")
+@fail_on_value_error
+def replay(log_file, scenario_file, out_dir) -> None:
+    """Feed a log's commands (any format identify reads) through the simulated vehicle in 4 s
+    windows, each from the logged state, and plot logged against simulated attitude and
+    velocity."""
+    from slflc.vehicle import replay as replaying
+    from slflc.vehicle.logs.read import read_flight
+
+    result = replaying.replay(read_flight(log_file), scenario_from(scenario_file))
+    paths = replaying.write(result, out_dir)
+    click.echo(f"{result['windows']} windows, {len(result['failed'])} ended early"
+               + (f" (the first at t = {result['failed'][0]['t']:.1f} s: {result['failed'][0]['why']})"
+                  if result["failed"] else ""))
+    click.echo("RMS simulated - logged: " + ", ".join(
+        f"{n} {v:.3g}" for n, v in result["rms"].items() if v is not None) + " (rad, m/s)")
+    click.echo("wrote " + ", ".join(str(p) for p in paths))
+
+
+@main.command()
 @out_option("calibration", "Folder for the study, calibrated.toml, calibration.json and figures.")
 @click.option("--trials", type=click.IntRange(1, 100_000), default=300, show_default=True,
               help="Optuna trials to run now (a rerun on the same folder adds to its study).")
