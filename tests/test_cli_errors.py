@@ -210,7 +210,8 @@ def test_the_same_things_have_the_same_option_names_everywhere():
     options = {name: {opt for p in command.params if not getattr(p, "hidden", False)
                       for opt in p.opts}
                for name, command in cli.main.commands.items()}
-    wanted = {"--out": {"reproduce", "simulate", "report", "calibrate", "identify", "campaign", "tune"},
+    wanted = {"--out": {"reproduce", "simulate", "report", "calibrate", "identify", "campaign", "tune",
+                        "replay"},
               "--duration": {"simulate", "sitl", "fly", "tune"},
               "--seed": {"simulate", "sitl"},
               "--controller": {"simulate", "fly", "identify"},
