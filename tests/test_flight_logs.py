@@ -335,3 +335,21 @@ def test_replay_of_the_known_vehicle_through_itself_follows_its_log(tmp_path):
     assert max(result["rms"][n] for n in ("vx", "vy", "vz")) < 0.08, result["rms"]
     paths = replay.write(result, tmp_path / "out")
     assert all(p.exists() for p in paths)
+
+
+def test_dataflash_time_going_back_is_one_line_and_nan_rows_are_left_out(tmp_path):
+    scenario, rows = fly_known_vehicle(duration=40.0)
+    back = [list(r) for r in rows]
+    k = next(i for i, r in enumerate(back) if r[0] == "ATT" and r[1] > 20000)
+    back[k][1] -= 5000  # ATT's TimeMS 5 s back
+    path = tmp_path / "back.BIN"
+    write_dataflash(path, [tuple(r) for r in back], {"FRAME": 1.0, "AHRS_EKF_USE": 1.0})
+    r = _identify(path, tmp_path)
+    lines = r.stderr.strip().splitlines()
+    assert r.returncode == 2 and len(lines) == 1 and "back.BIN" in lines[0] and "time goes back" in lines[0], r.stderr
+    holes = [tuple(float("nan") if (r[0] == "EKF1" and 400 <= i % 3000 < 500 and j in (5, 6, 7)) else v
+                   for j, v in enumerate(r)) for i, r in enumerate(rows)]
+    path = tmp_path / "holes.BIN"
+    write_dataflash(path, holes, {"FRAME": 1.0, "AHRS_EKF_USE": 1.0})
+    r = _identify(path, tmp_path)
+    assert r.returncode == 0 and "Traceback" not in r.stderr, r.stdout + r.stderr
