@@ -1,0 +1,337 @@
+"""``slflc identify`` on a real autopilot's log: segment, fit the multirotor model on the first
+part of each flight, and report it on the held-out rest beside two baselines.
+
+Held out: the last ``holdout`` of the airborne time (in time order, across segments). Reported
+per axis, as variance accounted for (VAF = 1 - var(y - y_hat) / var(y)) and NRMSE
+(rms(y - y_hat) / std(y)):
+
+- **attitude** (roll, pitch) over each held-out stretch, predicted from the logged commands
+  alone (started at the measured attitude), beside "attitude unchanged" (its value at the
+  stretch's start) and "attitude = command" (the double integrator's attitude);
+- **velocity change** over :data:`multirotor_model.HORIZON_S` windows from every held-out
+  sample (but those where the collective command saturates), predicted from the velocity at
+  the window's start with the logged thrust and the attitude predicted from the logged commands
+  (``model``: the attitude model's response to the commands, shifted to the measured attitude at
+  the window's start) or the measured attitude
+  (``model_measured_attitude``), beside "velocity unchanged" (dv = 0) and "a double integrator
+  on the commanded attitude and the mean thrust" (dv = integral of (T b3(command) - g e_z), T =
+  g / mean(cos roll cos pitch) over the training part).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict
+
+import numpy as np
+from scipy import signal
+
+from slflc.core.errors import InputError
+from slflc import _core
+from slflc.scenario import configuration
+from slflc.scenario.files import parse_scenario, scenario_toml, with_airframe
+from slflc.vehicle import multirotor_model as mm
+from slflc.vehicle.logs import segments as seg
+from slflc.vehicle.logs.table import FlightTable
+
+MIN_PIECE_S = 3.0
+AXES = ("x", "y", "z")
+
+
+def split(tab: FlightTable, segments, holdout: float):
+    """(training, held-out) lists of index arrays: the last ``holdout`` of the airborne time held out."""
+    t = tab.frame["time"].to_numpy()
+    total = sum(s.duration for s in segments)
+    budget = (1.0 - holdout) * total
+    train, test = [], []
+    for s in segments:
+        idx = np.arange(s.start, s.stop)
+        if budget >= s.duration:
+            train.append(idx)
+        elif budget <= 0:
+            test.append(idx)
+        else:
+            cut = np.searchsorted(t[idx], s.t0 + budget)
+            train.append(idx[:cut]), test.append(idx[cut:])
+        budget -= s.duration
+    keep = lambda pieces: [p for p in pieces if len(p) > 2 and t[p[-1]] - t[p[0]] >= MIN_PIECE_S]  # noqa: E731
+    return keep(train), keep(test)
+
+
+def vaf(y, y_hat) -> float:
+    y, y_hat = np.asarray(y, float), np.asarray(y_hat, float)
+    var = np.var(y)
+    return float(1.0 - np.var(y - y_hat) / var) if var > 0 else math.nan
+
+
+def nrmse(y, y_hat) -> float:
+    y, y_hat = np.asarray(y, float), np.asarray(y_hat, float)
+    sd = np.std(y)
+    return float(np.sqrt(np.mean((y - y_hat) ** 2)) / sd) if sd > 0 else math.nan
+
+
+def score(y, predictions: dict) -> dict:
+    return {name: {"vaf": vaf(y, p), "nrmse": nrmse(y, p)} for name, p in predictions.items()}
+
+
+def simulate_attitude(axis: mm.AttitudeAxis, t_piece, c_piece, t, y0):
+    """The attitude on samples ``t`` from the piece's command (delayed, through the lag, with
+    gain and bias), started at ``y0``."""
+    h = float(np.median(np.diff(t_piece)))
+    u = axis.gain * np.interp(t - axis.delay, t_piece, c_piece) + axis.bias
+    b, a = mm.first_order_filter(h, axis.time_constant)
+    return signal.lfilter(b, a, u, zi=[y0 - b[0] * u[0]])[0]
+
+
+def identify_log(tab: FlightTable, holdout: float = 0.3, seed: int = 1) -> dict:
+    """The model and its held-out validation (see the module's notes), as a JSON-ready dict."""
+    if not 0.05 <= holdout <= 0.8:
+        raise InputError(f"--holdout must be in [0.05, 0.8] (got {holdout:g})")
+    segments = seg.usable_flight(tab)
+    train, test = split(tab, segments, holdout)
+    if not train or not test:
+        raise InputError(f"{tab.path}: too little flight to hold {holdout:.0%} of it out")
+    f = tab.frame
+    col = lambda n: f[n].to_numpy(float)  # noqa: E731
+    t = col("time")
+    v = np.stack([col("vx"), col("vy"), col("vz")], axis=1)
+    att = (col("roll"), col("pitch"), col("yaw"))
+    nav = (col("nav_roll"), col("nav_pitch"), col("nav_yaw"))  # the velocity's frame
+    cmd = {"roll": col("roll_cmd"), "pitch": col("pitch_cmd")}
+    u = col("thrust")
+    t0 = float(t[segments[0].start])
+    rng = np.random.default_rng(seed)
+    attitude = {name: mm.fit_attitude_axis(t, cmd[name], col(name), train, rng) for name in ("roll", "pitch")}
+    tdw = mm.fit_thrust_drag_wind(t, v, nav, u, train, t0, rng)
+    tr = np.concatenate(train)
+    noise = mm.estimate_noise(t[tr], v[tr], tuple(a[tr] for a in nav), u[tr], tdw, t0)
+
+    # held out: attitude over each stretch
+    validation = {"holdout": holdout, "horizon_s": mm.HORIZON_S, "attitude": {}, "velocity_change": {}}
+    series = {"time": np.concatenate([t[p] for p in test])}  # held out, for the figures
+    for name in ("roll", "pitch"):
+        y, pm, pu, pc = [], [], [], []
+        for p in test:
+            y.append(col(name)[p])
+            pm.append(simulate_attitude(attitude[name], t[p], cmd[name][p], t[p], col(name)[p][0]))
+            pu.append(np.full(len(p), col(name)[p][0]))
+            pc.append(cmd[name][p])
+        series[name] = {"logged": np.concatenate(y), "model": np.concatenate(pm), "command": np.concatenate(pc)}
+        validation["attitude"][name] = score(np.concatenate(y), {
+            "model": np.concatenate(pm), "unchanged": np.concatenate(pu), "command": np.concatenate(pc)})
+    # held out: velocity change over the horizon
+    mean_tilt = np.mean(np.cos(nav[0][tr]) * np.cos(nav[1][tr]))
+    thrust_mean = mm.GRAVITY / mean_tilt
+    dv, pm, pmm, pdi, all_windows, tw = [], [], [], [], 0, []
+    for p in test:
+        tp, vp, up = t[p], v[p], u[p]
+        s, e = mm.windows(tp, u=up)
+        all_windows += len(mm.windows(tp)[0])
+        if len(s) == 0:
+            continue
+        yawp = nav[2][p]
+
+        # the attitude the model predicts from the commands over the whole stretch, its
+        # offset from the measured one at a window's start held over the window (the
+        # disturbance that the attitude shows but the command does not persists over 1 s)
+        free = [simulate_attitude(attitude[n], tp, cmd[n][p], tp, col(n)[p][0]) for n in ("roll", "pitch")]
+
+        def from_commands(a, b, p=p, free=free):
+            """Roll and pitch predicted from the commands, in the velocity's frame."""
+            r = free[0][a:b + 1] + (nav[0][p][a] - free[0][a])
+            q = free[1][a:b + 1] + (nav[1][p][a] - free[1][a])
+            return r, q, yawp[a:b + 1]
+
+        measured = lambda a, b, p=p: tuple(x[p][a:b + 1] for x in nav)  # noqa: E731
+        dv.append(vp[e] - vp[s])
+        tw.append(tp[s])
+        pm.append(mm.predict_velocity_change(tdw, tp, vp, from_commands, up, t0, s, e))
+        pmm.append(mm.predict_velocity_change(tdw, tp, vp, measured, up, t0, s, e))
+        b3c = mm.body_z(cmd["roll"][p], cmd["pitch"][p], yawp)
+        acc = thrust_mean * b3c - np.array([0.0, 0.0, mm.GRAVITY])
+        cum = mm._cumulative(tp, acc)
+        pdi.append(cum[e] - cum[s])
+    dv, pm, pmm, pdi = (np.concatenate(x) for x in (dv, pm, pmm, pdi))
+    validation["velocity_change_windows"] = len(dv)
+    validation["velocity_change_windows_saturated"] = all_windows - len(dv)
+    series["window_time"] = np.concatenate(tw)
+    for i, axis in enumerate(AXES):
+        series[f"dv{axis}"] = {"logged": dv[:, i], "model": pm[:, i], "model_measured_attitude": pmm[:, i],
+                               "double_integrator": pdi[:, i]}
+        validation["velocity_change"][axis] = score(dv[:, i], {
+            "model": pm[:, i], "model_measured_attitude": pmm[:, i], "unchanged": np.zeros(len(dv)),
+            "double_integrator": pdi[:, i]})
+    warnings = []
+    for group, axes, baselines in (("attitude", ("roll", "pitch"), ("unchanged", "command")),
+                                   ("velocity_change", AXES, ("unchanged", "double_integrator"))):
+        for a in axes:
+            r = validation[group][a]
+            beaten = [b for b in baselines if not r["model"]["vaf"] > r[b]["vaf"]]
+            if beaten:
+                warnings.append(f"held out: the model does not beat {' and '.join(beaten)} on {group} "
+                                f"{a} (VAF {r['model']['vaf']:.2f} against "
+                                + ", ".join(f"{r[b]['vaf']:.2f}" for b in beaten) + ")")
+    return {
+        "log": tab.path, "source": tab.source, "estimator": tab.estimator, "rates_hz": tab.rates,
+        "airframe": tab.airframe,
+        "thrust_curve": {k: tab.parameters[k] for k in ("MOT_THST_EXPO", "THR_MDL_FAC", "MOT_THST_HOVER",
+                                                          "MPC_THR_HOVER", "THR_MID") if k in tab.parameters},
+        "segments": [{"t0": s.t0, "t1": s.t1, "ground_z": s.ground, "modes": s.modes} for s in segments],
+        "airborne_s": sum(s.duration for s in segments),
+        "training_s": float(sum(t[p[-1]] - t[p[0]] for p in train)),
+        "held_out_s": float(sum(t[p[-1]] - t[p[0]] for p in test)),
+        "attitude": {k: asdict(a) for k, a in attitude.items()},
+        "thrust_drag_wind": asdict(tdw), "estimate_noise": asdict(noise),
+        "validation": validation, "warnings": warnings, "_series": series,
+    }
+
+
+SIM_WINDOW_S = 4.0
+
+
+def simulator_attitude_response(scenario, seed: int = 7) -> dict:
+    """The simulated vehicle's own attitude response (its attitude loop, rotors and sensors),
+    fitted by the same delay + lag fit as a log: random roll and pitch steps (+-0.1 rad, every
+    0.3-1.5 s) at hover thrust, read through its sensors at 50 Hz in 4 s windows from rest."""
+
+    cfg = configuration.flight_config(scenario, "flc")
+    vehicle = _core.SimulatedVehicle(cfg)
+    rng = np.random.default_rng(seed)
+    h, weight = 0.02, cfg.vehicle.mass * mm.GRAVITY
+    t, rc, pc, r, p, pieces = [], [], [], [], [], []
+    clock = 0.0
+    for _ in range(12):
+        vehicle.place_at_rest(0.0, 0.0, 5.0)
+        start = len(t)
+        roll = pitch = 0.0
+        next_step = 0.0
+        for k in range(int(SIM_WINDOW_S / h)):
+            if k * h >= next_step:
+                roll, pitch = rng.uniform(-0.1, 0.1, 2)
+                next_step = k * h + rng.uniform(0.3, 1.5)
+            if not vehicle.advance(_core.AttitudeThrustCommand(roll, pitch, 0.0, weight), h):
+                break
+            e = vehicle.estimate()
+            t.append(clock), rc.append(roll), pc.append(pitch), r.append(e.roll), p.append(e.pitch)
+            clock += h
+        clock += 1.0
+        pieces.append(np.arange(start, len(t)))
+    t = np.asarray(t)
+    fits = {name: mm.fit_attitude_axis(t, np.asarray(c), np.asarray(y), pieces, rng)
+            for name, c, y in (("roll", rc, r), ("pitch", pc, p))}
+    return {k: {"delay": a.delay, "time_constant": a.time_constant, "total_lag": a.total_lag}
+            for k, a in fits.items()}
+
+
+def scenario_tables(result: dict, scenario, mass: float | None) -> tuple[dict, list]:
+    """The scenario tables of the identified vehicle, and warnings: the hover thrust, the drag,
+    the battery's loss and the estimate's noise as fitted; the attitude's delay and lag beyond
+    what the simulated vehicle's own loop already has (:func:`simulator_attitude_response`)."""
+    warnings = []
+    airframe = result["airframe"].get("simulated_airframe")
+    if airframe:
+
+        scenario = with_airframe(scenario, airframe, "the log's airframe")
+    if mass is None:
+        mass = float(scenario.vehicle.mass)
+        warnings.append(f"mass: logs do not hold it; the scenario's {mass:g} kg is used (give --mass)")
+    own = simulator_attitude_response(scenario)
+    result["simulator_attitude_response"] = own
+    att = result["attitude"]
+    delay = np.mean([att[a]["delay"] - own[a]["delay"] for a in ("roll", "pitch")])
+    lag = np.mean([att[a]["time_constant"] - own[a]["time_constant"] for a in ("roll", "pitch")])
+    total = np.mean([att[a]["total_lag"] for a in ("roll", "pitch")])
+    own_total = np.mean([own[a]["total_lag"] for a in ("roll", "pitch")])
+    if total < own_total:
+        warnings.append(f"attitude: the log's total lag {total * 1000:.0f} ms is shorter than the simulated "
+                        f"vehicle's own {own_total * 1000:.0f} ms: [unmodelled] adds none")
+    td = result["thrust_drag_wind"]
+    noise = result["estimate_noise"]
+    tables = {
+        "vehicle": {"airframe": airframe or scenario.vehicle.airframe, "mass": round(mass, 4),
+                    "linear_drag": round(float(min(5.0, max(0.0, td["drag_per_mass"] * mass))), 5),
+                    "thrust_model_error": 0.0},
+        "flight": {"hover_thrust": round(float(min(0.95, max(0.05, td["hover_thrust"]))), 5)},
+        "unmodelled": {
+            "setpoint_delay": round(float(max(0.0, delay)), 4),
+            "attitude_time_constant": round(float(max(0.0, lag)), 4),
+            "velocity_noise": round(float(min(1.0, noise["velocity_noise"])), 5),
+            "thrust_loss_per_minute": round(float(min(0.2, max(0.0, td["thrust_loss_per_minute"]))), 5),
+        },
+    }
+    return tables, warnings
+
+
+def write(result: dict, tables: dict, scenario, out_dir) -> "Path":
+    """DIR/scenario.toml (``scenario`` with the identified tables), DIR/vehicle.toml (the tables)
+    and DIR/identification.json (the fit, its uncertainty and its held-out validation)."""
+    import json
+    from pathlib import Path
+
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    data = scenario.model_dump(exclude_unset=True)
+    data["vehicle_model"] = "ideal"
+    for table, keys in tables.items():
+        data[table] = {**data.get(table, {}), **keys}
+    model = parse_scenario(data, "identified")
+    path = out_dir / "scenario.toml"
+    path.write_text(scenario_toml(model.model_dump(exclude_unset=True),
+                                  f"The vehicle `slflc identify` found in {result['log']}."), encoding="utf-8")
+    lines = [f"# A model of the vehicle that flew {result['log']}, from `slflc identify`."]
+    for table, keys in tables.items():
+        lines += ["", f"[{table}]"] + [f"{k} = {v!r}" for k, v in keys.items()]
+    (out_dir / "vehicle.toml").write_text("\n".join(lines) + "\n", encoding="utf-8")
+    saved = {k: v for k, v in result.items() if not k.startswith("_")}
+    (out_dir / "identification.json").write_text(
+        json.dumps({**saved, "tables": tables}, indent=2, allow_nan=False, default=float), encoding="utf-8")
+    if "_series" in result:
+        figures(result, out_dir / "figures")
+    return path
+
+
+def figures(result: dict, out_dir) -> list:
+    """PNG figures of the held-out part: logged attitude against the model's (from the commands)
+    and the command, and the velocity change over the horizon against the model's and the
+    double integrator's; with the VAF of each in its legend."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from pathlib import Path
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    s, v = result["_series"], result["validation"]
+    paths = []
+    fig, axes = plt.subplots(2, 1, figsize=(10, 6), sharex=True)
+    for ax, name in zip(axes, ("roll", "pitch")):
+        ax.plot(s["time"], np.degrees(s[name]["logged"]), "k", lw=1, label="logged")
+        for key, style in (("model", "C0"), ("command", "C1:")):
+            ax.plot(s["time"], np.degrees(s[name][key]), style, lw=1,
+                    label=f"{key} (VAF {v['attitude'][name][key]['vaf']:.2f})")
+        ax.set_ylabel(f"{name} (deg)")
+        ax.legend(loc="upper right", fontsize=8)
+    axes[-1].set_xlabel("time in the log (s), held out")
+    fig.suptitle(f"{Path(result['log']).name}: attitude from the commands, held out")
+    fig.tight_layout()
+    paths.append(out_dir / "held_out_attitude.png")
+    fig.savefig(paths[-1], dpi=110)
+    plt.close(fig)
+    fig, axes = plt.subplots(3, 1, figsize=(10, 8), sharex=True)
+    for ax, axis in zip(axes, AXES):
+        d = s[f"dv{axis}"]
+        ax.plot(s["window_time"], d["logged"], "k", lw=1, label="logged")
+        for key, style in (("model", "C0"), ("model_measured_attitude", "C2"), ("double_integrator", "C1:")):
+            ax.plot(s["window_time"], d[key], style, lw=1,
+                    label=f"{key} (VAF {v['velocity_change'][axis][key]['vaf']:.2f})")
+        ax.set_ylabel(f"dv{axis} over {v['horizon_s']:g} s (m/s)")
+        ax.legend(loc="upper right", fontsize=8)
+    axes[-1].set_xlabel("window start in the log (s), held out")
+    fig.suptitle(f"{Path(result['log']).name}: velocity change, held out")
+    fig.tight_layout()
+    paths.append(out_dir / "held_out_velocity_change.png")
+    fig.savefig(paths[-1], dpi=110)
+    plt.close(fig)
+    return paths
