@@ -304,34 +304,36 @@ def figures(result: dict, out_dir) -> list:
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     s, v = result["_series"], result["validation"]
-    paths = []
-    fig, axes = plt.subplots(2, 1, figsize=(10, 6), sharex=True)
-    for ax, name in zip(axes, ("roll", "pitch")):
-        ax.plot(s["time"], np.degrees(s[name]["logged"]), "k", lw=1, label="logged")
-        for key, style in (("model", "C0"), ("command", "C1:")):
-            ax.plot(s["time"], np.degrees(s[name][key]), style, lw=1,
-                    label=f"{key} (VAF {v['attitude'][name][key]['vaf']:.2f})")
-        ax.set_ylabel(f"{name} (deg)")
-        ax.legend(loc="upper right", fontsize=8)
-    axes[-1].set_xlabel("time in the log (s), held out")
-    fig.suptitle(f"{Path(result['log']).name}: attitude from the commands, held out")
-    fig.tight_layout()
-    paths.append(out_dir / "held_out_attitude.png")
-    fig.savefig(paths[-1], dpi=110)
-    plt.close(fig)
-    fig, axes = plt.subplots(3, 1, figsize=(10, 8), sharex=True)
-    for ax, axis in zip(axes, AXES):
-        d = s[f"dv{axis}"]
-        ax.plot(s["window_time"], d["logged"], "k", lw=1, label="logged")
-        for key, style in (("model", "C0"), ("model_measured_attitude", "C2"), ("double_integrator", "C1:")):
-            ax.plot(s["window_time"], d[key], style, lw=1,
-                    label=f"{key} (VAF {v['velocity_change'][axis][key]['vaf']:.2f})")
-        ax.set_ylabel(f"dv{axis} over {v['horizon_s']:g} s (m/s)")
-        ax.legend(loc="upper right", fontsize=8)
-    axes[-1].set_xlabel("window start in the log (s), held out")
-    fig.suptitle(f"{Path(result['log']).name}: velocity change, held out")
-    fig.tight_layout()
-    paths.append(out_dir / "held_out_velocity_change.png")
-    fig.savefig(paths[-1], dpi=110)
-    plt.close(fig)
+    name = Path(result["log"]).name
+    attitude = [(f"{a} (deg)", np.degrees(s[a]["logged"]),
+                 [(f"{key} (VAF {v['attitude'][a][key]['vaf']:.2f})", np.degrees(s[a][key]), style)
+                  for key, style in (("model", "C0"), ("command", "C1:"))])
+                for a in ("roll", "pitch")]
+    velocity = [(f"dv{axis} over {v['horizon_s']:g} s (m/s)", s[f"dv{axis}"]["logged"],
+                 [(f"{key} (VAF {v['velocity_change'][axis][key]['vaf']:.2f})", s[f"dv{axis}"][key], style)
+                  for key, style in (("model", "C0"), ("model_measured_attitude", "C2"),
+                                     ("double_integrator", "C1:"))])
+                for axis in AXES]
+    paths = [out_dir / "held_out_attitude.png", out_dir / "held_out_velocity_change.png"]
+    held_out_figure(plt, paths[0], f"{name}: attitude from the commands, held out", s["time"],
+                    attitude, "time in the log (s), held out")
+    held_out_figure(plt, paths[1], f"{name}: velocity change, held out", s["window_time"],
+                    velocity, "window start in the log (s), held out")
     return paths
+
+
+def held_out_figure(plt, path, title: str, time, rows, xlabel: str) -> None:
+    """One panel per row (ylabel, logged, [(label, predicted, style)]): the logged signal in
+    black beside each prediction, saved to ``path``."""
+    fig, axes = plt.subplots(len(rows), 1, figsize=(10, 3 * len(rows)), sharex=True)
+    for ax, (ylabel, logged, predictions) in zip(axes, rows):
+        ax.plot(time, logged, "k", lw=1, label="logged")
+        for label, values, style in predictions:
+            ax.plot(time, values, style, lw=1, label=label)
+        ax.set_ylabel(ylabel)
+        ax.legend(loc="upper right", fontsize=8)
+    axes[-1].set_xlabel(xlabel)
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
