@@ -2,7 +2,7 @@
 over UDP on loopback, for both flavours: a 5-waypoint mission with return to launch through the
 mission plugin (upload, download, start, progress, finish, landing), and moves in the eight
 compass directions on every airframe through goto_location and offboard position set-points,
-each within the total tilt limit. The simulator runs at three times real time."""
+each within the total tilt limit. The simulator runs at four times real time."""
 
 from __future__ import annotations
 
@@ -25,7 +25,7 @@ from slflc.scenario import AIRFRAMES  # noqa: E402
 from loopback import free_port, wait_for  # noqa: E402
 
 pytestmark = [pytest.mark.realtime, pytest.mark.timeout(240)]
-SPEED = 3.0          # simulated seconds per wall second
+SPEED = 4.0          # simulated seconds per wall second
 TILT_LIMIT_DEG = 35.0  # the default scenario's [controller] tilt_max_deg
 EARTH_RADIUS = 6378137.0
 

@@ -40,7 +40,7 @@ from slflc.scenario.schema import Scenario
 
 COMPANION_SYSTEM = 245
 COMPANION_COMPONENT = MAV.MAV_COMP_ID_ONBOARD_COMPUTER
-READ_DATAGRAMS_PER_CYCLE = 256   # datagrams read from a link between two deadlines at most
+READ_DATAGRAMS_PER_CYCLE = 1024  # datagrams read from a link between two deadlines at most
 READ_TIME_FRACTION = 0.5         # of the period spent reading at most
 READ_CHUNK = 16                  # datagrams per poll, between two looks at the budget
 AUTOPILOT_ESTIMATES = ("LOCAL_POSITION_NED", "ODOMETRY")   # what the autopilot's link may give
