@@ -2,6 +2,7 @@
 // fills them from validated configuration) and the closed loop, returned as numpy columns.
 #include <nanobind/nanobind.h>
 #include <nanobind/ndarray.h>
+#include <nanobind/stl/optional.h>
 #include <nanobind/stl/string.h>
 #include <nanobind/stl/tuple.h>
 #include <nanobind/stl/variant.h>
@@ -158,6 +159,10 @@ void bind_runtime(nb::module_& m) {
         .def("update", &PositionController::update, "estimate"_a, "reference"_a, "dt"_a)
         .def("reset", &PositionController::reset)
         .def_prop_ro("rejected", &PositionController::rejected)
+        .def_prop_ro("fault", [](const PositionController& c) -> std::optional<std::string> {
+            if (c.health()) return std::nullopt;
+            return slflc::sim::describe(c.health());
+        }, "Why the laws can no longer fly (a gain left (0, inf), a state its range), or None.")
         .def_prop_ro("gains", [](const PositionController& c) {
             return std::make_tuple(c.axis(0).k1(), c.axis(1).k1(), c.axis(2).k1(), c.axis(0).k2(),
                                    c.axis(1).k2(), c.axis(2).k2());

@@ -4,6 +4,7 @@ import math
 
 import pytest
 
+from slflc.sim.status import FAILED, flight_exit_code
 from slflc.vehicle.supervisor import (Action, FlightSupervisor, Phase, SupervisorConfig,
                                       SupervisorInputs)
 
@@ -190,3 +191,13 @@ def test_checks_come_in_safety_order():
     f.fields["estimate_time"] = -math.inf
     d = f.step(signal="SIGINT", position=(9.0, 0.0, 1.5), mode="posctl")
     assert d.handback == "hold" and "SIGINT" in d.status
+
+
+def test_the_supervisor_fails_safe_on_a_controller_fault():
+    f = FakeFlight()
+    to_offboard(f)
+    assert f.step().action == Action.control
+    d = f.step(controller_fault="gain k_x left (0, inf): -0.01 at t = 3.000000 s")
+    assert (d.action, d.handback, d.exit_code) == (Action.hand_back, "hold", 1)
+    assert d.status == "diverged: gain k_x left (0, inf): -0.01 at t = 3.000000 s"
+    assert flight_exit_code(d.status) == FAILED

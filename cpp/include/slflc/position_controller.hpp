@@ -138,6 +138,35 @@ struct AttitudeThrustCommand {
     AxisOutput axis[3];
 };
 
+// Why the laws can no longer fly, though the controller still commands: a learnt gain left
+// (0, inf), the gains on which eq. 10's feedback stabilises the error (eq. 28 needs k1, k2 > 0),
+// or a step would have taken a law's state beyond its declared range (|state| <= state_max,
+// rejected as an overflow). The first fault is kept until reset(); the flight ends on it.
+enum class LawFault : std::uint8_t {
+    none = 0,
+    gain_not_positive,   // k1 or k2 of an axis left (0, inf)
+    state_out_of_range,  // a step was rejected as an overflow (StepStatus::rejected_overflow)
+};
+
+struct LawHealth {
+    LawFault fault = LawFault::none;
+    int axis = -1;      // 0, 1, 2: the x, y, z axis
+    int gain = 0;       // 1: k1, 2: k2 (gain_not_positive)
+    double value = 0.0;  // the gain's value (gain_not_positive)
+
+    explicit operator bool() const noexcept { return fault == LawFault::none; }
+};
+
+// A gain the feedback of eq. 10 can fly on: in (0, inf) (false for NaN).
+inline bool gain_in_domain(double k) noexcept { return k > 0.0 && std::isfinite(k); }
+
+// The health of axis `i` after a step that stood: its gains in (0, inf).
+inline LawHealth axis_health(const AxisController& a, int i) noexcept {
+    if (!gain_in_domain(a.k1())) return {LawFault::gain_not_positive, i, 1, a.k1()};
+    if (!gain_in_domain(a.k2())) return {LawFault::gain_not_positive, i, 2, a.k2()};
+    return {};
+}
+
 class PositionController {
 public:
     // axes: x, y, z laws. On failure nothing changes; the message names the field.
@@ -165,6 +194,7 @@ public:
         last_ = AttitudeThrustCommand{};
         last_.thrust = clamp_thrust(params_.mass * params_.gravity);
         rejected_ = 0;
+        health_ = LawHealth{};
     }
 
     AttitudeThrustCommand update(const VehicleEstimate& est, const PositionReference& ref,
@@ -197,6 +227,8 @@ public:
         AttitudeThrustCommand cmd;
         for (int i = 0; i < 3; ++i) {
             cmd.axis[i] = axes_[i].step({p[i], v[i], a[i]}, {rp[i], rv[i], ra[i]}, dt);
+            if (cmd.axis[i].status == StepStatus::rejected_overflow && health_)
+                health_ = {LawFault::state_out_of_range, i, 0, 0.0};
             if (cmd.axis[i].status != StepStatus::ok) return reject(saved, cmd.axis[i].status);
         }
         const BodyRateTerms b = params_.body_rate_terms ? body_terms(est) : BodyRateTerms{};
@@ -216,12 +248,15 @@ public:
             return reject(saved, StepStatus::rejected_overflow);
         cmd.status = StepStatus::ok;
         last_ = cmd;
+        for (int i = 0; i < 3 && health_; ++i) health_ = axis_health(axes_[i], i);
         return cmd;
     }
 
     const AxisController& axis(int i) const noexcept { return axes_[i]; }
     const PositionControllerParams& params() const noexcept { return params_; }
     std::uint64_t rejected() const noexcept { return rejected_; }
+    // The first fault of the laws since configure() or reset() (true when there is none).
+    const LawHealth& health() const noexcept { return health_; }
 
 private:
     double clamp_thrust(double force) const noexcept {
@@ -283,6 +318,7 @@ private:
     AxisController axes_[3];
     AttitudeThrustCommand last_{};
     std::uint64_t rejected_ = 0;
+    LawHealth health_{};
 };
 
 }  // namespace slflc

@@ -381,7 +381,7 @@ class OffboardRuntime:
             refusal=refusal, mode=self.mode,
             offboard_mode=modes.offboard_mode(self.autopilot) if self.autopilot is not None else "",
             mode_denied=self.mode_denied, signal=self.signal,
-            trajectory_done=state.trajectory_done(clock))
+            trajectory_done=state.trajectory_done(clock), controller_fault=state.fault)
 
     def finish(self, decision: Decision) -> FlightResult:
         counters = {"rejected_estimates": self.estimate.rejected,
@@ -403,6 +403,7 @@ class _ControlledFlight:
         self.t0: float | None = None
         self.last_stamp = math.nan
         self.last_setpoint = None
+        self.fault: str | None = None  # the core's, with the flight's time: the supervisor ends on it
 
     def announce_connection(self) -> None:
         rt = self.rt
@@ -486,6 +487,8 @@ class _ControlledFlight:
         command, thrust = self.setpoint(ref, dt)
         self.rt.send_setpoint(command.roll, command.pitch, command.yaw, thrust)
         self.log_control(row, t, ref, command, thrust, dt, started)
+        if self.fault is None and (fault := self.rt.controller.fault) is not None:
+            self.fault = f"{fault} at t = {t:.6f} s"
 
     def setpoint(self, ref, dt: float | None) -> tuple:
         """The core's (command, normalised thrust) for a fresh estimate; without one, the last

@@ -6,7 +6,7 @@ Phases: ``waiting`` (for an autopilot heartbeat, an estimate and the preconditio
 (neutral set-points before asking for the mode, as PX4 requires), ``requesting`` (asking for the
 offboard mode until it is granted or the time runs out), ``offboard`` (the controller flies) and
 ``done``. In every phase a signal, a stale estimate or a lost link ends the flight; in offboard,
-leaving the geofence lands, the pilot leaving the mode stops commanding at once, and the end of
+a fault of the controller's laws (a learnt gain outside (0, inf)) fails safe, leaving the geofence lands, the pilot leaving the mode stops commanding at once, and the end of
 the trajectory hands control back.
 """
 
@@ -92,6 +92,9 @@ class SupervisorInputs:
         The signal received (SIGINT, SIGTERM), if any.
     trajectory_done : bool
         The trajectory has been flown to its end.
+    controller_fault : str or None
+        Why the core's laws can no longer fly (a learnt gain left (0, inf), a law's state its
+        range), as the core's position controller reports it; None while they can.
     """
 
     now: float                           # s, monotonic: ages and timeouts
@@ -108,6 +111,7 @@ class SupervisorInputs:
     mode_denied: bool = False            # the autopilot answered DENIED to the last request
     signal: str | None = None            # SIGINT / SIGTERM received
     trajectory_done: bool = False
+    controller_fault: str | None = None  # the core's position controller's fault, if any
 
 
 @dataclass(frozen=True)
@@ -261,6 +265,8 @@ class FlightSupervisor:
             return self._end(f"interrupted by {i.signal}", 0, "hold")
         if (why := self._lost(i)) is not None:
             return self._end(f"failsafe: {why}", 1, self.config.failsafe)
+        if i.controller_fault:
+            return self._end(f"diverged: {i.controller_fault}", 1, self.config.failsafe)
         if not self._inside_geofence(i.position):
             return self._end("failsafe: left the geofence", 1, "land")
         if i.mode != i.offboard_mode:

@@ -6,6 +6,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <cstring>
 #include <limits>
 #include <string>
@@ -533,6 +534,22 @@ private:
     std::uint64_t mixer_saturations_ = 0, steps_ = 0;
 };
 
+// What a law's fault (the core's LawHealth) says, in the words of a flight's exit status after
+// "diverged: ", naming the gain as the flight record does: "gain k_x left (0, inf): -0.0012".
+inline std::string describe(const LawHealth& h) {
+    static const char* const axes[3] = {"x", "y", "z"};
+    static const char* const gains[2][3] = {{"k_x", "k_y", "k_z"}, {"k_u", "k_v", "k_w"}};
+    if (h.fault == LawFault::none || h.axis < 0 || h.axis > 2) return "no fault";
+    char text[128];
+    if (h.fault == LawFault::gain_not_positive)
+        std::snprintf(text, sizeof text, "gain %s left (0, inf): %g", gains[h.gain == 2][h.axis],
+                      h.value);
+    else
+        std::snprintf(text, sizeof text, "the %s axis' law state left |state| <= %g", axes[h.axis],
+                      state_max);
+    return text;
+}
+
 inline FlightLog simulate_flight(const FlightConfig& cfg) {
     FlightLog log;
     PositionController controller;
@@ -599,6 +616,12 @@ inline FlightLog simulate_flight(const FlightConfig& cfg) {
             r.ground_effect = factor_sum / rotors;
             r.rejected = static_cast<double>(controller.rejected());
             log.record.record(r);
+            if (!controller.health()) {  // a law that can no longer fly ends the flight
+                log.status = ExitStatus::diverged;
+                log.exit_status = "diverged: " + describe(controller.health()) + " at t = " +
+                                  std::to_string(t) + " s";
+                break;
+            }
         }
         if (k == steps) break;
         if (!vehicle.step(command)) {
