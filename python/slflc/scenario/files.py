@@ -33,7 +33,8 @@ def _printable(text: str) -> str:
 
 def _one_line(exc: ValidationError) -> str:
     err = exc.errors()[0]
-    location = ".".join(str(p) for p in err["loc"]) or "scenario"
+    # a check of the whole scenario names its key in the error's context
+    location = ".".join(str(p) for p in err["loc"]) or (err.get("ctx") or {}).get("key", "scenario")
     message = err["msg"]
     if err["type"] == "extra_forbidden":
         message = "unknown key"

@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, create_model, field_validator, model_validator
+from pydantic_core import PydanticCustomError
 
 from slflc import _core
 from slflc.core.parameters import schema_fields
@@ -183,11 +184,23 @@ class ScenarioBase(Section):
 
     @model_validator(mode="after")
     def _vehicle_model_preset(self):
-        """The [unmodelled] keys the scenario leaves out take its vehicle model's values."""
+        """The [unmodelled] keys the scenario leaves out take its vehicle model's values (the
+        idealised vehicle's defaults for "ideal"); the keys it gives stay its own, and only they
+        count as set (``model_dump(exclude_unset=True)`` writes them alone, so that a dump
+        re-read under another vehicle model takes that model's values). A scenario that names a
+        preset and sets every one of its keys to another value flies none of it (a full
+        ``model_dump()`` of another vehicle, say): it is refused, naming ``vehicle_model``."""
         preset = vehicle_model_preset(self.vehicle_model)
-        if preset:
-            given = self.unmodelled.model_dump(exclude_unset=True)
-            self.__dict__["unmodelled"] = Unmodelled.model_validate({**preset, **given})
+        given = self.unmodelled.model_dump(include=self.unmodelled.model_fields_set)
+        if preset and all(k in given and given[k] != v for k, v in preset.items()):
+            raise PydanticCustomError(
+                "preset_not_flown",
+                "\"{name}\" flies none of its preset: [unmodelled] sets every one of its keys "
+                "({keys}) to another value; leave them out, or say vehicle_model = \"ideal\"",
+                {"key": "vehicle_model", "name": self.vehicle_model, "keys": ", ".join(preset)})
+        unmodelled = Unmodelled.model_validate({**preset, **given})
+        object.__setattr__(unmodelled, "__pydantic_fields_set__", set(given))
+        self.__dict__["unmodelled"] = unmodelled
         return self
 
     @field_validator("controllers")
