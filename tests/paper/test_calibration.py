@@ -83,7 +83,9 @@ def test_set_point_delay_delays_the_attitude_response():
 def test_the_largest_delays_at_the_highest_rates_fit_their_buffers_and_fly():
     # 0.05 s at 20 kHz (1000 samples) and 0.2 s of set-points at 2 kHz (400): inside the
     # fixed buffers (1024, 512), so every declared value is accepted and delays what it says
+    # (FLC alone: with 0.27 s of delay SL-FLC's sampled loop is refused, and flown it diverges)
     s = parse_scenario({"duration": 1.0, "physics_hz": 20000.0, "attitude_hz": 2000.0,
+                        "controllers": ["flc"],
                         "unmodelled": {"attitude_delay": 0.05, "setpoint_delay": 0.15,
                                        "setpoint_jitter": 0.05}})
     assert flight.simulate(s, "flc").status == "completed"

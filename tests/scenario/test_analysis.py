@@ -17,7 +17,7 @@ from slflc import _core
 from slflc.scenario import stability
 from slflc.sim import flight
 from slflc.scenario import checks
-from slflc.scenario import configuration
+from slflc.scenario import configuration, vehicle_response
 from slflc.core.laws import make_params
 from slflc.scenario.schema import Scenario, ScenarioError
 from slflc.scenario.files import load_scenario, parse_scenario
@@ -90,8 +90,8 @@ def test_analyze_json_has_the_documented_shape_and_exports_python_control():
     out = subprocess.run([sys.executable, "-m", "slflc.cli", "analyze", CASE_III, "--json"],
                          capture_output=True, text=True, check=True).stdout
     result = json.loads(out)
-    assert set(result) == {"x", "y", "z"}
-    for axis in result.values():
+    assert set(result) == {"x", "y", "z", "every_axis"}
+    for axis in (result[a] for a in "xyz"):
         assert set(axis["pid"]) == {"kp", "ki", "kd"}
         assert {"stable", "margin"} <= set(axis["continuous"])
         assert set(axis["sampled"]) == {"stable", "spectral_radius"}
@@ -99,9 +99,15 @@ def test_analyze_json_has_the_documented_shape_and_exports_python_control():
     p = configuration.axis_params(s, "sl_flc")[0]
     b1, b2, b3 = _core.stability_coefficients(p.k1_initial, p.k2_initial, p.k1_des, p.k2_des, p.alpha_d)
     assert result["x"]["pid"] == {"kp": b2, "ki": b3, "kd": b1}
-    system = stability.closed_loop(p, 1.0 / s.position_hz, result["x"]["lag_s"])
+    response = vehicle_response.acceleration_response(s)[0]
+    assert result["x"]["response"]["delay_s"] == response.delay_s
+    system = stability.closed_loop(p, 1.0 / s.position_hz, response)
     assert isinstance(system, control.StateSpace) and system.dt == pytest.approx(0.01)
-    assert max(abs(system.poles())) == pytest.approx(result["x"]["sampled_with_lag"]["spectral_radius"])
+    assert max(abs(system.poles())) == pytest.approx(result["x"]["sampled_with_response"]["spectral_radius"])
+    # the predicted boundary beside the flown onset, per axis and on every axis at once
+    for axis in ("x", "y", "z"):
+        assert result[axis]["predicted_alpha_d"] > 0 and result[axis]["flown_onset_alpha_d"] > 0
+    assert set(result["every_axis"]) == {"predicted_alpha_d", "flown_onset_alpha_d"}
 
 
 def test_alpha_d_zero_is_accepted_by_schema_and_core_alike():
@@ -125,8 +131,8 @@ def test_the_sampled_check_follows_the_law_that_flies():
 def test_analyze_analyses_what_would_not_fly(tmp_path):
     bad = tmp_path / "eq30.toml"
     bad.write_text("[controller]\nposition_gains_desired = [4.5, 10000.0, 8.0]\n")
-    out = subprocess.run([sys.executable, "-m", "slflc.cli", "analyze", str(bad), "--json"],
-                         capture_output=True, text=True)
+    out = subprocess.run([sys.executable, "-m", "slflc.cli", "analyze", str(bad), "--json",
+                          "--no-flights"], capture_output=True, text=True)
     assert out.returncode == 0, out.stderr
     assert json.loads(out.stdout)["y"]["continuous"]["stable"] is False
 

@@ -465,14 +465,22 @@ def report(log_file, out_dir) -> None:
 @main.command()
 @scenario_argument
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")
+@click.option("--flights/--no-flights", default=True, show_default=True,
+              help="Also fly the scenario to find where it loses the trajectory as alpha_d grows "
+                   "(the flown onset, beside the predicted boundary).")
 @fail_on_value_error
-def analyze(scenario_file, as_json: bool) -> None:
-    """SL-FLC's stability per axis: eq. 30, the equivalent PID and the sampled loop's poles.
+def analyze(scenario_file, as_json: bool, flights: bool) -> None:
+    """SL-FLC's stability per axis: eq. 30, the equivalent PID, the sampled loop's poles with the
+    vehicle's response identified on the simulated vehicle, the alpha_d at which that loop loses
+    stability, and (with --flights) the alpha_d from which the flown scenario loses the
+    trajectory, per axis and on every axis at once.
 
     The scenario is analysed even when it would not fly (which `simulate` refuses).
     """
     import warnings
 
+    from slflc.core.errors import InputError
+    from slflc.experiments import onset
     from slflc.scenario import stability
     from slflc.scenario.schema import Scenario
     from slflc.scenario.files import load_scenario
@@ -482,10 +490,35 @@ def analyze(scenario_file, as_json: bool) -> None:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # python-control's notes on its numerical method
         result = stability.analyze(scenario)
+    predicted = [a.predicted_alpha_d for a in result.values() if a.predicted_alpha_d is not None]
+    every_axis = {"predicted_alpha_d": min(predicted) if predicted else None}
+    flown, not_flown = None, None
+    if flights:
+        try:
+            flown = {axis: onset.flown_onset(scenario, i, start=a.predicted_alpha_d)
+                     for i, (axis, a) in enumerate(result.items())}
+            every_axis["flown_onset_alpha_d"] = onset.flown_onset(
+                scenario, None, start=every_axis["predicted_alpha_d"])
+        except InputError as exc:  # what the core refuses to fly even with allow_unstable
+            flown, not_flown = None, str(exc)
+            every_axis["flown_onset_alpha_d"] = None
+            every_axis["not_flown"] = not_flown
     if as_json:
-        click.echo(json.dumps({axis: a.as_dict() for axis, a in result.items()}))
+        out = {axis: {**a.as_dict(), **({"flown_onset_alpha_d": flown[axis]} if flown else {})}
+               for axis, a in result.items()}
+        click.echo(json.dumps({**out, "every_axis": every_axis}))
     else:
-        click.echo(stability.format_analysis(result))
+        click.echo(stability.format_analysis(result, flown))
+        line = f"alpha_d on every axis: predicted boundary {_alpha(every_axis['predicted_alpha_d'])}"
+        if not_flown:
+            line += f"; not flown: {not_flown}"
+        elif flights:
+            line += f", flown onset {_alpha(every_axis['flown_onset_alpha_d'])}"
+        click.echo(line)
+
+
+def _alpha(value) -> str:
+    return "none below 50" if value is None else f"{value:.3f}"
 
 
 def scheduler_options(fn):

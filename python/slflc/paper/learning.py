@@ -16,6 +16,7 @@ from slflc.sim import flight
 from slflc.report import plots
 from slflc.scenario.files import parse_scenario
 from slflc.paper import case_studies
+from slflc.experiments.onset import LOST
 from slflc import _core
 
 #: alpha_d on all three axes for the Remark 12 sweep (Case III's, eq. 56, is 0.4)
@@ -23,8 +24,6 @@ ALPHA_D = (0.1, 0.25, 0.4, 0.6, 1.0, 1.6, 2.0, 2.2, 2.4, 3.0, 4.0, 6.0)
 #: motion-capture position noise (m, standard deviation) for the gain-growth sweep
 NOISE = (0.0002, 0.001, 0.002, 0.005)
 LONG_FLIGHT_S = 3600.0
-#: a flight whose largest error exceeds this has lost the trajectory (m)
-LOST = 1.0
 
 
 def _case(case: str, **controller):
@@ -59,8 +58,8 @@ def boundaries(sweep: list[dict]) -> dict:
     out = {"eq30": eq30, "observed": observed}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        for key, lag, upper in (("sampled", False, 1e4), ("sampled_with_lag", True, 50.0)):
-            per_axis = [stability.alpha_d_boundary(s, i, lag=lag, upper=upper) for i in range(3)]
+        for key, vehicle, upper in (("sampled", False, 1e4), ("sampled_with_response", True, 50.0)):
+            per_axis = [stability.alpha_d_boundary(s, i, vehicle=vehicle, upper=upper) for i in range(3)]
             out[key] = min(per_axis)
             out[f"{key}_axis"] = stability.AXES[int(np.argmin(per_axis))]
     return out

@@ -399,7 +399,7 @@ def remark_12(sweep: Sequence[Mapping], boundaries: Mapping[str, float], path: s
                     "kx", ms=10, label="flight ended early (diverged or crashed)")
     if paper_rate is not None:
         ax.axvline(paper_rate, color="gray", lw=0.8, label=f"the paper's rate: {paper_rate:g}")
-    marks = {"sampled_with_lag": ("sampled loop with the vehicle's lag", "tab:orange"),
+    marks = {"sampled_with_response": ("sampled loop with the vehicle's identified response", "tab:orange"),
              "sampled": ("sampled loop, no lag", "tab:green"),
              "eq30": ("eq. 30", "tab:blue"), "observed": ("trajectory lost in simulation", "black")}
     for key, (label, color) in marks.items():

@@ -672,13 +672,14 @@ def alpha_d_sentence(sweep: Sequence[Mapping], bounds: Mapping) -> str:
     text += (f"The boundaries of the checks (the lowest over the axes): eq. 30 "
              f"{_boundary(bounds.get('eq30'))}, the sampled loop on the double integrator "
              f"{_boundary(bounds.get('sampled'))}{axis('sampled')}, the sampled loop with the "
-             f"vehicle's first-order response lag {_boundary(bounds.get('sampled_with_lag'))}"
-             f"{axis('sampled_with_lag')}")
-    observed, lagged = bounds.get("observed"), bounds.get("sampled_with_lag")
+             f"vehicle's response identified on the simulated vehicle (a delay, a second-order "
+             f"lag and drag) {_boundary(bounds.get('sampled_with_response'))}"
+             f"{axis('sampled_with_response')}")
+    observed, lagged = bounds.get("observed"), bounds.get("sampled_with_response")
     if observed is not None and lagged is not None:
-        text += ("; the lagged model is " +
-                 (f"optimistic (it puts the boundary {lagged / observed:.1f} times higher than "
-                  "the flights)" if lagged > observed else "conservative") + ".")
+        text += (f"; it puts the boundary at {lagged / observed:.2f} times the first rate of the "
+                 "sweep that lost the trajectory" +
+                 (" (above it: optimistic)" if lagged > observed else "") + ".")
     else:
         text += "."
     return text

@@ -9,9 +9,14 @@ For each axis of a scenario this reports
 - ``sampled``: the spectral radius of the loop as the core implements it (the matrices come from
   the core, ``slflc._core.sampled_slflc_loop``: zero-order hold at the controller's sample time,
   forward-Euler learning, the filtered backward difference for e2'), on the double integrator;
-- ``sampled_with_lag``: the same with a first-order model of how the vehicle realises the
-  commanded acceleration (``slflc._core.acceleration_response_time_constants``), and the loop's
-  gain and phase margins there.
+- ``sampled_with_response``: the same with the vehicle's response from the commanded to the
+  measured acceleration, identified on the scenario's simulated vehicle (a delay, a second-order
+  lag and drag: :mod:`slflc.scenario.vehicle_response`), and the loop's gain and phase margins
+  there;
+- ``predicted_alpha_d``: the disturbance learning rate at which that loop loses stability.
+
+A scenario whose loop with the identified response is unstable on an axis is refused
+(:func:`sampled_refusal`).
 
 Each axis' loop is also available as a python-control ``StateSpace`` (:func:`closed_loop`).
 """
@@ -26,6 +31,7 @@ import numpy as np
 from slflc import _core
 from slflc.scenario import configuration
 from slflc.scenario.schema import Scenario
+from slflc.scenario.vehicle_response import AccelerationResponse, acceleration_response
 
 AXES = ("x", "y", "z")
 
@@ -46,9 +52,10 @@ class AxisAnalysis:
     pid: dict
     continuous: dict
     sampled: SampledVerdict
-    sampled_with_lag: SampledVerdict
-    lag_s: float
+    sampled_with_response: SampledVerdict
+    response: dict
     margins: dict
+    predicted_alpha_d: float | None  # where the loop with the response loses stability (None: not below 50)
 
     def as_dict(self) -> dict:
         """The analysis as plain values (what ``slflc analyze --json`` prints per axis)."""
@@ -57,10 +64,16 @@ class AxisAnalysis:
         return d
 
 
-def _loop_matrices(p, dt: float, lag: float):
+def _loop_matrices(p, dt: float, response: "AccelerationResponse | float"):
+    """The sampled plant and controller of one axis (the controller from the core); the plant is
+    the double integrator behind ``response``: an identified AccelerationResponse, or a
+    first-order lag in s (0: none)."""
+    lag = response if isinstance(response, (int, float)) else 0.0
     m = _core.sampled_slflc_loop(p.k1_initial, p.k2_initial, p.k1_des, p.k2_des, p.alpha_d,
                                  p.limits.acceleration_filter_tau, dt, lag)
     plant, controller = [tuple(np.asarray(x, dtype=float) for x in m[part]) for part in ("plant", "controller")]
+    if isinstance(response, AccelerationResponse):
+        plant = response.plant(dt)
     if p.alpha_d == 0.0:  # d_hat is not learnt: a constant, decoupled state (eigenvalue 1); drop it
         Ak, Bk, Ck, Dk = controller
         controller = (Ak[:2, :2], Bk[:2], Ck[:, :2], Dk)
@@ -75,7 +88,7 @@ def closed_loop_matrix(plant, controller) -> np.ndarray:
     return np.block([[Ap + bv @ Dk @ Cp, bv @ Ck], [Bk @ Cp, Ak]])
 
 
-def closed_loop(p, dt: float, lag: float = 0.0):
+def closed_loop(p, dt: float, lag: "AccelerationResponse | float" = 0.0):
     """The sampled closed loop of one axis from the disturbance d to the position x1, as a
     python-control ``StateSpace`` with sample time ``dt``.
 
@@ -85,8 +98,9 @@ def closed_loop(p, dt: float, lag: float = 0.0):
         The axis' SL-FLC parameters (gains frozen at k(0)).
     dt : float
         The controller's sample time (s).
-    lag : float
-        First-order time constant (s) of the vehicle's response; 0 for none.
+    lag : AccelerationResponse or float
+        The vehicle's response (:func:`slflc.scenario.vehicle_response.acceleration_response`),
+        or a first-order time constant (s); 0 for none.
     """
     import control
 
@@ -100,7 +114,7 @@ def closed_loop(p, dt: float, lag: float = 0.0):
                               states=[f"p{i}" for i in range(n)] + names)
 
 
-def _verdict(p, dt: float, lag: float) -> SampledVerdict:
+def _verdict(p, dt: float, lag) -> SampledVerdict:
     plant, controller = _loop_matrices(p, dt, lag)
     A = closed_loop_matrix(plant, controller)
     radius = float(max(abs(np.linalg.eigvals(A))))
@@ -124,7 +138,7 @@ def _gain_factor_to_instability(plant, controller, upward: bool) -> float | None
     return outside
 
 
-def _margins(p, dt: float, lag: float) -> dict:
+def _margins(p, dt: float, lag) -> dict:
     """Margins of the loop broken at the commanded acceleration v: the gain factors (up and down)
     that destabilise the sampled closed loop, and the phase margin at the gain crossover."""
     import control
@@ -139,8 +153,9 @@ def _margins(p, dt: float, lag: float) -> dict:
             "phase_margin_deg": float(pm) if np.isfinite(pm) else None}
 
 
-def analyze_params(p, dt: float, lag: float, axis: str = "x") -> AxisAnalysis:
-    """The analysis of one axis with SL-FLC parameters ``p`` at sample time ``dt``."""
+def analyze_params(p, dt: float, lag, axis: str = "x") -> AxisAnalysis:
+    """The analysis of one axis with SL-FLC parameters ``p`` at sample time ``dt`` and the
+    vehicle's response ``lag`` (an AccelerationResponse, or a first-order lag in s)."""
     b1, b2, b3 = _core.stability_coefficients(p.k1_initial, p.k2_initial, p.k1_des, p.k2_des,
                                               p.alpha_d)
     verdict = _core.stability_verdict(p.k1_initial, p.k2_initial, p.k1_des, p.k2_des, p.alpha_d)
@@ -152,18 +167,46 @@ def analyze_params(p, dt: float, lag: float, axis: str = "x") -> AxisAnalysis:
         pid={"kp": b2, "ki": b3, "kd": b1},
         continuous={"stable": verdict == "stable", "margin": margin, "verdict": verdict},
         sampled=_verdict(p, dt, 0.0),
-        sampled_with_lag=(lagged := _verdict(p, dt, lag)),
-        lag_s=lag,
+        sampled_with_response=(lagged := _verdict(p, dt, lag)),
+        response=(lag.as_dict() if isinstance(lag, AccelerationResponse)
+                  else {"first_order_lag_s": float(lag), "equivalent_lag_s": float(lag)}),
         # an unstable loop has no margins (None: shown as "-")
         margins=_margins(p, dt, lag) if lagged.stable else
         {"gain_margin": None, "gain_reduction_margin": None, "phase_margin_deg": None},
+        predicted_alpha_d=_finite(_params_boundary(p, dt, lag)),
     )
 
 
+def _finite(value: float) -> float | None:
+    return float(value) if math.isfinite(value) else None
+
+
+def _params_boundary(p, dt: float, lag, upper: float = 50.0) -> float:
+    """The smallest alpha_d at which the sampled loop of ``p`` behind ``lag`` loses stability,
+    by bisection; inf if none below ``upper``."""
+    given = p.alpha_d
+
+    def unstable(alpha):
+        p.alpha_d = alpha
+        return not _verdict(p, dt, lag).stable
+
+    try:
+        lo, hi = 1e-6, upper
+        if not unstable(hi):
+            return math.inf
+        for _ in range(60):
+            mid = 0.5 * (lo + hi)
+            lo, hi = (lo, mid) if unstable(mid) else (mid, hi)
+        return hi
+    finally:
+        p.alpha_d = given  # the caller's parameters, as they were
+
+
 def _axes(scenario: Scenario):
-    """The controller's sample time, and per axis its name, SL-FLC parameters and response lag."""
-    lags = _core.acceleration_response_time_constants(configuration.flight_config(scenario, "flc"))
-    return 1.0 / scenario.position_hz, list(zip(AXES, configuration.axis_params(scenario, "sl_flc"), lags))
+    """The controller's sample time, and per axis its name, SL-FLC parameters and the vehicle's
+    identified acceleration response."""
+    responses = acceleration_response(scenario)
+    return 1.0 / scenario.position_hz, list(zip(AXES, configuration.axis_params(scenario, "sl_flc"), responses))
 
 
 def analyze(scenario: Scenario) -> dict[str, AxisAnalysis]:
@@ -178,55 +221,83 @@ def analyze(scenario: Scenario) -> dict[str, AxisAnalysis]:
     return {a: analyze_params(p, dt, lag, a) for a, p, lag in axes}
 
 
+#: the factor on alpha_d up to which the sampled loop with the vehicle's identified response must
+#: stay stable for a scenario to fly. Near the predicted boundary the loop is lightly damped and
+#: the wind drives it off the trajectory: on 40 random variants of Case III (gains x0.8-1.25, e2'
+#: filter 0.03-0.08 s) the flights lost the trajectory from 0.92-1.15 times the predicted
+#: boundary, on Case I from 0.96-1.00 and on Case II from 1.21-1.31 (scripts/refusal-against-flights)
+ALPHA_D_MARGIN = 1.2
+
+
 def sampled_refusal(scenario: Scenario, law: str = "sl_flc") -> str | None:
-    """Why the scenario's SL-FLC would not fly (its sampled loop with the vehicle's lag is
-    unstable on an axis), naming the scenario key; None when it would, or when the scenario sets
+    """Why the scenario's SL-FLC would not fly, naming the scenario key: its sampled loop with
+    the vehicle's identified response is unstable on an axis, or loses stability below
+    ALPHA_D_MARGIN times its alpha_d; None when it would fly, or when the scenario sets
     ``allow_unstable``. ``law``: the law named, SL-FLC or pid_equivalent (its frozen-gain PID,
     the same sampled loop). (Whether it flies at all is the caller's: checks.check_law.)"""
     if scenario.controller.allow_unstable:
         return None
     dt, axes = _axes(scenario)
-    for axis, p, lag in axes:
-        verdict = _verdict(p, dt, lag)
+    for axis, p, response in axes:
+        key = f"controller.disturbance_learning_rates ({axis}, {law})"
+        advice = "lower the learning rates or gains, or set controller.allow_unstable = true"
+        vehicle = (f"the vehicle's response, a {response.delay_s:.3f} s delay and "
+                   f"{response.equivalent_lag_s:.3f} s in all"
+                   if isinstance(response, AccelerationResponse) else
+                   f"a {response:.3f} s first-order lag (the vehicle cannot hover to be identified)")
+        verdict = _verdict(p, dt, response)
         if not verdict.stable:
-            return (f"controller.disturbance_learning_rates ({axis}, {law}): the sampled loop is "
-                    f"unstable (spectral radius {verdict.spectral_radius:.4f} >= 1 at dt = {dt:g} s "
-                    f"with a {lag:.3f} s response lag); lower the learning rates or gains, or set "
-                    "controller.allow_unstable = true")
+            return (f"{key}: the sampled loop is unstable (spectral radius "
+                    f"{verdict.spectral_radius:.4f} >= 1 at dt = {dt:g} s with {vehicle}); {advice}")
+        given = p.alpha_d
+        p.alpha_d = given * ALPHA_D_MARGIN
+        near = not _verdict(p, dt, response).stable
+        p.alpha_d = given
+        if near:
+            bound = _params_boundary(p, dt, response)
+            return (f"{key}: {given:g} is within {ALPHA_D_MARGIN - 1:.0%} of {bound:.3f}, where the "
+                    f"sampled loop with {vehicle} loses stability (flights lose the trajectory "
+                    f"from about 0.9 times it); {advice}")
     return None
 
 
-def format_analysis(result: dict[str, AxisAnalysis]) -> str:
-    """A short table of :func:`analyze`'s result."""
+def format_analysis(result: dict[str, AxisAnalysis], flown: dict | None = None) -> str:
+    """A short table of :func:`analyze`'s result; ``flown``: each axis' flown onset of
+    alpha_d (None: not flown), printed beside the predicted boundary."""
     lines = [f"{'axis':<5}{'kp':>8}{'ki':>8}{'kd':>8}  {'eq. 30':<8}{'margin':>9}  "
-             f"{'sampled':<9}{'rho':>8}  {'with lag':<9}{'rho':>8}{'GM':>8}{'PM (deg)':>10}"]
+             f"{'sampled':<9}{'rho':>8}  {'vehicle':<9}{'rho':>8}{'GM':>8}{'PM (deg)':>10}"
+             f"{'alpha_d bound':>15}{'flown':>8}"]
     yes = {True: "stable", False: "UNSTABLE"}
+    number = lambda v, f: format(v, f) if v is not None else "-"  # noqa: E731
     for axis, a in result.items():
         gm, pm = a.margins["gain_margin"], a.margins["phase_margin_deg"]
         lines.append(
             f"{axis:<5}{a.pid['kp']:>8.3f}{a.pid['ki']:>8.3f}{a.pid['kd']:>8.3f}  "
             f"{yes[a.continuous['stable']]:<8}{a.continuous['margin']:>9.3f}  "
             f"{yes[a.sampled.stable]:<9}{a.sampled.spectral_radius:>8.4f}  "
-            f"{yes[a.sampled_with_lag.stable]:<9}{a.sampled_with_lag.spectral_radius:>8.4f}"
-            f"{(f'{gm:.2f}' if gm is not None else '-'):>8}"
-            f"{(f'{pm:.1f}' if pm is not None else '-'):>10}")
+            f"{yes[a.sampled_with_response.stable]:<9}{a.sampled_with_response.spectral_radius:>8.4f}"
+            f"{number(gm, '.2f'):>8}{number(pm, '.1f'):>10}"
+            f"{number(a.predicted_alpha_d, '.3f'):>15}"
+            f"{number((flown or {}).get(axis), '.3f'):>8}")
+    def described(r: dict) -> str:
+        if "delay_s" not in r:
+            return f"a {r['first_order_lag_s']:.3f} s first-order lag (not identified: no hover)"
+        return (f"{r['delay_s']:.3f} s, {r['natural_frequency']:.1f} rad/s, {r['damping']:.2f}, "
+                f"{r['drag']:.3f} /s")
+
+    lines.append("vehicle: the sampled loop with the response identified on the simulated vehicle "
+                 "(delay L, wn, zeta, drag c per axis: " +
+                 "; ".join(f"{axis} {described(a.response)}" for axis, a in result.items()) + ")")
+    if flown is not None:
+        lines.append("alpha_d bound: where that loop loses stability; flown: where the scenario, "
+                     "flown with that axis' alpha_d, first loses the trajectory")
     return "\n".join(lines)
 
 
-def alpha_d_boundary(scenario: Scenario, axis: int = 0, lag: bool = True, upper: float = 50.0) -> float:
+def alpha_d_boundary(scenario: Scenario, axis: int = 0, vehicle: bool = True, upper: float = 50.0) -> float:
     """The smallest disturbance learning rate alpha_d on ``axis`` at which the sampled loop
-    (with the vehicle's lag if ``lag``) loses stability, by bisection; inf if none below ``upper``."""
+    (behind the vehicle's identified response if ``vehicle``, else on the double integrator)
+    loses stability, by bisection; inf if none below ``upper``."""
     dt, axes = _axes(scenario)
-    _, p, response_lag = axes[axis]
-
-    def unstable(alpha):
-        p.alpha_d = alpha  # p is this function's copy of the axis' parameters
-        return not _verdict(p, dt, response_lag if lag else 0.0).stable
-
-    lo, hi = 1e-6, upper
-    if not unstable(hi):
-        return math.inf
-    for _ in range(60):
-        mid = 0.5 * (lo + hi)
-        lo, hi = (lo, mid) if unstable(mid) else (mid, hi)
-    return hi
+    _, p, response = axes[axis]
+    return _params_boundary(p, dt, response if vehicle else 0.0, upper)

@@ -1,0 +1,108 @@
+"""Where a scenario flown by SL-FLC first loses its trajectory as the disturbance learning rate
+alpha_d grows: the flown onset that the sampled-loop analysis predicts
+(:func:`slflc.scenario.stability.analyze`'s ``predicted_alpha_d``), found by flying."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from slflc.scenario import stability
+from slflc.scenario.files import parse_scenario
+from slflc.scenario.schema import Scenario
+from slflc.sim import flight
+
+#: a flight whose largest error exceeds this has lost the trajectory (m)
+LOST = 1.0
+
+
+def with_alpha_d(scenario: Scenario, alpha_d: float, axis: int | None = None) -> Scenario:
+    """``scenario`` flown by SL-FLC alone with alpha_d on ``axis`` (None: every axis), nothing
+    refused (allow_unstable)."""
+    data = scenario.model_dump()
+    rates = list(data["controller"]["disturbance_learning_rates"])
+    for i in range(3) if axis is None else (axis,):
+        rates[i] = float(alpha_d)
+    data["controller"].update(disturbance_learning_rates=tuple(rates), allow_unstable=True)
+    data["controllers"] = ["sl_flc"]
+    return parse_scenario(data, scenario.name)
+
+
+def loses_the_trajectory(scenario: Scenario) -> bool:
+    """Whether SL-FLC flying ``scenario`` ends early or strays more than LOST from the reference."""
+    r = flight.simulate(scenario, "sl_flc")
+    return (not r.completed) or flight.metrics(r)["max_euclidean_error_m"] > LOST
+
+
+def flown_onset(scenario: Scenario, axis: int | None = None, start: float | None = None,
+                rel_tol: float = 0.02, upper: float = 64.0) -> float | None:
+    """The smallest alpha_d (on ``axis``, or on every axis for None) from which ``scenario``
+    flown by SL-FLC loses the trajectory (:func:`loses_the_trajectory`), to ``rel_tol``: doubled
+    or halved from ``start`` (default: the scenario's rate) to a bracket, then bisected
+    geometrically. None when nothing up to ``upper`` loses it. (Taken as monotone in alpha_d.)"""
+    rates = scenario.controller.disturbance_learning_rates
+    a = start if start is not None else max(rates if axis is None else (rates[axis],))
+    a = max(float(a), 1e-3)
+
+    def lost(alpha):
+        return loses_the_trajectory(with_alpha_d(scenario, alpha, axis))
+
+    if lost(a):
+        hi = a
+        while lost(lo := hi / 2.0):
+            hi = lo
+            if hi < 1e-3:
+                return hi
+    else:
+        lo = a
+        while not lost(hi := lo * 2.0):
+            lo = hi
+            if lo > upper:
+                return None
+    while hi / lo - 1.0 > rel_tol:
+        mid = math.sqrt(lo * hi)
+        lo, hi = (lo, mid) if lost(mid) else (mid, hi)
+    return hi
+
+
+def random_configurations(base: Scenario, count: int, seed: int, factors=(0.5, 1.5),
+                          gains=(0.8, 1.25), filter_tau=(0.03, 0.08)):
+    """``count`` random variants of ``base``: its desired and initial position gains scaled by
+    one factor and its velocity gains by another (each log-uniform in ``gains``), the e2'
+    filter's time constant uniform in ``filter_tau``, and alpha_d (every axis) a factor uniform
+    in ``factors`` of the boundary the analysis predicts for the variant. Yields (variant,
+    factor, predicted boundary)."""
+    rng = np.random.default_rng(seed)
+    for _ in range(count):
+        kp, kv = np.exp(rng.uniform(*np.log(gains), size=2))
+        data = base.model_dump()
+        c = data["controller"]
+        for key, k in (("position_gains_desired", kp), ("position_gains_initial", kp),
+                       ("velocity_gains_desired", kv), ("velocity_gains_initial", kv)):
+            c[key] = tuple(float(k * g) for g in c[key])
+        c["acceleration_filter_tau"] = float(rng.uniform(*filter_tau))
+        c["allow_unstable"] = True
+        variant = parse_scenario(data, base.name)
+        predicted = min(stability.alpha_d_boundary(variant, axis) for axis in range(3))
+        factor = float(rng.uniform(*factors))
+        yield with_alpha_d(variant, factor * predicted), factor, predicted
+
+
+def refusal_against_flights(base: Scenario, count: int, seed: int, **ranges) -> list[dict]:
+    """For each of :func:`random_configurations`: whether the pre-flight check refuses it (the
+    sampled loop with the vehicle's identified response), and whether it then loses the
+    trajectory in flight."""
+    rows = []
+    for variant, factor, predicted in random_configurations(base, count, seed, **ranges):
+        c = variant.controller
+        checked = variant.model_copy(update={"controller": c.model_copy(update={"allow_unstable": False})})
+        r = flight.simulate(variant, "sl_flc")
+        rows.append({"factor": factor, "predicted_alpha_d": predicted,
+                     "alpha_d": c.disturbance_learning_rates[0],
+                     "acceleration_filter_tau": c.acceleration_filter_tau,
+                     "position_gains_desired": c.position_gains_desired,
+                     "refused": stability.sampled_refusal(checked) is not None,
+                     "lost": (not r.completed) or flight.metrics(r)["max_euclidean_error_m"] > LOST,
+                     "status": r.status})
+    return rows

@@ -1,0 +1,79 @@
+"""The vehicle's acceleration response identified on the simulated vehicle, and the pre-flight
+refusal built on it, against flights: the refusal must not accept what then loses the
+trajectory, and its predicted boundary must lie near where the flights lose it (issue 22)."""
+
+from __future__ import annotations
+
+import time
+import warnings
+
+import numpy as np
+import pytest
+
+from slflc.experiments import onset
+from slflc.scenario import stability, vehicle_response
+from slflc.scenario.files import load_scenario
+
+SCENARIOS = "python/slflc/scenarios/"
+CASE_III = SCENARIOS + "case_III_wind.toml"
+
+
+@pytest.fixture(autouse=True)
+def quiet():
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        yield
+
+
+def test_the_identified_response_reproduces_the_simulated_step():
+    s = load_scenario(CASE_III)
+    x, y, z = vehicle_response.acceleration_response(s)
+    # fitted to the measured velocity within 2 mm/s per m/s^2 of step (its peak: about 1.8 m/s)
+    assert max(r.fit_rms for r in (x, y, z)) < 3e-3
+    # horizontally the attitude loop, rotors, set-point path and motion capture: a delay of tens of
+    # ms and a lag; vertically the rotors alone; drag ~ linear_drag / mass on every axis
+    assert 0.02 < x.delay_s < 0.15 and 0.02 < y.delay_s < 0.15 and z.delay_s < 0.03
+    assert z.equivalent_lag_s < 0.5 * x.equivalent_lag_s
+    drag = s.vehicle.linear_drag / s.vehicle.mass
+    for r in (x, y, z):
+        assert r.drag == pytest.approx(drag, rel=0.5)
+
+
+def test_the_sampled_plant_is_the_fitted_model_at_every_sample():
+    r = vehicle_response.AccelerationResponse(0.0653, 12.9, 0.79, 0.15, 0.0)
+    A, B, C, _ = r.plant(0.01)
+    state, velocity = np.zeros(A.shape[0]), []
+    for _ in range(150):
+        velocity.append((C @ state)[1])
+        state = A @ state + B[:, 0]
+    t = np.arange(150) * 0.01
+    assert np.allclose(velocity, vehicle_response.step_velocity(t, r.delay_s, 12.9, 0.79, 0.15),
+                       atol=1e-12)
+
+
+def test_the_response_is_identified_once_per_vehicle():
+    s = load_scenario(CASE_III)
+    first = vehicle_response.acceleration_response(s)
+    started = time.perf_counter()
+    again = vehicle_response.acceleration_response(s.model_copy(update={"duration": 5.0}))
+    assert again is first and time.perf_counter() - started < 0.05
+    heavier = s.model_copy(update={"vehicle": s.vehicle.model_copy(update={"linear_drag": 0.6})})
+    assert vehicle_response.acceleration_response(heavier)[0].drag > first[0].drag
+
+
+def test_the_refusal_accepts_nothing_that_then_loses_the_trajectory():
+    """Six random variants of Case III (gains x0.8-1.25, e2' filter 0.03-0.08 s, alpha_d
+    0.5-1.5 times the predicted boundary): none that the refusal accepts loses the trajectory,
+    and every one beyond 1.2 times the boundary is refused and loses it."""
+    rows = onset.refusal_against_flights(load_scenario(CASE_III), 6, seed=3)
+    assert all(not r["lost"] for r in rows if not r["refused"]), rows
+    assert all(r["refused"] and r["lost"] for r in rows if r["factor"] > 1.2), rows
+    assert any(not r["refused"] for r in rows) and any(r["factor"] > 1.2 for r in rows)
+
+
+@pytest.mark.parametrize("name", ["case_I_mass", "case_II_ground_effect", "case_III_wind"])
+def test_the_predicted_boundary_is_within_a_quarter_of_the_flown_onset(name):
+    s = load_scenario(SCENARIOS + name + ".toml")
+    predicted = min(stability.alpha_d_boundary(s, axis) for axis in range(3))
+    flown = onset.flown_onset(s, None, start=predicted)
+    assert predicted == pytest.approx(flown, rel=0.25)
