@@ -19,11 +19,11 @@ from slflc.sim import flight
 from slflc.report import plots, prose, runs
 from slflc.report.flight_report import Report
 from slflc.scenario.schema import LAWS, LAW_LABELS, vehicle_model_preset
-from slflc.paper import calibration, case_studies, learning, second_order
+from slflc.paper import calibration, case_studies, learning, second_order, seeds
 from slflc.report.summary import machine, save_summary
 from slflc.scenario.files import parse_scenario, with_airframe
 
-SECTIONS = ("second-order", "cases", "statistics", "learning", "airframes", "calibrated")
+SECTIONS = ("second-order", "cases", "statistics", "learning", "airframes", "calibrated", "seeds")
 #: the statistics campaigns (study -> the packaged campaign file)
 STATISTICS_CAMPAIGNS = {"mass_drop": "stats_mass_drop.toml", "wind": "stats_wind.toml"}
 #: the airframes besides the tricopter that the "airframes" section flies the three cases on
@@ -49,6 +49,10 @@ def _fly_case_calibrated(case: str, law: str):
     data["vehicle_model"] = "calibrated"
 
     return ("calibrated", case, law, flight.simulate(parse_scenario(data, case), law))
+
+
+def _fly_seed(case: str, model: str, law: str, seed: int):
+    return ("seed", None, None, seeds.fly(case, model, law, seed))
 
 
 def _remark12(model: str):
@@ -132,10 +136,14 @@ def reproduce(out_dir: Path, sections=SECTIONS, workers: int | None = None,
     calibrated_futures: dict[str, dict] = {case: {} for case in case_studies.CASES}
     remark12: dict[str, list] = {}
     calibrated_jobs = len(case_studies.CASES) * (len(laws) + 1) + 2 if "calibrated" in sections else 0
+    seed_jobs = ([(case, model, law, seed) for model in seeds.VEHICLE_MODELS
+                  for case in case_studies.CASES for law in laws for seed in seeds.SEEDS]
+                 if "seeds" in sections else [])
+    seed_rows: list[dict] = []
 
     total = (("second-order" in sections) + ("learning" in sections)
              + ("cases" in sections) * len(case_studies.CASES) * (len(laws) + 1) + stats_flights
-             + len(airframe_jobs) * len(laws) + calibrated_jobs)
+             + len(airframe_jobs) * len(laws) + calibrated_jobs + len(seed_jobs))
     with campaign.Engine(None, workers) as engine, tqdm(
         total=total, desc="slflc reproduce", unit="job", disable=not progress, leave=True
     ) as bar:
@@ -168,6 +176,8 @@ def reproduce(out_dir: Path, sections=SECTIONS, workers: int | None = None,
             for case in case_studies.CASES:
                 for law in laws:
                     calibrated_futures[case][law] = submit(_fly_case_calibrated, case, law)
+        for job in seed_jobs:
+            submit(_fly_seed, *job)
         handled: set[str] = set()
 
         def handle(future):
@@ -192,6 +202,8 @@ def reproduce(out_dir: Path, sections=SECTIONS, workers: int | None = None,
                 airframe_metrics[key[0]][key[1]][law] = value
             elif kind == "remark12":
                 remark12[key] = value
+            elif kind == "seed":
+                seed_rows.append(value)
             elif kind == "calibrated":
                 calibrated[key][law] = value
                 if len(calibrated[key]) == len(laws):
@@ -232,6 +244,8 @@ def reproduce(out_dir: Path, sections=SECTIONS, workers: int | None = None,
         summary["calibrated"] = {"unmodelled": vehicle_model_preset("calibrated"),
                                  "remark12": remark12,
                                  **{case: runs.summarize(r) for case, r in calibrated.items()}}
+    if "seeds" in sections:
+        summary["seeds"] = seeds.summarize(seed_rows, laws)
     for key, value in summary.items():
         save_summary(out_dir, key, value)
     elapsed = time.perf_counter() - started
@@ -328,6 +342,9 @@ def write_report(summary: dict, out_dir: Path, sections=SECTIONS,
         _report_cases(rep, summary, cases)
         _report_improvements(rep, summary, cases)
         _report_differences(rep, summary, cases, learning)
+    if "ideal" in summary.get("seeds", {}):
+        _report_seeds(rep, summary["seeds"], "ideal")
+    if cases:
         _report_case_figures(rep, cases, out_dir)
     if "stats_mass_drop" in summary:
         _report_statistics(rep, summary["stats_growth_m"], out_dir)
@@ -337,7 +354,59 @@ def write_report(summary: dict, out_dir: Path, sections=SECTIONS,
         _report_airframes(rep, summary)
     if "calibrated" in summary:
         _report_calibrated(rep, summary, out_dir)
+    if "calibrated" in summary.get("seeds", {}):
+        _report_seeds(rep, summary["seeds"], "calibrated")
     rep.write(out_dir)
+
+
+def _report_seeds(rep: Report, s: dict, model: str) -> None:
+    """Cases I-III over the seeds on one vehicle model: each law's mean with its 95 % interval
+    and its failures, SL-FLC against each law by their paired difference, the paper beside."""
+    by_case = s[model]
+    cases = list(by_case)
+    n = len(s["seeds"])
+    vehicle = "idealised" if model == "ideal" else "calibrated"
+    rep.heading(f"Cases I-III over {n} seeds, {vehicle} vehicle", 2 if model == "ideal" else 3)
+    rep.paragraph(
+        f"Every law flies each case on seeds {s['seeds'][0]}-{s['seeds'][-1]} (sensor noise and "
+        "turbulence; seed 1 is the tables' above). Each entry is the mean error over the flights "
+        f"that completed, with its {s['level']:.0%} Student-t interval in brackets; flights that "
+        "crashed or diverged are counted apart, never averaged in. SL-FLC is compared with each "
+        "law on the same seeds by the interval of their paired difference: it is called lower or "
+        "higher only where that interval excludes zero.")
+    rows = []
+    for law in REPORT_LAWS:
+        if not all(law in by_case[c]["laws"] for c in cases):
+            continue
+        row = [LAW_LABELS[law]]
+        for case in cases:
+            st = by_case[case]["laws"][law]
+            row += [prose._interval(st["mean_euclidean_error_m"]), prose._interval(st["mean_abs_z_error_m"]),
+                    f"{st['failed']} of {st['seeds']}"]
+        rows.append(row)
+    if model == "calibrated":
+        paper = ["paper (one flight)"]
+        for case in cases:
+            p = case_studies.PAPER[case].get("sl_flc", (None, None))
+            paper += [f"SL-FLC {p[0]:.4f} m" if p[0] is not None else "-",
+                      f"SL-FLC {p[1]:.4f} m" if p[1] is not None else "-", ""]
+        rows.append(paper)
+    header = ["controller"]
+    for case in cases:
+        header += [f"{case} Euclidean", f"{case} abs z", f"{case} failed"]
+    rep.table(header, rows)
+    bullets = [prose.failures_sentence(by_case, list(REPORT_LAWS), n)]
+    reference = seeds.REFERENCE
+    for case in cases:
+        against = by_case[case][f"against_{reference}"]
+        stats = by_case[case]["laws"]
+        for law in REPORT_LAWS:
+            if law in against:
+                bullets.append(prose.seed_comparison_sentence(case, reference, law, against[law], stats))
+        if "flc" in against:
+            bullets.append(prose.seed_comparison_sentence(case, reference, "flc", against["flc"], stats,
+                                                          "mean_abs_z_error_m"))
+    rep.bullets(bullets)
 
 
 def _report_intro(rep: Report, summary: dict, out_dir: Path) -> None:

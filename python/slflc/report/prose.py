@@ -869,3 +869,55 @@ def remark12_sentence(sweeps: Mapping[str, Sequence[Mapping]], reference: float 
                      f"{bases['calibrated'] / bases['ideal']:.1f} times as much as the idealised "
                      f"one's ({bases['calibrated']:.3f} against {bases['ideal']:.3f} m/s^2 RMS).")
     return sentence
+
+
+def _interval(stat: Mapping, digits: int = 4) -> str:
+    """'0.0216 m [0.0211, 0.0221]' (or without the interval for fewer than two flights)."""
+    if stat["mean"] is None:
+        return "none completed"
+    if stat["ci95"] is None:
+        return f"{stat['mean']:.{digits}f} m (one flight)"
+    lo, hi = stat["ci95"]
+    return f"{stat['mean']:.{digits}f} m [{lo:.{digits}f}, {hi:.{digits}f}]"
+
+
+def seed_comparison_sentence(case: str, reference: str, law: str, comparison: Mapping,
+                             stats: Mapping, measure: str = EUCLIDEAN) -> str:
+    """SL-FLC against ``law`` in ``case`` over the seeds, worded by the paired difference's 95 %
+    interval: "lower" or "higher" only when it excludes zero, "indistinguishable" otherwise."""
+    c = comparison[measure]
+    word = "Euclidean" if measure == EUCLIDEAN else "|z|"
+    a, b = stats[reference][measure], stats[law][measure]
+    head = (f"{case}, mean {word} error: {label(reference)} {_interval(a)}, {label(law)} "
+            f"{_interval(b)}")
+    d = c["difference"]
+    if c["pairs"] < 2 or d["ci95"] is None:
+        return head + f"; too few seeds that both completed ({c['pairs']}) to compare them."
+    lo, hi = d["ci95"]
+    f = ".4f" if max(abs(lo), abs(hi)) >= 1e-3 else ".1e"  # a difference below 1 mm: its digits
+    diff = (f"{d['mean']:+{f}} m [{lo:+{f}}, {hi:+{f}}] on the {c['pairs']} seeds both "
+            "completed")
+    if c["verdict"] == "indistinguishable":
+        overlap = ("their intervals overlap" if c["intervals_overlap"]
+                   else "though their own intervals do not overlap")
+        return (head + f"; {label(reference)} minus {label(law)}, {diff}, includes zero: "
+                f"indistinguishable over these seeds ({overlap}).")
+    return (head + f"; {label(reference)} minus {label(law)}: {diff}, so {label(reference)} is "
+            f"{c['verdict']}.")
+
+
+def failures_sentence(stats_by_case: Mapping, laws: Sequence[str], seeds: int) -> str:
+    """Which laws failed (crashed, diverged) on how many of the seeds, and how."""
+    parts = []
+    for law in laws:
+        failed = {case: s["laws"][law] for case, s in stats_by_case.items()
+                  if law in s["laws"] and s["laws"][law]["failed"]}
+        if failed:
+            how = "; ".join(f"{case} {s['failed']} of {s['seeds']} ("
+                            + ", ".join(f"{n} {why}" for why, n in s["failures"].items()) + ")"
+                            for case, s in failed.items())
+            parts.append(f"{label(law)}: {how}")
+    if not parts:
+        return f"Every law completed every case on all {seeds} seeds."
+    return ("Failures, counted apart from the errors (which are over the completed flights "
+            "only): " + ". ".join(parts) + ".")

@@ -1,0 +1,69 @@
+"""Flights over seeds, summarised: each law's mean error with its 95 % interval over the flights
+that completed, the failures counted apart (with their reasons), and two laws compared on the
+same seeds by the 95 % interval of their paired difference.
+
+A comparison says "lower" or "higher" only where that interval excludes zero; otherwise the two
+are indistinguishable over these seeds (and the report says so, whether or not the laws' own
+intervals overlap).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import Counter
+from typing import Mapping, Sequence
+
+import numpy as np
+
+from slflc.sim.status import FAILED, flight_exit_code
+
+LEVEL = 0.95
+MEASURES = ("mean_euclidean_error_m", "mean_abs_z_error_m")
+
+
+def interval(values: Sequence[float], level: float = LEVEL) -> dict:
+    """The mean of ``values`` and its Student-t interval at ``level`` (None for fewer than two)."""
+    from scipy import stats
+
+    x = np.asarray([v for v in values if v is not None and math.isfinite(v)], dtype=float)
+    if x.size == 0:
+        return {"n": 0, "mean": None, "ci95": None}
+    if x.size == 1:
+        return {"n": 1, "mean": float(x[0]), "ci95": None}
+    half = float(stats.t.ppf(0.5 + level / 2, x.size - 1) * x.std(ddof=1) / math.sqrt(x.size))
+    mean = float(x.mean())
+    return {"n": int(x.size), "mean": mean, "ci95": [mean - half, mean + half]}
+
+
+def _failed(row: Mapping) -> bool:
+    return flight_exit_code(row["exit_status"]) == FAILED
+
+
+def law_statistics(rows: Sequence[Mapping]) -> dict:
+    """One law's flights (each with ``seed``, the MEASURES and ``exit_status``): how many flew,
+    completed and failed (by the first words of their exit status), and each measure's mean
+    and 95 % interval over the completed flights."""
+    done = [r for r in rows if not _failed(r)]
+    failures = Counter(r["exit_status"].split(" at t = ")[0] for r in rows if _failed(r))
+    return {"seeds": len(rows), "completed": len(done), "failed": len(rows) - len(done),
+            "failures": dict(failures),
+            **{m: interval([r[m] for r in done]) for m in MEASURES}}
+
+
+def paired_comparison(a: Sequence[Mapping], b: Sequence[Mapping], measure: str = MEASURES[0]) -> dict:
+    """Law a against law b on the seeds both completed: the mean and 95 % interval of a - b,
+    whether a is ``lower``, ``higher``, ``indistinguishable`` (the interval includes zero) or
+    ``not_comparable`` (fewer than two such seeds), and whether the laws' own intervals overlap."""
+    by_seed = {r["seed"]: r for r in b if not _failed(r)}
+    pairs = [(r[measure], by_seed[r["seed"]][measure]) for r in a
+             if not _failed(r) and r["seed"] in by_seed]
+    d = interval([x - y for x, y in pairs])
+    lo_hi = d["ci95"]
+    verdict = ("not_comparable" if lo_hi is None
+               else "indistinguishable" if lo_hi[0] <= 0.0 <= lo_hi[1]
+               else "lower" if lo_hi[1] < 0.0 else "higher")
+    ia = interval([r[measure] for r in a if not _failed(r)])["ci95"]
+    ib = interval([r[measure] for r in b if not _failed(r)])["ci95"]
+    overlap = None if ia is None or ib is None else bool(ia[0] <= ib[1] and ib[0] <= ia[1])
+    return {"measure": measure, "pairs": len(pairs), "difference": d, "verdict": verdict,
+            "intervals_overlap": overlap}
