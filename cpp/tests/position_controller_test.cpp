@@ -851,4 +851,34 @@ TEST(QuaternionFromEuler, OfTheCommandRotatesBodyZOntoTheThrustAxis) {
     expect_near(rotated, attitude(cmd.roll, cmd.pitch, cmd.yaw) * ez, 1e-15);
 }
 
+// A learnt gain that leaves (0, inf) is reported (latched until reset): eq. 17 with e1 = 1 m
+// and a 10 m/s velocity jump moves k1 by dt alpha1 c e1, c = e2' + k2_des e2 + k1_des e1 of
+// eq. 12 = -1000 - 40 + 4.5, i.e. by -10.355 for alpha1 = 1: from 4.3 through zero.
+TEST(LawHealth, AGainThatLeavesItsDomainIsReportedUntilReset) {
+    SlflcParams a;
+    a.k1_des = 4.5, a.k2_des = 4.0, a.k1_initial = 4.3, a.k2_initial = 3.8;
+    a.alpha1 = 1.0, a.alpha2 = 0.0, a.alpha_d = 0.0;
+    PositionController pc;
+    ASSERT_TRUE(pc.configure(PositionControllerParams{}, a, a, a));
+    VehicleEstimate est;
+    PositionReference ref;
+    est.position[0] = -1.0;
+    pc.update(est, ref, 0.01);
+    EXPECT_TRUE(pc.health());  // the first step learns nothing
+    est.velocity[0] = 10.0;
+    pc.update(est, ref, 0.01);
+    ASSERT_FALSE(pc.health());
+    EXPECT_EQ(pc.health().fault, LawFault::gain_not_positive);
+    EXPECT_EQ(pc.health().axis, 0);
+    EXPECT_EQ(pc.health().gain, 1);
+    EXPECT_NEAR(pc.health().value, 4.3 + 0.01 * (-1000.0 - 40.0 + 4.5), 1e-9);
+    EXPECT_NEAR(pc.health().value, pc.axis(0).k1(), 0.0);
+    est.velocity[0] = 0.0;
+    est.position[0] = 0.0;
+    pc.update(est, ref, 0.01);
+    EXPECT_EQ(pc.health().fault, LawFault::gain_not_positive);
+    pc.reset();
+    EXPECT_TRUE(pc.health());
+}
+
 }  // namespace
