@@ -451,7 +451,7 @@ class OffboardRuntime:
             refusal=refusal, mode=self.mode,
             offboard_mode=modes.offboard_mode(self.autopilot) if self.autopilot is not None else "",
             mode_denied=self.mode_denied, signal=self.signal,
-            trajectory_done=state.trajectory_done(clock))
+            trajectory_done=state.trajectory_done(clock), controller_fault=state.fault)
 
     def finish(self, decision: Decision) -> FlightResult:
         counters = {"rejected_estimates": self.estimate.rejected,
@@ -476,6 +476,7 @@ class _ControlledFlight:
         self.elapsed: float | None = None   # s of trajectory flown (None: not started)
         self.last_stamp = math.nan
         self.last_setpoint = None
+        self.fault: str | None = None  # the core's, with the flight's time: the supervisor ends on it
 
     def announce_connection(self) -> None:
         rt = self.rt
@@ -585,6 +586,8 @@ class _ControlledFlight:
             self.elapsed = 0.0 if self.elapsed is None else self.elapsed + dt
             ref = self.reference.update(self.elapsed, dt)
             command = rt.controller.update(core_estimate(sample), ref, dt)
+            if self.fault is None and (fault := rt.controller.fault) is not None:
+                self.fault = f"{fault} at t = {self.elapsed:.6f} s"
             thrust = frames.normalised_thrust(command.thrust, rt.mass, flight.GRAVITY,
                                               rt.config.hover_thrust)
             self.last_setpoint = (command, thrust, ref)
