@@ -166,8 +166,13 @@ def test_identify_writes_a_scenario_that_flies(tmp_path):
     assert data["airframe"]["simulated_airframe"] == "quad_x"  # ArduCopter, FRAME = 1 (X)
     assert "AHRS_EKF_USE = 0" in data["estimator"]
     assert tomllib.loads((tmp_path / "out" / "vehicle.toml").read_text())["vehicle"]["airframe"] == "quad_x"
+    # every law the identified vehicle accepts flies; one it refuses (SL-FLC at the paper's
+    # rates, whose sampled loop with this vehicle's 0.3 s response is unstable) is said so
+    for law, reason in data["refused_laws"].items():
+        assert "sampled loop is unstable" in reason and law in r.stderr
+    flown = "sl_flc" if "sl_flc" not in data["refused_laws"] else "flc"
     sim = subprocess.run([sys.executable, "-m", "slflc.cli", "simulate", str(tmp_path / "out" / "scenario.toml"),
-                          "--duration", "5", "--controller", "sl_flc", "--out", str(tmp_path / "sim")],
+                          "--duration", "5", "--controller", flown, "--out", str(tmp_path / "sim")],
                          capture_output=True, text=True, timeout=300)
     assert sim.returncode == 0, sim.stdout + sim.stderr
 

@@ -708,6 +708,9 @@ def identify(log_file, scenario_file, law, mass, holdout, out_dir) -> None:
                     f"{name} {m['vaf']:.2f}" for name, m in r.items()))
         for warning in warnings + result["warnings"]:
             click.echo(f"warning: {warning}", err=True)
+        for law, reason in result["refused_laws"].items():
+            click.echo(f"warning: {law} left out of the identified scenario's controllers: {reason}",
+                       err=True)
         click.echo(f"wrote {path}, {out_dir}/vehicle.toml, {out_dir}/identification.json, {out_dir}/figures/")
         return
 

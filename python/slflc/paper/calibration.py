@@ -76,11 +76,13 @@ class Calibration:
 
 
 def case_with(case: str, unmodelled: dict, seed: int):
-    """A case's scenario on the vehicle with ``unmodelled`` (its [unmodelled] keys)."""
+    """A case's scenario on the vehicle with ``unmodelled`` (its [unmodelled] keys). SL-FLC's
+    sampled-loop check is left to the law flown: the fit flies FLC on vehicles whose delays may
+    put SL-FLC's loop past its boundary."""
     data = case_studies.load_case(case).model_dump()
     data["unmodelled"] = dict(unmodelled)
     data["seed"] = seed
-    return parse_scenario(data, case)
+    return parse_scenario(data, case, sampled_check=False)
 
 
 def flc_figures(unmodelled: dict, seeds: Sequence[int] = DEFAULT_SEEDS, law: str = "flc") -> dict:

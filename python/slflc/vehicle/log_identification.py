@@ -28,7 +28,7 @@ from scipy import signal
 
 from slflc.core.errors import InputError
 from slflc import _core
-from slflc.scenario import configuration
+from slflc.scenario import checks, configuration
 from slflc.scenario.files import parse_scenario, scenario_toml, with_airframe
 from slflc.vehicle import multirotor_model as mm
 from slflc.vehicle.logs import segments as seg
@@ -275,7 +275,15 @@ def write(result: dict, tables: dict, scenario, out_dir) -> "Path":
     data["vehicle_model"] = "ideal"
     for table, keys in tables.items():
         data[table] = {**data.get(table, {}), **keys}
-    model = parse_scenario(data, "identified")
+    model = parse_scenario(data, "identified", sampled_check=False)
+    # the identified vehicle's verdict per law: what would not fly on it (SL-FLC's sampled loop
+    # with the vehicle's response, say) leaves the scenario's controllers and is reported
+    refused = {law: reason for law in model.controllers
+               if (reason := checks.check_law(model, law)) is not None}
+    result["refused_laws"] = refused
+    if refused:
+        data["controllers"] = [law for law in model.controllers if law not in refused] or ["flc"]
+        model = parse_scenario(data, "identified")
     path = out_dir / "scenario.toml"
     path.write_text(scenario_toml(model.model_dump(exclude_unset=True),
                                   f"The vehicle `slflc identify` found in {result['log']}."), encoding="utf-8")
