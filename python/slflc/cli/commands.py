@@ -544,6 +544,8 @@ def campaign(campaign_file, out_dir, scheduler, workers, serial, progress) -> No
             else campaigns.load_campaign(campaign_file))
     result = campaigns.run_campaign(spec, out_dir, engine_target(scheduler, serial), workers,
                                     progress=progress)
+    for note in result.notes:
+        click.echo(f"note: {note}", err=True)
     rows = campaigns.campaign_rows(spec, result.rows)
     page = write_campaign_report(spec, rows, out_dir, result)
     click.echo(f"{spec.name}: {result.flights} flights, {result.flown} flown on {result.engine}, "

@@ -53,6 +53,7 @@ from pathlib import Path
 import numpy as np
 
 from slflc.core.errors import InputError
+from slflc.core.storage import StorageError, remove_temporaries, replacing, storage_error, write_text
 from slflc.scenario.schema import LAWS, ScenarioError
 from slflc.scenario.files import load_scenario, parse_scenario
 from slflc.sim import flight
@@ -572,31 +573,117 @@ def _cell(value):
 
 # ---- the dataset ------------------------------------------------------------------------------
 
-def read_rows(out_dir: str | Path):
-    """Every row written under DIR/flights/ (a DataFrame; empty if none), with its controller."""
+@dataclass
+class Dataset:
+    """The rows under DIR/flights/, one a hash, and what reading them found."""
+
+    rows: object                 # a DataFrame with its controller, one row a hash
+    duplicates: int = 0          # rows of a hash seen before (two writers, an old bug), dropped
+    corrupt: list = field(default_factory=list)  # part files that could not be read (paths)
+
+    def notes(self) -> list[str]:
+        """One line per thing the reader did that changes what the folder says."""
+        out = []
+        if self.duplicates:
+            out.append(f"{self.duplicates} duplicate row(s) of flights already read were ignored "
+                       "(one row a flight hash)")
+        for path in self.corrupt:
+            out.append(f"{path}: unreadable part file, moved aside; its flights fly again")
+        return out
+
+
+def read_dataset(out_dir: str | Path, quarantine: bool = False) -> Dataset:
+    """Every row written under DIR/flights/, one a flight hash (the first written wins).
+
+    A part file that cannot be read is skipped, and with ``quarantine`` (the campaign holding
+    the folder's lock) renamed to ``*.corrupt`` so that its flights fly again.
+    """
     import pandas as pd
+    import pyarrow as pa
     import pyarrow.parquet as pq
 
     root = Path(out_dir) / FLIGHTS_DIR
-    frames = []
-    for part in sorted(root.glob("controller=*/part-*.parquet")):
-        frame = pq.read_table(part).to_pandas()
+    frames, corrupt = [], []
+    for part in sorted(root.glob("controller=*/part-*.parquet"), key=lambda p: p.name):
+        try:
+            frame = pq.read_table(part).to_pandas()
+            if "hash" not in frame.columns:
+                raise ValueError("no hash column")
+        except PermissionError as exc:
+            raise StorageError(part, "permission denied reading it", "make it readable and rerun") from exc
+        except (OSError, ValueError, TypeError, pa.ArrowException) as exc:  # a torn or foreign file
+            corrupt.append(part if not quarantine else _quarantine(part, exc))
+            continue
         frame.insert(0, "controller", part.parent.name.split("=", 1)[1])
         frames.append(frame)
     if not frames:
-        return pd.DataFrame(columns=["hash", "controller", *METRICS, "exit_status", "exit_code"])
-    return pd.concat(frames, ignore_index=True)
+        return Dataset(pd.DataFrame(columns=["hash", "controller", *METRICS, "exit_status",
+                                             "exit_code"]), 0, corrupt)
+    rows = pd.concat(frames, ignore_index=True)
+    duplicated = rows["hash"].duplicated(keep="first")
+    return Dataset(rows[~duplicated].reset_index(drop=True), int(duplicated.sum()), corrupt)
+
+
+def _quarantine(part: Path, exc: BaseException) -> Path:
+    target = part.with_name(part.name + ".corrupt")
+    try:
+        os.replace(part, target)
+    except OSError as err:
+        raise storage_error(err, part, f" (it is unreadable: {type(exc).__name__}; move it aside "
+                            "and its flights fly again)") from None
+    return target
+
+
+def read_rows(out_dir: str | Path):
+    """Every row written under DIR/flights/ (a DataFrame; empty if none), with its controller,
+    one a flight hash (see :func:`read_dataset`)."""
+    return read_dataset(out_dir).rows
 
 
 def done_hashes(out_dir: str | Path) -> set[str]:
     """The hashes of the flights already written under DIR."""
-    import pyarrow.parquet as pq
+    return set(read_dataset(out_dir).rows["hash"])
 
-    root = Path(out_dir) / FLIGHTS_DIR
-    hashes: set[str] = set()
-    for part in root.glob("controller=*/part-*.parquet"):
-        hashes.update(pq.read_table(part, columns=["hash"]).column("hash").to_pylist())
-    return hashes
+
+LOCK_FILE = ".campaign.lock"
+
+
+class FolderInUse(InputError):
+    """Another process holds the campaign folder's lock."""
+
+
+class FolderLock:
+    """One writer a campaign folder: an advisory lock (``flock``) on DIR/.campaign.lock, which
+    the kernel drops when its process ends however it ends (a kill -9 leaves no stale lock).
+    A second campaign on the folder is a :class:`FolderInUse` naming the holder."""
+
+    def __init__(self, out_dir: Path):
+        self.path = Path(out_dir) / LOCK_FILE
+        self.fd: int | None = None
+
+    def __enter__(self):
+        import fcntl
+
+        try:
+            fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+        except OSError as exc:
+            raise storage_error(exc, self.path.parent) from None
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            holder = os.read(fd, 200).decode(errors="replace").strip() or "another process"
+            os.close(fd)
+            raise FolderInUse(f"{self.path.parent}: another slflc campaign is writing this folder "
+                              f"({holder}); wait for it to end or choose another --out") from None
+        os.ftruncate(fd, 0)
+        os.write(fd, f"pid {os.getpid()} since {time.strftime('%Y-%m-%d %H:%M:%S')}".encode())
+        self.fd = fd
+        return self
+
+    def __exit__(self, *exc):
+        if self.fd is not None:
+            os.close(self.fd)  # closing drops the lock
+            self.fd = None
 
 
 class PartWriter:
@@ -749,6 +836,7 @@ class CampaignResult:
     elapsed_s: float
     engine: str
     rows: object = None  # the whole dataset (DataFrame) after the run
+    notes: list = field(default_factory=list)  # what reading the folder found (duplicates, corrupt parts)
 
 
 def run_campaign(campaign: Campaign, out_dir: str | Path, scheduler: str | None = None,
@@ -774,13 +862,24 @@ def run_campaign(campaign: Campaign, out_dir: str | Path, scheduler: str | None 
     engine : Engine, optional
         An engine already entered (its scheduler and workers win).
     """
+    out_dir = Path(out_dir)
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise storage_error(exc, out_dir) from None
+    with FolderLock(out_dir):
+        return _run_locked(campaign, out_dir, scheduler, workers, progress, flush_rows, flush_s,
+                           on_row, engine)
+
+
+def _run_locked(campaign, out_dir, scheduler, workers, progress, flush_rows, flush_s, on_row,
+                engine) -> CampaignResult:
     from tqdm import tqdm
 
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
     started = time.perf_counter()
     flights = expand(campaign)
-    done = done_hashes(out_dir)
+    before = read_dataset(out_dir, quarantine=True)
+    done = set(before.rows["hash"])
     todo = [f for f in flights if f.hash not in done]
     # one flight a hash (a design can name the same flight twice, e.g. a log grid's repeats)
     todo = list({f.hash: f for f in todo}.values())
@@ -811,9 +910,11 @@ def run_campaign(campaign: Campaign, out_dir: str | Path, scheduler: str | None 
         if own:
             engine.__exit__(None, None, None)
     elapsed = time.perf_counter() - started
+    after = read_dataset(out_dir)
     return CampaignResult(flights=len(flights), skipped=len(flights) - len(todo), flown=len(todo),
                           failed=failed, refused=refused, elapsed_s=elapsed,
-                          engine=engine.description, rows=read_rows(out_dir))
+                          engine=engine.description, rows=after.rows,
+                          notes=before.notes() + (after.notes() if after.duplicates else []))
 
 
 def _write_manifest(campaign: Campaign, out_dir: Path, flights: list[Flight]) -> None:
