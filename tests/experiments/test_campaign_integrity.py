@@ -1,6 +1,7 @@
 """Campaign folders under faults: one writer a folder, one row a flight hash, write errors apart
 from flight outcomes, full and read-only disks, torn part files, kills during writes."""
 
+import errno
 import os
 import shutil
 import subprocess
@@ -88,3 +89,179 @@ def test_the_reader_keeps_one_row_a_hash_and_says_so(tmp_path):
     assert again.returncode == 0
     assert "note: 6 duplicate row(s) of flights already read were ignored" in again.stderr
     assert "0 flown" in again.stdout and "of all 6," in again.stdout
+
+
+SERIES = TINY + "[output]\ntime_series = true\n"
+
+
+def series_readable(out):
+    import pyarrow.parquet as pq
+
+    files = sorted((out / "series").glob("*.parquet"))
+    for f in files:
+        pq.read_table(f)  # raises on a torn file
+    return files
+
+
+def no_temporaries(out):
+    return [p for p in out.rglob(".*") if p.is_file() and ".tmp" in p.name]
+
+
+@pytest.fixture
+def small_tmpfs(tmp_path):
+    """A 200 KiB tmpfs (room for three of TINY's time series), where this process may mount one
+    (root); the test is skipped elsewhere (test_a_simulated_full_disk covers the same path)."""
+    mnt = tmp_path / "mnt"
+    mnt.mkdir()
+    if os.geteuid() != 0 or not shutil.which("mount"):
+        pytest.skip("mounting a tmpfs needs root")
+    made = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=200k", "tmpfs", str(mnt)],
+                          capture_output=True, text=True)
+    if made.returncode != 0:
+        pytest.skip(f"cannot mount a tmpfs here ({made.stderr.strip()})")
+    try:
+        yield mnt
+    finally:
+        subprocess.run(["umount", "-l", str(mnt)], check=False)
+
+
+def test_a_full_tmpfs_is_one_line_exit_2_and_a_rerun_with_space_flies_each_flight_once(tmp_path, small_tmpfs):
+    path = write(tmp_path, SERIES)
+    out = small_tmpfs / "out"
+    full = run_cli("campaign", str(path), "--out", str(out), "--serial", "--no-progress")
+    assert full.returncode == 2
+    assert full.stderr.count("\n") == 1 and "Traceback" not in full.stderr
+    assert full.stderr.startswith(f"error: {out}/")
+    assert "no space left on the device; free some space or choose another folder, and rerun" in full.stderr
+    assert "fly on the next run" in full.stderr
+    kept = len(campaigns.read_rows(out))
+    assert no_temporaries(out) == []
+    series_readable(out)  # whatever was written is whole
+    subprocess.run(["mount", "-o", "remount,size=16m", str(small_tmpfs)], check=True)
+    again = run_cli("campaign", str(path), "--out", str(out), "--serial", "--no-progress")
+    assert again.returncode == 0, again.stderr
+    assert f"{6 - kept} flown" in again.stdout
+    rows = flights_once(out, 6)
+    assert (rows["exit_code"] == 0).all()
+    assert len(series_readable(out)) == 6
+
+
+def enospc(*args, **kwargs):
+    raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+
+def test_a_simulated_full_disk_on_series_is_not_a_flight_result_and_flies_again(tmp_path, monkeypatch):
+    import pandas as pd
+
+    path = write(tmp_path, SERIES)
+    out = tmp_path / "out"
+    campaign = campaigns.load_campaign(path)
+    real = pd.DataFrame.to_parquet
+    written = []
+
+    def to_parquet(self, target, *args, **kwargs):
+        if "/series/" in str(target):
+            if len(written) >= 2:
+                enospc()
+            written.append(target)
+        return real(self, target, *args, **kwargs)
+
+    monkeypatch.setattr(pd.DataFrame, "to_parquet", to_parquet)
+    with pytest.raises(campaigns.StorageError) as caught:
+        campaigns.run_campaign(campaign, out, "serial", progress=False, flush_rows=1)
+    message = str(caught.value)
+    assert "\n" not in message and message.startswith(f"{out / 'series'}/")
+    assert "no space left on the device" in message
+    assert "2 flight(s) of this run written and kept; 1 flown but not written, and the 3 not flown" in message
+    rows = campaigns.read_rows(out)
+    assert len(rows) == 2 and (rows["exit_code"] == 0).all()  # the write error is no row
+    monkeypatch.setattr(pd.DataFrame, "to_parquet", real)
+    result = campaigns.run_campaign(campaign, out, "serial", progress=False)
+    assert result.skipped == 2 and result.flown == 4 and result.failed == 0
+    assert len(result.rows) == 6 and result.rows["hash"].is_unique
+    assert len(series_readable(out)) == 6
+
+
+def test_a_read_only_law_folder_keeps_the_other_laws_rows_and_flies_its_own_again(tmp_path, monkeypatch):
+    path = write(tmp_path)
+    out = tmp_path / "out"
+    campaign = campaigns.load_campaign(path)
+    real = os.replace
+
+    def replace(src, dst, *args, **kwargs):
+        if "controller=flc" in str(dst):
+            raise PermissionError(errno.EACCES, os.strerror(errno.EACCES), str(dst))
+        return real(src, dst, *args, **kwargs)
+
+    monkeypatch.setattr(os, "replace", replace)
+    with pytest.raises(campaigns.StorageError) as caught:
+        campaigns.run_campaign(campaign, out, "serial", progress=False, flush_rows=2)
+    message = str(caught.value)
+    assert message.startswith(f"{out / 'flights' / 'controller=flc'}: permission denied; "
+                              "make it writable or choose another folder, and rerun")
+    rows = campaigns.read_rows(out)
+    assert set(rows["controller"]) == {"sl_flc"} and len(rows) >= 1
+    assert no_temporaries(out) == []
+    monkeypatch.setattr(os, "replace", real)
+    result = campaigns.run_campaign(campaign, out, "serial", progress=False)
+    assert result.skipped == len(rows) and len(result.rows) == 6 and result.rows["hash"].is_unique
+
+
+def test_a_torn_or_empty_part_is_moved_aside_reported_and_its_flights_fly_again(tmp_path):
+    path = write(tmp_path)
+    out = tmp_path / "out"
+    campaigns.run_campaign(campaigns.load_campaign(path), out, "serial", progress=False)
+    torn, = (out / "flights" / "controller=flc").glob("part-*.parquet")
+    torn.write_bytes(torn.read_bytes()[: torn.stat().st_size // 2])
+    empty = out / "flights" / "controller=sl_flc" / "part-0-empty.parquet"
+    empty.write_bytes(b"")
+    assert len(campaigns.read_rows(out)) == 3  # the reader skips what it cannot read
+    again = run_cli("campaign", str(path), "--out", str(out), "--serial", "--no-progress")
+    assert again.returncode == 0, again.stderr
+    assert (f"note: {torn}: unreadable part file, moved aside to {torn.name}.corrupt; its flights "
+            "fly again") in again.stderr
+    assert f"note: {empty}: unreadable part file, moved aside to {empty.name}.corrupt" in again.stderr
+    assert "3 flown on this process, 3 already done" in again.stdout
+    assert torn.with_name(torn.name + ".corrupt").is_file() and not torn.exists()
+    assert empty.with_name(empty.name + ".corrupt").is_file()
+    flights_once(out, 6)
+
+
+KILL_IN_SERIES = """
+import os, signal, sys
+import pandas as pd
+from slflc.experiments import campaign as campaigns
+
+real = pd.DataFrame.to_parquet
+calls = []
+
+def to_parquet(self, target, *args, **kwargs):
+    real(self, target, *args, **kwargs)
+    if "/series/" in str(target):
+        calls.append(target)
+        if len(calls) == 3:  # the third series: half on disk, then killed
+            with open(target, "r+b") as f:
+                f.truncate(os.path.getsize(target) // 2)
+            os.kill(os.getpid(), signal.SIGKILL)
+
+pd.DataFrame.to_parquet = to_parquet
+campaigns.run_campaign(campaigns.load_campaign(sys.argv[1]), sys.argv[2], "serial",
+                       progress=False, flush_rows=1)
+"""
+
+
+def test_kill_9_during_a_series_write_leaves_no_unreadable_file(tmp_path):
+    path = write(tmp_path, SERIES)
+    out = tmp_path / "out"
+    script = tmp_path / "kill.py"
+    script.write_text(KILL_IN_SERIES)
+    proc = subprocess.run([sys.executable, str(script), str(path), str(out)], timeout=120)
+    assert proc.returncode == -9
+    assert len(series_readable(out)) == 2  # the torn third is under a temporary name only
+    assert len(no_temporaries(out)) == 1
+    assert len(campaigns.read_rows(out)) == 2
+    result = campaigns.run_campaign(campaigns.load_campaign(path), out, "serial", progress=False)
+    assert result.skipped == 2 and result.flown == 4
+    assert no_temporaries(out) == []
+    assert len(series_readable(out)) == 6
+    flights_once(out, 6)

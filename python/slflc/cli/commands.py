@@ -15,6 +15,7 @@ from slflc.sim.status import BAD_INPUT, COMPLETED, FAILED, flight_exit_code
 from slflc.paper.reproduce import SECTIONS
 from slflc.scenario.overrides import FLY_DEFAULT_LAW, fly_law, with_overrides
 from slflc.scenario.schema import LAWS
+from slflc.core.storage import write_text
 
 
 class ConfigurationError(click.ClickException):
@@ -459,7 +460,7 @@ def report(log_file, out_dir) -> None:
                "timing": flight_log.timing_summary(frame),
                "rejected": int(frame["rejected"].max())}
     out_dir.mkdir(parents=True, exist_ok=True)
-    (out_dir / "summary.json").write_text(json.dumps(summary, indent=2))
+    write_text(out_dir / "summary.json", json.dumps(summary, indent=2))
     m = summary["metrics"]
     click.echo(f"{log_file}: {summary['timing'].get('cycles', 0)} controlled cycles, mean Euclidean "
                f"error {m['mean_euclidean_error_m']:.4f} m, mean |z| {m['mean_abs_z_error_m']:.4f} m")

@@ -20,7 +20,7 @@ _REMEDY = {
     errno.EPERM: ("operation not permitted", "make it writable or choose another folder, and rerun"),
     errno.EROFS: ("read-only file system", "choose a writable folder and rerun"),
 }
-TEMPORARY_MARK = ".tmp-"  # in every temporary name: `.NAME.tmp-XXXXXXXX.SUFFIX`
+TEMPORARY_MARK = ".tmp-"  # in every temporary name: `.NAME.tmp-XXXXXXXX`
 
 
 class StorageError(InputError):
@@ -55,9 +55,9 @@ def storage_error(exc: BaseException, path, then: str = "") -> StorageError:
 
 
 def temporary_name(path: Path) -> Path:
-    """A hidden name beside ``path`` that keeps its suffix (matplotlib and pandas choose the
-    format by it): ``.NAME.tmp-XXXXXXXX.SUFFIX``."""
-    return path.with_name(f".{path.stem}{TEMPORARY_MARK}{uuid.uuid4().hex[:8]}{path.suffix}")
+    """A hidden name beside ``path`` that no reader's ``*.parquet`` or ``*.png`` matches:
+    ``.NAME.tmp-XXXXXXXX``."""
+    return path.with_name(f".{path.name}{TEMPORARY_MARK}{uuid.uuid4().hex[:8]}")
 
 
 @contextlib.contextmanager
@@ -105,7 +105,8 @@ def write_bytes(path, data: bytes) -> Path:
 
 
 def save_figure(fig, path, **kwargs) -> Path:
-    """``fig.savefig(path, **kwargs)`` by :func:`replacing`."""
+    """``fig.savefig(path, **kwargs)`` by :func:`replacing` (the format from ``path``'s suffix)."""
+    kwargs.setdefault("format", Path(path).suffix.lstrip(".") or None)
     with replacing(path) as tmp:
         fig.savefig(tmp, **kwargs)
     return Path(path)

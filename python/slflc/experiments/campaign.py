@@ -515,23 +515,27 @@ def flight_metrics(response, duration: float) -> dict:
     return row
 
 
+#: the key of a row whose flight flew but whose outputs could not be written (the StorageError's
+#: path, reason and remedy): such a
+#: row is not stored, so that the flight flies again on the next run
+NOT_RECORDED = "not_recorded"
+
+
 def fly(flight_spec: Flight, series_dir: str | None = None) -> dict:
     """Fly one campaign flight and return its row. Never raises: a refused configuration, a
-    crash or an error in the worker is the row's ``exit_status``."""
+    crash or an error in the worker is the row's ``exit_status``; a time series that cannot be
+    written is no outcome of the flight but the row's :data:`NOT_RECORDED` message."""
     started = time.perf_counter()
     row = {"hash": flight_spec.hash, "index": flight_spec.index, "controller": flight_spec.law,
            **{k: _cell(v) for k, v in flight_spec.factors.items()}, **flight_spec.tags}
     metrics = dict.fromkeys(METRICS, float("nan"))
+    response = None
     try:
         scenario = parse_scenario(flight_spec.scenario, flight_spec.scenario["name"], law_checks=False)
         response = flight.simulate(scenario, flight_spec.law)
         metrics.update(flight_metrics(response, scenario.duration))
         status = response.exit_status
         code = flight_exit_code(status)
-        if series_dir is not None and flight_spec.time_series:
-            Path(series_dir).mkdir(parents=True, exist_ok=True)
-            ResponseSet({flight_spec.law: response}).to_pandas().to_parquet(
-                Path(series_dir) / f"{flight_spec.hash}.parquet", index=False)
     except InputError as exc:
         status, code = f"refused: {' '.join(str(exc).split())}", BAD_INPUT
     except Exception as exc:  # a bug in a worker: recorded, the campaign goes on
@@ -542,6 +546,14 @@ def fly(flight_spec: Flight, series_dir: str | None = None) -> dict:
             row[k] = float(row[k])  # one type a column, NaN for a flight that did not fly
     row["exit_status"] = status
     row["exit_code"] = code
+    if series_dir is not None and flight_spec.time_series and response is not None:
+        path = Path(series_dir) / f"{flight_spec.hash}.parquet"
+        try:
+            with replacing(path) as tmp:
+                ResponseSet({flight_spec.law: response}).to_pandas().to_parquet(tmp, index=False)
+        except Exception as exc:  # noqa: BLE001 - Arrow's own errors too: still not the flight's
+            error = exc if isinstance(exc, StorageError) else storage_error(exc, path)
+            row[NOT_RECORDED] = (error.path, error.reason, error.remedy)
     row["flight_s"] = time.perf_counter() - started
     return row
 
@@ -579,7 +591,7 @@ class Dataset:
 
     rows: object                 # a DataFrame with its controller, one row a hash
     duplicates: int = 0          # rows of a hash seen before (two writers, an old bug), dropped
-    corrupt: list = field(default_factory=list)  # part files that could not be read (paths)
+    corrupt: list = field(default_factory=list)  # part files that could not be read: (path, moved to)
 
     def notes(self) -> list[str]:
         """One line per thing the reader did that changes what the folder says."""
@@ -587,8 +599,10 @@ class Dataset:
         if self.duplicates:
             out.append(f"{self.duplicates} duplicate row(s) of flights already read were ignored "
                        "(one row a flight hash)")
-        for path in self.corrupt:
-            out.append(f"{path}: unreadable part file, moved aside; its flights fly again")
+        for path, moved in self.corrupt:
+            out.append(f"{path}: unreadable part file, " + (
+                f"moved aside to {moved.name}; its flights fly again" if moved else
+                "skipped (the next campaign run moves it aside and flies its flights again)"))
         return out
 
 
@@ -612,7 +626,7 @@ def read_dataset(out_dir: str | Path, quarantine: bool = False) -> Dataset:
         except PermissionError as exc:
             raise StorageError(part, "permission denied reading it", "make it readable and rerun") from exc
         except (OSError, ValueError, TypeError, pa.ArrowException) as exc:  # a torn or foreign file
-            corrupt.append(part if not quarantine else _quarantine(part, exc))
+            corrupt.append((part, _quarantine(part, exc) if quarantine else None))
             continue
         frame.insert(0, "controller", part.parent.name.split("=", 1)[1])
         frames.append(frame)
@@ -688,7 +702,10 @@ class FolderLock:
 
 class PartWriter:
     """Rows into DIR/flights/controller=LAW/part-*.parquet, a file a flush, each written to a
-    hidden temporary file and renamed, so that a killed campaign leaves only whole files."""
+    hidden temporary file and renamed, so that a killed campaign leaves only whole files.
+
+    A law whose part cannot be written keeps its rows in the buffer (the other laws' are
+    written) and :meth:`flush` raises the :class:`StorageError`."""
 
     def __init__(self, out_dir: Path, flush_rows: int = 64, flush_s: float = 5.0):
         self.root = Path(out_dir) / FLIGHTS_DIR
@@ -709,15 +726,26 @@ class PartWriter:
         if not self.buffer:
             return
         frame = pd.DataFrame(self.buffer)
-        self.buffer = []
+        kept: list[dict] = []
+        error: StorageError | None = None
         for law, rows in frame.groupby("controller", sort=True):
             folder = self.root / f"controller={law}"
-            folder.mkdir(parents=True, exist_ok=True)
             name = f"part-{time.time_ns():x}-{uuid.uuid4().hex[:8]}.parquet"
-            tmp = folder / f".{name}.tmp"
-            rows.drop(columns=["controller"]).to_parquet(tmp, index=False)
-            os.replace(tmp, folder / name)
+            try:
+                with replacing(folder / name) as tmp:
+                    rows.drop(columns=["controller"]).to_parquet(tmp, index=False)
+            except StorageError as exc:
+                error = error or StorageError(folder, exc.reason, exc.remedy)
+                kept.extend(r for r in self.buffer if r["controller"] == law)
+                continue
+            except Exception as exc:  # noqa: BLE001 - Arrow's errors writing
+                error = error or storage_error(exc, folder)
+                kept.extend(r for r in self.buffer if r["controller"] == law)
+                continue
             self.written += len(rows)
+        self.buffer = kept
+        if error is not None:
+            raise error
 
 
 # ---- running ----------------------------------------------------------------------------------
@@ -877,6 +905,7 @@ def _run_locked(campaign, out_dir, scheduler, workers, progress, flush_rows, flu
     from tqdm import tqdm
 
     started = time.perf_counter()
+    remove_temporaries(out_dir)  # what a killed run left half-written (no writer runs now)
     flights = expand(campaign)
     before = read_dataset(out_dir, quarantine=True)
     done = set(before.rows["hash"])
@@ -885,7 +914,8 @@ def _run_locked(campaign, out_dir, scheduler, workers, progress, flush_rows, flu
     todo = list({f.hash: f for f in todo}.values())
     _write_manifest(campaign, out_dir, flights)
     writer = PartWriter(out_dir, flush_rows, flush_s)
-    failed = refused = 0
+    failed = refused = unrecorded = 0
+    problem: StorageError | None = None
     series = str(out_dir / "series") if campaign.time_series else None
     own = engine is None
     engine = engine or Engine(scheduler, workers)
@@ -898,17 +928,34 @@ def _run_locked(campaign, out_dir, scheduler, workers, progress, flush_rows, flu
             keys = [f"flights-{t[0].hash[:16]}-{len(t)}-{uuid.uuid4().hex[:8]}" for t in tasks]
             for rows in engine.map(fly_batch, tasks, series, keys=keys):
                 for row in rows:
+                    bar.update(1)
+                    message = row.pop(NOT_RECORDED, None)
+                    if message is not None:  # flown, not stored: it flies again next time
+                        unrecorded += 1
+                        problem = problem or StorageError(*message)
+                        continue
                     writer.add(row)
                     failed += row["exit_code"] == 1
                     refused += row["exit_code"] == 2
-                    bar.update(1)
                     if on_row is not None:
                         on_row(row, writer)
-        writer.flush()
+                if problem is not None:
+                    break  # a full disk or a read-only folder: stop flying into it
+    except StorageError as exc:
+        problem = problem or exc
     finally:
-        writer.flush()
+        try:
+            writer.flush()
+        except StorageError as exc:
+            problem = problem or exc
         if own:
             engine.__exit__(None, None, None)
+    if problem is not None:
+        raise StorageError(problem.path, problem.reason, problem.remedy + (
+            f" ({writer.written} flight(s) of this run written and kept; "
+            f"{len(writer.buffer) + unrecorded} flown but not written, and the "
+            f"{len(todo) - writer.written - len(writer.buffer) - unrecorded} not flown, fly "
+            "on the next run)"))
     elapsed = time.perf_counter() - started
     after = read_dataset(out_dir)
     return CampaignResult(flights=len(flights), skipped=len(flights) - len(todo), flown=len(todo),
@@ -922,7 +969,7 @@ def _write_manifest(campaign: Campaign, out_dir: Path, flights: list[Flight]) ->
                 "controllers": campaign.controllers,
                 "factors": [f.path for f in campaign.factors], "report_axes": campaign.report_axes,
                 "flights": len(flights), "row_version": ROW_VERSION}
-    (out_dir / "campaign.json").write_text(json.dumps(manifest, indent=2))
+    write_text(out_dir / "campaign.json", json.dumps(manifest, indent=2))
 
 
 def campaign_rows(campaign: Campaign, rows):

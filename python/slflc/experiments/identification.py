@@ -45,6 +45,7 @@ from slflc.scenario import configuration
 from slflc.core.errors import InputError
 from slflc import _core
 from slflc.scenario.files import parse_scenario, scenario_toml
+from slflc.core.storage import write_text
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -329,10 +330,8 @@ def write(result: Identification, scenario, out_dir: Path) -> Path:
     out_dir.mkdir(parents=True, exist_ok=True)
     model = identified_scenario(result, scenario)
     path = out_dir / "scenario.toml"
-    path.write_text(scenario_toml(model.model_dump(exclude_unset=True),
-                                  "The scenario the log flew, with the vehicle `slflc identify` found."),
-                    encoding="utf-8")
-    (out_dir / "vehicle.toml").write_text(result.toml(), encoding="utf-8")
-    (out_dir / "identification.json").write_text(json.dumps(result.as_json(), indent=2, allow_nan=False),
-                                                 encoding="utf-8")
+    write_text(path, scenario_toml(model.model_dump(exclude_unset=True),
+                                   "The scenario the log flew, with the vehicle `slflc identify` found."))
+    write_text(out_dir / "vehicle.toml", result.toml())
+    write_text(out_dir / "identification.json", json.dumps(result.as_json(), indent=2, allow_nan=False))
     return path

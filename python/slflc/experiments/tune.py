@@ -30,6 +30,7 @@ from slflc.experiments import campaign as campaigns
 from slflc.scenario.schema import ScenarioError
 from slflc.scenario.files import parse_scenario
 from slflc.report.plots import fit_texts
+from slflc.core.storage import replacing, save_figure, write_text
 
 AXES = ("x", "y", "z")
 LAW = "sl_flc"
@@ -257,7 +258,7 @@ def write_results(study, setup: TuneSetup, out_dir: Path) -> None:
     data["name"] = f"{setup.base['name']}_tuned"
     data["description"] = (f"{setup.base['name']} with SL-FLC's parameters tuned by slflc tune "
                            f"(trial {best.number} of study {study.study_name})")
-    (out_dir / "best.toml").write_text(to_toml(data))
+    write_text(out_dir / "best.toml", to_toml(data))
     paper = next((t for t in study.trials if t.user_attrs.get("paper")), None)
     summary = {
         "study": study.study_name, "trials": len(study.trials),
@@ -271,8 +272,9 @@ def write_results(study, setup: TuneSetup, out_dir: Path) -> None:
                       + ([SECOND_OBJECTIVES[setup.second]] if setup.second else []),
         "flights_per_trial": len(setup.flights),
     }
-    (out_dir / "tune.json").write_text(json.dumps(summary, indent=2))
-    study.trials_dataframe().to_csv(out_dir / "trials.csv", index=False)
+    write_text(out_dir / "tune.json", json.dumps(summary, indent=2))
+    with replacing(out_dir / "trials.csv") as tmp:
+        study.trials_dataframe().to_csv(tmp, index=False)
     plot_study(study, out_dir / "figures", setup)
 
 
@@ -304,7 +306,7 @@ def plot_study(study, figures: Path, setup: TuneSetup) -> None:
     ax.set_title("Optimisation history", fontsize=10)
     ax.legend(fontsize=7)
     fit_texts(fig)
-    fig.savefig(figures / "history.png", dpi=110)
+    save_figure(fig, figures / "history.png", dpi=110)
     plt.close(fig)
 
     if setup.second:
@@ -319,7 +321,7 @@ def plot_study(study, figures: Path, setup: TuneSetup) -> None:
         ax.set_title("Pareto front", fontsize=10)
         ax.legend(fontsize=7)
         fit_texts(fig)
-        fig.savefig(figures / "pareto.png", dpi=110)
+        save_figure(fig, figures / "pareto.png", dpi=110)
         plt.close(fig)
 
     if len(complete) >= 2:
@@ -340,7 +342,7 @@ def plot_study(study, figures: Path, setup: TuneSetup) -> None:
             ax.set_xlabel("importance for the mean Euclidean error (PED-ANOVA)")
             ax.set_title("Parameter importances", fontsize=10)
             fit_texts(fig)
-            fig.savefig(figures / "importances.png", dpi=110)
+            save_figure(fig, figures / "importances.png", dpi=110)
             plt.close(fig)
 
 

@@ -28,6 +28,7 @@ from slflc.scenario.files import parse_scenario
 from slflc.paper import case_studies
 from slflc.experiments.tune import open_study
 from slflc.report.plots import fit_texts
+from slflc.core.storage import save_figure, write_text
 
 #: The keys fitted and their search ranges (within the declared ones); log: searched in log scale.
 FITTED = {
@@ -155,8 +156,8 @@ def calibrate(out_dir: Path, trials: int = 300, seeds: Sequence[int] = DEFAULT_S
     result = Calibration(parameters=best, objective=study.best_value,
                          fitted=flc_figures(best, seeds), ideal=flc_figures({}, seeds),
                          trials=len(study.trials), seeds=tuple(seeds))
-    (out_dir / "calibrated.toml").write_text(result.toml(), encoding="utf-8")
-    (out_dir / "calibration.json").write_text(json.dumps(result.as_json(), indent=2), encoding="utf-8")
+    write_text(out_dir / "calibrated.toml", result.toml())
+    write_text(out_dir / "calibration.json", json.dumps(result.as_json(), indent=2))
     _plot(study, result, out_dir / "figures")
     return result
 
@@ -178,7 +179,7 @@ def _plot(study, result: Calibration, figures: Path) -> None:
     ax.legend()
     ax.set_title("slflc calibrate: FLC against the paper")
     fit_texts(fig)
-    fig.savefig(figures / "calibration_history.png", dpi=120)
+    save_figure(fig, figures / "calibration_history.png", dpi=120)
     plt.close(fig)
 
     keys = list(TARGETS)
@@ -191,7 +192,7 @@ def _plot(study, result: Calibration, figures: Path) -> None:
     ax.set_ylabel("FLC mean error (m)")
     ax.legend()
     fit_texts(fig)
-    fig.savefig(figures / "calibration_flc.png", dpi=120)
+    save_figure(fig, figures / "calibration_flc.png", dpi=120)
     plt.close(fig)
 
 

@@ -22,6 +22,7 @@ from slflc.scenario.schema import LAWS, LAW_LABELS, vehicle_model_preset
 from slflc.paper import calibration, case_studies, learning, second_order
 from slflc.report.summary import machine, save_summary
 from slflc.scenario.files import parse_scenario, with_airframe
+from slflc.core.storage import replacing
 
 SECTIONS = ("second-order", "cases", "statistics", "learning", "airframes", "calibrated")
 #: the statistics campaigns (study -> the packaged campaign file)
@@ -258,7 +259,8 @@ def _statistics_summary(statistics, specs, laws, out_dir: Path) -> dict:
     frame = pd.DataFrame(sorted(statistics["mass_drop"] + statistics["wind"],  # in run order
                                 key=lambda r: (levels[r["level"]], r["run"], laws.index(r["law"]))))
     (out_dir / "data").mkdir(parents=True, exist_ok=True)
-    frame.to_parquet(out_dir / "data" / "statistics.parquet", index=False)
+    with replacing(out_dir / "data" / "statistics.parquet") as tmp:
+        frame.to_parquet(tmp, index=False)
     mass = case_studies.group_statistics(statistics["mass_drop"], _levels(mass_jobs), laws)
     mass_ss = case_studies.group_statistics(statistics["mass_drop"], _levels(mass_jobs), laws,
                                            "steady_state_mean_euclidean_error_m")

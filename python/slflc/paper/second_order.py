@@ -21,6 +21,7 @@ from slflc.core.laws import make_params
 from slflc.core.parameters import copy_declared, schema_fields
 from slflc.sim.response import Response
 from slflc.core.errors import InputError
+from slflc.core.storage import replacing
 
 CONTROLLERS = ("ncp", "flc", "flc_i", "sl_flc", "pid_equivalent", "l1", "indi")
 LABELS = {"ncp": "NCP", "flc": "FLC", "flc_i": "FLC-I", "sl_flc": "SL-FLC",
@@ -238,10 +239,12 @@ def write_outputs(responses: dict[str, Response], out_dir: Path) -> dict:
     data_dir.mkdir(parents=True, exist_ok=True)
     import pandas as pd
 
-    pd.concat(
+    frame = pd.concat(
         [r.to_dataframe().assign(controller=name) for name, r in responses.items()],
         ignore_index=True,
-    ).to_parquet(data_dir / "second_order.parquet", index=False)
+    )
+    with replacing(data_dir / "second_order.parquet") as tmp:
+        frame.to_parquet(tmp, index=False)
     return summarize(responses)
 
 

@@ -18,6 +18,7 @@ import numpy as np
 from slflc.report.flight_report import Report
 from slflc.scenario.schema import LAW_LABELS
 from slflc.report.plots import fit_texts
+from slflc.core.storage import save_figure
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -96,7 +97,7 @@ def _heat_map(table: pd.DataFrame, title: str, xlabel: str, ylabel: str, path: P
     ax.set_title(title, fontsize=9)
     fit_texts(fig)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path, dpi=110)
     plt.close(fig)
     return path
 

@@ -6,6 +6,7 @@ from __future__ import annotations
 import base64
 import html
 from pathlib import Path
+from slflc.core.storage import write_text
 
 
 class Report:
@@ -193,8 +194,8 @@ class Report:
         """
         out_dir = Path(out_dir)
         md, page = out_dir / "report.md", out_dir / "report.html"
-        md.write_text(self.markdown(out_dir))
-        page.write_text(self.html())
+        write_text(md, self.markdown(out_dir))
+        write_text(page, self.html())
         return md, page
 
 

@@ -12,6 +12,7 @@ import numpy as np
 from slflc.sim.flight import abs_z_error, euclidean_error
 from slflc.sim.response import Response
 from slflc.scenario.schema import LAW_LABELS
+from slflc.core.storage import save_figure
 
 COLORS = {"flc": "tab:blue", "flc_i": "tab:green", "sl_flc": "tab:red", "dob_flc": "tab:purple",
           "pid_equivalent": "tab:orange", "l1": "tab:brown", "indi": "tab:olive"}
@@ -73,7 +74,7 @@ class _PanelFiles:
             fig.suptitle(self.title, fontsize=10)
         fit_texts(fig)
         path = self.out_dir / f"{self.prefix}{name}"
-        fig.savefig(path, dpi=self.dpi)
+        save_figure(fig, path, dpi=self.dpi)
         self.plt.close(fig)
         self.paths.append(path)
 
@@ -361,7 +362,7 @@ def box_plot(
     fit_texts(fig)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=100)
+    save_figure(fig, path, dpi=100)
     plt.close(fig)
     return path
 
@@ -370,7 +371,7 @@ def _save(plt, fig, path: str | Path) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fit_texts(fig)
-    fig.savefig(path, dpi=100)
+    save_figure(fig, path, dpi=100)
     plt.close(fig)
     return path
 

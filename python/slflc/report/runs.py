@@ -11,6 +11,7 @@ from slflc.sim import flight
 from slflc.report import plots
 from slflc.sim.response import Response, ResponseSet
 from slflc.scenario.schema import LAW_LABELS, Scenario
+from slflc.core.storage import replacing, write_text
 
 
 def fly_all(scenario: Scenario, laws: Iterable[str] | None = None, seed: int | None = None) -> ResponseSet:
@@ -112,7 +113,8 @@ def write_responses(responses: dict[str, Response], path: Path) -> Path:
         ``path``.
     """
     path.parent.mkdir(parents=True, exist_ok=True)
-    ResponseSet(responses).to_pandas().to_parquet(path, index=False)
+    with replacing(path) as tmp:
+        ResponseSet(responses).to_pandas().to_parquet(tmp, index=False)
     return path
 
 
@@ -171,5 +173,5 @@ def simulate_to(scenario: Scenario, out_dir: str | Path, laws: Iterable[str] | N
     write_responses(responses, out_dir / "flight.parquet")
     plots.flight_panels(responses, out_dir / "figures", title=scenario.name, events=event_times(scenario))
     summary = {"scenario": scenario.name, "controllers": summarize(responses)}
-    (out_dir / "summary.json").write_text(json.dumps(summary, indent=2))
+    write_text(out_dir / "summary.json", json.dumps(summary, indent=2))
     return summary

@@ -6,6 +6,7 @@ import json
 import os
 import platform
 from pathlib import Path
+from slflc.core.storage import write_text
 
 
 def save_summary(out_dir: str | Path, section: str, value: dict) -> Path:
@@ -14,7 +15,7 @@ def save_summary(out_dir: str | Path, section: str, value: dict) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     data = json.loads(path.read_text()) if path.exists() else {}
     data[section] = value
-    path.write_text(json.dumps(data, indent=2))
+    write_text(path, json.dumps(data, indent=2))
     return path
 
 

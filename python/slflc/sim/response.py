@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Iterator, Mapping, Sequence
 
 import numpy as np
+from slflc.core.storage import replacing
 
 if TYPE_CHECKING:
     import pandas
@@ -166,7 +167,8 @@ class Response:
         path.parent.mkdir(parents=True, exist_ok=True)
         frame = self.to_pandas()
         frame.insert(0, "controller", self.label)
-        frame.to_parquet(path, index=False)
+        with replacing(path) as tmp:
+            frame.to_parquet(tmp, index=False)
         return path
 
     def plot(self, signals: Sequence[str] | None = None, ax=None):

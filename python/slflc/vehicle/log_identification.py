@@ -33,6 +33,7 @@ from slflc.scenario.files import parse_scenario, scenario_toml, with_airframe
 from slflc.vehicle import multirotor_model as mm
 from slflc.vehicle.logs import segments as seg
 from slflc.vehicle.logs.table import FlightTable
+from slflc.core.storage import save_figure, write_text
 
 MIN_PIECE_S = 3.0
 AXES = ("x", "y", "z")
@@ -277,15 +278,15 @@ def write(result: dict, tables: dict, scenario, out_dir) -> "Path":
         data[table] = {**data.get(table, {}), **keys}
     model = parse_scenario(data, "identified")
     path = out_dir / "scenario.toml"
-    path.write_text(scenario_toml(model.model_dump(exclude_unset=True),
-                                  f"The vehicle `slflc identify` found in {result['log']}."), encoding="utf-8")
+    write_text(path, scenario_toml(model.model_dump(exclude_unset=True),
+                                   f"The vehicle `slflc identify` found in {result['log']}."))
     lines = [f"# A model of the vehicle that flew {result['log']}, from `slflc identify`."]
     for table, keys in tables.items():
         lines += ["", f"[{table}]"] + [f"{k} = {v!r}" for k, v in keys.items()]
-    (out_dir / "vehicle.toml").write_text("\n".join(lines) + "\n", encoding="utf-8")
+    write_text(out_dir / "vehicle.toml", "\n".join(lines) + "\n")
     saved = {k: v for k, v in result.items() if not k.startswith("_")}
-    (out_dir / "identification.json").write_text(
-        json.dumps({**saved, "tables": tables}, indent=2, allow_nan=False, default=float), encoding="utf-8")
+    write_text(out_dir / "identification.json",
+               json.dumps({**saved, "tables": tables}, indent=2, allow_nan=False, default=float))
     if "_series" in result:
         figures(result, out_dir / "figures")
     return path
@@ -317,7 +318,7 @@ def figures(result: dict, out_dir) -> list:
     fig.suptitle(f"{Path(result['log']).name}: attitude from the commands, held out")
     fig.tight_layout()
     paths.append(out_dir / "held_out_attitude.png")
-    fig.savefig(paths[-1], dpi=110)
+    save_figure(fig, paths[-1], dpi=110)
     plt.close(fig)
     fig, axes = plt.subplots(3, 1, figsize=(10, 8), sharex=True)
     for ax, axis in zip(axes, AXES):
@@ -332,6 +333,6 @@ def figures(result: dict, out_dir) -> list:
     fig.suptitle(f"{Path(result['log']).name}: velocity change, held out")
     fig.tight_layout()
     paths.append(out_dir / "held_out_velocity_change.png")
-    fig.savefig(paths[-1], dpi=110)
+    save_figure(fig, paths[-1], dpi=110)
     plt.close(fig)
     return paths

@@ -19,6 +19,7 @@ from slflc import _core
 from slflc.scenario import configuration
 from slflc.vehicle.logs import segments as seg
 from slflc.vehicle.logs.table import FlightTable
+from slflc.core.storage import save_figure, write_text
 
 WINDOW_S = 4.0
 SIGNALS = ("roll", "pitch", "vx", "vy", "vz")
@@ -77,8 +78,8 @@ def write(result: dict, out_dir) -> list:
 
     out_dir = Path(out_dir)
     (out_dir / "figures").mkdir(parents=True, exist_ok=True)
-    (out_dir / "replay.json").write_text(json.dumps({k: v for k, v in result.items() if not k.startswith("_")},
-                                                    indent=2), encoding="utf-8")
+    write_text(out_dir / "replay.json", json.dumps({k: v for k, v in result.items() if not k.startswith("_")},
+                                                   indent=2))
     s = result["_series"]
     fig, axes = plt.subplots(len(SIGNALS), 1, figsize=(11, 10), sharex=True)
     for ax, n in zip(axes, SIGNALS):
@@ -93,6 +94,6 @@ def write(result: dict, out_dir) -> list:
                  f"({len(result['failed'])} of {result['windows']} windows ended early)")
     fig.tight_layout()
     path = out_dir / "figures" / "replay.png"
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path, dpi=110)
     plt.close(fig)
     return [out_dir / "replay.json", path]
