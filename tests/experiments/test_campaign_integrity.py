@@ -265,3 +265,86 @@ def test_kill_9_during_a_series_write_leaves_no_unreadable_file(tmp_path):
     assert no_temporaries(out) == []
     assert len(series_readable(out)) == 6
     flights_once(out, 6)
+
+
+def free_port():
+    import socket
+
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return sock.getsockname()[1]
+
+
+@pytest.mark.slow
+def test_a_cluster_without_workers_for_the_stated_time_says_so_and_keeps_the_rows(tmp_path):
+    path = write(tmp_path, TINY.replace("values = [1, 2, 3]", "values = [1, 2, 3, 4, 5, 6, 7, 8]"))
+    out = tmp_path / "out"
+    address = f"tcp://127.0.0.1:{free_port()}"
+    quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL}
+    scheduler = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_scheduler", "--host",
+                                  "127.0.0.1", "--port", address.rsplit(":", 1)[1],
+                                  "--no-dashboard"], **quiet)
+    worker = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", address,
+                               "--nthreads", "1", "--no-nanny", "--no-dashboard"], **quiet)
+    try:
+        with campaigns.Engine(address) as engine:
+            engine.no_workers_s = 2.0
+
+            def lose_every_worker(row, writer):
+                if worker.poll() is None:
+                    worker.kill()  # kill -9: the cluster's only worker is gone
+                    worker.wait()
+
+            started = time.monotonic()
+            with pytest.raises(campaigns.ClusterLost) as caught:
+                campaigns.run_campaign(campaigns.load_campaign(path), out, progress=False,
+                                       flush_rows=1, on_row=lose_every_worker, engine=engine)
+            waited = time.monotonic() - started
+    finally:
+        for p in (worker, scheduler):
+            if p.poll() is None:
+                p.kill()
+            p.wait(timeout=10)
+    message = str(caught.value)
+    assert message.startswith(f"--scheduler {address}: no workers for 2 s (")
+    assert "start workers (or fly on the embedded LocalCluster) and rerun" in message
+    assert "\n" not in message and waited < 30
+    kept = campaigns.read_rows(out)
+    assert 1 <= len(kept) < 16 and f"{len(kept)} flight(s) of this run written and kept" in message
+    result = campaigns.run_campaign(campaigns.load_campaign(path), out, "serial", progress=False)
+    assert result.skipped == len(kept) and result.flown == 16 - len(kept)
+    flights_once(out, 16)
+
+
+def test_a_million_point_design_flies_its_first_flight_within_seconds(tmp_path):
+    path = write(tmp_path, """
+        name = "big"
+        scenario = "case_III_wind.toml"
+        controllers = ["flc"]
+        [set]
+        duration = 0.2
+        [design]
+        kind = "random"
+        size = 1000000
+        [factors.seed]
+        low = 1
+        high = 1000000000
+        integer = true
+    """)
+    campaign = campaigns.load_campaign(path)
+    assert campaigns.flight_count(campaign) == 1_000_000
+
+    class Enough(Exception):
+        pass
+
+    def stop(row, writer):
+        raise Enough
+
+    started = time.monotonic()
+    with pytest.raises(Enough):
+        campaigns.run_campaign(campaign, tmp_path / "out", "serial", progress=False, flush_rows=1,
+                               on_row=stop)
+    assert time.monotonic() - started < 10  # the eager expansion took minutes before the first
+    assert len(campaigns.read_rows(tmp_path / "out")) == 1
+    manifest = (tmp_path / "out" / "campaign.json").read_text()
+    assert '"flights": 1000000' in manifest

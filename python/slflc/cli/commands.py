@@ -547,7 +547,7 @@ def campaign(campaign_file, out_dir, scheduler, workers, serial, progress) -> No
                                     progress=progress)
     for note in result.notes:
         click.echo(f"note: {note}", err=True)
-    rows = campaigns.campaign_rows(spec, result.rows)
+    rows = campaigns.campaign_rows(spec, result.rows, result.hashes)
     page = write_campaign_report(spec, rows, out_dir, result)
     click.echo(f"{spec.name}: {result.flights} flights, {result.flown} flown on {result.engine}, "
                f"{result.skipped} already done, in {result.elapsed_s:.1f} s; of all "

@@ -425,20 +425,43 @@ def packaged_campaign(name: str) -> Campaign:
 MAX_POINTS = 1_000_000  # design points of a campaign (a random or lhs size is capped the same)
 
 
-def design_points(campaign: Campaign) -> list[dict]:
-    """The design's points: factor path -> value, in the design's order."""
+def design_size(campaign: Campaign) -> int:
+    """How many points the design has, without expanding it.
+
+    Raises
+    ------
+    InputError
+        For a grid over :data:`MAX_POINTS`.
+    """
     factors = campaign.factors
     if not factors:
-        return [{}]
+        return 1
     if campaign.design == "grid":
         points = math.prod(len(f.grid_levels()) for f in factors)
         if points > MAX_POINTS:
             raise InputError(f"{campaign.source}: design: a grid of {points:.3g} points exceeds "
                              f"{MAX_POINTS:,}; use fewer levels or a random or lhs design")
-        return [dict(zip([f.path for f in factors], combo))
-                for combo in itertools.product(*(f.grid_levels() for f in factors))]
+        return points
     if campaign.design == "zip":
-        return [{f.path: f.values[i] for f in factors} for i in range(len(factors[0].values))]
+        return len(factors[0].values)
+    return campaign.size
+
+
+def iter_design_points(campaign: Campaign):
+    """The design's points one at a time (factor path -> value), in the design's order."""
+    factors = campaign.factors
+    design_size(campaign)  # a grid over the cap fails before the first point
+    if not factors:
+        yield {}
+        return
+    if campaign.design == "grid":
+        for combo in itertools.product(*(f.grid_levels() for f in factors)):
+            yield dict(zip([f.path for f in factors], combo))
+        return
+    if campaign.design == "zip":
+        for i in range(len(factors[0].values)):
+            yield {f.path: f.values[i] for f in factors}
+        return
     if campaign.design == "random":
         rng = np.random.default_rng(campaign.design_seed)
         units = rng.random((campaign.size, len(factors)))
@@ -446,7 +469,18 @@ def design_points(campaign: Campaign) -> list[dict]:
         from scipy.stats import qmc
 
         units = qmc.LatinHypercube(d=len(factors), seed=campaign.design_seed).random(campaign.size)
-    return [{f.path: f.from_unit(float(u)) for f, u in zip(factors, row)} for row in units]
+    for row in units:
+        yield {f.path: f.from_unit(float(u)) for f, u in zip(factors, row)}
+
+
+def design_points(campaign: Campaign) -> list[dict]:
+    """The design's points: factor path -> value, in the design's order."""
+    return list(iter_design_points(campaign))
+
+
+def flight_count(campaign: Campaign) -> int:
+    """How many flights the campaign has (points times laws), without expanding it."""
+    return design_size(campaign) * len(campaign.controllers)
 
 
 def flight_hash(scenario: dict, law: str, time_series: bool, tags: dict | None = None) -> str:
@@ -458,16 +492,17 @@ def flight_hash(scenario: dict, law: str, time_series: bool, tags: dict | None =
     return hashlib.sha256(blob.encode()).hexdigest()
 
 
-def expand(campaign: Campaign) -> list[Flight]:
-    """Every flight of the campaign: each design point flown by each of its controllers.
+def iter_flights(campaign: Campaign):
+    """The campaign's flights one at a time: each design point flown by each of its
+    controllers (a design of a million points starts flying at once, in little memory).
 
     Raises
     ------
     InputError
         For a point whose scenario the schema refuses (naming the factors' values).
     """
-    flights = []
-    for number, point in enumerate(design_points(campaign)):
+    index = 0
+    for number, point in enumerate(iter_design_points(campaign)):
         tags = {tag: values[number] for tag, values in campaign.tags.items()}
         data = copy.deepcopy(campaign.base)
         for path, value in point.items():
@@ -477,10 +512,15 @@ def expand(campaign: Campaign) -> list[Flight]:
         except ScenarioError as exc:
             raise InputError(f"{exc} (at {json.dumps(point)})") from None
         for law in campaign.controllers:
-            flights.append(Flight(len(flights), law, point, resolved,
-                                  flight_hash(resolved, law, campaign.time_series, tags),
-                                  campaign.time_series, tags))
-    return flights
+            yield Flight(index, law, point, resolved,
+                         flight_hash(resolved, law, campaign.time_series, tags),
+                         campaign.time_series, tags)
+            index += 1
+
+
+def expand(campaign: Campaign) -> list[Flight]:
+    """Every flight of the campaign (see :func:`iter_flights`), as a list."""
+    return list(iter_flights(campaign))
 
 
 # ---- one flight (runs on a worker) ------------------------------------------------------------
@@ -563,12 +603,17 @@ def fly_batch(batch: list[Flight], series_dir: str | None = None) -> list[dict]:
     return [fly(f, series_dir) for f in batch]
 
 
+def batch_size(flights: int, workers: int, target: int = 8, largest: int = 32) -> int:
+    """Flights a task: about ``target`` tasks a worker (at most ``largest`` flights a task);
+    fewer, longer tasks cost less scheduling, more keep the workers busy at the end."""
+    return max(1, min(largest, math.ceil(flights / (workers * target))))
+
+
 def batches(flights: list[Flight], workers: int, target: int = 8, largest: int = 32) -> list[list[Flight]]:
-    """``flights`` cut into about ``target`` tasks a worker (at most ``largest`` flights a task),
-    in order: fewer, longer tasks cost less scheduling, more keep the workers busy at the end."""
+    """``flights`` cut into tasks of :func:`batch_size`, in order."""
     if not flights:
         return []
-    size = max(1, min(largest, math.ceil(len(flights) / (workers * target))))
+    size = batch_size(len(flights), workers, target, largest)
     return [flights[i:i + size] for i in range(0, len(flights), size)]
 
 
@@ -752,6 +797,13 @@ class PartWriter:
 
 SCHEDULER_TIMEOUT_S = 10.0
 WORKERS_TIMEOUT_S = 60.0
+#: a cluster with no worker for this long (every one lost) ends the campaign: ClusterLost
+NO_WORKERS_S = 60.0
+
+
+class ClusterLost(InputError):
+    """The cluster has had no worker for :attr:`Engine.no_workers_s`: what the user must fix
+    (start workers, or fly on a LocalCluster), never a flight's outcome."""
 
 
 def _connect(address: str):
@@ -803,6 +855,8 @@ class Engine:
         self.client = self.cluster = None
         self.description = "this process"
         self.n_workers = 1
+        self.no_workers_s = NO_WORKERS_S
+        self.where = "the embedded LocalCluster" if scheduler is None else f"--scheduler {scheduler}"
 
     def __enter__(self):
         if self.scheduler == "serial":
@@ -833,20 +887,65 @@ class Engine:
         if self.cluster is not None:
             self.cluster.close()
 
-    def map(self, fn, items, *args, keys=None):
-        """Yield ``fn(item, *args)`` for each item, in the order they complete."""
+    def map(self, fn, items, *args, key=None, in_flight: int | None = None):
+        """Yield ``fn(item, *args)`` for each item of the iterable ``items``, in the order they
+        complete; on a cluster, at most ``in_flight`` tasks (default four a worker) are
+        submitted ahead, so that a lazy ``items`` is consumed as the work goes.
+
+        Raises
+        ------
+        ClusterLost
+            When the cluster has had no worker for :attr:`no_workers_s` seconds.
+        """
         if self.client is None:
             for item in items:
                 yield fn(item, *args)
             return
         from distributed import as_completed
 
-        futures = [self.client.submit(fn, item, *args, pure=False,
-                                      key=None if keys is None else keys[i])
-                   for i, item in enumerate(items)]
-        for future in as_completed(futures):
-            yield future.result()
-            future.release()
+        limit = in_flight or 4 * self.n_workers
+        source = iter(items)
+        pending = as_completed()
+        exhausted = False
+        last_check, workerless_since = time.monotonic(), None
+
+        def top_up():
+            nonlocal exhausted
+            while not exhausted and pending.count() < limit:
+                item = next(source, None)
+                if item is None:
+                    exhausted = True
+                    return
+                pending.add(self.client.submit(fn, item, *args, pure=False,
+                                               key=None if key is None else key(item)))
+
+        top_up()
+        while not pending.is_empty():
+            ready = pending.next_batch(block=False)
+            for future in ready:
+                try:
+                    result = future.result(timeout=1.0)
+                except TimeoutError:  # its result was on a worker that is gone: it runs again
+                    pending.add(future)
+                    continue
+                future.release()
+                yield result
+            if ready:
+                workerless_since = None
+                top_up()
+                continue
+            time.sleep(0.05)
+            now = time.monotonic()
+            if now - last_check >= 1.0:
+                last_check = now
+                if self.client.nthreads():
+                    workerless_since = None
+                elif workerless_since is None:
+                    workerless_since = now
+                elif now - workerless_since >= self.no_workers_s:
+                    raise ClusterLost(f"{self.where}: no workers for {self.no_workers_s:g} s "
+                                      f"({pending.count()} task(s) waiting); start workers (or "
+                                      "fly on the embedded LocalCluster) and rerun")
 
 
 def _warm_up() -> None:
@@ -865,6 +964,7 @@ class CampaignResult:
     engine: str
     rows: object = None  # the whole dataset (DataFrame) after the run
     notes: list = field(default_factory=list)  # what reading the folder found (duplicates, corrupt parts)
+    hashes: set = field(default_factory=set)   # the campaign's flights' hashes
 
 
 def run_campaign(campaign: Campaign, out_dir: str | Path, scheduler: str | None = None,
@@ -906,42 +1006,55 @@ def _run_locked(campaign, out_dir, scheduler, workers, progress, flush_rows, flu
 
     started = time.perf_counter()
     remove_temporaries(out_dir)  # what a killed run left half-written (no writer runs now)
-    flights = expand(campaign)
+    total = flight_count(campaign)
     before = read_dataset(out_dir, quarantine=True)
     done = set(before.rows["hash"])
-    todo = [f for f in flights if f.hash not in done]
-    # one flight a hash (a design can name the same flight twice, e.g. a log grid's repeats)
-    todo = list({f.hash: f for f in todo}.values())
-    _write_manifest(campaign, out_dir, flights)
+    _write_manifest(campaign, out_dir, total)
     writer = PartWriter(out_dir, flush_rows, flush_s)
-    failed = refused = unrecorded = 0
-    problem: StorageError | None = None
+    counts = {"skipped": 0, "flown": 0, "failed": 0, "refused": 0, "unrecorded": 0}
+    seen: set[str] = set()
+    problem: InputError | None = None
     series = str(out_dir / "series") if campaign.time_series else None
     own = engine is None
     engine = engine or Engine(scheduler, workers)
     try:
         if own:
             engine.__enter__()
-        with tqdm(total=len(todo), desc=f"slflc campaign {campaign.name}", unit="flight",
+        with tqdm(total=total, desc=f"slflc campaign {campaign.name}", unit="flight",
                   disable=not progress, leave=True) as bar:
-            tasks = batches(todo, engine.n_workers) if engine.client is not None else [[f] for f in todo]
-            keys = [f"flights-{t[0].hash[:16]}-{len(t)}-{uuid.uuid4().hex[:8]}" for t in tasks]
-            for rows in engine.map(fly_batch, tasks, series, keys=keys):
+
+            def todo():
+                """The flights still to fly, as the design expands: the bar counts the ones
+                found done (and a design's repeats of a flight) from the first second."""
+                for f in iter_flights(campaign):
+                    if f.hash in done or f.hash in seen:
+                        counts["skipped"] += 1
+                        seen.add(f.hash)
+                        bar.update(1)
+                        continue
+                    seen.add(f.hash)
+                    counts["flown"] += 1
+                    yield f
+
+            size = 1 if engine.client is None else batch_size(total, engine.n_workers)
+            tasks = _chunks(todo(), size)
+            for rows in engine.map(fly_batch, tasks, series,
+                                   key=lambda t: f"flights-{t[0].hash[:16]}-{len(t)}-{uuid.uuid4().hex[:8]}"):
                 for row in rows:
                     bar.update(1)
                     message = row.pop(NOT_RECORDED, None)
                     if message is not None:  # flown, not stored: it flies again next time
-                        unrecorded += 1
+                        counts["unrecorded"] += 1
                         problem = problem or StorageError(*message)
                         continue
                     writer.add(row)
-                    failed += row["exit_code"] == 1
-                    refused += row["exit_code"] == 2
+                    counts["failed"] += row["exit_code"] == 1
+                    counts["refused"] += row["exit_code"] == 2
                     if on_row is not None:
                         on_row(row, writer)
                 if problem is not None:
                     break  # a full disk or a read-only folder: stop flying into it
-    except StorageError as exc:
+    except (StorageError, ClusterLost) as exc:
         problem = problem or exc
     finally:
         try:
@@ -951,28 +1064,44 @@ def _run_locked(campaign, out_dir, scheduler, workers, progress, flush_rows, flu
         if own:
             engine.__exit__(None, None, None)
     if problem is not None:
-        raise StorageError(problem.path, problem.reason, problem.remedy + (
-            f" ({writer.written} flight(s) of this run written and kept; "
-            f"{len(writer.buffer) + unrecorded} flown but not written, and the "
-            f"{len(todo) - writer.written - len(writer.buffer) - unrecorded} not flown, fly "
-            "on the next run)"))
+        lost = len(writer.buffer) + counts["unrecorded"]
+        then = (f" ({writer.written} flight(s) of this run written and kept; {lost} flown but not "
+                f"written, and the {total - counts['skipped'] - writer.written - lost} not flown, "
+                "fly on the next run)")
+        if isinstance(problem, StorageError):
+            raise StorageError(problem.path, problem.reason, problem.remedy + then)
+        raise type(problem)(f"{problem}{then}")
     elapsed = time.perf_counter() - started
     after = read_dataset(out_dir)
-    return CampaignResult(flights=len(flights), skipped=len(flights) - len(todo), flown=len(todo),
-                          failed=failed, refused=refused, elapsed_s=elapsed,
+    return CampaignResult(flights=total, skipped=total - counts["flown"], flown=counts["flown"],
+                          failed=counts["failed"], refused=counts["refused"], elapsed_s=elapsed,
                           engine=engine.description, rows=after.rows,
-                          notes=before.notes() + (after.notes() if after.duplicates else []))
+                          notes=before.notes() + (after.notes() if after.duplicates else []),
+                          hashes=seen)
 
 
-def _write_manifest(campaign: Campaign, out_dir: Path, flights: list[Flight]) -> None:
+def _chunks(items, size: int):
+    """``items`` (an iterator) as lists of ``size``."""
+    chunk = []
+    for item in items:
+        chunk.append(item)
+        if len(chunk) == size:
+            yield chunk
+            chunk = []
+    if chunk:
+        yield chunk
+
+
+def _write_manifest(campaign: Campaign, out_dir: Path, flights: int) -> None:
     manifest = {"name": campaign.name, "source": campaign.source, "design": campaign.design,
                 "controllers": campaign.controllers,
                 "factors": [f.path for f in campaign.factors], "report_axes": campaign.report_axes,
-                "flights": len(flights), "row_version": ROW_VERSION}
+                "flights": flights, "row_version": ROW_VERSION}
     write_text(out_dir / "campaign.json", json.dumps(manifest, indent=2))
 
 
-def campaign_rows(campaign: Campaign, rows):
-    """The rows of ``rows`` that belong to ``campaign`` (a DIR may hold earlier campaigns')."""
-    hashes = {f.hash for f in expand(campaign)}
+def campaign_rows(campaign: Campaign, rows, hashes: set | None = None):
+    """The rows of ``rows`` that belong to ``campaign`` (a DIR may hold earlier campaigns');
+    ``hashes``, when given, are its flights' (a :class:`CampaignResult`'s), saving an expansion."""
+    hashes = hashes if hashes is not None else {f.hash for f in iter_flights(campaign)}
     return rows[rows["hash"].isin(hashes)].reset_index(drop=True)

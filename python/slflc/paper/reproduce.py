@@ -124,7 +124,7 @@ def reproduce(out_dir: Path, sections=SECTIONS, workers: int | None = None,
     case_responses: dict[str, dict] = {case: {} for case in case_studies.CASES}
     statistics: dict[str, list[dict]] = {"mass_drop": [], "wind": []}
     specs = statistics_campaigns(laws) if "statistics" in sections else {}
-    stats_flights = sum(len(campaign.expand(spec)) for spec in specs.values())
+    stats_flights = sum(campaign.flight_count(spec) for spec in specs.values())
     summary: dict = {}
     airframe_jobs = ([(case, a) for a in OTHER_AIRFRAMES for case in case_studies.CASES]
                      if "airframes" in sections else [])
