@@ -94,3 +94,27 @@ def test_a_bad_storage_url_is_one_line(tmp_path):
         text=True, timeout=120)
     assert out.returncode == 2
     assert out.stderr.startswith("error: --storage: no-such-scheme: ") and out.stderr.count("\n") == 1
+
+
+@pytest.mark.slow
+def test_a_resumed_tune_flies_the_killed_trials_parameters_and_repeats_no_earlier_trial(tmp_path, setup):
+    import socket
+
+    with campaigns.Engine("serial") as engine:
+        study = tuning.run_tune(setup, tmp_path, trials=2, engine=engine, progress=False)
+    # the trial a killed process was flying: RUNNING in the storage, its owner's pid gone
+    ended = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
+                           capture_output=True, text=True, check=True)
+    killed = study.ask()
+    params = tuning._suggest(killed, setup)
+    killed.set_user_attr("owner", f"{socket.gethostname()}:{int(ended.stdout)}")
+    with campaigns.Engine("serial") as engine:
+        resumed = tuning.run_tune(setup, tmp_path, trials=4, engine=engine, progress=False)
+    assert resumed.trials[killed.number].state == optuna.trial.TrialState.FAIL
+    retry = [t for t in resumed.trials if t.user_attrs.get("retry_of") == killed.number]
+    assert len(retry) == 1 and retry[0].params == params
+    finished = [t for t in resumed.trials
+                if t.state in (optuna.trial.TrialState.COMPLETE, optuna.trial.TrialState.PRUNED)]
+    assert len(finished) == 4 and retry[0] in finished
+    points = [tuple(sorted(t.params.items())) for t in finished]
+    assert len(set(points)) == len(points)  # the resumed sampler drew no earlier point again

@@ -377,9 +377,14 @@ def fly(scenario_file, connection, law, log_path, clock, duration, target_system
     failsafe, 2 on bad input or a refusal to start. See the README section "Flying a real
     vehicle" before using it on hardware.
     """
-    from slflc.vehicle.link import read_signing_key
+    from slflc.vehicle.link import parse_url, read_signing_key
     from slflc.vehicle.runtime import OffboardRuntime, RuntimeOptions
 
+    for option, url in (("--connection", connection), ("--mocap", mocap_connection)):
+        if url and url.startswith("udpin:") and parse_url(url)[2] == 0:
+            raise ConfigurationError(f"{option}: port 0 in {url} listens on a port the system "
+                                     "picks, which no autopilot sends to; give the port it sends "
+                                     "to (e.g. udpin:0.0.0.0:14540)")
     source = str(scenario_file or "scenario")
     scenario = scenario_from(scenario_file)
     law = fly_law(scenario, law, source)

@@ -10,7 +10,9 @@ import math
 from typing import Any, Mapping
 
 from slflc import _core
-from slflc.core.errors import InputError
+import numpy as np
+
+from slflc.core.errors import InputError, short_repr
 
 #: each law's parameter struct and axis class, as the core declares them (slflc/controller.hpp)
 LAWS = {name: law["params"] for name, law in _core.laws.items()}
@@ -42,10 +44,13 @@ def make_params(law: str, values: Mapping[str, Any] | None = None, **fields: Any
             )
         if value is None:
             value = math.nan
+        if isinstance(value, (bool, np.bool_)) and not isinstance(getattr(target, name), bool):
+            # a number's field: True is no gain of 1.0 (allow_unstable and the like take bools)
+            raise InputError(f"{name}: must be a number (got {bool(value)})")
         try:
             setattr(target, name, value)
         except TypeError:
-            raise InputError(f"{name}: must be a number (got {value!r})") from None
+            raise InputError(f"{name}: must be a number (got {short_repr(value)})") from None
     params.limits = limits
     try:
         _core.check_params(params)

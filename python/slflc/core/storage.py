@@ -31,6 +31,9 @@ class StorageError(InputError):
         self.path, self.reason, self.remedy = str(path), reason, remedy
         super().__init__(f"{path}: {reason}; {remedy}")
 
+    def __reduce__(self):  # across processes (a Dask worker's) with its three parts
+        return StorageError, (self.path, self.reason, self.remedy)
+
 
 def _errno_of(exc: BaseException) -> int | None:
     if getattr(exc, "errno", None):

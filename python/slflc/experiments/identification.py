@@ -112,12 +112,19 @@ def _offboard(frame: pd.DataFrame) -> pd.DataFrame:
     if len(active) < MIN_ROWS:
         raise InputError(f"log: needs at least {MIN_ROWS} offboard cycles with finite, plausible "
                          f"estimates and commands (has {len(active)} of {len(frame)})")
-    t = active["time"].to_numpy(float)
-    if not np.all(np.diff(t) > 0):
-        k = int(np.argmax(np.diff(t) <= 0))
-        raise InputError(f"log: time must increase from row to row (row {k + 1}: {t[k]:g} s, then "
-                         f"{t[k + 1]:g} s)")
+    increasing_time(active["time"].to_numpy(float))
     return active
+
+
+def increasing_time(t: np.ndarray, source: str = "log") -> np.ndarray:
+    """``t`` (s), refused in one line unless it increases from row to row (the offboard rows of
+    a log, which `identify` fits and `report` plots)."""
+    steps = np.diff(t)
+    if not np.all(steps > 0):
+        k = int(np.argmax(~(steps > 0)))
+        raise InputError(f"{source}: time must increase from row to row (row {k + 1}: {t[k]:g} s, "
+                         f"then {t[k + 1]:g} s)")
+    return t
 
 
 def _body_z(roll, pitch, yaw) -> np.ndarray:

@@ -19,6 +19,7 @@ from __future__ import annotations
 import copy
 import hashlib
 import json
+import os
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -212,12 +213,18 @@ def run_tune(setup: TuneSetup, out_dir: Path, trials: int, storage: str | None =
     directions = ["minimize"] * (2 if setup.second else 1)
     study = open_study(storage, study_name(setup), directions,
                        optuna.samplers.TPESampler(seed=sampler_seed, n_startup_trials=8))
+    retry_killed_trials(study)
+    # a resumed study goes on from where it is: the sampler's seed moves with the trials it
+    # holds, so that a rerun does not draw the first run's points again (deterministic still)
+    study.sampler = optuna.samplers.TPESampler(seed=sampler_seed + len(study.trials),
+                                               n_startup_trials=8)
     if not any(t.user_attrs.get("paper") for t in study.trials):  # once, even when shared
         study.set_user_attr("objective", {"flights": len(setup.flights), "gains": setup.gains,
                                           "second": setup.second, "law": LAW})
         study.enqueue_trial(paper_params(setup), user_attrs={"paper": True})
 
     def objective(trial):
+        trial.set_user_attr("owner", _owner())
         params = _suggest(trial, setup)
         values, rows, why = evaluate(setup, params, engine)
         if values is None:
@@ -226,8 +233,9 @@ def run_tune(setup: TuneSetup, out_dir: Path, trials: int, storage: str | None =
         trial.set_user_attr("flights", len(rows))
         return values if setup.second else values[0]
 
-    states = (optuna.trial.TrialState.COMPLETE, optuna.trial.TrialState.PRUNED,
-              optuna.trial.TrialState.FAIL)
+    # a FAIL is a trial whose process was killed (its parameters are flown again, above): it
+    # is not one of the finished trials asked for
+    states = (optuna.trial.TrialState.COMPLETE, optuna.trial.TrialState.PRUNED)
     finished = len(study.get_trials(deepcopy=False, states=states))
     if finished < trials:
         callback = optuna.study.MaxTrialsCallback(trials, states=states)
@@ -235,6 +243,43 @@ def run_tune(setup: TuneSetup, out_dir: Path, trials: int, storage: str | None =
                        show_progress_bar=progress, catch=())
     write_results(study, setup, out_dir)
     return study
+
+
+def _owner() -> str:
+    import socket
+
+    return f"{socket.gethostname()}:{os.getpid()}"
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def retry_killed_trials(study) -> list[int]:
+    """Trials left RUNNING by a process of this machine that is gone (killed): each is marked
+    failed and its parameters are enqueued again, so that a resumed study flies them instead of
+    dropping them. (A trial of another machine's process is left to Optuna's heartbeat.)
+    Returns the numbers of the trials retried."""
+    import optuna
+
+    host = _owner().rsplit(":", 1)[0]
+    retried = []
+    for trial in study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.RUNNING,)):
+        owner = trial.user_attrs.get("owner", "")
+        where, _, pid = owner.rpartition(":")
+        if where != host or not pid.isdigit() or _alive(int(pid)):
+            continue
+        study.tell(trial.number, state=optuna.trial.TrialState.FAIL)
+        attrs = {"retry_of": trial.number, **({"paper": True} if trial.user_attrs.get("paper") else {})}
+        study.enqueue_trial(trial.params, user_attrs=attrs)
+        retried.append(trial.number)
+    return retried
 
 
 def best_trial(study):
@@ -259,7 +304,8 @@ def write_results(study, setup: TuneSetup, out_dir: Path) -> None:
     data["description"] = (f"{setup.base['name']} with SL-FLC's parameters tuned by slflc tune "
                            f"(trial {best.number} of study {study.study_name})")
     write_text(out_dir / "best.toml", to_toml(data))
-    paper = next((t for t in study.trials if t.user_attrs.get("paper")), None)
+    paper = next((t for t in study.trials if t.user_attrs.get("paper")
+                  and t.state != optuna.trial.TrialState.FAIL), None)
     summary = {
         "study": study.study_name, "trials": len(study.trials),
         "completed": len(complete),

@@ -198,19 +198,22 @@ def sampled_refusal(scenario: Scenario, law: str = "sl_flc") -> str | None:
 
 def format_analysis(result: dict[str, AxisAnalysis]) -> str:
     """A short table of :func:`analyze`'s result."""
-    lines = [f"{'axis':<5}{'kp':>8}{'ki':>8}{'kd':>8}  {'eq. 30':<8}{'margin':>9}  "
-             f"{'sampled':<9}{'rho':>8}  {'with lag':<9}{'rho':>8}{'GM':>8}{'PM (deg)':>10}"]
+    header = ["axis", "kp", "ki", "kd", "eq. 30", "margin", "sampled", "rho", "with lag", "rho",
+              "GM", "PM (deg)"]
+    left = {0, 4, 6, 8}  # the words; the numbers align right
     yes = {True: "stable", False: "UNSTABLE"}
+    rows = [header]
     for axis, a in result.items():
         gm, pm = a.margins["gain_margin"], a.margins["phase_margin_deg"]
-        lines.append(
-            f"{axis:<5}{a.pid['kp']:>8.3f}{a.pid['ki']:>8.3f}{a.pid['kd']:>8.3f}  "
-            f"{yes[a.continuous['stable']]:<8}{a.continuous['margin']:>9.3f}  "
-            f"{yes[a.sampled.stable]:<9}{a.sampled.spectral_radius:>8.4f}  "
-            f"{yes[a.sampled_with_lag.stable]:<9}{a.sampled_with_lag.spectral_radius:>8.4f}"
-            f"{(f'{gm:.2f}' if gm is not None else '-'):>8}"
-            f"{(f'{pm:.1f}' if pm is not None else '-'):>10}")
-    return "\n".join(lines)
+        rows.append([axis, f"{a.pid['kp']:.3f}", f"{a.pid['ki']:.3f}", f"{a.pid['kd']:.3f}",
+                     yes[a.continuous['stable']], f"{a.continuous['margin']:.3f}",
+                     yes[a.sampled.stable], f"{a.sampled.spectral_radius:.4f}",
+                     yes[a.sampled_with_lag.stable], f"{a.sampled_with_lag.spectral_radius:.4f}",
+                     f"{gm:.2f}" if gm is not None else "-", f"{pm:.1f}" if pm is not None else "-"])
+    # each column as wide as its widest cell, two spaces apart, whatever the gains' size
+    widths = [max(len(r[i]) for r in rows) for i in range(len(header))]
+    return "\n".join("  ".join(c.ljust(w) if i in left else c.rjust(w)
+                               for i, (c, w) in enumerate(zip(r, widths))).rstrip() for r in rows)
 
 
 def alpha_d_boundary(scenario: Scenario, axis: int = 0, lag: bool = True, upper: float = 50.0) -> float:

@@ -76,6 +76,9 @@ def simulate(scenario: Scenario, law: str, seed: int | None = None) -> Response:
     Response
         The whole record at the position controller's rate; ``info`` holds the run's counters.
     """
+    if not isinstance(scenario, Scenario):
+        raise InputError(f"scenario: must be a Scenario (load_scenario() gives one; got "
+                         f"{type(scenario).__name__})")
     if seed is not None and not (isinstance(seed, int) and 0 <= seed < 2**63):
         raise InputError(f"seed: must be an integer in [0, 2^63) (got {seed!r})")
     config = flight_config(scenario, law, seed)  # an unknown law is an InputError here

@@ -14,6 +14,7 @@ import pandas as pd
 from slflc import _core
 from slflc.sim import flight
 from slflc.core.errors import InputError
+from slflc.experiments.identification import increasing_time
 
 #: The log's columns: the wall clock, the runtime's phase and the autopilot's mode, then every
 #: field of the core's flight record that a flight fills (declared once, in flight.hpp).
@@ -105,6 +106,8 @@ def read_log(path: str | Path) -> pd.DataFrame:
     if missing:
         raise InputError(f"{path}: not an slflc flight log: missing column(s) "
                          f"{', '.join(missing[:5])}{' ...' if len(missing) > 5 else ''}")
+    if frame.empty:
+        raise InputError(f"{path}: the flight log holds no cycle (a header and no rows)")
     for c in COLUMNS:
         if c not in TEXT_COLUMNS and not pd.api.types.is_numeric_dtype(frame[c]):
             bad = next(v for v in frame[c] if not _is_number(v))
@@ -144,6 +147,7 @@ def response_from_log(frame: pd.DataFrame, label: str = "flight"):
     active = frame[frame["phase"] == "offboard"]
     if active.empty:
         raise InputError("log: no cycle under offboard control")
+    increasing_time(active["time"].to_numpy(dtype=float))
     columns = {c: active[c].to_numpy(dtype=float) for c in active.columns if c not in TEXT_COLUMNS}
     columns["thrust"] = np.full(len(active), np.nan)  # not measured by the autopilot's messages
     return flight.response_from_columns(label, columns, "completed: flight log")
