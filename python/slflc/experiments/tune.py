@@ -176,6 +176,19 @@ def _suggest(trial, setup: TuneSetup) -> dict:
     return params
 
 
+def _stale_trial_retry() -> dict:
+    """RDBStorage's argument for Optuna's callback that enqueues a heartbeat-stale trial's
+    parameters once more (named heartbeat_stale_trial_callback since Optuna 4.9)."""
+    import inspect
+
+    import optuna
+
+    if "heartbeat_stale_trial_callback" in inspect.signature(optuna.storages.RDBStorage).parameters:
+        return {"heartbeat_stale_trial_callback":
+                optuna.storages.RetryHeartbeatStaleTrialCallback(max_retry=1)}
+    return {"failed_trial_callback": optuna.storages.RetryFailedTrialCallback(max_retry=1)}
+
+
 def open_study(storage: str, name: str, directions: list[str], sampler):
     """Create or load the Optuna study ``name`` in ``storage`` (any RDB URL Optuna accepts); a
     URL that does not parse, a driver that is missing, a database that cannot be reached or is
@@ -189,7 +202,10 @@ def open_study(storage: str, name: str, directions: list[str], sampler):
 
         with warnings.catch_warnings():  # the heartbeat is "experimental" in Optuna 3-5
             warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
-            rdb = optuna.storages.RDBStorage(storage, heartbeat_interval=30, grace_period=90)
+            rdb = optuna.storages.RDBStorage(
+                storage, heartbeat_interval=30, grace_period=90,
+                # and its parameters flown again (a killed trial of this machine: retry_killed_trials)
+                **_stale_trial_retry())
         return optuna.create_study(storage=rdb, study_name=name, load_if_exists=True,
                                    directions=directions, sampler=sampler)
     except (ImportError, ValueError, optuna.exceptions.OptunaError) as exc:
