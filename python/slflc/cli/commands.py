@@ -15,6 +15,7 @@ from slflc.sim.status import BAD_INPUT, COMPLETED, FAILED, flight_exit_code
 from slflc.paper.reproduce import SECTIONS
 from slflc.scenario.overrides import FLY_DEFAULT_LAW, fly_law, with_overrides
 from slflc.scenario.schema import LAWS
+from slflc.core.storage import write_text
 
 
 class ConfigurationError(click.ClickException):
@@ -376,9 +377,14 @@ def fly(scenario_file, connection, law, log_path, clock, duration, target_system
     failsafe, 2 on bad input or a refusal to start. See the README section "Flying a real
     vehicle" before using it on hardware.
     """
-    from slflc.vehicle.link import read_signing_key
+    from slflc.vehicle.link import parse_url, read_signing_key
     from slflc.vehicle.runtime import OffboardRuntime, RuntimeOptions
 
+    for option, url in (("--connection", connection), ("--mocap", mocap_connection)):
+        if url and url.startswith("udpin:") and parse_url(url)[2] == 0:
+            raise ConfigurationError(f"{option}: port 0 in {url} listens on a port the system "
+                                     "picks, which no autopilot sends to; give the port it sends "
+                                     "to (e.g. udpin:0.0.0.0:14540)")
     source = str(scenario_file or "scenario")
     scenario = scenario_from(scenario_file)
     law = fly_law(scenario, law, source)
@@ -459,7 +465,7 @@ def report(log_file, out_dir) -> None:
                "timing": flight_log.timing_summary(frame),
                "rejected": int(frame["rejected"].max())}
     out_dir.mkdir(parents=True, exist_ok=True)
-    (out_dir / "summary.json").write_text(json.dumps(summary, indent=2))
+    write_text(out_dir / "summary.json", json.dumps(summary, indent=2))
     m = summary["metrics"]
     click.echo(f"{log_file}: {summary['timing'].get('cycles', 0)} controlled cycles, mean Euclidean "
                f"error {m['mean_euclidean_error_m']:.4f} m, mean |z| {m['mean_abs_z_error_m']:.4f} m")
@@ -577,7 +583,9 @@ def campaign(campaign_file, out_dir, scheduler, workers, serial, progress) -> No
             else campaigns.load_campaign(campaign_file))
     result = campaigns.run_campaign(spec, out_dir, engine_target(scheduler, serial), workers,
                                     progress=progress)
-    rows = campaigns.campaign_rows(spec, result.rows)
+    for note in result.notes:
+        click.echo(f"note: {note}", err=True)
+    rows = campaigns.campaign_rows(spec, result.rows, result.hashes)
     page = write_campaign_report(spec, rows, out_dir, result)
     click.echo(f"{spec.name}: {result.flights} flights, {result.flown} flown on {result.engine}, "
                f"{result.skipped} already done, in {result.elapsed_s:.1f} s; of all "

@@ -45,6 +45,7 @@ from slflc.scenario import configuration
 from slflc.core.errors import InputError
 from slflc import _core
 from slflc.scenario.files import parse_scenario, scenario_toml
+from slflc.core.storage import write_text
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -111,12 +112,19 @@ def _offboard(frame: pd.DataFrame) -> pd.DataFrame:
     if len(active) < MIN_ROWS:
         raise InputError(f"log: needs at least {MIN_ROWS} offboard cycles with finite, plausible "
                          f"estimates and commands (has {len(active)} of {len(frame)})")
-    t = active["time"].to_numpy(float)
-    if not np.all(np.diff(t) > 0):
-        k = int(np.argmax(np.diff(t) <= 0))
-        raise InputError(f"log: time must increase from row to row (row {k + 1}: {t[k]:g} s, then "
-                         f"{t[k + 1]:g} s)")
+    increasing_time(active["time"].to_numpy(float))
     return active
+
+
+def increasing_time(t: np.ndarray, source: str = "log") -> np.ndarray:
+    """``t`` (s), refused in one line unless it increases from row to row (the offboard rows of
+    a log, which `identify` fits and `report` plots)."""
+    steps = np.diff(t)
+    if not np.all(steps > 0):
+        k = int(np.argmax(~(steps > 0)))
+        raise InputError(f"{source}: time must increase from row to row (row {k + 1}: {t[k]:g} s, "
+                         f"then {t[k + 1]:g} s)")
+    return t
 
 
 def _body_z(roll, pitch, yaw) -> np.ndarray:
@@ -329,10 +337,8 @@ def write(result: Identification, scenario, out_dir: Path) -> Path:
     out_dir.mkdir(parents=True, exist_ok=True)
     model = identified_scenario(result, scenario)
     path = out_dir / "scenario.toml"
-    path.write_text(scenario_toml(model.model_dump(exclude_unset=True),
-                                  "The scenario the log flew, with the vehicle `slflc identify` found."),
-                    encoding="utf-8")
-    (out_dir / "vehicle.toml").write_text(result.toml(), encoding="utf-8")
-    (out_dir / "identification.json").write_text(json.dumps(result.as_json(), indent=2, allow_nan=False),
-                                                 encoding="utf-8")
+    write_text(path, scenario_toml(model.model_dump(exclude_unset=True),
+                                   "The scenario the log flew, with the vehicle `slflc identify` found."))
+    write_text(out_dir / "vehicle.toml", result.toml())
+    write_text(out_dir / "identification.json", json.dumps(result.as_json(), indent=2, allow_nan=False))
     return path

@@ -19,6 +19,7 @@ from __future__ import annotations
 import copy
 import hashlib
 import json
+import os
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -30,6 +31,7 @@ from slflc.experiments import campaign as campaigns
 from slflc.scenario.schema import ScenarioError
 from slflc.scenario.files import parse_scenario
 from slflc.report.plots import fit_texts
+from slflc.core.storage import replacing, save_figure, write_text
 
 AXES = ("x", "y", "z")
 LAW = "sl_flc"
@@ -174,6 +176,19 @@ def _suggest(trial, setup: TuneSetup) -> dict:
     return params
 
 
+def _stale_trial_retry() -> dict:
+    """RDBStorage's argument for Optuna's callback that enqueues a heartbeat-stale trial's
+    parameters once more (named heartbeat_stale_trial_callback since Optuna 4.9)."""
+    import inspect
+
+    import optuna
+
+    if "heartbeat_stale_trial_callback" in inspect.signature(optuna.storages.RDBStorage).parameters:
+        return {"heartbeat_stale_trial_callback":
+                optuna.storages.RetryHeartbeatStaleTrialCallback(max_retry=1)}
+    return {"failed_trial_callback": optuna.storages.RetryFailedTrialCallback(max_retry=1)}
+
+
 def open_study(storage: str, name: str, directions: list[str], sampler):
     """Create or load the Optuna study ``name`` in ``storage`` (any RDB URL Optuna accepts); a
     URL that does not parse, a driver that is missing, a database that cannot be reached or is
@@ -187,7 +202,10 @@ def open_study(storage: str, name: str, directions: list[str], sampler):
 
         with warnings.catch_warnings():  # the heartbeat is "experimental" in Optuna 3-5
             warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
-            rdb = optuna.storages.RDBStorage(storage, heartbeat_interval=30, grace_period=90)
+            rdb = optuna.storages.RDBStorage(
+                storage, heartbeat_interval=30, grace_period=90,
+                # and its parameters flown again (a killed trial of this machine: retry_killed_trials)
+                **_stale_trial_retry())
         return optuna.create_study(storage=rdb, study_name=name, load_if_exists=True,
                                    directions=directions, sampler=sampler)
     except (ImportError, ValueError, optuna.exceptions.OptunaError) as exc:
@@ -211,12 +229,18 @@ def run_tune(setup: TuneSetup, out_dir: Path, trials: int, storage: str | None =
     directions = ["minimize"] * (2 if setup.second else 1)
     study = open_study(storage, study_name(setup), directions,
                        optuna.samplers.TPESampler(seed=sampler_seed, n_startup_trials=8))
+    retry_killed_trials(study)
+    # a resumed study goes on from where it is: the sampler's seed moves with the trials it
+    # holds, so that a rerun does not draw the first run's points again (deterministic still)
+    study.sampler = optuna.samplers.TPESampler(seed=sampler_seed + len(study.trials),
+                                               n_startup_trials=8)
     if not any(t.user_attrs.get("paper") for t in study.trials):  # once, even when shared
         study.set_user_attr("objective", {"flights": len(setup.flights), "gains": setup.gains,
                                           "second": setup.second, "law": LAW})
         study.enqueue_trial(paper_params(setup), user_attrs={"paper": True})
 
     def objective(trial):
+        trial.set_user_attr("owner", _owner())
         params = _suggest(trial, setup)
         values, rows, why = evaluate(setup, params, engine)
         if values is None:
@@ -225,8 +249,9 @@ def run_tune(setup: TuneSetup, out_dir: Path, trials: int, storage: str | None =
         trial.set_user_attr("flights", len(rows))
         return values if setup.second else values[0]
 
-    states = (optuna.trial.TrialState.COMPLETE, optuna.trial.TrialState.PRUNED,
-              optuna.trial.TrialState.FAIL)
+    # a FAIL is a trial whose process was killed (its parameters are flown again, above): it
+    # is not one of the finished trials asked for
+    states = (optuna.trial.TrialState.COMPLETE, optuna.trial.TrialState.PRUNED)
     finished = len(study.get_trials(deepcopy=False, states=states))
     if finished < trials:
         callback = optuna.study.MaxTrialsCallback(trials, states=states)
@@ -234,6 +259,43 @@ def run_tune(setup: TuneSetup, out_dir: Path, trials: int, storage: str | None =
                        show_progress_bar=progress, catch=())
     write_results(study, setup, out_dir)
     return study
+
+
+def _owner() -> str:
+    import socket
+
+    return f"{socket.gethostname()}:{os.getpid()}"
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def retry_killed_trials(study) -> list[int]:
+    """Trials left RUNNING by a process of this machine that is gone (killed): each is marked
+    failed and its parameters are enqueued again, so that a resumed study flies them instead of
+    dropping them. (A trial of another machine's process is left to Optuna's heartbeat.)
+    Returns the numbers of the trials retried."""
+    import optuna
+
+    host = _owner().rsplit(":", 1)[0]
+    retried = []
+    for trial in study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.RUNNING,)):
+        owner = trial.user_attrs.get("owner", "")
+        where, _, pid = owner.rpartition(":")
+        if where != host or not pid.isdigit() or _alive(int(pid)):
+            continue
+        study.tell(trial.number, state=optuna.trial.TrialState.FAIL)
+        attrs = {"retry_of": trial.number, **({"paper": True} if trial.user_attrs.get("paper") else {})}
+        study.enqueue_trial(trial.params, user_attrs=attrs)
+        retried.append(trial.number)
+    return retried
 
 
 def best_trial(study):
@@ -257,8 +319,9 @@ def write_results(study, setup: TuneSetup, out_dir: Path) -> None:
     data["name"] = f"{setup.base['name']}_tuned"
     data["description"] = (f"{setup.base['name']} with SL-FLC's parameters tuned by slflc tune "
                            f"(trial {best.number} of study {study.study_name})")
-    (out_dir / "best.toml").write_text(to_toml(data))
-    paper = next((t for t in study.trials if t.user_attrs.get("paper")), None)
+    write_text(out_dir / "best.toml", to_toml(data))
+    paper = next((t for t in study.trials if t.user_attrs.get("paper")
+                  and t.state != optuna.trial.TrialState.FAIL), None)
     summary = {
         "study": study.study_name, "trials": len(study.trials),
         "completed": len(complete),
@@ -271,8 +334,9 @@ def write_results(study, setup: TuneSetup, out_dir: Path) -> None:
                       + ([SECOND_OBJECTIVES[setup.second]] if setup.second else []),
         "flights_per_trial": len(setup.flights),
     }
-    (out_dir / "tune.json").write_text(json.dumps(summary, indent=2))
-    study.trials_dataframe().to_csv(out_dir / "trials.csv", index=False)
+    write_text(out_dir / "tune.json", json.dumps(summary, indent=2))
+    with replacing(out_dir / "trials.csv") as tmp:
+        study.trials_dataframe().to_csv(tmp, index=False)
     plot_study(study, out_dir / "figures", setup)
 
 
@@ -304,7 +368,7 @@ def plot_study(study, figures: Path, setup: TuneSetup) -> None:
     ax.set_title("Optimisation history", fontsize=10)
     ax.legend(fontsize=7)
     fit_texts(fig)
-    fig.savefig(figures / "history.png", dpi=110)
+    save_figure(fig, figures / "history.png", dpi=110)
     plt.close(fig)
 
     if setup.second:
@@ -319,7 +383,7 @@ def plot_study(study, figures: Path, setup: TuneSetup) -> None:
         ax.set_title("Pareto front", fontsize=10)
         ax.legend(fontsize=7)
         fit_texts(fig)
-        fig.savefig(figures / "pareto.png", dpi=110)
+        save_figure(fig, figures / "pareto.png", dpi=110)
         plt.close(fig)
 
     if len(complete) >= 2:
@@ -340,7 +404,7 @@ def plot_study(study, figures: Path, setup: TuneSetup) -> None:
             ax.set_xlabel("importance for the mean Euclidean error (PED-ANOVA)")
             ax.set_title("Parameter importances", fontsize=10)
             fit_texts(fig)
-            fig.savefig(figures / "importances.png", dpi=110)
+            save_figure(fig, figures / "importances.png", dpi=110)
             plt.close(fig)
 
 

@@ -22,6 +22,7 @@ from slflc.scenario.schema import LAWS, LAW_LABELS, vehicle_model_preset
 from slflc.paper import calibration, case_studies, learning, second_order, seeds
 from slflc.report.summary import machine, save_summary
 from slflc.scenario.files import parse_scenario, with_airframe
+from slflc.core.storage import replacing
 
 SECTIONS = ("second-order", "cases", "statistics", "learning", "airframes", "calibrated", "seeds")
 #: the statistics campaigns (study -> the packaged campaign file)
@@ -127,7 +128,7 @@ def reproduce(out_dir: Path, sections=SECTIONS, workers: int | None = None,
     case_responses: dict[str, dict] = {case: {} for case in case_studies.CASES}
     statistics: dict[str, list[dict]] = {"mass_drop": [], "wind": []}
     specs = statistics_campaigns(laws) if "statistics" in sections else {}
-    stats_flights = sum(len(campaign.expand(spec)) for spec in specs.values())
+    stats_flights = sum(campaign.flight_count(spec) for spec in specs.values())
     summary: dict = {}
     airframe_jobs = ([(case, a) for a in OTHER_AIRFRAMES for case in case_studies.CASES]
                      if "airframes" in sections else [])
@@ -272,7 +273,8 @@ def _statistics_summary(statistics, specs, laws, out_dir: Path) -> dict:
     frame = pd.DataFrame(sorted(statistics["mass_drop"] + statistics["wind"],  # in run order
                                 key=lambda r: (levels[r["level"]], r["run"], laws.index(r["law"]))))
     (out_dir / "data").mkdir(parents=True, exist_ok=True)
-    frame.to_parquet(out_dir / "data" / "statistics.parquet", index=False)
+    with replacing(out_dir / "data" / "statistics.parquet") as tmp:
+        frame.to_parquet(tmp, index=False)
     mass = case_studies.group_statistics(statistics["mass_drop"], _levels(mass_jobs), laws)
     mass_ss = case_studies.group_statistics(statistics["mass_drop"], _levels(mass_jobs), laws,
                                            "steady_state_mean_euclidean_error_m")

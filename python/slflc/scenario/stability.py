@@ -264,21 +264,26 @@ def sampled_refusal(scenario: Scenario, law: str = "sl_flc") -> str | None:
 def format_analysis(result: dict[str, AxisAnalysis], flown: dict | None = None) -> str:
     """A short table of :func:`analyze`'s result; ``flown``: each axis' flown onset of
     alpha_d (None: not flown), printed beside the predicted boundary."""
-    lines = [f"{'axis':<5}{'kp':>8}{'ki':>8}{'kd':>8}  {'eq. 30':<8}{'margin':>9}  "
-             f"{'sampled':<9}{'rho':>8}  {'vehicle':<9}{'rho':>8}{'GM':>8}{'PM (deg)':>10}"
-             f"{'alpha_d bound':>15}{'flown':>8}"]
+    header = ["axis", "kp", "ki", "kd", "eq. 30", "margin", "sampled", "rho", "vehicle", "rho",
+              "GM", "PM (deg)", "alpha_d bound", "flown"]
+    left = {0, 4, 6, 8}  # the words; the numbers align right
     yes = {True: "stable", False: "UNSTABLE"}
     number = lambda v, f: format(v, f) if v is not None else "-"  # noqa: E731
+    rows = [header]
     for axis, a in result.items():
         gm, pm = a.margins["gain_margin"], a.margins["phase_margin_deg"]
-        lines.append(
-            f"{axis:<5}{a.pid['kp']:>8.3f}{a.pid['ki']:>8.3f}{a.pid['kd']:>8.3f}  "
-            f"{yes[a.continuous['stable']]:<8}{a.continuous['margin']:>9.3f}  "
-            f"{yes[a.sampled.stable]:<9}{a.sampled.spectral_radius:>8.4f}  "
-            f"{yes[a.sampled_with_response.stable]:<9}{a.sampled_with_response.spectral_radius:>8.4f}"
-            f"{number(gm, '.2f'):>8}{number(pm, '.1f'):>10}"
-            f"{number(a.predicted_alpha_d, '.3f'):>15}"
-            f"{number((flown or {}).get(axis), '.3f'):>8}")
+        rows.append([axis, f"{a.pid['kp']:.3f}", f"{a.pid['ki']:.3f}", f"{a.pid['kd']:.3f}",
+                     yes[a.continuous['stable']], f"{a.continuous['margin']:.3f}",
+                     yes[a.sampled.stable], f"{a.sampled.spectral_radius:.4f}",
+                     yes[a.sampled_with_response.stable],
+                     f"{a.sampled_with_response.spectral_radius:.4f}",
+                     number(gm, ".2f"), number(pm, ".1f"), number(a.predicted_alpha_d, ".3f"),
+                     number((flown or {}).get(axis), ".3f")])
+    # each column as wide as its widest cell, two spaces apart, whatever the gains' size
+    widths = [max(len(r[i]) for r in rows) for i in range(len(header))]
+    lines = ["  ".join(c.ljust(w) if i in left else c.rjust(w)
+                       for i, (c, w) in enumerate(zip(r, widths))).rstrip() for r in rows]
+
     def described(r: dict) -> str:
         if "delay_s" not in r:
             return f"a {r['first_order_lag_s']:.3f} s first-order lag (not identified: no hover)"

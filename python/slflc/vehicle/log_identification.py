@@ -33,6 +33,7 @@ from slflc.scenario.files import parse_scenario, scenario_toml, with_airframe
 from slflc.vehicle import multirotor_model as mm
 from slflc.vehicle.logs import segments as seg
 from slflc.vehicle.logs.table import FlightTable
+from slflc.core.storage import save_figure, write_text
 
 MIN_PIECE_S = 3.0
 AXES = ("x", "y", "z")
@@ -285,15 +286,15 @@ def write(result: dict, tables: dict, scenario, out_dir) -> "Path":
         data["controllers"] = [law for law in model.controllers if law not in refused] or ["flc"]
         model = parse_scenario(data, "identified")
     path = out_dir / "scenario.toml"
-    path.write_text(scenario_toml(model.model_dump(exclude_unset=True),
-                                  f"The vehicle `slflc identify` found in {result['log']}."), encoding="utf-8")
+    write_text(path, scenario_toml(model.model_dump(exclude_unset=True),
+                                   f"The vehicle `slflc identify` found in {result['log']}."))
     lines = [f"# A model of the vehicle that flew {result['log']}, from `slflc identify`."]
     for table, keys in tables.items():
         lines += ["", f"[{table}]"] + [f"{k} = {v!r}" for k, v in keys.items()]
-    (out_dir / "vehicle.toml").write_text("\n".join(lines) + "\n", encoding="utf-8")
+    write_text(out_dir / "vehicle.toml", "\n".join(lines) + "\n")
     saved = {k: v for k, v in result.items() if not k.startswith("_")}
-    (out_dir / "identification.json").write_text(
-        json.dumps({**saved, "tables": tables}, indent=2, allow_nan=False, default=float), encoding="utf-8")
+    write_text(out_dir / "identification.json",
+               json.dumps({**saved, "tables": tables}, indent=2, allow_nan=False, default=float))
     if "_series" in result:
         figures(result, out_dir / "figures")
     return path
@@ -343,5 +344,5 @@ def held_out_figure(plt, path, title: str, time, rows, xlabel: str) -> None:
     axes[-1].set_xlabel(xlabel)
     fig.suptitle(title)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path, dpi=110)
     plt.close(fig)
