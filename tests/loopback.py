@@ -14,10 +14,22 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
+def ends_with_the_tests() -> None:
+    """For ``preexec_fn``: the child gets SIGTERM when the test process dies (Linux's
+    PR_SET_PDEATHSIG), so a test killed by a timeout leaves no simulator running."""
+    import ctypes
+    import signal
+
+    try:
+        ctypes.CDLL(None).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG = 1
+    except (OSError, AttributeError):
+        pass
+
+
 def slflc(*args, **kw) -> subprocess.Popen:
     """`python -m slflc.cli ARGS` as a process whose output (stdout and stderr) is a text pipe."""
     return subprocess.Popen([sys.executable, "-m", "slflc.cli", *args], stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT, text=True, **kw)
+                            stderr=subprocess.STDOUT, text=True, preexec_fn=ends_with_the_tests, **kw)
 
 
 def hover_scenario(tmp_path, duration=30.0):

@@ -19,7 +19,7 @@ import time
 import pytest
 
 from slflc.vehicle.sitl import EARTH_RADIUS, ORIGIN
-from loopback import free_port
+from loopback import ends_with_the_tests, free_port
 
 pytestmark = [pytest.mark.realtime, pytest.mark.timeout(180)]
 if shutil.which("mavproxy.py") is None:
@@ -52,11 +52,12 @@ class MavProxy:
         self.sitl = subprocess.Popen(
             [sys.executable, "-m", "slflc.cli", "sitl", "--connection", f"udpout:127.0.0.1:{port}",
              "--autopilot", flavour, "--on-ground", "--speed", "2"],
-            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+            preexec_fn=ends_with_the_tests)
         self.proxy = subprocess.Popen(
             ["mavproxy.py", f"--master=udpin:127.0.0.1:{port}", f"--state-basedir={tmp_path}"],
             stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-            bufsize=1)
+            bufsize=1, preexec_fn=ends_with_the_tests)
         self.lines: queue.Queue[str] = queue.Queue()
         self.seen: list[str] = []
         threading.Thread(target=self._read, daemon=True).start()

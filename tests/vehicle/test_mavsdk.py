@@ -19,7 +19,7 @@ from mavsdk.plugins.offboard import Attitude, AttitudeRate, Offboard  # noqa: E4
 from mavsdk.plugins.param import Param  # noqa: E402
 from mavsdk.plugins.telemetry import FlightMode, LandedState, Telemetry  # noqa: E402
 
-from loopback import free_port, wait_for  # noqa: E402
+from loopback import ends_with_the_tests, free_port, wait_for  # noqa: E402
 
 pytestmark = [pytest.mark.timeout(60), pytest.mark.realtime]
 
@@ -31,7 +31,8 @@ class Session:
         self.sitl = subprocess.Popen(
             [sys.executable, "-m", "slflc.cli", "sitl", "--connection", f"udpout:127.0.0.1:{port}",
              "--autopilot", flavour, "--on-ground"],
-            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+            preexec_fn=ends_with_the_tests)
         mavsdk.log_subscribe(lambda *args: None)  # keep MAVSDK's console quiet
         self.sdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
         self.sdk.add_any_connection(f"udpin://127.0.0.1:{port}")

@@ -22,7 +22,7 @@ from mavsdk.plugins.offboard import Offboard, PositionNedYaw  # noqa: E402
 from mavsdk.plugins.telemetry import LandedState, Telemetry  # noqa: E402
 
 from slflc.scenario import AIRFRAMES  # noqa: E402
-from loopback import free_port, wait_for  # noqa: E402
+from loopback import ends_with_the_tests, free_port, wait_for  # noqa: E402
 
 pytestmark = [pytest.mark.realtime, pytest.mark.timeout(240)]
 SPEED = 4.0          # simulated seconds per wall second
@@ -36,7 +36,8 @@ class Session:
         self.sitl = subprocess.Popen(
             [sys.executable, "-m", "slflc.cli", "sitl", "--connection", f"udpout:127.0.0.1:{port}",
              "--autopilot", flavour, "--on-ground", "--speed", str(SPEED), "--airframe", airframe],
-            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+            preexec_fn=ends_with_the_tests)
         mavsdk.log_subscribe(lambda *args: None)
         self.sdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
         self.sdk.add_any_connection(f"udpin://127.0.0.1:{port}")

@@ -120,6 +120,8 @@ def test_clear_set_current_and_refusals(vehicle):
     assert vehicle.take("MISSION_ACK")[0].type == MAV.MAV_MISSION_NO_SPACE
     bad_frame = GCS.mission_item_int_encode(1, 1, 0, MAV.MAV_FRAME_BODY_FRD, 16, 0, 1, 0, 0, 0, 0, 0, 0, 1.0)
     assert upload(vehicle, [bad_frame]) == MAV.MAV_MISSION_UNSUPPORTED_FRAME
+    unknown = GCS.mission_item_int_encode(1, 1, 0, MAV.MAV_FRAME_MISSION, 31999, 0, 1, 0, 0, 0, 0, 0, 0, 0)
+    assert upload(vehicle, [unknown]) == MAV.MAV_MISSION_UNSUPPORTED  # no MAV_CMD 31999
     nan_lat = GCS.mission_item_encode(1, 1, 0, MAV.MAV_FRAME_GLOBAL_RELATIVE_ALT, 16, 0, 1, 0, 0, 0, 0,
                                       math.nan, 8.5, 2.0)
     v = vehicle

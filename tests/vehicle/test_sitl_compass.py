@@ -115,3 +115,32 @@ def test_the_rear_rotor_does_not_lose_pitch_authority_at_full_thrust():
         assert np.allclose(sim.vehicle.position, (-3.0, 0.0, HEIGHT), atol=0.1)
     finally:
         sim.link.close()
+
+
+@pytest.mark.parametrize("flavour", ["px4", "ardupilot"])
+@pytest.mark.parametrize("airframe", AIRFRAMES)
+def test_a_move_that_climbs_too_stays_within_the_tilt_limit(airframe, flavour):
+    """From an outside review: offboard from (-2 N, +1 E, 0.5 m up) to (0, 0, 2.4 m), a climb
+    beside the move, tilted a quadrotor to 46.7 deg (its allocation kept the collective and
+    scaled the roll and pitch torques; the climb's acceleration excited the hold)."""
+    scenario = parse_scenario({"trajectory": {"kind": "hover", "center": [-2.0, -1.0, 0.5]},
+                               "vehicle": {"airframe": airframe}})
+    sim = SimulatedAutopilot(scenario, SitlOptions(connection="udpout:127.0.0.1:9", autopilot=flavour))
+    try:
+        mask = 0b1101_1111_1000
+        target = GCS.set_position_target_local_ned_encode(0, 1, 1, MAV.MAV_FRAME_LOCAL_NED, mask, 0.0,
+                                                          0.0, -2.4, 0, 0, 0, 0, 0, 0, 0, 0)
+        sim.handle(as_received(target))
+        mode = "offboard" if flavour == "px4" else "guided"
+        sim.handle(as_received(modes.set_mode_command(GCS, 1, 1, sim.autopilot, mode)))
+        tilt = 0.0
+        for k in range(800):
+            if k % 10 == 0:
+                sim.handle(as_received(target))
+            assert sim.advance(), sim.crashed
+            tilt = max(tilt, math.degrees(_core.total_tilt(*sim.vehicle.attitude[:2])))
+        assert tilt < sim.scenario.controller.tilt_max_deg, tilt
+        assert math.dist(sim.vehicle.position, (0.0, 0.0, 2.4)) < 0.1
+    finally:
+        sim.link.close()
+

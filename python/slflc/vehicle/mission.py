@@ -61,6 +61,8 @@ class MissionItem:
         """The MAV_MISSION_RESULT that refuses this item, or None when it may be flown."""
         if self.frame not in FRAMES:
             return MAV.MAV_MISSION_UNSUPPORTED_FRAME
+        if self.command not in MAV.enums["MAV_CMD"]:  # a command no dialect names, as PX4 answers
+            return MAV.MAV_MISSION_UNSUPPORTED
         if self.command in POSITIONED:
             if not (math.isfinite(self.latitude) and abs(self.latitude) <= 90.0):
                 return MAV.MAV_MISSION_INVALID_PARAM5_X

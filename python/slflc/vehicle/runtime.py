@@ -458,9 +458,14 @@ class OffboardRuntime:
                     "controller_rejections": self.controller.rejected,
                     **{f"loop_{k}": v for k, v in vars(self.loop).items()},
                     **{f"link_{k}": v for k, v in vars(self.link.counters).items()}}
-        self.say(f"{decision.status}; log: {self.options.log_path}")
+        status = decision.status
+        refused = self.link.counters.bad_signature
+        if refused and self.autopilot is None:  # say why the autopilot was never heard
+            status += (f" ({refused} frames refused for their signature: unsigned, or signed with "
+                       "another key; use the same --signing-key on both ends)")
+        self.say(f"{status}; log: {self.options.log_path}")
         self.say("counters: " + ", ".join(f"{k} {v}" for k, v in counters.items()))
-        return FlightResult(decision.status, decision.exit_code, counters=counters)
+        return FlightResult(status, decision.exit_code, counters=counters)
 
 
 class _ControlledFlight:

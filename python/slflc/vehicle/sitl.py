@@ -56,7 +56,7 @@ TAKEOFF_SPEED = 1.0    # m/s
 CRUISE_SPEED = 2.0     # m/s horizontally, to a hold target (return, reposition, position set-point)
 CRUISE_ACCELERATION = 1.5  # m/s^2 horizontally (PX4 MPC_ACC_HOR 3, ArduCopter WPNAV_ACCEL 2.5: gentler, for the FLC hold)
 CLIMB_SPEED = 1.5      # m/s vertically at most (above either autopilot's landing speed)
-CLIMB_ACCELERATION = 1.5   # m/s^2
+CLIMB_ACCELERATION = 0.7   # m/s^2 vertically: a climb beside a horizontal move stays within the tilt limit
 CRASH_SPEED = 3.5      # m/s: a touchdown faster than the fastest landing either autopilot allows
 SETPOINT_STREAM = 0.5  # s: offboard needs a set-point at least this recent (PX4: > 2 Hz)
 FORCED_DISARM = 21196  # MAV_CMD_COMPONENT_ARM_DISARM param2 that disarms in the air
@@ -442,7 +442,9 @@ class SimulatedAutopilot:
         command = self.command()
         if not self.armed:
             command = _core.AttitudeThrustCommand(0.0, 0.0, self.vehicle.attitude[2], 0.0)
-        standing = self.landed and not (self.armed and command.thrust > 1.1 * self.mass * flight.GRAVITY)
+        # on the gear until the thrust clearly exceeds the weight (a climb from rest at the
+        # approach's 0.7 m/s^2 asks for 1.07 m g)
+        standing = self.landed and not (self.armed and command.thrust > 1.03 * self.mass * flight.GRAVITY)
         if self.landed and not standing:
             self.landed = False
             self.event("took off")
@@ -890,6 +892,9 @@ class SimulatedAutopilot:
         finally:
             for sig, handler in handlers.items():
                 signal.signal(sig, handler)
+            if self.link.counters.bad_signature:
+                self.event(f"{self.link.counters.bad_signature} frames refused for their signature "
+                           "(unsigned, or signed with another key)")
             self.link.close()
             if self.mocap is not None:
                 self.mocap.close()

@@ -440,10 +440,11 @@ inline MixerResult mix_tricopter(const TricopterParams& p, double collective,
 // The effectiveness matrix B maps the rotor thrusts to (T, tau_x, tau_y, tau_z): columns
 // (1, y_i, -x_i, spin_i kappa), as fixed_rotor_wrench(). The thrusts that meet a wrench are its
 // least-norm solution B^+ w with B^+ = B^T (B B^T)^-1 (in the manner of PX4's control allocator,
-// ControlAllocationPseudoInverse). Saturation (PX4's priorities for a multirotor, thrust and
-// roll/pitch before yaw): when a rotor leaves [min, max], the yaw torque is scaled down first;
-// if no yaw fits, yaw is dropped and the roll and pitch torques are scaled down keeping thrust;
-// what still does not fit is clamped. Thrust is linear in each scale, so the largest scale that
+// ControlAllocationPseudoInverse). Saturation (PX4's priorities for a multirotor, roll/pitch
+// before thrust before yaw): a rotor above its maximum first lowers the collective until the
+// roll and pitch torques fit (as far as no rotor falls below its minimum); then, when a rotor
+// leaves [min, max], the yaw torque is scaled down; if no yaw fits, yaw is dropped and the roll
+// and pitch torques are scaled down keeping thrust; what still does not fit is clamped. Thrust is linear in each scale, so the largest scale that
 // fits is found exactly, rotor by rotor.
 struct Allocation {
     double pinv[max_rotors][4] = {};  // B^+
@@ -504,11 +505,23 @@ inline MixerResult allocate(const TricopterParams& p, double collective, const V
     const double kf = p.thrust_coefficient;
     const double tmin = kf * p.rotor_speed_min * p.rotor_speed_min;
     const double tmax = kf * p.rotor_speed_max * p.rotor_speed_max;
-    double thrust_part[max_rotors], roll_pitch[max_rotors], yaw[max_rotors], base[max_rotors];
+    double roll_pitch[max_rotors], yaw[max_rotors];
     for (int i = 0; i < a.rotors; ++i) {
-        thrust_part[i] = a.pinv[i][0] * collective;
         roll_pitch[i] = a.pinv[i][1] * torque.x + a.pinv[i][2] * torque.y;
         yaw[i] = a.pinv[i][3] * torque.z;
+    }
+    // roll and pitch before thrust (PX4's priority): a rotor above its maximum lowers the
+    // collective, as far as every rotor stays above its minimum, before the torques are scaled
+    double lowered = collective;
+    for (int i = 0; i < a.rotors; ++i)
+        if (a.pinv[i][0] > 0.0 && a.pinv[i][0] * lowered + roll_pitch[i] > tmax)
+            lowered = (tmax - roll_pitch[i]) / a.pinv[i][0];
+    bool floor_kept = true;
+    for (int i = 0; i < a.rotors; ++i) floor_kept = floor_kept && a.pinv[i][0] * lowered + roll_pitch[i] >= tmin;
+    if (lowered < collective && lowered > 0.0 && floor_kept) collective = lowered;
+    double thrust_part[max_rotors], base[max_rotors];
+    for (int i = 0; i < a.rotors; ++i) {
+        thrust_part[i] = a.pinv[i][0] * collective;
         base[i] = thrust_part[i] + roll_pitch[i];
     }
     MixerResult r;
