@@ -13,6 +13,8 @@ import pytest
 
 from slflc.experiments import campaign as campaigns
 
+pytestmark = pytest.mark.slow  # campaigns in subprocesses, with faults
+
 TINY = """
 name = "tiny"
 scenario = "case_III_wind.toml"

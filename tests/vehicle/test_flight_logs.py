@@ -16,6 +16,8 @@ import numpy as np
 import pytest
 from scipy import optimize, signal
 
+pytestmark = pytest.mark.slow  # identification on real logs: seconds a test
+
 ROOT = Path(__file__).resolve().parents[2]  # the project's root (tests/vehicle/../..)
 LOGS = Path(os.environ.get("SLFLC_FLIGHT_LOGS", ROOT.parent / "shared" / "flight-logs"))
 needs_logs = pytest.mark.skipif(not LOGS.is_dir(), reason=f"no real flight logs at {LOGS} (see "

@@ -11,6 +11,8 @@ from slflc.scenario.schema import Scenario
 from slflc.sim import flight
 from slflc.vehicle.flight_log import COLUMNS, FlightLogWriter
 
+pytestmark = pytest.mark.slow  # the CLI in subprocesses on damaged logs
+
 
 def run_cli(*args):
     return subprocess.run([sys.executable, "-m", "slflc.cli", *args], capture_output=True,
