@@ -116,8 +116,8 @@ def test_the_modules_import_each_other_without_a_cycle():
 
 def test_the_checker_reports_an_import_up_the_layers_and_not_one_down():
     """The direction test can fail: the core importing the CLI is reported, the reverse is not."""
-    up = ("slflc.core.laws", "slflc.cli.commands", "python/slflc/core/laws.py:1", False)
-    down = ("slflc.cli.commands", "slflc.core.laws", "python/slflc/cli/commands.py:1", False)
+    up = ("slflc.core.laws", "slflc.cli.vehicle", "python/slflc/core/laws.py:1", False)
+    down = ("slflc.cli.vehicle", "slflc.core.laws", "python/slflc.cli.vehicle.py:1", False)
     assert against_the_layers([up, down]) == [up[:3]]
 
 

@@ -5,7 +5,7 @@ import json
 import pytest
 from click.testing import CliRunner
 
-from slflc.cli.commands import main
+from slflc.cli import main
 
 
 @pytest.mark.slow

@@ -6,7 +6,7 @@ import pytest
 from click.testing import CliRunner
 
 import slflc
-from slflc.cli.commands import main
+from slflc.cli import main
 from slflc.paper.second_order import SecondOrderStudy
 
 

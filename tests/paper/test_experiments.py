@@ -9,7 +9,7 @@ from click.testing import CliRunner
 
 from slflc.sim import flight
 from slflc.report import runs
-from slflc.cli.commands import main
+from slflc.cli import main
 from slflc.scenario.schema import LAWS, ScenarioError
 from slflc.scenario.files import load_scenario, parse_scenario
 from slflc.paper import case_studies

@@ -8,7 +8,7 @@ import pytest
 from click.testing import CliRunner
 
 from slflc.sim import flight
-from slflc.cli.commands import main
+from slflc.cli import main
 from slflc.scenario.schema import LAWS, Scenario
 from slflc.scenario.files import parse_scenario
 

@@ -1,5 +1,6 @@
-"""The command line, ``slflc``: its commands and the benchmarks ``slflc bench`` runs."""
+"""The command line, ``slflc``: one module per group of commands (paper, simulation, vehicle,
+experiments, bench), the options they share (options) and how they end (errors)."""
 
-from slflc.cli.commands import main
+from slflc.cli.group import main
 
 __all__ = ["main"]

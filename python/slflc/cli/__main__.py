@@ -1,5 +1,5 @@
 """`python -m slflc.cli` runs the command line (as `python -m slflc` does)."""
 
-from slflc.cli.commands import main
+from slflc.cli.group import main
 
 main()

@@ -2,9 +2,13 @@
 
 from __future__ import annotations
 
+import json
 import time
 
+import click
+
 from slflc import _core
+from slflc.cli.errors import fail_on_value_error
 from slflc.report.summary import machine
 from slflc.paper import reproduce, second_order
 from slflc.scenario.configuration import flight_config
@@ -104,3 +108,17 @@ def run(quick: bool = False) -> dict:
     if not quick:
         figures["reproduce_s"] = reproduce_s()
     return figures
+
+
+@click.command()
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")
+@click.option("--quick", is_flag=True, help="Fewer repetitions (for smoke tests).")
+@fail_on_value_error
+def bench(as_json: bool, quick: bool) -> None:
+    """Measure the speed of the core, the binding and the studies."""
+    figures = run(quick=quick)
+    if as_json:
+        click.echo(json.dumps(figures))
+    else:
+        for key, value in figures.items():
+            click.echo(f"{key:>24}: {value:.4g}" if isinstance(value, float) else f"{key:>24}: {value}")
