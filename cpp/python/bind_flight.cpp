@@ -386,9 +386,9 @@ void bind_value_types(nb::module_& m) {
 void bind_configuration(nb::module_& m) {
     m.attr("standard_gravity") = slflc::standard_gravity;
     const auto law_index = [](const std::string& law) {
-        for (int i = 0; i < static_cast<int>(std::size(slflc::law_names)); ++i)
-            if (law == slflc::law_names[i].key) return i;
-        throw nb::value_error(("controller: unknown law " + law).c_str());
+        const int i = slflc::law_index(law.c_str());
+        if (i < 0) throw nb::value_error(("controller: unknown law " + law).c_str());
+        return i;
     };
     m.def("axis_params",
           [law_index](const ControllerSettings& s, const std::string& law, int axis) {

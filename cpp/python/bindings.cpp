@@ -32,6 +32,22 @@ nb::dict counters_dict(const slflc::AxisCounters& c) {
     return d;
 }
 
+// One law of the core's registry (slflc/controller.hpp) in the module's `laws` table.
+template <class Axis>
+void add_law(nb::dict& laws) {
+    nb::dict law;
+    law["label"] = Axis::law.label;
+    law["accelerometer"] = Axis::law.accelerometer;
+    law["colour"] = Axis::law.colour;
+    law["params"] = nb::type<typename Axis::params_type>();
+    law["axis"] = nb::type<Axis>();
+    laws[Axis::law.key] = law;
+}
+template <std::size_t... I>
+void add_laws(nb::dict& laws, std::index_sequence<I...>) {
+    (add_law<std::variant_alternative_t<I, slflc::Laws::Law>>(laws), ...);
+}
+
 template <class Axis, class Params>
 void bind_axis(nb::module_& m, const char* name, const char* doc) {
     nb::class_<Axis>(m, name, doc)
@@ -167,27 +183,9 @@ NB_MODULE(_core, m) {
     bind_axis<slflc::L1Axis, L1Params>(m, "L1Axis", "L1 adaptive augmentation of FLC, one axis");
     bind_axis<slflc::IndiAxis, IndiParams>(m, "IndiAxis", "INDI of one outer-loop axis");
 
-    // {name: {"label", "params", "axis"}} in the order of the core's AxisParams
+    // {key: {"label", "accelerometer", "colour", "params", "axis"}}, from the core's registry
     nb::dict laws;
-    const nb::handle params_types[] = {
-        nb::type<FlcParams>(),           nb::type<FlcIParams>(), nb::type<SlflcParams>(),
-        nb::type<DobFlcParams>(),        nb::type<PidEquivalentParams>(), nb::type<L1Params>(),
-        nb::type<IndiParams>()};
-    const nb::handle axis_types[] = {
-        nb::type<slflc::FlcAxis>(),  nb::type<slflc::FlcIAxis>(),
-        nb::type<slflc::SlflcAxis>(), nb::type<slflc::DobFlcAxis>(),
-        nb::type<slflc::PidEquivalentAxis>(), nb::type<slflc::L1Axis>(),
-        nb::type<slflc::IndiAxis>()};
-    static_assert(sizeof(axis_types) / sizeof(axis_types[0]) ==
-                  std::variant_size_v<slflc::AxisParams>);
-    for (int i = 0; i < static_cast<int>(std::variant_size_v<slflc::AxisParams>); ++i) {
-        nb::dict law;
-        law["label"] = slflc::law_names[i].label;
-        law["accelerometer"] = slflc::law_names[i].accelerometer;
-        law["params"] = params_types[i];
-        law["axis"] = axis_types[i];
-        laws[slflc::law_names[i].key] = law;
-    }
+    add_laws(laws, std::make_index_sequence<slflc::Laws::size>{});
     m.attr("laws") = laws;
 
     m.def(

@@ -43,6 +43,35 @@ TEST(Laws, GainRuleIsGradientDescentOnTheCost) {
     EXPECT_NEAR(disturbance_estimate_rate(alpha, c), -alpha * dC_ddhat, 1e-6);  // eq. 19
 }
 
+// The law registry: one entry per law; a key finds its index and the index its law, by type.
+TEST(LawRegistry, KeysFindTheirLawAndTheLawItsParameters) {
+    EXPECT_EQ(slflc::Laws::size, std::variant_size_v<slflc::AxisParams>);
+    for (std::size_t i = 0; i < slflc::Laws::size; ++i) {
+        EXPECT_EQ(slflc::law_index(slflc::law_names[i].key), int(i));
+        for (std::size_t j = 0; j < i; ++j)
+            EXPECT_STRNE(slflc::law_names[i].key, slflc::law_names[j].key);
+        // with_law hands over the law's type: its params_type is the variant's alternative i
+        const std::size_t params_index = slflc::with_law(i, [](auto tag) {
+            using Axis = typename decltype(tag)::axis;
+            return slflc::AxisParams{typename Axis::params_type{}}.index();
+        });
+        EXPECT_EQ(params_index, i) << slflc::law_names[i].key;
+    }
+    EXPECT_EQ(slflc::law_index("sl_flc"), 2);
+    EXPECT_EQ(slflc::law_index("sl_fl"), -1);
+    EXPECT_EQ(slflc::law_index("sl_flc_"), -1);
+    EXPECT_EQ(slflc::law_index(""), -1);
+    EXPECT_STREQ(slflc::law_names[slflc::law_index("indi")].label, "INDI");
+    EXPECT_TRUE(slflc::law_names[slflc::law_index("indi")].accelerometer);
+    // an AxisController configured from a law's parameters flies that law
+    slflc::AxisController c;
+    slflc::SlflcParams p;
+    p.k1_des = p.k1_initial = 2.0;
+    p.k2_des = p.k2_initial = 3.0;
+    ASSERT_TRUE(c.configure(p));
+    EXPECT_EQ(c.k1(), 2.0);
+}
+
 TEST(FlcAxis, FeedbackPlusFeedforward) {
     FlcAxis axis;
     ASSERT_TRUE(axis.configure({4, 3, 0.0, {}}).ok);

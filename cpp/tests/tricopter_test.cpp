@@ -269,16 +269,39 @@ TEST(Random, ZigguratNormalsHaveTheNormalMomentsAndTails) {
 
 TEST(ControllerSettings, RefusalsNameTheScenarioKeyAndTheAxis) {
     ControllerSettings s;
-    EXPECT_TRUE(check_controller(s, 2));
+    EXPECT_TRUE(check_controller(s, slflc::law_index("sl_flc")));
     s.integral_gains = {1.0, 1.0, 100.0};  // z: k_int above k1 k2 = 8 * 3.8 (eq. 9)
-    const slflc::ConfigCheck c = check_controller(s, 1);
+    const slflc::ConfigCheck c = check_controller(s, slflc::law_index("flc_i"));
     EXPECT_FALSE(c);
     EXPECT_EQ(std::string(c.message).rfind("controller.integral_gains (z, flc_i): must be below", 0), 0u)
         << c.message;
     ControllerSettings r;
     r.position_gains_desired = {4.5, 1e4, 8.0};  // y: b1 b2 = 21.8 < b3 = k1_des alpha_d (eq. 30)
-    EXPECT_EQ(std::string(check_controller(r, 2).message).rfind("controller.disturbance_learning_rates (y, sl_flc)", 0), 0u);
-    EXPECT_TRUE(check_controller(r, 0));  // FLC flies k1 = 1e4 (no eq. 30)
+    EXPECT_EQ(std::string(check_controller(r, slflc::law_index("sl_flc")).message).rfind("controller.disturbance_learning_rates (y, sl_flc)", 0), 0u);
+    EXPECT_TRUE(check_controller(r, slflc::law_index("flc")));  // FLC flies k1 = 1e4 (no eq. 30)
+}
+
+// The registry fills every law from its own settings table: the law of axis_params() is the
+// registry's law at that index, and its fields come from the scenario keys the table names.
+TEST(ControllerSettings, EveryLawOfTheRegistryGetsItsOwnParameters) {
+    ControllerSettings s;
+    s.observer_gains = {3.0, 4.0, 5.0};
+    s.indi_filter_bandwidth = {11.0, 12.0, 13.0};
+    for (int law = 0; law < int(slflc::Laws::size); ++law)
+        for (int axis = 0; axis < 3; ++axis) {
+            const slflc::AxisParams p = axis_params(s, law, axis);
+            EXPECT_EQ(int(p.index()), law) << slflc::law_names[law].key;
+            EXPECT_TRUE(check_controller(s, law)) << slflc::law_names[law].key;
+        }
+    EXPECT_EQ(std::get<slflc::DobFlcParams>(axis_params(s, slflc::law_index("dob_flc"), 1)).observer_gain, 4.0);
+    EXPECT_EQ(std::get<slflc::IndiParams>(axis_params(s, slflc::law_index("indi"), 2)).filter_bandwidth, 13.0);
+    // FLC-I's unset k_int is 10 % of k1 k2; the PID-equivalent is SL-FLC's, frozen (eq. 29)
+    EXPECT_DOUBLE_EQ(std::get<slflc::FlcIParams>(axis_params(s, slflc::law_index("flc_i"), 2)).k_int,
+                     0.1 * s.position_gains_desired.z * s.velocity_gains_desired.z);
+    const auto pid = std::get<slflc::PidEquivalentParams>(axis_params(s, slflc::law_index("pid_equivalent"), 0));
+    const auto sl = std::get<slflc::SlflcParams>(axis_params(s, slflc::law_index("sl_flc"), 0));
+    EXPECT_EQ(pid.k1_des, sl.k1_des);
+    EXPECT_EQ(pid.alpha_d, sl.alpha_d);
 }
 
 TEST(ControllerSettings, DefaultFlightConfigFliesTheScenarioDefaults) {

@@ -326,9 +326,22 @@ inline bool winds_up(const AxisOutput& out, double delta, double effect_sign) no
 //        the law's part of a step: call finish_step() with its feedback, update state_, and
 //        return false if the state left its range;
 //   k1(), k2(), disturbance_estimate()          its gains and estimate as the paper names them.
+// A law's identity, declared once in its axis class (`static constexpr LawName law`): its key in
+// scenarios and on the command line, its label in tables and figures, whether it is flown with a
+// measured acceleration (AxisMeasurement::acceleration) where one exists, and its colour in plots
+// (a matplotlib colour name).
+struct LawName {
+    const char* key;
+    const char* label;
+    bool accelerometer;
+    const char* colour;
+};
+
 template <class Law, class Params, class State>
 class AxisBase {
 public:
+    using params_type = Params;
+
     // Returns the check; the axis keeps its previous parameters when it fails.
     ConfigCheck configure(const Params& params) noexcept {
         ConfigCheck c = check(params);

@@ -2,6 +2,8 @@
 // the law at run time (simulations, the flight runtime).
 #pragma once
 
+#include <cstddef>
+#include <utility>
 #include <variant>
 
 #include "slflc/dob_flc_axis.hpp"
@@ -14,30 +16,64 @@
 
 namespace slflc {
 
-using AxisParams = std::variant<FlcParams, FlcIParams, SlflcParams, DobFlcParams,
-                                PidEquivalentParams, L1Params, IndiParams>;
-
-// Each law's name (its key in scenarios and on the command line) and label (in tables and
-// figures), declared once, in the order of AxisParams' alternatives; `accelerometer` says that
-// the law is flown with a measured acceleration (AxisMeasurement::acceleration) where one exists.
-struct LawName {
-    const char* key;
-    const char* label;
-    bool accelerometer;
+// The law registry: every law's axis class, once, in one list. What is per law is derived from
+// it: the parameter variant (each axis' params_type), the axis variant, each law's name (its
+// LawName), the index Python and scenarios address a law by, and the bindings' table. Adding a
+// law: its header (an AxisBase law with `law` and `params_type`), this list, the scenario's
+// settings table (slflc/sim/controller_settings.hpp) and its tests.
+template <class... Axes>
+struct LawRegistry {
+    using Law = std::variant<Axes...>;
+    using Params = std::variant<typename Axes::params_type...>;
+    static constexpr std::size_t size = sizeof...(Axes);
+    static constexpr LawName names[size] = {Axes::law...};
 };
-inline constexpr LawName law_names[] = {
-    {"flc", "FLC", false},          {"flc_i", "FLC-I", false},
-    {"sl_flc", "SL-FLC", false},    {"dob_flc", "DOB-FLC", false},
-    {"pid_equivalent", "PID-equivalent", false}, {"l1", "L1", false},
-    {"indi", "INDI", true}};
-static_assert(sizeof(law_names) / sizeof(law_names[0]) == std::variant_size_v<AxisParams>,
-              "one name per law");
+using Laws = LawRegistry<FlcAxis, FlcIAxis, SlflcAxis, DobFlcAxis, PidEquivalentAxis, L1Axis,
+                         IndiAxis>;
+using AxisParams = Laws::Params;
+inline constexpr const LawName (&law_names)[Laws::size] = Laws::names;
+
+// A law as a type, to dispatch on: LawTag<SlflcAxis>{}.
+template <class Axis>
+struct LawTag {
+    using axis = Axis;
+};
+
+namespace detail {
+template <class R, class F, std::size_t... I>
+R with_law(std::size_t index, F& f, std::index_sequence<I...>) noexcept {
+    R result{};
+    ((index == I ? (void)(result = f(LawTag<std::variant_alternative_t<I, Laws::Law>>{})) : void()),
+     ...);
+    return result;
+}
+}  // namespace detail
+
+// f(LawTag<Axis>{}) for the registry's law at `index`; a default R for an index out of range.
+template <class F>
+auto with_law(std::size_t index, F f) noexcept {
+    using R = decltype(f(LawTag<FlcAxis>{}));
+    return detail::with_law<R>(index, f, std::make_index_sequence<Laws::size>{});
+}
+
+// The registry's index of the law named `key`, or -1.
+inline int law_index(const char* key) noexcept {
+    for (std::size_t i = 0; i < Laws::size; ++i) {
+        const char *a = law_names[i].key, *b = key;
+        while (*a && *a == *b) ++a, ++b;
+        if (*a == *b) return static_cast<int>(i);
+    }
+    return -1;
+}
 
 class AxisController {
 public:
     // On failure the controller keeps its previous law and parameters.
     ConfigCheck configure(const AxisParams& params) noexcept {
-        ConfigCheck c = std::visit([this](const auto& p) { return configure_law(p); }, params);
+        ConfigCheck c = with_law(params.index(), [&](auto tag) {
+            using Axis = typename decltype(tag)::axis;
+            return configure_as<Axis>(*std::get_if<typename Axis::params_type>(&params));
+        });
         if (c) configured_ = true;
         return c;
     }
@@ -70,27 +106,15 @@ public:
     }
 
 private:
-    using Law = std::variant<FlcAxis, FlcIAxis, SlflcAxis, DobFlcAxis, PidEquivalentAxis, L1Axis,
-                             IndiAxis>;
+    using Law = Laws::Law;
 
-    template <class Axis, class Params>
-    ConfigCheck configure_as(const Params& p) noexcept {
+    template <class Axis>
+    ConfigCheck configure_as(const typename Axis::params_type& p) noexcept {
         Axis axis;
         ConfigCheck c = axis.configure(p);
         if (c) law_ = axis;
         return c;
     }
-    ConfigCheck configure_law(const FlcParams& p) noexcept { return configure_as<FlcAxis>(p); }
-    ConfigCheck configure_law(const FlcIParams& p) noexcept { return configure_as<FlcIAxis>(p); }
-    ConfigCheck configure_law(const SlflcParams& p) noexcept { return configure_as<SlflcAxis>(p); }
-    ConfigCheck configure_law(const DobFlcParams& p) noexcept {
-        return configure_as<DobFlcAxis>(p);
-    }
-    ConfigCheck configure_law(const PidEquivalentParams& p) noexcept {
-        return configure_as<PidEquivalentAxis>(p);
-    }
-    ConfigCheck configure_law(const L1Params& p) noexcept { return configure_as<L1Axis>(p); }
-    ConfigCheck configure_law(const IndiParams& p) noexcept { return configure_as<IndiAxis>(p); }
 
     Law law_{};
     bool configured_ = false;

@@ -49,6 +49,8 @@ struct DobFlcState {
 
 class DobFlcAxis : public AxisBase<DobFlcAxis, DobFlcParams, DobFlcState> {
 public:
+    static constexpr LawName law{"dob_flc", "DOB-FLC", false, "tab:purple"};
+
     static DobFlcState initial_state(const DobFlcParams& p) noexcept {
         return {0.0, p.disturbance_estimate_initial, false};
     }

@@ -29,6 +29,8 @@ struct FlcState {};  // FLC learns and integrates nothing
 
 class FlcAxis : public AxisBase<FlcAxis, FlcParams, FlcState> {
 public:
+    static constexpr LawName law{"flc", "FLC", false, "tab:blue"};
+
     static FlcState initial_state(const FlcParams&) noexcept { return {}; }
 
     bool advance(const AxisMeasurement&, const AxisOutput&, double) noexcept {

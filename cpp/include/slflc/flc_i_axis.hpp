@@ -39,6 +39,8 @@ struct FlcIState {
 
 class FlcIAxis : public AxisBase<FlcIAxis, FlcIParams, FlcIState> {
 public:
+    static constexpr LawName law{"flc_i", "FLC-I", false, "tab:green"};
+
     static FlcIState initial_state(const FlcIParams&) noexcept { return {}; }
 
     bool advance(const AxisMeasurement&, const AxisOutput&, double dt) noexcept {

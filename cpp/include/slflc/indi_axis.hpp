@@ -56,6 +56,8 @@ struct IndiState {
 
 class IndiAxis : public AxisBase<IndiAxis, IndiParams, IndiState> {
 public:
+    static constexpr LawName law{"indi", "INDI", true, "tab:olive"};
+
     static IndiState initial_state(const IndiParams&) noexcept { return {}; }
 
     bool advance(const AxisMeasurement&, const AxisOutput& previous, double dt) noexcept {

@@ -134,6 +134,8 @@ struct L1State {
 
 class L1Axis : public AxisBase<L1Axis, L1Params, L1State> {
 public:
+    static constexpr LawName law{"l1", "L1", false, "tab:brown"};
+
     static L1State initial_state(const L1Params& p) noexcept {
         return {0.0, p.disturbance_estimate_initial, p.disturbance_estimate_initial, 0.0, false};
     }

@@ -100,6 +100,8 @@ struct PidEquivalentState {
 class PidEquivalentAxis : public AxisBase<PidEquivalentAxis, PidEquivalentParams,
                                           PidEquivalentState> {
 public:
+    static constexpr LawName law{"pid_equivalent", "PID-equivalent", false, "tab:orange"};
+
     static PidEquivalentState initial_state(const PidEquivalentParams& p) noexcept {
         return {-p.disturbance_estimate_initial};
     }

@@ -149,6 +149,8 @@ struct SlflcState {
 
 class SlflcAxis : public AxisBase<SlflcAxis, SlflcParams, SlflcState> {
 public:
+    static constexpr LawName law{"sl_flc", "SL-FLC", false, "tab:red"};
+
     static SlflcState initial_state(const SlflcParams& p) noexcept {
         return {p.k1_initial, p.k2_initial, p.disturbance_estimate_initial, 0.0};
     }

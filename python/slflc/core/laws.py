@@ -14,14 +14,17 @@ import numpy as np
 
 from slflc.core.errors import InputError, short_repr
 
-#: each law's parameter struct and axis class, as the core declares them (slflc/controller.hpp)
-LAWS = {name: law["params"] for name, law in _core.laws.items()}
-AXES = {name: law["axis"] for name, law in _core.laws.items()}
+#: the laws' keys, in the order of the core's law registry (slflc/controller.hpp)
+LAWS = tuple(_core.laws)
+#: each law's label, parameter struct and axis class, as the registry declares them
+LAW_LABELS = {name: law["label"] for name, law in _core.laws.items()}
+LAW_PARAMS = {name: law["params"] for name, law in _core.laws.items()}
+LAW_AXES = {name: law["axis"] for name, law in _core.laws.items()}
 LIMIT_FIELDS = ("command_min", "command_max", "acceleration_filter_tau")
 
 
 def field_names(law: str) -> list[str]:
-    cls = LAWS[law]
+    cls = LAW_PARAMS[law]
     names = [n for n in dir(cls()) if not n.startswith("_") and n != "limits"]
     return names + list(LIMIT_FIELDS)
 
@@ -33,7 +36,7 @@ def make_params(law: str, values: Mapping[str, Any] | None = None, **fields: Any
     """
     if law not in LAWS:
         raise InputError(f"law: must be one of {', '.join(LAWS)} (got {law!r})")
-    params = LAWS[law]()
+    params = LAW_PARAMS[law]()
     merged = {**(values or {}), **fields}
     limits = params.limits
     for name, value in merged.items():
@@ -62,4 +65,4 @@ def make_params(law: str, values: Mapping[str, Any] | None = None, **fields: Any
 def make_axis(law: str, values: Mapping[str, Any] | None = None, **fields: Any):
     """A C++ axis controller of ``law`` configured from keyword values."""
     params = make_params(law, values, **fields)  # checks the law's name first
-    return AXES[law](params)
+    return LAW_AXES[law](params)

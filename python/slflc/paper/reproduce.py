@@ -303,7 +303,8 @@ def _statistics_summary(statistics, specs, laws, out_dir: Path) -> dict:
 # slflc.report.prose, computed from the summary (and, for SL-FLC's learning, the flights).
 
 # the order of the cases' table: the paper's two, then the baselines it does not fly
-REPORT_LAWS = ("flc", "sl_flc", "flc_i", "dob_flc", "pid_equivalent", "l1", "indi")
+#: the report's order: FLC and SL-FLC first, then the registry's other laws in its order
+REPORT_LAWS = ("flc", "sl_flc", *(law for law in LAWS if law not in ("flc", "sl_flc")))
 #: The improvement of SL-FLC over FLC each case must show: (measure, at least %, the paper's key).
 REQUIRED_IMPROVEMENT = {"case_I": ("mean_abs_z_error", 60.0, "z_improvement_pct"),
                         "case_II": ("mean_abs_z_error", 25.0, "z_improvement_pct"),

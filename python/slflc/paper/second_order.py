@@ -23,10 +23,10 @@ from slflc.sim.response import Response
 from slflc.core.errors import InputError
 from slflc.core.storage import replacing
 
+#: the example's controllers: the paper's four (Fig. 2: NCP, FLC, FLC-I, SL-FLC) and three of
+#: the baselines; the labels of the laws are the core's registry's
 CONTROLLERS = ("ncp", "flc", "flc_i", "sl_flc", "pid_equivalent", "l1", "indi")
-LABELS = {"ncp": "NCP", "flc": "FLC", "flc_i": "FLC-I", "sl_flc": "SL-FLC",
-          "pid_equivalent": _core.laws["pid_equivalent"]["label"], "l1": _core.laws["l1"]["label"],
-          "indi": _core.laws["indi"]["label"]}
+LABELS = {"ncp": "NCP", **{law: _core.laws[law]["label"] for law in CONTROLLERS[1:]}}
 
 
 class _StudyBase(BaseModel):

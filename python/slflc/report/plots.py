@@ -9,13 +9,14 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
+from slflc import _core
 from slflc.sim.flight import abs_z_error, euclidean_error
 from slflc.sim.response import Response
 from slflc.scenario.schema import LAW_LABELS
 from slflc.core.storage import save_figure
 
-COLORS = {"flc": "tab:blue", "flc_i": "tab:green", "sl_flc": "tab:red", "dob_flc": "tab:purple",
-          "pid_equivalent": "tab:orange", "l1": "tab:brown", "indi": "tab:olive"}
+#: each law's colour, as the core's law registry declares it
+COLORS = {key: law["colour"] for key, law in _core.laws.items()}
 
 
 def _pyplot():
@@ -211,8 +212,7 @@ def _disturbance_estimates(plt, responses: Mapping[str, Response]):
 
 # ---- Section IV: the second-order example (Fig. 2) -------------------------------------------
 
-SECOND_ORDER_COLORS = {"ncp": "black", "flc": "tab:blue", "flc_i": "tab:green", "sl_flc": "tab:red",
-                       "pid_equivalent": "tab:orange", "l1": "tab:brown", "indi": "tab:olive"}
+SECOND_ORDER_COLORS = {"ncp": "black", **COLORS}
 
 
 def second_order_panels(responses: Mapping[str, Response], out_dir: str | Path,

@@ -20,15 +20,13 @@ from slflc import _core
 from slflc.core.parameters import schema_fields
 
 from slflc.core.errors import InputError
+from slflc.core.laws import LAW_LABELS, LAWS
 
 if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover
     import tomli as tomllib
 
-#: the control laws' names and labels, as the core declares them (slflc/controller.hpp)
-LAWS = tuple(_core.laws)
-LAW_LABELS = {name: law["label"] for name, law in _core.laws.items()}
 #: the simulated airframes, as the core declares them (slflc/sim/tricopter.hpp)
 AIRFRAMES = tuple(_core.airframes)
 

@@ -22,7 +22,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from slflc import _core
-from slflc.core.laws import LAWS, make_params
+from slflc.core.laws import LAW_PARAMS, LAWS, make_params
 from slflc.core.errors import InputError
 from slflc.core.parameters import declarations
 from slflc.scenario import checks, configuration
@@ -126,8 +126,8 @@ def _axis(law: str, name: str, value: Any):
             return make_params(law, value or {})
         except InputError as exc:
             raise InputError(f"{name}.{exc}") from None
-    if not isinstance(value, LAWS[law]):
-        raise InputError(f"{name}: must be a mapping of {law} fields or {LAWS[law].__name__} "
+    if not isinstance(value, LAW_PARAMS[law]):
+        raise InputError(f"{name}: must be a mapping of {law} fields or {LAW_PARAMS[law].__name__} "
                          f"from slflc.make_params({law!r}, ...) (got {type(value).__name__})")
     try:
         _core.check_params(value)

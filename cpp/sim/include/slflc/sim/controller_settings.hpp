@@ -175,7 +175,6 @@ inline constexpr SettingsField<IndiParams> indi_fields[] = {
     {"filter_bandwidth", &IndiParams::filter_bandwidth, &ControllerSettings::indi_filter_bandwidth},
     {"actuator_time_constant", &IndiParams::actuator_time_constant,
      &ControllerSettings::indi_actuator_time_constant}};
-// pid_equivalent has no fields of its own: pid_equivalent_of() derives it from SL-FLC's.
 
 namespace detail {
 template <class Params, std::size_t N>
@@ -204,34 +203,53 @@ const char* key_of(const char* field, const SettingsField<Params> (&fields)[N]) 
 }
 }  // namespace detail
 
+// Each law's settings table (its scenario keys), by the law's type.
+inline const auto& scenario_fields(LawTag<FlcAxis>) noexcept { return flc_fields; }
+inline const auto& scenario_fields(LawTag<FlcIAxis>) noexcept { return flc_i_fields; }
+inline const auto& scenario_fields(LawTag<SlflcAxis>) noexcept { return slflc_fields; }
+inline const auto& scenario_fields(LawTag<DobFlcAxis>) noexcept { return dob_flc_fields; }
+inline const auto& scenario_fields(LawTag<PidEquivalentAxis>) noexcept { return slflc_fields; }
+inline const auto& scenario_fields(LawTag<L1Axis>) noexcept { return l1_fields; }
+inline const auto& scenario_fields(LawTag<IndiAxis>) noexcept { return indi_fields; }
+
+// A law's parameters on `axis`: its settings table filled in, unless the law says more below.
+template <class Axis>
+typename Axis::params_type scenario_params(const ControllerSettings& s, int axis,
+                                           LawTag<Axis> law) noexcept {
+    return detail::fill(s, axis, scenario_fields(law));
+}
+
 // FLC-I's default k_int: 10 % of the axis' Routh bound k1 k2.
 inline double default_integral_gain(const ControllerSettings& s, int axis) noexcept {
     return 0.1 * component(s.position_gains_desired, axis) * component(s.velocity_gains_desired, axis);
 }
+inline FlcIParams scenario_params(const ControllerSettings& s, int axis, LawTag<FlcIAxis> law) noexcept {
+    FlcIParams p = detail::fill(s, axis, scenario_fields(law));
+    if (std::isnan(p.k_int)) p.k_int = default_integral_gain(s, axis);
+    return p;
+}
 
 // SL-FLC's parameters on `axis`, with the robust preset where the settings ask for it.
-inline SlflcParams scenario_slflc_params(const ControllerSettings& s, int axis) noexcept {
-    SlflcParams p = detail::fill(s, axis, slflc_fields);
+inline SlflcParams scenario_params(const ControllerSettings& s, int axis, LawTag<SlflcAxis> law) noexcept {
+    SlflcParams p = detail::fill(s, axis, scenario_fields(law));
     p.projection_width = s.projection_width;
     p.allow_unstable = s.allow_unstable;
     return s.robust_learning ? robust_learning(p) : p;
 }
+inline SlflcParams scenario_slflc_params(const ControllerSettings& s, int axis) noexcept {
+    return scenario_params(s, axis, LawTag<SlflcAxis>{});
+}
 
-// The core's parameters of `law` (an index into law_names) on `axis` (0 x, 1 y, 2 z).
+// The PID-equivalent has no keys of its own: pid_equivalent_of() derives it from SL-FLC's.
+inline PidEquivalentParams scenario_params(const ControllerSettings& s, int axis,
+                                           LawTag<PidEquivalentAxis>) noexcept {
+    return pid_equivalent_of(scenario_slflc_params(s, axis));
+}
+
+// The core's parameters of `law` (its index in the registry, Laws) on `axis` (0 x, 1 y, 2 z).
 inline AxisParams axis_params(const ControllerSettings& s, int law, int axis) noexcept {
-    switch (law) {
-        case 1: {
-            FlcIParams p = detail::fill(s, axis, flc_i_fields);
-            if (std::isnan(p.k_int)) p.k_int = default_integral_gain(s, axis);
-            return p;
-        }
-        case 2: return scenario_slflc_params(s, axis);
-        case 3: return detail::fill(s, axis, dob_flc_fields);
-        case 4: return pid_equivalent_of(scenario_slflc_params(s, axis));
-        case 5: return detail::fill(s, axis, l1_fields);
-        case 6: return detail::fill(s, axis, indi_fields);
-        default: return detail::fill(s, axis, flc_fields);
-    }
+    return with_law(static_cast<std::size_t>(law),
+                    [&](auto tag) -> AxisParams { return scenario_params(s, axis, tag); });
 }
 
 // Eqs. 39-41's parameters: the model mass (the vehicle's unless set), tilt and thrust limits.
@@ -259,16 +277,9 @@ inline ConfigCheck check_controller(const ControllerSettings& s, int law) noexce
         AxisController trial;
         ConfigCheck c = trial.configure(axis_params(s, law, axis));
         if (c) continue;
-        const char* key = nullptr;
-        switch (law) {
-            case 1: key = detail::key_of(c.field, flc_i_fields); break;
-            case 2: key = detail::key_of(c.field, slflc_fields); break;
-            case 3: key = detail::key_of(c.field, dob_flc_fields); break;
-            case 4: key = detail::key_of(c.field, slflc_fields); break;  // SL-FLC's own keys
-            case 5: key = detail::key_of(c.field, l1_fields); break;
-            case 6: key = detail::key_of(c.field, indi_fields); break;
-            default: key = detail::key_of(c.field, flc_fields); break;
-        }
+        const char* key = with_law(static_cast<std::size_t>(law), [&](auto tag) {
+            return detail::key_of(c.field, scenario_fields(tag));
+        });
         const char* detail = c.message + std::strlen(c.field);  // ": must be ..."
         ConfigCheck named;
         named.ok = false;
