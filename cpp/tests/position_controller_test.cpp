@@ -881,4 +881,57 @@ TEST(LawHealth, AGainThatLeavesItsDomainIsReportedUntilReset) {
     EXPECT_TRUE(pc.health());
 }
 
+
+// An overflow in one axis, driven through the outer loop: the step is rejected and every axis
+// restored (none half-updated), the last command held, the fault reported (latched until
+// reset), and the next ordinary step flies again from the restored state. With the largest
+// gains and learning rates configure() accepts, c ~ k_des e ~ 1e10 and k' = alpha c e ~ 1e19
+// per second on z: beyond state_max (as Overflow.AStepThatWouldOverflowIsRolledBack, one axis).
+TEST(LawHealth, AnOverflowThroughTheOuterLoopIsRolledBackAndReportedUntilReset) {
+    SlflcParams xy;
+    xy.k1_des = 4.5, xy.k2_des = 4.0, xy.k1_initial = 4.3, xy.k2_initial = 3.8;
+    xy.alpha1 = xy.alpha2 = 0.02, xy.alpha_d = 0.2;
+    SlflcParams z;
+    z.k1_des = z.k2_des = z.k1_initial = z.k2_initial = gain_max;
+    z.alpha1 = z.alpha2 = z.alpha_d = learning_rate_max;
+    z.allow_unstable = true;
+    z.limits.command_min = -50, z.limits.command_max = 50;
+    PositionController pc;
+    ASSERT_TRUE(pc.configure(outer_params(true, 35 * deg, 0.1 * m * g, 1.95 * m * g), xy, xy, z));
+    VehicleEstimate est;
+    est.position[0] = 0.3;  // x learns on every step that stands
+    PositionReference ref;
+    ASSERT_EQ(pc.update(est, ref, 0.01).status, StepStatus::ok);  // the first step learns nothing
+    est.velocity[0] = 0.5;
+    const AttitudeThrustCommand first = pc.update(est, ref, 0.01);
+    ASSERT_EQ(first.status, StepStatus::ok);
+    const double k1_x = pc.axis(0).k1(), d_x = pc.axis(0).disturbance_estimate();
+    ASSERT_NE(k1_x, xy.k1_initial);  // x has learnt, so a half-updated x would show
+    const double k1_z = pc.axis(2).k1();
+
+    VehicleEstimate far = est;
+    far.position[2] = -input_max, far.velocity[2] = input_max;
+    const AttitudeThrustCommand cmd = pc.update(far, ref, dt_max);
+    EXPECT_EQ(cmd.status, StepStatus::rejected_overflow);
+    EXPECT_EQ(cmd.roll, first.roll);
+    EXPECT_EQ(cmd.pitch, first.pitch);
+    EXPECT_EQ(cmd.thrust, first.thrust);
+    EXPECT_EQ(pc.rejected(), 1u);
+    // x stepped before z overflowed and was restored with it
+    EXPECT_EQ(pc.axis(0).k1(), k1_x);
+    EXPECT_EQ(pc.axis(0).disturbance_estimate(), d_x);
+    EXPECT_EQ(pc.axis(2).k1(), k1_z);
+    ASSERT_FALSE(pc.health());
+    EXPECT_EQ(pc.health().fault, LawFault::state_out_of_range);
+    EXPECT_EQ(pc.health().axis, 2);
+
+    // an ordinary step stands again, and the fault stays reported until reset()
+    const AttitudeThrustCommand next = pc.update(est, ref, 0.01);
+    EXPECT_EQ(next.status, StepStatus::ok);
+    EXPECT_TRUE(std::isfinite(next.roll) && std::isfinite(next.pitch) && std::isfinite(next.thrust));
+    EXPECT_EQ(pc.health().fault, LawFault::state_out_of_range);
+    pc.reset();
+    EXPECT_TRUE(pc.health());
+}
+
 }  // namespace

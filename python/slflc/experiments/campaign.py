@@ -283,6 +283,23 @@ def parse_campaign(data: dict, source: str = "campaign", path: Path | None = Non
     unknown = set(data) - _TOP_KEYS
     if unknown:
         raise _err(source, sorted(unknown)[0], "unknown key (allowed: " + ", ".join(sorted(_TOP_KEYS)) + ")")
+    base = _parse_base(data, source, path)
+    controllers = _parse_controllers(data, base, source)
+    kind, size, design_seed = _parse_design(data, source)
+    factors = _parse_factors(data, base, kind, source)
+    tags = _parse_tags(data, factors, kind, source)
+    time_series, axes = _parse_output(data, factors, source)
+    name = data.get("name", Path(source).stem)
+    if not isinstance(name, str):
+        raise _err(source, "name", "must be a string")
+    return Campaign(name=name, source=source, base=base, controllers=list(controllers),
+                    factors=factors, design=kind, size=size, design_seed=design_seed,
+                    time_series=time_series, report_axes=axes,
+                    description=str(data.get("description", "")), tags=tags)
+
+
+def _parse_base(data: dict, source: str, path: Path | None) -> dict:
+    """The campaign's scenario with its ``set`` table applied, validated (as a dict)."""
     scenario_file = _resolve_scenario(data.get("scenario"), path, source)
     base = load_scenario(scenario_file, law_checks=False).model_dump()
     fixed = data.get("set", {})
@@ -297,13 +314,20 @@ def parse_campaign(data: dict, source: str = "campaign", path: Path | None = Non
         base = parse_scenario(base, f"{source}: set", law_checks=False).model_dump()
     except ScenarioError as exc:
         raise InputError(str(exc)) from None
+    return base
 
+
+def _parse_controllers(data: dict, base: dict, source: str) -> list:
     controllers = data.get("controllers", base["controllers"])
     if (not isinstance(controllers, list) or not controllers
             or any(c not in LAWS for c in controllers)):
         raise _err(source, "controllers", "must list some of " + ", ".join(LAWS)
                    + f" (got {controllers!r})")
+    return controllers
 
+
+def _parse_design(data: dict, source: str) -> tuple[str, int | None, int]:
+    """The design's kind, size and seed."""
     design = data.get("design", {})
     if not isinstance(design, dict):
         raise _err(source, "design", "must be a table")
@@ -323,7 +347,11 @@ def parse_campaign(data: dict, source: str = "campaign", path: Path | None = Non
     design_seed = design.get("seed", 0)
     if not isinstance(design_seed, int) or isinstance(design_seed, bool) or design_seed < 0:
         raise _err(source, "design.seed", f"must be an integer >= 0 (got {design_seed!r})")
+    return kind, size, design_seed
 
+
+def _parse_factors(data: dict, base: dict, kind: str, source: str) -> list:
+    """The factors, each level (a range: both ends) checked against its key's range."""
     raw = data.get("factors", {})
     if not isinstance(raw, dict):
         raise _err(source, "factors", "must be a table of scenario keys")
@@ -350,7 +378,10 @@ def parse_campaign(data: dict, source: str = "campaign", path: Path | None = Non
                 parse_scenario(trial, "", law_checks=False)
             except ScenarioError as exc:
                 raise InputError(f"{source}: factors.{f.path}: {str(exc).split(': ', 1)[1]}") from None
+    return factors
 
+
+def _parse_tags(data: dict, factors: list, kind: str, source: str) -> dict:
     tags = data.get("tags", {})
     if tags and kind != "zip":
         raise _err(source, "tags", "only a zip design takes tags (one value a point)")
@@ -363,7 +394,11 @@ def parse_campaign(data: dict, source: str = "campaign", path: Path | None = Non
         if (not isinstance(values, list) or len(values) != points
                 or not all(isinstance(v, (str, int, float)) and not isinstance(v, bool) for v in values)):
             raise _err(source, f"tags.{tag}", f"must list {points} strings or numbers, one a point")
+    return tags
 
+
+def _parse_output(data: dict, factors: list, source: str) -> tuple[bool, list]:
+    """``output.time_series`` and the report's axes."""
     output = data.get("output", {})
     if not isinstance(output, dict) or set(output) - {"time_series"}:
         raise _err(source, "output", "may hold only time_series (true or false)")
@@ -376,13 +411,7 @@ def parse_campaign(data: dict, source: str = "campaign", path: Path | None = Non
     if axes is None or not isinstance(axes, list) or len(axes) > 2 or any(a not in names for a in axes):
         raise _err(source, "report.axes", "must list up to two of the factors ("
                    + ", ".join(names) + ")")
-    name = data.get("name", Path(source).stem)
-    if not isinstance(name, str):
-        raise _err(source, "name", "must be a string")
-    return Campaign(name=name, source=source, base=base, controllers=list(controllers),
-                    factors=factors, design=kind, size=size, design_seed=design_seed,
-                    time_series=time_series, report_axes=axes,
-                    description=str(data.get("description", "")), tags=tags)
+    return time_series, axes
 
 
 def _flatten(table: dict, prefix: str = ""):

@@ -275,14 +275,7 @@ def identify(frame: pd.DataFrame, scenario, law: str, mass: float | None = None)
     td = thrust_and_drag(measured["time"], measured["velocity"], measured["attitude"],
                          measured["thrust"])
     noise = velocity_noise(measured["velocity"])
-
-
-    data = scenario.model_dump(exclude_unset=True)
-    data.pop("unmodelled", None)
-    data["vehicle_model"] = "ideal"
-    duration = float(measured["time"][-1] - measured["time"][0])
-    data["duration"] = max(5.0, min(duration, scenario.duration))
-    ideal = parse_scenario(data, "baseline")
+    ideal = _idealised(scenario, float(measured["time"][-1] - measured["time"][0]))
     base_noise = velocity_noise(_signals(flight.simulate(ideal, law))["velocity"])
     delay, lag, rms, replay = fit_attitude(ideal, law, measured, td.hover_thrust)
     if not math.isfinite(rms):
@@ -295,16 +288,8 @@ def identify(frame: pd.DataFrame, scenario, law: str, mass: float | None = None)
         t0, why = replay.failed[0]
         warnings.append(f"replay: {len(replay.failed)} of {replay.windows} windows ended early and "
                         f"were left out (the first, from t = {t0:.1f} s: {why})")
-    speed = float(np.sqrt(np.mean(np.sum(measured["velocity"] ** 2, axis=1))))
-    drag = td.drag_per_mass * float(scenario.vehicle.mass if mass is None else mass)
-    if td.drag_per_mass < 0 or speed < MIN_SPEED:
-        warnings.append(f"the log moves too little to find the drag (RMS speed {speed:.2f} m/s, "
-                        f"fitted {td.drag_per_mass:.3f} /s per kg): linear_drag kept at the "
-                        f"scenario's {scenario.vehicle.linear_drag:g}")
-        drag = scenario.vehicle.linear_drag
-
     mass = float(scenario.vehicle.mass if mass is None else mass)
-    believed = float(scenario.flight.hover_thrust)
+    drag = _linear_drag(td, measured, scenario, mass, warnings)
     tables = {
         # the hover thrust found is the vehicle's thrust model: none left in thrust_model_error
         "vehicle": {"mass": mass, "linear_drag": round(min(5.0, max(0.0, drag)), 5),
@@ -317,7 +302,28 @@ def identify(frame: pd.DataFrame, scenario, law: str, mass: float | None = None)
             "thrust_loss_per_minute": round(min(0.2, max(0.0, td.thrust_loss_per_minute)), 5),
         },
     }
+    believed = float(scenario.flight.hover_thrust)
     return Identification(td, att, rms, noise, base_noise, mass, believed, tables, warnings)
+
+
+def _idealised(scenario, duration: float):
+    """``scenario`` on the idealised vehicle, as long as the log (5 s at least)."""
+    data = scenario.model_dump(exclude_unset=True)
+    data.pop("unmodelled", None)
+    data["vehicle_model"] = "ideal"
+    data["duration"] = max(5.0, min(duration, scenario.duration))
+    return parse_scenario(data, "baseline")
+
+
+def _linear_drag(td, measured: dict, scenario, mass: float, warnings: list) -> float:
+    """The fitted drag (N s/m), or the scenario's where the log moves too little to find it."""
+    speed = float(np.sqrt(np.mean(np.sum(measured["velocity"] ** 2, axis=1))))
+    if td.drag_per_mass < 0 or speed < MIN_SPEED:
+        warnings.append(f"the log moves too little to find the drag (RMS speed {speed:.2f} m/s, "
+                        f"fitted {td.drag_per_mass:.3f} /s per kg): linear_drag kept at the "
+                        f"scenario's {scenario.vehicle.linear_drag:g}")
+        return scenario.vehicle.linear_drag
+    return td.drag_per_mass * mass
 
 
 def identified_scenario(result: Identification, scenario):

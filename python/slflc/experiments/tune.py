@@ -346,11 +346,20 @@ def plot_study(study, figures: Path, setup: TuneSetup) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
     import optuna
 
     figures.mkdir(parents=True, exist_ok=True)
     complete = study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.COMPLETE,))
+    _plot_history(study, complete, figures)
+    if setup.second:
+        _plot_pareto(study, complete, figures, setup.second)
+    if len(complete) >= 2:
+        _plot_importances(study, figures)
+
+
+def _plot_history(study, complete, figures: Path) -> None:
+    import matplotlib.pyplot as plt
+
     numbers = [t.number for t in complete]
     errors = [t.values[0] for t in complete]
     fig, ax = plt.subplots(figsize=(6, 3.5))
@@ -371,41 +380,48 @@ def plot_study(study, figures: Path, setup: TuneSetup) -> None:
     save_figure(fig, figures / "history.png", dpi=110)
     plt.close(fig)
 
-    if setup.second:
-        front = {t.number for t in study.best_trials}
-        fig, ax = plt.subplots(figsize=(5, 4))
-        ax.plot([t.values[0] for t in complete], [t.values[1] for t in complete], "o", ms=4,
-                color="lightgrey", label="trial")
-        pts = sorted((t.values for t in complete if t.number in front))
-        ax.plot([p[0] for p in pts], [p[1] for p in pts], "o-", ms=5, label="Pareto front")
-        ax.set_xlabel("mean Euclidean error (m)")
-        ax.set_ylabel(SECOND_OBJECTIVES[setup.second])
-        ax.set_title("Pareto front", fontsize=10)
-        ax.legend(fontsize=7)
+
+def _plot_pareto(study, complete, figures: Path, second: str) -> None:
+    import matplotlib.pyplot as plt
+
+    front = {t.number for t in study.best_trials}
+    fig, ax = plt.subplots(figsize=(5, 4))
+    ax.plot([t.values[0] for t in complete], [t.values[1] for t in complete], "o", ms=4,
+            color="lightgrey", label="trial")
+    pts = sorted((t.values for t in complete if t.number in front))
+    ax.plot([p[0] for p in pts], [p[1] for p in pts], "o-", ms=5, label="Pareto front")
+    ax.set_xlabel("mean Euclidean error (m)")
+    ax.set_ylabel(SECOND_OBJECTIVES[second])
+    ax.set_title("Pareto front", fontsize=10)
+    ax.legend(fontsize=7)
+    fit_texts(fig)
+    save_figure(fig, figures / "pareto.png", dpi=110)
+    plt.close(fig)
+
+
+def _plot_importances(study, figures: Path) -> None:
+    import warnings
+
+    import matplotlib.pyplot as plt
+    import optuna
+
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # PED-ANOVA's note that low values are wanted
+            importances = optuna.importance.get_param_importances(
+                study, target=lambda t: t.values[0],
+                evaluator=optuna.importance.PedAnovaImportanceEvaluator())
+    except (RuntimeError, ValueError, ImportError):
+        importances = {}
+    if importances:
+        names = list(importances)[::-1]
+        fig, ax = plt.subplots(figsize=(6, 0.3 * len(names) + 1.2))
+        ax.barh(names, [importances[n] for n in names])
+        ax.set_xlabel("importance for the mean Euclidean error (PED-ANOVA)")
+        ax.set_title("Parameter importances", fontsize=10)
         fit_texts(fig)
-        save_figure(fig, figures / "pareto.png", dpi=110)
+        save_figure(fig, figures / "importances.png", dpi=110)
         plt.close(fig)
-
-    if len(complete) >= 2:
-        import warnings
-
-        try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")  # PED-ANOVA's note that low values are wanted
-                importances = optuna.importance.get_param_importances(
-                    study, target=lambda t: t.values[0],
-                    evaluator=optuna.importance.PedAnovaImportanceEvaluator())
-        except (RuntimeError, ValueError, ImportError):
-            importances = {}
-        if importances:
-            names = list(importances)[::-1]
-            fig, ax = plt.subplots(figsize=(6, 0.3 * len(names) + 1.2))
-            ax.barh(names, [importances[n] for n in names])
-            ax.set_xlabel("importance for the mean Euclidean error (PED-ANOVA)")
-            ax.set_title("Parameter importances", fontsize=10)
-            fit_texts(fig)
-            save_figure(fig, figures / "importances.png", dpi=110)
-            plt.close(fig)
 
 
 # ---- TOML out ----------------------------------------------------------------------------------

@@ -104,10 +104,7 @@ def _heat_map(table: pd.DataFrame, title: str, xlabel: str, ylabel: str, path: P
 
 def write_campaign_report(campaign, rows: pd.DataFrame, out_dir: Path, result=None) -> Path:
     """Write DIR/report.html, DIR/report.md and the maps under DIR/figures/; return the HTML's path."""
-    import pandas as pd
-
     out_dir = Path(out_dir)
-    figures = out_dir / "figures"
     rep = Report(f"slflc campaign {campaign.name}")
     intro = (f"{len(rows)} flights ({campaign.design} design over "
              f"{', '.join(f'`{f.path}`' for f in campaign.factors) or 'no factors'}; controllers "
@@ -118,6 +115,17 @@ def write_campaign_report(campaign, rows: pd.DataFrame, out_dir: Path, result=No
     if campaign.description:
         intro = campaign.description + " " + intro
     rep.paragraph(intro)
+
+    _flights_section(rep, campaign, rows)
+    _maps_section(rep, campaign, rows, out_dir / "figures")
+    rep.paragraph(f"Every row is in `{out_dir / 'flights'}` (Parquet, partitioned by controller).")
+    rep.write(out_dir)
+    return out_dir / "report.html"
+
+
+def _flights_section(rep: Report, campaign, rows: pd.DataFrame) -> None:
+    """Each law's completed, failed and refused flights and its errors; the first failures."""
+    import pandas as pd
 
     status = rows.groupby("controller")["exit_code"].agg(
         completed=lambda c: int((c == 0).sum()), failed=lambda c: int((c == 1).sum()),
@@ -140,6 +148,9 @@ def write_campaign_report(campaign, rows: pd.DataFrame, out_dir: Path, result=No
         rep.table(["controller", "index", "exit status"],
                   [[r.controller, int(r.index), r.exit_status] for r in bad.head(10).itertuples()])
 
+
+def _maps_section(rep: Report, campaign, rows: pd.DataFrame, figures: Path) -> None:
+    """The mean error per law over the report's axes, and each law's improvement over FLC."""
     axes = report_axes(campaign, rows)
     means = cell_means(rows, axes)
     xlabel = axes[0] if axes else ""
@@ -165,6 +176,3 @@ def write_campaign_report(campaign, rows: pd.DataFrame, out_dir: Path, result=No
                                          xlabel, ylabel, figures / f"improvement_{law}.png", "%",
                                          diverging=True))
         rep.figures(improvement)
-    rep.paragraph(f"Every row is in `{out_dir / 'flights'}` (Parquet, partitioned by controller).")
-    rep.write(out_dir)
-    return out_dir / "report.html"

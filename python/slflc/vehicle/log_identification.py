@@ -21,7 +21,8 @@ per axis, as variance accounted for (VAF = 1 - var(y - y_hat) / var(y)) and NRMS
 from __future__ import annotations
 
 import math
-from dataclasses import asdict
+from dataclasses import asdict, dataclass
+from pathlib import Path
 
 import numpy as np
 from scipy import signal
@@ -84,6 +85,26 @@ def simulate_attitude(axis: mm.AttitudeAxis, t_piece, c_piece, t, y0):
     return signal.lfilter(b, a, u, zi=[y0 - b[0] * u[0]])[0]
 
 
+@dataclass
+class _Logged:
+    """A flight table's columns as the fits and the validation read them."""
+
+    t: np.ndarray
+    v: np.ndarray                  # velocity (n, 3)
+    att: dict                      # roll, pitch, yaw
+    nav: tuple                     # roll, pitch, yaw of the velocity's frame
+    cmd: dict                      # roll and pitch commands
+    u: np.ndarray                  # thrust
+
+    @classmethod
+    def of(cls, tab: FlightTable) -> "_Logged":
+        col = lambda n: tab.frame[n].to_numpy(float)  # noqa: E731
+        return cls(t=col("time"), v=np.stack([col("vx"), col("vy"), col("vz")], axis=1),
+                   att={n: col(n) for n in ("roll", "pitch", "yaw")},
+                   nav=(col("nav_roll"), col("nav_pitch"), col("nav_yaw")),
+                   cmd={"roll": col("roll_cmd"), "pitch": col("pitch_cmd")}, u=col("thrust"))
+
+
 def identify_log(tab: FlightTable, holdout: float = 0.3, seed: int = 1) -> dict:
     """The model and its held-out validation (see the module's notes), as a JSON-ready dict."""
     if not 0.05 <= holdout <= 0.8:
@@ -92,40 +113,59 @@ def identify_log(tab: FlightTable, holdout: float = 0.3, seed: int = 1) -> dict:
     train, test = split(tab, segments, holdout)
     if not train or not test:
         raise InputError(f"{tab.path}: too little flight to hold {holdout:.0%} of it out")
-    f = tab.frame
-    col = lambda n: f[n].to_numpy(float)  # noqa: E731
-    t = col("time")
-    v = np.stack([col("vx"), col("vy"), col("vz")], axis=1)
-    att = (col("roll"), col("pitch"), col("yaw"))
-    nav = (col("nav_roll"), col("nav_pitch"), col("nav_yaw"))  # the velocity's frame
-    cmd = {"roll": col("roll_cmd"), "pitch": col("pitch_cmd")}
-    u = col("thrust")
+    d = _Logged.of(tab)
+    t = d.t
     t0 = float(t[segments[0].start])
     rng = np.random.default_rng(seed)
-    attitude = {name: mm.fit_attitude_axis(t, cmd[name], col(name), train, rng) for name in ("roll", "pitch")}
-    tdw = mm.fit_thrust_drag_wind(t, v, nav, u, train, t0, rng)
+    attitude = {name: mm.fit_attitude_axis(t, d.cmd[name], d.att[name], train, rng)
+                for name in ("roll", "pitch")}
+    tdw = mm.fit_thrust_drag_wind(t, d.v, d.nav, d.u, train, t0, rng)
     tr = np.concatenate(train)
-    noise = mm.estimate_noise(t[tr], v[tr], tuple(a[tr] for a in nav), u[tr], tdw, t0)
+    noise = mm.estimate_noise(t[tr], d.v[tr], tuple(a[tr] for a in d.nav), d.u[tr], tdw, t0)
 
-    # held out: attitude over each stretch
     validation = {"holdout": holdout, "horizon_s": mm.HORIZON_S, "attitude": {}, "velocity_change": {}}
     series = {"time": np.concatenate([t[p] for p in test])}  # held out, for the figures
+    _validate_attitude(d, attitude, test, validation, series)
+    _validate_velocity_change(d, attitude, tdw, t0, tr, test, validation, series)
+    return {
+        "log": tab.path, "source": tab.source, "estimator": tab.estimator, "rates_hz": tab.rates,
+        "airframe": tab.airframe,
+        "thrust_curve": {k: tab.parameters[k] for k in ("MOT_THST_EXPO", "THR_MDL_FAC", "MOT_THST_HOVER",
+                                                          "MPC_THR_HOVER", "THR_MID") if k in tab.parameters},
+        "segments": [{"t0": s.t0, "t1": s.t1, "ground_z": s.ground, "modes": s.modes} for s in segments],
+        "airborne_s": sum(s.duration for s in segments),
+        "training_s": float(sum(t[p[-1]] - t[p[0]] for p in train)),
+        "held_out_s": float(sum(t[p[-1]] - t[p[0]] for p in test)),
+        "attitude": {k: asdict(a) for k, a in attitude.items()},
+        "thrust_drag_wind": asdict(tdw), "estimate_noise": asdict(noise),
+        "validation": validation, "warnings": held_out_warnings(validation), "_series": series,
+    }
+
+
+def _validate_attitude(d: _Logged, attitude: dict, test: list, validation: dict, series: dict) -> None:
+    """The attitude model over each held-out stretch, beside "unchanged" and "the command"."""
     for name in ("roll", "pitch"):
         y, pm, pu, pc = [], [], [], []
         for p in test:
-            y.append(col(name)[p])
-            pm.append(simulate_attitude(attitude[name], t[p], cmd[name][p], t[p], col(name)[p][0]))
-            pu.append(np.full(len(p), col(name)[p][0]))
-            pc.append(cmd[name][p])
+            logged = d.att[name][p]
+            y.append(logged)
+            pm.append(simulate_attitude(attitude[name], d.t[p], d.cmd[name][p], d.t[p], logged[0]))
+            pu.append(np.full(len(p), logged[0]))
+            pc.append(d.cmd[name][p])
         series[name] = {"logged": np.concatenate(y), "model": np.concatenate(pm), "command": np.concatenate(pc)}
         validation["attitude"][name] = score(np.concatenate(y), {
             "model": np.concatenate(pm), "unchanged": np.concatenate(pu), "command": np.concatenate(pc)})
-    # held out: velocity change over the horizon
-    mean_tilt = np.mean(np.cos(nav[0][tr]) * np.cos(nav[1][tr]))
-    thrust_mean = mm.GRAVITY / mean_tilt
+
+
+def _validate_velocity_change(d: _Logged, attitude: dict, tdw, t0: float, tr: np.ndarray, test: list,
+                              validation: dict, series: dict) -> None:
+    """The velocity change over the horizon in held-out windows: the model from the commands and
+    from the measured attitude, beside "unchanged" and a double integrator of the commands."""
+    nav, cmd = d.nav, d.cmd
+    thrust_mean = mm.GRAVITY / np.mean(np.cos(nav[0][tr]) * np.cos(nav[1][tr]))
     dv, pm, pmm, pdi, all_windows, tw = [], [], [], [], 0, []
     for p in test:
-        tp, vp, up = t[p], v[p], u[p]
+        tp, vp, up = d.t[p], d.v[p], d.u[p]
         s, e = mm.windows(tp, u=up)
         all_windows += len(mm.windows(tp)[0])
         if len(s) == 0:
@@ -135,7 +175,7 @@ def identify_log(tab: FlightTable, holdout: float = 0.3, seed: int = 1) -> dict:
         # the attitude the model predicts from the commands over the whole stretch, its
         # offset from the measured one at a window's start held over the window (the
         # disturbance that the attitude shows but the command does not persists over 1 s)
-        free = [simulate_attitude(attitude[n], tp, cmd[n][p], tp, col(n)[p][0]) for n in ("roll", "pitch")]
+        free = [simulate_attitude(attitude[n], tp, cmd[n][p], tp, d.att[n][p][0]) for n in ("roll", "pitch")]
 
         def from_commands(a, b, p=p, free=free):
             """Roll and pitch predicted from the commands, in the velocity's frame."""
@@ -148,8 +188,7 @@ def identify_log(tab: FlightTable, holdout: float = 0.3, seed: int = 1) -> dict:
         tw.append(tp[s])
         pm.append(mm.predict_velocity_change(tdw, tp, vp, from_commands, up, t0, s, e))
         pmm.append(mm.predict_velocity_change(tdw, tp, vp, measured, up, t0, s, e))
-        b3c = mm.body_z(cmd["roll"][p], cmd["pitch"][p], yawp)
-        acc = thrust_mean * b3c - np.array([0.0, 0.0, mm.GRAVITY])
+        acc = thrust_mean * mm.body_z(cmd["roll"][p], cmd["pitch"][p], yawp) - np.array([0.0, 0.0, mm.GRAVITY])
         cum = mm._cumulative(tp, acc)
         pdi.append(cum[e] - cum[s])
     dv, pm, pmm, pdi = (np.concatenate(x) for x in (dv, pm, pmm, pdi))
@@ -162,6 +201,10 @@ def identify_log(tab: FlightTable, holdout: float = 0.3, seed: int = 1) -> dict:
         validation["velocity_change"][axis] = score(dv[:, i], {
             "model": pm[:, i], "model_measured_attitude": pmm[:, i], "unchanged": np.zeros(len(dv)),
             "double_integrator": pdi[:, i]})
+
+
+def held_out_warnings(validation: dict) -> list[str]:
+    """One warning for each held-out signal on which the model does not beat a baseline."""
     warnings = []
     for group, axes, baselines in (("attitude", ("roll", "pitch"), ("unchanged", "command")),
                                    ("velocity_change", AXES, ("unchanged", "double_integrator"))):
@@ -172,19 +215,7 @@ def identify_log(tab: FlightTable, holdout: float = 0.3, seed: int = 1) -> dict:
                 warnings.append(f"held out: the model does not beat {' and '.join(beaten)} on {group} "
                                 f"{a} (VAF {r['model']['vaf']:.2f} against "
                                 + ", ".join(f"{r[b]['vaf']:.2f}" for b in beaten) + ")")
-    return {
-        "log": tab.path, "source": tab.source, "estimator": tab.estimator, "rates_hz": tab.rates,
-        "airframe": tab.airframe,
-        "thrust_curve": {k: tab.parameters[k] for k in ("MOT_THST_EXPO", "THR_MDL_FAC", "MOT_THST_HOVER",
-                                                          "MPC_THR_HOVER", "THR_MID") if k in tab.parameters},
-        "segments": [{"t0": s.t0, "t1": s.t1, "ground_z": s.ground, "modes": s.modes} for s in segments],
-        "airborne_s": sum(s.duration for s in segments),
-        "training_s": float(sum(t[p[-1]] - t[p[0]] for p in train)),
-        "held_out_s": float(sum(t[p[-1]] - t[p[0]] for p in test)),
-        "attitude": {k: asdict(a) for k, a in attitude.items()},
-        "thrust_drag_wind": asdict(tdw), "estimate_noise": asdict(noise),
-        "validation": validation, "warnings": warnings, "_series": series,
-    }
+    return warnings
 
 
 SIM_WINDOW_S = 4.0

@@ -121,12 +121,7 @@ def _airframe(msgs, parameters) -> dict:
 def read(path) -> table.FlightTable:
     """The DataFlash log at ``path`` as a flight table (see the module's notes)."""
     msgs = _messages(path)
-    parameters = {}
-    for p in msgs.get("PARM", []):
-        try:
-            parameters[str(p["Name"])] = float(p["Value"])
-        except (KeyError, TypeError, ValueError):
-            continue
+    parameters = _parameters(msgs)
     airframe = _airframe(msgs, parameters)
     for need in ("ATT", "CTUN"):
         if len(msgs.get(need, [])) < 2:
@@ -137,15 +132,54 @@ def read(path) -> table.FlightTable:
     if est_kind is None:
         raise InputError(f"{path}: a DataFlash log without EKF1, NKF1 or XKF1 messages")
     ekf = [r for r in msgs[est_kind] if int(r.get("C", 0) or 0) == 0]
-    att, ctun = msgs["ATT"], msgs["CTUN"]
-    t_att = table.check_time(path, "ATT", [r["_t"] for r in att])
+    t_att = table.check_time(path, "ATT", [r["_t"] for r in msgs["ATT"]])
     t_ekf = table.check_time(path, est_kind, [r["_t"] for r in ekf])
-    t_ctun = table.check_time(path, "CTUN", [r["_t"] for r in ctun])
+    t_ctun = table.check_time(path, "CTUN", [r["_t"] for r in msgs["CTUN"]])
     base = t_att
+    columns = _attitude_columns(path, msgs["ATT"])
+    estimate, estimator = _estimate_columns(path, base, ekf, est_kind, t_ekf, msgs["CTUN"], t_ctun,
+                                            parameters, estimator)
+    columns.update(estimate)
+    thr = _column(msgs["CTUN"], "ThrOut", path, "CTUN")
+    if np.nanmax(thr) > 1.5:  # 0-1000 before ArduCopter 3.6
+        thr = thr / 1000.0
+    columns["thrust"] = table.interpolate(base, t_ctun, thr)
+    columns["armed"] = _armed(msgs, base, columns["thrust"])
+    # EV's land-complete and not-landed events are left out: ArduCopter 3.3 logs the one and not
+    # always the other, so throttle and height decide (see slflc.vehicle.logs.segments)
+    columns.update(_battery_and_mode(path, msgs, base))
+    rates = {"ATT": table.rate_hz(t_att), est_kind: table.rate_hz(t_ekf), "CTUN": table.rate_hz(t_ctun)}
+    for name in ("IMU", "GPS"):
+        if msgs.get(name):
+            rates[name] = table.rate_hz([r["_t"] for r in msgs[name]])
+    return table.assemble(path, "ArduPilot DataFlash", estimator, base, columns, rates, parameters, airframe)
+
+
+def _parameters(msgs) -> dict:
+    parameters = {}
+    for p in msgs.get("PARM", []):
+        try:
+            parameters[str(p["Name"])] = float(p["Value"])
+        except (KeyError, TypeError, ValueError):
+            continue
+    return parameters
+
+
+def _attitude_columns(path, att) -> dict:
+    """ATT's attitude and its set-point, in the core's frame (rad)."""
     deg = math.pi / 180.0
     a = {n: _column(att, n, path, "ATT") * deg for n in ("Roll", "Pitch", "Yaw", "DesRoll", "DesPitch", "DesYaw")}
     roll, pitch, yaw = table.angles_ned_to_core(a["Roll"], a["Pitch"], a["Yaw"])
     roll_cmd, pitch_cmd, yaw_cmd = table.angles_ned_to_core(a["DesRoll"], a["DesPitch"], a["DesYaw"])
+    return {"roll": roll, "pitch": pitch, "yaw": yaw, "roll_cmd": roll_cmd, "pitch_cmd": pitch_cmd,
+            "yaw_cmd": yaw_cmd}
+
+
+def _estimate_columns(path, base, ekf, est_kind, t_ekf, ctun, t_ctun, parameters, estimator):
+    """Position and velocity from the EKF (or the inertial nav where the EKF was not flown on),
+    height, the barometer's climb rate to check against, and the EKF's attitude; and what the
+    estimator was."""
+    deg = math.pi / 180.0
     e = {n: table.interpolate(base, t_ekf, _column(ekf, n, path, est_kind))
          for n in ("PN", "PE", "PD", "VN", "VE", "VD")}
     x, y, z = table.vectors_ned_to_core(e["PN"], e["PE"], e["PD"])
@@ -162,32 +196,30 @@ def read(path) -> table.FlightTable:
         z, vz = alt, climb
         estimator = (f"height and climb rate from the inertial nav (CTUN Alt, CRt), horizontal "
                      f"position and velocity from {estimator} (AHRS_EKF_USE = 0: logged, not flown on)")
+    columns = {"x": x, "y": y, "z": z, "vx": vx, "vy": vy, "vz": vz, "height": alt,
+               "climb_check": baro_climb}
     if all(n in ekf[0] for n in ("Roll", "Pitch", "Yaw")):  # the EKF's own attitude: its velocity's frame
         ea = [_column(ekf, n, path, est_kind) * deg for n in ("Roll", "Pitch", "Yaw")]
         ea[2] = np.unwrap(ea[2])
-        columns_nav = dict(zip(("nav_roll", "nav_pitch", "nav_yaw"),
-                               table.angles_ned_to_core(*(table.interpolate(base, t_ekf, a) for a in ea))))
-    else:
-        columns_nav = {}
-    thr = _column(ctun, "ThrOut", path, "CTUN")
-    if np.nanmax(thr) > 1.5:  # 0-1000 before ArduCopter 3.6
-        thr = thr / 1000.0
-    columns = {"x": x, "y": y, "z": z, "vx": vx, "vy": vy, "vz": vz, "roll": roll, "pitch": pitch,
-               "yaw": yaw, "roll_cmd": roll_cmd, "pitch_cmd": pitch_cmd, "yaw_cmd": yaw_cmd,
-               "thrust": table.interpolate(base, t_ctun, thr), "height": alt, "climb_check": baro_climb,
-               **columns_nav}
-    rates = {"ATT": table.rate_hz(t_att), est_kind: table.rate_hz(t_ekf), "CTUN": table.rate_hz(t_ctun)}
+        columns.update(zip(("nav_roll", "nav_pitch", "nav_yaw"),
+                           table.angles_ned_to_core(*(table.interpolate(base, t_ekf, a) for a in ea))))
+    return columns, estimator
 
+
+def _armed(msgs, base, thrust) -> np.ndarray:
+    """Armed (1) or not (0): from EV's arming events and ARM; without either, while the motors
+    are driven."""
     events = [(r["_t"], int(r.get("Id", -1))) for r in msgs.get("EV", [])]
     arm = [(t, 1.0 if i == EV_ARMED else 0.0) for t, i in events if i in (EV_ARMED, EV_DISARMED)]
     arm += [(r["_t"], float(r.get("ArmState", 0))) for r in msgs.get("ARM", [])]
     arm.sort()
     if arm:
-        columns["armed"] = table.hold(base, [t for t, _ in arm], [v for _, v in arm], 0.0).astype(float)
-    else:  # no arming events: armed while the motors are driven
-        columns["armed"] = (np.nan_to_num(columns["thrust"]) > 0).astype(float)
-    # EV's land-complete and not-landed events are left out: ArduCopter 3.3 logs the one and not
-    # always the other, so throttle and height decide (see slflc.vehicle.logs.segments)
+        return table.hold(base, [t for t, _ in arm], [v for _, v in arm], 0.0).astype(float)
+    return (np.nan_to_num(thrust) > 0).astype(float)
+
+
+def _battery_and_mode(path, msgs, base) -> dict:
+    columns = {}
     battery = msgs.get("BAT") or msgs.get("CURR") or []
     if battery and "Volt" in battery[0]:
         volt = _column(battery, "Volt", path, "BAT" if msgs.get("BAT") else "CURR")
@@ -198,7 +230,4 @@ def read(path) -> table.FlightTable:
     modes = [(r["_t"], str(r.get("Mode", r.get("ModeNum", "")))) for r in msgs.get("MODE", [])]
     if modes:
         columns["mode"] = table.hold(base, [t for t, _ in modes], [m for _, m in modes], "")
-    for name in ("IMU", "GPS"):
-        if msgs.get(name):
-            rates[name] = table.rate_hz([r["_t"] for r in msgs[name]])
-    return table.assemble(path, "ArduPilot DataFlash", estimator, base, columns, rates, parameters, airframe)
+    return columns

@@ -41,24 +41,10 @@ def _field(d, *names):
 
 def read(path) -> table.FlightTable:
     """The ULog at ``path`` as a flight table (see the module's notes)."""
-    from pyulog import ULog
-
-    try:
-        with quiet():
-            ulog = ULog(str(path))
-    except Exception as exc:  # noqa: BLE001 -- pyulog raises anything on a damaged file
-        why = "".join(ch for ch in " ".join(str(exc).split()) if 32 <= ord(ch) < 127)[:80]
-        raise InputError(f"{path}: not a readable ULog ({why})") from None
+    ulog = _open(path)
     parameters = {k: float(v) for k, v in ulog.initial_parameters.items()}
     status = _topic(ulog, "vehicle_status")
-    mav_type = parameters.get("MAV_TYPE")
-    evidence = f"MAV_TYPE = {int(mav_type)}" if mav_type is not None else "no MAV_TYPE"
-    if "SYS_AUTOSTART" in parameters:
-        evidence += f", SYS_AUTOSTART = {int(parameters['SYS_AUTOSTART'])}"
-    airframe = table.airframe_of_mav_type(mav_type, evidence, parameters.get("SYS_AUTOSTART"))
-    is_vtol = _field(status, "is_vtol") if status is not None else None
-    if is_vtol is not None and np.any(is_vtol > 0):
-        airframe = {**airframe, "kind": "VTOL", "evidence": evidence + ", vehicle_status.is_vtol"}
+    airframe = _airframe(parameters, status)
     sp = _topic(ulog, "vehicle_attitude_setpoint")
     att = _topic(ulog, "vehicle_attitude")
     pos = _topic(ulog, "vehicle_local_position")
@@ -70,14 +56,65 @@ def read(path) -> table.FlightTable:
     t_att = table.check_time(path, "vehicle_attitude", att.data["timestamp"] * 1e-6)
     t_pos = table.check_time(path, "vehicle_local_position", pos.data["timestamp"] * 1e-6)
     base = t_sp
+    columns = _attitude_columns(base, att, t_att, sp)
+    columns["thrust"] = _thrust(path, ulog, base, sp)
+    p = {n: table.interpolate(base, t_pos, _field(pos, n)) for n in ("x", "y", "z", "vx", "vy", "vz")}
+    columns.update(zip(("x", "y", "z"), table.vectors_ned_to_core(p["x"], p["y"], p["z"])))
+    columns.update(zip(("vx", "vy", "vz"), table.vectors_ned_to_core(p["vx"], p["vy"], p["vz"])))
+    columns.update(_status_columns(path, ulog, base, status))
+    rates = {"vehicle_attitude_setpoint": table.rate_hz(t_sp), "vehicle_attitude": table.rate_hz(t_att),
+             "vehicle_local_position": table.rate_hz(t_pos)}
+    for name in ("sensor_combined", "vehicle_acceleration", "actuator_outputs"):
+        d = _topic(ulog, name)
+        if d is not None:
+            rates[name] = table.rate_hz(d.data["timestamp"] * 1e-6)
+    group = parameters.get("SYS_MC_EST_GROUP")
+    estimator = ESTIMATOR_GROUP.get(int(group), "PX4") if group is not None else "PX4 EKF2"
+    estimator += " (vehicle_local_position, vehicle_attitude)"
+    return table.assemble(path, "PX4 ULog", estimator, base, columns, rates, parameters, airframe)
+
+
+def _open(path):
+    from pyulog import ULog
+
+    try:
+        with quiet():
+            return ULog(str(path))
+    except Exception as exc:  # noqa: BLE001 -- pyulog raises anything on a damaged file
+        why = "".join(ch for ch in " ".join(str(exc).split()) if 32 <= ord(ch) < 127)[:80]
+        raise InputError(f"{path}: not a readable ULog ({why})") from None
+
+
+def _airframe(parameters: dict, status) -> dict:
+    """The airframe from MAV_TYPE and SYS_AUTOSTART, a VTOL by vehicle_status.is_vtol."""
+    mav_type = parameters.get("MAV_TYPE")
+    evidence = f"MAV_TYPE = {int(mav_type)}" if mav_type is not None else "no MAV_TYPE"
+    if "SYS_AUTOSTART" in parameters:
+        evidence += f", SYS_AUTOSTART = {int(parameters['SYS_AUTOSTART'])}"
+    airframe = table.airframe_of_mav_type(mav_type, evidence, parameters.get("SYS_AUTOSTART"))
+    is_vtol = _field(status, "is_vtol") if status is not None else None
+    if is_vtol is not None and np.any(is_vtol > 0):
+        airframe = {**airframe, "kind": "VTOL", "evidence": evidence + ", vehicle_status.is_vtol"}
+    return airframe
+
+
+def _attitude_columns(base, att, t_att, sp) -> dict:
+    """vehicle_attitude (its quaternion as Euler angles) and the set-point's, in the core's frame."""
     q = np.stack([_field(att, f"q[{i}]") for i in range(4)], axis=1)
     euler = np.array([frames.euler_from_quaternion(tuple(r)) if np.all(np.isfinite(r)) else (np.nan,) * 3
                       for r in q])
-    roll, pitch, yaw = table.angles_ned_to_core(*(table.interpolate(base, t_att, euler[:, i]) for i in range(3)))
+    roll, pitch, _ = table.angles_ned_to_core(*(table.interpolate(base, t_att, euler[:, i]) for i in range(3)))
     yaw_ned = np.unwrap(euler[:, 2])  # interpolated across the +-pi seam on its unwrapped branch
     yaw = -table.interpolate(base, t_att, yaw_ned)
     roll_cmd, pitch_cmd, yaw_cmd = table.angles_ned_to_core(
         *(_field(sp, n) for n in ("roll_body", "pitch_body", "yaw_body")))
+    return {"roll": roll, "pitch": pitch, "yaw": yaw, "roll_cmd": roll_cmd, "pitch_cmd": pitch_cmd,
+            "yaw_cmd": yaw_cmd}
+
+
+def _thrust(path, ulog, base, sp) -> np.ndarray:
+    """The collective thrust set-point: ``thrust`` (old), ``thrust_body[2]`` or
+    vehicle_thrust_setpoint (new)."""
     thrust = _field(sp, "thrust")
     if thrust is None:
         tz = _field(sp, "thrust_body[2]")
@@ -88,14 +125,12 @@ def read(path) -> table.FlightTable:
         if ts is None:
             raise InputError(f"{path}: a ULog without a thrust set-point")
         thrust = table.interpolate(base, ts.data["timestamp"] * 1e-6, -_field(ts, "xyz[2]"))
-    p = {n: table.interpolate(base, t_pos, _field(pos, n)) for n in ("x", "y", "z", "vx", "vy", "vz")}
-    x, y, z = table.vectors_ned_to_core(p["x"], p["y"], p["z"])
-    vx, vy, vz = table.vectors_ned_to_core(p["vx"], p["vy"], p["vz"])
-    columns = {"x": x, "y": y, "z": z, "vx": vx, "vy": vy, "vz": vz, "roll": roll, "pitch": pitch,
-               "yaw": yaw, "roll_cmd": roll_cmd, "pitch_cmd": pitch_cmd, "yaw_cmd": yaw_cmd,
-               "thrust": thrust}
-    rates = {"vehicle_attitude_setpoint": table.rate_hz(t_sp), "vehicle_attitude": table.rate_hz(t_att),
-             "vehicle_local_position": table.rate_hz(t_pos)}
+    return thrust
+
+
+def _status_columns(path, ulog, base, status) -> dict:
+    """Armed, the navigation state, land detection and the battery's voltage, where logged."""
+    columns = {}
     if status is not None:
         ts = table.check_time(path, "vehicle_status", status.data["timestamp"] * 1e-6)
         columns["armed"] = (table.hold(base, ts, _field(status, "arming_state"), 0.0).astype(float) == ARMED).astype(float)
@@ -109,11 +144,5 @@ def read(path) -> table.FlightTable:
         if volt is not None:
             volt = np.where(volt > 0, volt, np.nan)
             columns["voltage"] = table.interpolate(base, battery.data["timestamp"] * 1e-6, volt)
-    for name in ("sensor_combined", "vehicle_acceleration", "actuator_outputs"):
-        d = _topic(ulog, name)
-        if d is not None:
-            rates[name] = table.rate_hz(d.data["timestamp"] * 1e-6)
-    group = parameters.get("SYS_MC_EST_GROUP")
-    estimator = ESTIMATOR_GROUP.get(int(group), "PX4") if group is not None else "PX4 EKF2"
-    estimator += " (vehicle_local_position, vehicle_attitude)"
-    return table.assemble(path, "PX4 ULog", estimator, base, columns, rates, parameters, airframe)
+    return columns
+
