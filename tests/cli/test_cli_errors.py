@@ -216,10 +216,10 @@ def test_the_same_things_have_the_same_option_names_everywhere():
                       for opt in p.opts}
                for name, command in commands.main.commands.items()}
     wanted = {"--out": {"reproduce", "simulate", "report", "calibrate", "identify", "campaign", "tune",
-                        "replay"},
+                        "replay", "baselines"},
               "--duration": {"simulate", "sitl", "fly", "tune"},
               "--seed": {"simulate", "sitl"},
-              "--controller": {"simulate", "fly", "identify"},
+              "--controller": {"simulate", "fly", "identify", "tune", "baselines"},
               "--airframe": {"simulate", "sitl"},
               "--connection": {"sitl", "fly"},
               "--signing-key": {"sitl", "fly"},
@@ -228,7 +228,7 @@ def test_the_same_things_have_the_same_option_names_everywhere():
     for option, names in wanted.items():
         assert {c for c, opts in options.items() if option in opts} == names, option
     assert not any("--time" in opts for opts in options.values())
-    for command in ("simulate", "fly", "identify"):
+    for command in ("simulate", "fly", "identify", "tune", "baselines"):
         (controller,) = [p for p in commands.main.commands[command].params if "--controller" in p.opts]
         assert tuple(controller.type.choices) == schema.LAWS
 

@@ -118,3 +118,48 @@ def test_a_resumed_tune_flies_the_killed_trials_parameters_and_repeats_no_earlie
     assert len(finished) == 4 and retry[0] in finished
     points = [tuple(sorted(t.params.items())) for t in finished]
     assert len(set(points)) == len(points)  # the resumed sampler drew no earlier point again
+
+
+# ---- any law, not only SL-FLC -----------------------------------------------------------------
+
+def test_every_law_has_a_space_of_its_own_keys_that_the_scenario_declares():
+    from slflc.scenario.schema import LAWS, Scenario
+
+    assert set(tuning.LAW_SPACES) == set(LAWS)
+    controller = Scenario().model_dump()["controller"]
+    for law, space in tuning.LAW_SPACES.items():
+        for key, (low, high) in space.items():
+            assert key in controller, (law, key)
+            assert 0 < low < high
+
+
+def test_a_baseline_is_tuned_by_its_own_keys_and_flies_as_itself():
+    """DOB-FLC's trial sets its observer bandwidth (not SL-FLC's rates) and flies DOB-FLC: a
+    lower bandwidth changes the flight; FLC, which has no keys of its own, is tuned by its gains."""
+    setup = tuning.make_setup(load_scenario(CASE_III), seeds=1, duration=5.0, law="dob_flc")
+    params = tuning.paper_params(setup)
+    assert set(params) == {f"observer_gains[{i}]" for i in range(3)}
+    assert params["observer_gains[0]"] == 2.0  # the scenario's own
+    data = tuning.apply_params(setup.flights[0], {**params, "observer_gains[0]": 0.3}, False, "dob_flc")
+    assert data["controllers"] == ["dob_flc"]
+    assert data["controller"]["observer_gains"][0] == 0.3
+    assert objective_of(setup, params) != objective_of(setup, {**params, "observer_gains[0]": 0.3})
+    flc = tuning.make_setup(load_scenario(CASE_III), seeds=1, duration=5.0, law="flc")
+    assert flc.gains and set(tuning.paper_params(flc)) == {"gain_scale_x", "gain_scale_y", "gain_scale_z"}
+    assert tuning.study_name(flc) != tuning.study_name(setup)
+
+
+def test_flc_i_beyond_its_routh_bound_is_refused_before_flying():
+    setup = tuning.make_setup(load_scenario(CASE_III), seeds=1, duration=5.0, law="flc_i")
+    params = tuning.paper_params(setup)
+    assert params["integral_gains[2]"] == pytest.approx(0.1 * 8.0 * 3.8)  # the unset default
+    with campaigns.Engine("serial") as engine:
+        values, rows, why = tuning.evaluate(setup, {**params, "integral_gains[2]": 40.0}, engine)  # > 8 * 3.8
+    assert values is None and rows == [] and why.startswith("refused:") and "integral_gains" in why
+
+
+def test_an_unknown_law_is_one_line():
+    from slflc.core.errors import InputError
+
+    with pytest.raises(InputError, match="--controller: must be one of"):
+        tuning.make_setup(load_scenario(CASE_III), law="pid")

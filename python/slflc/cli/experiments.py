@@ -10,6 +10,7 @@ import click
 
 from slflc.cli.errors import ConfigurationError, FlightFailed, fail_on_value_error
 from slflc.cli.options import duration_option, engine_target, out_option, scheduler_options
+from slflc.scenario.schema import LAWS
 from slflc.sim.status import BAD_INPUT, COMPLETED, FAILED
 
 
@@ -73,6 +74,10 @@ def campaign(campaign_file, out_dir, scheduler, workers, serial, progress) -> No
 @click.option("--campaign", "campaign_file", type=click.Path(dir_okay=False, path_type=Path),
               help="Fly this campaign's design points per trial instead of --seeds.")
 @duration_option("Seconds per flight (default: the scenario's or the campaign's).")
+@click.option("--controller", "law", type=click.Choice(LAWS), default="sl_flc", show_default=True,
+              help="The law to tune: its own keys (SL-FLC's learning rates, DOB-FLC's observer "
+                   "bandwidth, L1's filter and predictor, INDI's filter and actuator model, FLC-I's "
+                   "k_int; FLC has only its gains).")
 @click.option("--gains", is_flag=True, help="Also tune k1_des and k2_des per axis (x0.5 to x2).")
 @click.option("--second", type=click.Choice(sorted(["tilt", "effort"])), default=None,
               help="A second objective: the peak commanded tilt or the RMS virtual control.")
@@ -81,8 +86,9 @@ def campaign(campaign_file, out_dir, scheduler, workers, serial, progress) -> No
 @click.option("--progress/--no-progress", default=True, show_default=True)
 @fail_on_value_error
 def tune(scenario_file, trials, out_dir, storage, scheduler, workers, serial, seeds,
-         campaign_file, duration, gains, second, sampler_seed, progress) -> None:
-    """Tune SL-FLC's learning rates (and with --gains its gains) per axis with Optuna.
+         campaign_file, duration, law, gains, second, sampler_seed, progress) -> None:
+    """Tune a law's own parameters (default: SL-FLC's learning rates; with --gains also its
+    gains) per axis with Optuna.
 
     The objective is the mean Euclidean error over a small campaign (the scenario at --seeds
     seeds, or --campaign's flights). Trials that the sampled-loop stability check refuses are
@@ -95,7 +101,7 @@ def tune(scenario_file, trials, out_dir, storage, scheduler, workers, serial, se
 
     scenario = load_scenario(scenario_file)
     spec = campaigns.load_campaign(campaign_file) if campaign_file else None
-    setup = tuning.make_setup(scenario, seeds, duration, spec, gains, second)
+    setup = tuning.make_setup(scenario, seeds, duration, spec, gains, second, law)
     with campaigns.Engine(engine_target(scheduler, serial), workers) as engine:
         study = tuning.run_tune(setup, out_dir, trials, storage, engine, sampler_seed, progress)
     summary = json.loads((out_dir / "tune.json").read_text())
@@ -107,10 +113,10 @@ def tune(scenario_file, trials, out_dir, storage, scheduler, workers, serial, se
     click.echo(f"best (trial {best['trial']} of {summary['trials']}; {summary['refused']} refused, "
                f"{summary['failed']} failed): "
                + ", ".join(f"{n} {v:.5f}" for n, v in zip(names, best["values"])))
-    for key in tuning.RATE_RANGES:
+    for key in setup.space:
         click.echo(f"  controller.{key} = [" + ", ".join(
             f"{best['params'][f'{key}[{i}]']:.4g}" for i in range(3)) + "]")
-    if gains:
+    if setup.gains:
         click.echo("  gain scales (x, y, z) = " + ", ".join(
             f"{best['params'][f'gain_scale_{a}']:.3f}" for a in tuning.AXES))
     click.echo(f"study {study.study_name} in {storage or f'sqlite:///{out_dir}/study.db'}; wrote "
@@ -126,8 +132,13 @@ def tune(scenario_file, trials, out_dir, storage, scheduler, workers, serial, se
               "are 1 and 2).")
 @click.option("--storage", default=None,
               help="An Optuna storage URL (default: sqlite:///DIR/calibration.db).")
+@click.option("--noise-from", "noise_from", multiple=True,
+              type=click.Path(exists=True, path_type=Path),
+              help="Real flight logs (files or folders; PX4 ULog, ArduPilot DataFlash): the gyro "
+                   "vibration and velocity noise are searched only up to the largest level they "
+                   "show (repeatable).")
 @fail_on_value_error
-def calibrate(out_dir, trials, sampler_seed, storage) -> None:
+def calibrate(out_dir, trials, sampler_seed, storage, noise_from) -> None:
     """Fit the [unmodelled] dynamics so that the simulated FLC flies the paper's FLC numbers.
 
     Optuna searches the set-point delay, attitude-loop lag, level wander, vibration and battery
@@ -137,9 +148,19 @@ def calibrate(out_dir, trials, sampler_seed, storage) -> None:
     DIR/calibration.json and DIR/figures/.
     """
     from slflc.paper import calibration
+    from slflc.vehicle import measured_noise
 
+    real_bounds = {}
+    if noise_from:
+        real_bounds, levels, skipped = measured_noise.bounds(measured_noise.logs_in(noise_from))
+        for line in skipped:
+            click.echo(f"note: left out: {line}", err=True)
+        for key, (value, log) in real_bounds.items():
+            click.echo(f"{key}: searched up to {value:.4g}, the largest of {len(levels)} real "
+                       f"flights ({log})")
     result = calibration.calibrate(out_dir, trials=trials, sampler_seed=sampler_seed,
-                                   storage=storage, progress=sys.stderr.isatty())
+                                   storage=storage, progress=sys.stderr.isatty(),
+                                   real_bounds=real_bounds)
     click.echo(f"objective {result.objective:.4f} after {result.trials} trials (idealised "
                f"{calibration.objective(result.ideal):.4f})")
     for key, value in result.parameters.items():

@@ -9,7 +9,7 @@ import click
 from slflc.cli.bench import bench
 from slflc.cli.errors import OneLineErrors
 from slflc.cli.experiments import calibrate, campaign, tune
-from slflc.cli.paper import reproduce
+from slflc.cli.paper import baselines, reproduce
 from slflc.cli.simulation import analyze, simulate
 from slflc.cli.vehicle import fly, identify, replay, report, sitl
 
@@ -20,7 +20,7 @@ def main() -> None:
     """SL-FLC: simple-learning feedback-linearisation control for aerial robots."""
 
 
-for command in (reproduce, simulate, analyze, fly, sitl, report, identify, replay, campaign, tune,
+for command in (reproduce, baselines, simulate, analyze, fly, sitl, report, identify, replay, campaign, tune,
                 calibrate, bench):
     main.add_command(command)
 

@@ -8,7 +8,9 @@ import click
 
 from slflc.cli.errors import fail_on_value_error
 from slflc.cli.options import out_option
+from slflc.paper.case_studies import CASES
 from slflc.paper.reproduce import SECTIONS
+from slflc.scenario.schema import LAWS
 
 
 @click.command()
@@ -39,3 +41,42 @@ def reproduce(out_dir: Path, only: tuple[str, ...], workers: int | None, progres
             click.echo(runs.format_table(summary[case]))
     click.echo(f"\nfinished in {summary['elapsed_s']:.1f} s; wrote {out_dir / 'report.html'}, "
                f"{out_dir / 'report.md'}, {out_dir / 'summary.json'}")
+
+
+@click.command()
+@out_option("baselines", "Folder for the studies, baselines.json and tuned_baselines.toml.")
+@click.option("--trials", type=click.IntRange(1, 10_000), default=None,
+              help="Optuna trials per law, case and vehicle model (the same for every law; "
+                   "default: the shipped table's).")
+@click.option("--controller", "laws", multiple=True, type=click.Choice(LAWS),
+              help="Laws to tune (repeatable; default: every law of the cases).")
+@click.option("--case", "cases", multiple=True, type=click.Choice(tuple(CASES)),
+              help="Cases to tune on (repeatable; default: all three).")
+@click.option("--workers", type=click.IntRange(min=1, max=256), default=None,
+              help="Processes to use (default: all cores).")
+@click.option("--progress/--no-progress", default=True, show_default=True)
+@fail_on_value_error
+def baselines(out_dir: Path, trials, laws, cases, workers, progress) -> None:
+    """Tune every law with the same budget on each case and vehicle (idealised, calibrated).
+
+    The same number of Optuna trials, seeds and objective for every law: its gains and its own
+    keys (SL-FLC's learning rates, DOB-FLC's observer bandwidth, ...). Writes
+    DIR/tuned_baselines.toml (copy it to python/slflc/paper/ to ship it: `slflc reproduce` then
+    flies every law with its tuned keys beside its default ones), DIR/baselines.json and each
+    study under DIR/MODEL/CASE/LAW/.
+    """
+    from slflc.paper import baselines as fair
+
+    result = fair.tune_baselines(out_dir, trials or fair.TRIALS, laws or None, cases or None,
+                                 workers=workers, progress=progress)
+    for model, by_case in result.items():
+        for case, by_law in by_case.items():
+            for law, entry in by_law.items():
+                if "failing" in entry:
+                    click.echo(f"{model} {case} {law}: no trial completed ({entry['failing']})")
+                else:
+                    default = entry["default_objective_m"]
+                    click.echo(f"{model} {case} {law}: {entry['objective_m']:.4f} m tuned, "
+                               + (f"{default:.4f} m default" if default is not None
+                                  else "the default gains fail"))
+    click.echo(f"wrote {out_dir / fair.SHIPPED}, {out_dir / 'baselines.json'}")

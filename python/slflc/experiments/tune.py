@@ -1,4 +1,5 @@
-"""``slflc tune``: SL-FLC's learning rates (and optionally its gains) per axis, tuned with Optuna.
+"""``slflc tune``: a law's own parameters (SL-FLC's learning rates, DOB-FLC's observer bandwidth, ...,
+:data:`LAW_SPACES`) and optionally its gains, per axis, tuned with Optuna.
 
 The objective of a trial is the mean, over a small campaign of flights (the scenario at several
 seeds, or the flights of a campaign file), of each flight's mean Euclidean error; with
@@ -20,7 +21,6 @@ import copy
 import hashlib
 import json
 import os
-import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -29,17 +29,30 @@ import numpy as np
 from slflc.core.errors import InputError
 from slflc.experiments import campaign as campaigns
 from slflc.scenario.schema import ScenarioError
-from slflc.scenario.files import parse_scenario
+from slflc.scenario.files import parse_scenario, scenario_toml
 from slflc.report.plots import fit_texts
 from slflc.core.storage import replacing, save_figure, write_text
 
 AXES = ("x", "y", "z")
 LAW = "sl_flc"
-#: the searched ranges (log-uniform): wide enough to cross the sampled loop's stability boundary
+#: SL-FLC's searched ranges (log-uniform): wide enough to cross the sampled loop's stability boundary
 RATE_RANGES = {
     "position_learning_rates": (1e-3, 2.0),
     "velocity_learning_rates": (1e-3, 2.0),
     "disturbance_learning_rates": (1e-2, 20.0),
+}
+#: each law's own scenario keys that tune searches, per axis (log-uniform ranges), declared once;
+#: every law also has its gains, k1_des and k2_des, with ``gains``. The ranges reach well below
+#: and above each key's default. FLC-I's k_int above its Routh bound k1 k2 (eq. 9) is refused
+#: before flying, as SL-FLC's learning rates beyond the sampled loop's boundary are.
+LAW_SPACES = {
+    "flc": {},
+    "flc_i": {"integral_gains": (0.1, 30.0)},
+    "sl_flc": RATE_RANGES,
+    "dob_flc": {"observer_gains": (0.05, 20.0)},
+    "pid_equivalent": RATE_RANGES,  # its parameters are SL-FLC's keys, frozen (eq. 29)
+    "l1": {"l1_filter_bandwidth": (0.05, 20.0), "l1_predictor_pole": (0.1, 20.0)},
+    "indi": {"indi_filter_bandwidth": (2.0, 100.0), "indi_actuator_time_constant": (0.02, 0.5)},
 }
 GAIN_SCALE = (0.5, 2.0)  # --gains: k1_des, k2_des times this (k(0) keeps its ratio to k_des)
 SECOND_OBJECTIVES = {"tilt": "max_tilt_cmd_deg", "effort": "rms_virtual_control_m_s2"}
@@ -54,23 +67,34 @@ class TuneSetup:
     flights: list[dict]
     gains: bool = False
     second: str | None = None
+    law: str = LAW
+
+    @property
+    def space(self) -> dict:
+        """The law's searched keys and ranges (:data:`LAW_SPACES`)."""
+        return LAW_SPACES[self.law]
 
     def digest(self) -> str:
         blob = json.dumps({"flights": self.flights, "gains": self.gains, "second": self.second,
-                           "ranges": RATE_RANGES, "gain_scale": GAIN_SCALE}, sort_keys=True,
+                           "ranges": self.space, "gain_scale": GAIN_SCALE,
+                           **({"law": self.law} if self.law != LAW else {})}, sort_keys=True,
                           default=list)
         return hashlib.sha256(blob.encode()).hexdigest()[:10]
 
 
 def make_setup(scenario, seeds: int = 3, duration: float | None = None, campaign=None,
-               gains: bool = False, second: str | None = None) -> TuneSetup:
+               gains: bool = False, second: str | None = None, law: str = LAW) -> TuneSetup:
     """The objective's flights: the scenario at ``seeds`` seeds from its own, or (``campaign``,
-    a :class:`slflc.experiments.campaign.Campaign`) the design points of a campaign, each flown by SL-FLC."""
+    a :class:`slflc.experiments.campaign.Campaign`) the design points of a campaign, each flown by
+    ``law`` (a law with no keys of its own, FLC, is tuned by its gains: ``gains`` is implied)."""
     base = scenario.model_dump(mode="json")  # best.toml is this with the best parameters
     if second is not None and second not in SECOND_OBJECTIVES:
         raise InputError(f"--second: must be one of {', '.join(SECOND_OBJECTIVES)} (got {second!r})")
+    if law not in LAW_SPACES:
+        raise InputError(f"--controller: must be one of {', '.join(LAW_SPACES)} (got {law!r})")
+    gains = gains or not LAW_SPACES[law]
     if campaign is not None:
-        tuned = {f"controller.{k}" for k in RATE_RANGES}
+        tuned = {f"controller.{k}" for k in LAW_SPACES[law]}
         if gains:
             tuned |= {"controller.position_gains_desired", "controller.velocity_gains_desired",
                       "controller.position_gains_initial", "controller.velocity_gains_initial"}
@@ -97,23 +121,30 @@ def make_setup(scenario, seeds: int = 3, duration: float | None = None, campaign
             if duration is not None:
                 data["duration"] = duration
             flights.append(data)
-    return TuneSetup(base, flights, gains, second)
+    return TuneSetup(base, flights, gains, second, law)
 
 
 def paper_params(setup: TuneSetup) -> dict:
-    """The base scenario's own parameters, in the study's names."""
+    """The base scenario's own parameters, in the study's names (an unset FLC-I k_int: its
+    default, 10 % of k1 k2; a default outside the searched range: the range's nearest end)."""
     c = setup.base["controller"]
-    params = {f"{key}[{i}]": float(c[key][i]) for key in RATE_RANGES for i in range(3)}
+    params = {}
+    for key, (low, high) in setup.space.items():
+        for i in range(3):
+            value = c[key][i] if c[key] is not None else None
+            if value is None and key == "integral_gains":
+                value = 0.1 * c["position_gains_desired"][i] * c["velocity_gains_desired"][i]
+            params[f"{key}[{i}]"] = min(high, max(low, float(value)))
     if setup.gains:
         params.update({f"gain_scale_{axis}": 1.0 for axis in AXES})
     return params
 
 
-def apply_params(data: dict, params: dict, gains: bool) -> dict:
-    """A scenario dump with a trial's parameters set (a new dict)."""
+def apply_params(data: dict, params: dict, gains: bool, law: str = LAW) -> dict:
+    """A scenario dump with a trial's parameters set, flown by ``law`` (a new dict)."""
     data = copy.deepcopy(data)
     c = data["controller"]
-    for key in RATE_RANGES:
+    for key in LAW_SPACES[law]:
         c[key] = [float(params[f"{key}[{i}]"]) for i in range(3)]
     if gains:
         for i, axis in enumerate(AXES):
@@ -123,12 +154,13 @@ def apply_params(data: dict, params: dict, gains: bool) -> dict:
                 ratio = c[initial][i] / c[desired][i]
                 c[desired] = [*c[desired][:i], c[desired][i] * s, *c[desired][i + 1:]]
                 c[initial] = [*c[initial][:i], c[desired][i] * ratio, *c[initial][i + 1:]]
-    data["controllers"] = [LAW]
+    data["controllers"] = [law]
     return data
 
 
 def refusal(data: dict) -> str | None:
-    """Why the core (or its sampled-loop stability check) would not fly SL-FLC on ``data``."""
+    """Why the core (or, for SL-FLC, its sampled-loop stability check) would not fly ``data``'s
+    controllers."""
     try:
         parse_scenario(data, "trial")
     except ScenarioError as exc:
@@ -141,14 +173,15 @@ def evaluate(setup: TuneSetup, params: dict, engine) -> tuple[list[float] | None
 
     None with a reason when the stability check refuses the parameters (nothing flies) or a
     flight did not complete."""
-    first = apply_params(setup.flights[0], params, setup.gains)
+    first = apply_params(setup.flights[0], params, setup.gains, setup.law)
     reason = refusal(first)
     if reason is not None:
         return None, [], f"refused: {reason}"
     specs = []
     for i, data in enumerate(setup.flights):
-        data = apply_params(data, params, setup.gains)
-        specs.append(campaigns.Flight(i, LAW, {}, data, campaigns.flight_hash(data, LAW, False)))
+        data = apply_params(data, params, setup.gains, setup.law)
+        specs.append(campaigns.Flight(i, setup.law, {}, data,
+                                      campaigns.flight_hash(data, setup.law, False)))
     rows = sorted((r for batch in engine.map(campaigns.fly_batch,
                                              campaigns.batches(specs, engine.n_workers))
                    for r in batch), key=lambda r: r["index"])
@@ -162,12 +195,13 @@ def evaluate(setup: TuneSetup, params: dict, engine) -> tuple[list[float] | None
 
 
 def study_name(setup: TuneSetup) -> str:
-    return f"slflc-tune-{setup.base['name']}-{setup.digest()}"
+    law = "" if setup.law == LAW else f"{setup.law}-"
+    return f"slflc-tune-{law}{setup.base['name']}-{setup.digest()}"
 
 
 def _suggest(trial, setup: TuneSetup) -> dict:
     params = {}
-    for key, (low, high) in RATE_RANGES.items():
+    for key, (low, high) in setup.space.items():
         for i in range(3):
             params[f"{key}[{i}]"] = trial.suggest_float(f"{key}[{i}]", low, high, log=True)
     if setup.gains:
@@ -236,7 +270,7 @@ def run_tune(setup: TuneSetup, out_dir: Path, trials: int, storage: str | None =
                                                n_startup_trials=8)
     if not any(t.user_attrs.get("paper") for t in study.trials):  # once, even when shared
         study.set_user_attr("objective", {"flights": len(setup.flights), "gains": setup.gains,
-                                          "second": setup.second, "law": LAW})
+                                          "second": setup.second, "law": setup.law})
         study.enqueue_trial(paper_params(setup), user_attrs={"paper": True})
 
     def objective(trial):
@@ -314,12 +348,12 @@ def write_results(study, setup: TuneSetup, out_dir: Path) -> None:
                          "scenario's stability margin or lower its learning rates")
     best = best_trial(study)
     params = {k: best.params[k] for k in paper_params(setup)}
-    data = apply_params(setup.base, params, setup.gains)
+    data = apply_params(setup.base, params, setup.gains, setup.law)
     data["controllers"] = setup.base["controllers"]
     data["name"] = f"{setup.base['name']}_tuned"
-    data["description"] = (f"{setup.base['name']} with SL-FLC's parameters tuned by slflc tune "
-                           f"(trial {best.number} of study {study.study_name})")
-    write_text(out_dir / "best.toml", to_toml(data))
+    data["description"] = (f"{setup.base['name']} with {setup.law}'s parameters tuned by slflc "
+                           f"tune (trial {best.number} of study {study.study_name})")
+    write_text(out_dir / "best.toml", scenario_toml(data))
     paper = next((t for t in study.trials if t.user_attrs.get("paper")
                   and t.state != optuna.trial.TrialState.FAIL), None)
     summary = {
@@ -333,6 +367,7 @@ def write_results(study, setup: TuneSetup, out_dir: Path) -> None:
         "objectives": ["mean_euclidean_error_m"]
                       + ([SECOND_OBJECTIVES[setup.second]] if setup.second else []),
         "flights_per_trial": len(setup.flights),
+        "law": setup.law,
     }
     write_text(out_dir / "tune.json", json.dumps(summary, indent=2))
     with replacing(out_dir / "trials.csv") as tmp:
@@ -422,45 +457,3 @@ def _plot_importances(study, figures: Path) -> None:
         fit_texts(fig)
         save_figure(fig, figures / "importances.png", dpi=110)
         plt.close(fig)
-
-
-# ---- TOML out ----------------------------------------------------------------------------------
-
-def _toml_value(v) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, int):
-        return str(v)
-    if isinstance(v, float):
-        if not math.isfinite(v):
-            raise ValueError(f"cannot write {v!r} to TOML")
-        return repr(v)
-    if isinstance(v, str):
-        return json.dumps(v)
-    if isinstance(v, (list, tuple)):
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
-    raise TypeError(f"cannot write {type(v).__name__} to TOML")
-
-
-def to_toml(data: dict, prefix: str = "") -> str:
-    """A scenario dump as TOML (keys whose value is None are left out: unset)."""
-    lines, tables, arrays = [], [], []
-    for key, value in data.items():
-        if value is None:
-            continue
-        if isinstance(value, dict):
-            tables.append((key, value))
-        elif isinstance(value, list) and value and all(isinstance(x, dict) for x in value):
-            arrays.append((key, value))
-        else:
-            lines.append(f"{key} = {_toml_value(value)}")
-    out = "\n".join(lines)
-    for key, value in tables:
-        name = f"{prefix}{key}"
-        body = to_toml(value, name + ".")
-        out += f"\n\n[{name}]\n{body}" if body.strip() else ""
-    for key, items in arrays:
-        name = f"{prefix}{key}"
-        for item in items:
-            out += f"\n\n[[{name}]]\n" + to_toml(item, name + ".")
-    return out.strip("\n") + ("\n" if not prefix else "")

@@ -10,13 +10,19 @@ calibrated vehicle are predictions.
 
 The objective is the mean of the squared log ratios sim / paper over the paper's FLC figures, so
 that a factor of two too large and too small cost the same.
+
+With real flights (``noise_from``), the noise keys a log shows directly (the gyro's vibration and
+the velocity estimate's noise, :mod:`slflc.vehicle.measured_noise`) are searched only up to the
+largest level those flights show, so that the fit cannot buy the paper's numbers with more noise
+than a real vehicle has; the other keys are fitted to the paper's numbers alone. The result says
+which is which (``provenance``).
 """
 
 from __future__ import annotations
 
 import json
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Sequence
 
@@ -24,7 +30,8 @@ import numpy as np
 
 from slflc.sim import flight
 from slflc.core.errors import InputError
-from slflc.scenario.files import parse_scenario
+from slflc.scenario.files import parse_scenario, toml_value
+from slflc.scenario.schema import vehicle_model_file
 from slflc.paper import case_studies
 from slflc.experiments.tune import open_study
 from slflc.report.plots import fit_texts
@@ -58,6 +65,13 @@ class Calibration:
     ideal: dict        # the same for the idealised vehicle
     trials: int
     seeds: tuple
+    #: key -> (the largest level real flights show, the flight): its search's upper end
+    real_bounds: dict = field(default_factory=dict)
+
+    def provenance(self) -> dict:
+        """Which keys were bounded by real flights (and by what), which fitted to the paper."""
+        return {"bounded_by_real_flights": {k: [v, Path(log).name] for k, (v, log) in self.real_bounds.items()},
+                "fitted_to_the_paper": [k for k in FITTED]}
 
     def as_json(self) -> dict:
         def rows(values):
@@ -65,14 +79,23 @@ class Calibration:
 
         return {"parameters": self.parameters, "objective": self.objective, "trials": self.trials,
                 "seeds": list(self.seeds), "paper": rows(TARGETS), "calibrated": rows(self.fitted),
-                "ideal": rows(self.ideal)}
+                "ideal": rows(self.ideal), "provenance": self.provenance()}
 
     def toml(self) -> str:
         lines = ["# The [unmodelled] keys `slflc calibrate` fitted to the paper's FLC flights",
                  f"# (objective {self.objective:.4f} after {self.trials} trials, seeds "
-                 f"{', '.join(map(str, self.seeds))}); vehicle_model = \"calibrated\" uses them.",
-                 "[unmodelled]"]
+                 f"{', '.join(map(str, self.seeds))}); vehicle_model = \"calibrated\" uses them."]
+        for k, (v, log) in self.real_bounds.items():
+            lines.append(f"# {k} searched up to {v:.4g}, the largest level real flights show "
+                         f"({Path(log).name})")
+        lines.append("[unmodelled]")
         lines += [f"{k} = {v!r}" for k, v in self.parameters.items()]
+        lines.append("\n[provenance]")
+        lines.append(f"fitted_to_the_paper = {toml_value(self.provenance()['fitted_to_the_paper'])}")
+        if self.real_bounds:
+            lines.append("\n[provenance.bounded_by_real_flights]")
+            lines += [f"{k} = {toml_value(v)}"
+                      for k, v in self.provenance()["bounded_by_real_flights"].items()]
         return "\n".join(lines) + "\n"
 
 
@@ -107,8 +130,19 @@ def objective(figures: dict) -> float:
     return float(np.mean([math.log(figures[k] / TARGETS[k]) ** 2 for k in TARGETS]))
 
 
+def search_ranges(real_bounds: dict) -> dict:
+    """:data:`FITTED` with each upper end capped by its real flights' level, if any."""
+    out = {}
+    for k, (lo, hi, log) in FITTED.items():
+        if k in real_bounds:
+            hi = max(lo, min(hi, float(real_bounds[k][0])))
+        out[k] = (lo, hi, log)
+    return out
+
+
 def calibrate(out_dir: Path, trials: int = 300, seeds: Sequence[int] = DEFAULT_SEEDS,
-              sampler_seed: int = 0, storage: str | None = None, progress: bool = True) -> Calibration:
+              sampler_seed: int = 0, storage: str | None = None, progress: bool = True,
+              real_bounds: dict | None = None) -> Calibration:
     """Fit :data:`FITTED` with Optuna (TPE) so that FLC matches :data:`TARGETS`.
 
     Parameters
@@ -126,6 +160,9 @@ def calibrate(out_dir: Path, trials: int = 300, seeds: Sequence[int] = DEFAULT_S
         An Optuna storage URL; default ``sqlite:///DIR/calibration.db``.
     progress : bool
         Show Optuna's progress bar.
+    real_bounds : dict, optional
+        key -> (level, log): each key searched only up to the level real flights show
+        (:func:`slflc.vehicle.measured_noise.bounds`).
 
     Returns
     -------
@@ -140,14 +177,17 @@ def calibrate(out_dir: Path, trials: int = 300, seeds: Sequence[int] = DEFAULT_S
     storage = storage or f"sqlite:///{out_dir / 'calibration.db'}"
     optuna.logging.set_verbosity(optuna.logging.WARNING)
 
-    study = open_study(storage, "slflc-calibrate", ["minimize"],
-                       optuna.samplers.TPESampler(seed=sampler_seed))
+    real_bounds = dict(real_bounds or {})
+    ranges = search_ranges(real_bounds)
+    # a study per search space: bounded and unbounded fits do not share trials
+    name = "slflc-calibrate" + "".join(f"-{k}<{ranges[k][1]:.4g}" for k in sorted(real_bounds))
+    study = open_study(storage, name, ["minimize"], optuna.samplers.TPESampler(seed=sampler_seed))
     if not study.trials:
-        study.enqueue_trial({k: lo for k, (lo, hi, log) in FITTED.items() if not log}
-                            | {k: 2.0 for k, (lo, hi, log) in FITTED.items() if log})
+        study.enqueue_trial({k: lo for k, (lo, hi, log) in ranges.items() if not log}
+                            | {k: 2.0 for k, (lo, hi, log) in ranges.items() if log})
 
     def trial_objective(trial) -> float:
-        params = {k: trial.suggest_float(k, lo, hi, log=log) for k, (lo, hi, log) in FITTED.items()}
+        params = {k: trial.suggest_float(k, lo, hi, log=log) for k, (lo, hi, log) in ranges.items()}
         figures = flc_figures(params, seeds)
         for (case, metric), value in figures.items():
             trial.set_user_attr(f"{case}.{metric}", value)
@@ -157,11 +197,17 @@ def calibrate(out_dir: Path, trials: int = 300, seeds: Sequence[int] = DEFAULT_S
     best = dict(study.best_params)
     result = Calibration(parameters=best, objective=study.best_value,
                          fitted=flc_figures(best, seeds), ideal=flc_figures({}, seeds),
-                         trials=len(study.trials), seeds=tuple(seeds))
+                         trials=len(study.trials), seeds=tuple(seeds), real_bounds=real_bounds)
     write_text(out_dir / "calibrated.toml", result.toml())
     write_text(out_dir / "calibration.json", json.dumps(result.as_json(), indent=2))
     _plot(study, result, out_dir / "figures")
     return result
+
+
+def shipped_provenance() -> dict:
+    """The shipped calibrated vehicle's [provenance]: which keys real flights bounded, which the
+    paper's numbers fitted ({} for a file without one)."""
+    return vehicle_model_file("calibrated").get("provenance", {})
 
 
 def _plot(study, result: Calibration, figures: Path) -> None:

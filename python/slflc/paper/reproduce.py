@@ -19,7 +19,7 @@ from slflc.sim import flight
 from slflc.report import plots, prose, runs
 from slflc.report.flight_report import Report
 from slflc.scenario.schema import LAWS, LAW_LABELS, vehicle_model_preset
-from slflc.paper import calibration, case_studies, learning, second_order, seeds
+from slflc.paper import baselines, calibration, case_studies, learning, second_order, seeds
 from slflc.report.summary import machine, save_summary
 from slflc.scenario.files import parse_scenario, with_airframe
 from slflc.core.storage import replacing
@@ -52,8 +52,8 @@ def _fly_case_calibrated(case: str, law: str):
     return ("calibrated", case, law, flight.simulate(parse_scenario(data, case), law))
 
 
-def _fly_seed(case: str, model: str, law: str, seed: int):
-    return ("seed", None, None, seeds.fly(case, model, law, seed))
+def _fly_seed(case: str, model: str, law: str, seed: int, gains: str):
+    return ("seed", None, None, seeds.fly(case, model, law, seed, gains))
 
 
 def _remark12(model: str):
@@ -137,9 +137,7 @@ def reproduce(out_dir: Path, sections=SECTIONS, workers: int | None = None,
     calibrated_futures: dict[str, dict] = {case: {} for case in case_studies.CASES}
     remark12: dict[str, list] = {}
     calibrated_jobs = len(case_studies.CASES) * (len(laws) + 1) + 2 if "calibrated" in sections else 0
-    seed_jobs = ([(case, model, law, seed) for model in seeds.VEHICLE_MODELS
-                  for case in case_studies.CASES for law in laws for seed in seeds.SEEDS]
-                 if "seeds" in sections else [])
+    seed_jobs = seeds.jobs(laws) if "seeds" in sections else []
     seed_rows: list[dict] = []
 
     total = (("second-order" in sections) + ("learning" in sections)
@@ -362,9 +360,9 @@ def write_report(summary: dict, out_dir: Path, sections=SECTIONS,
 
 def _report_seeds(rep: Report, s: dict, model: str) -> None:
     """Cases I-III over the seeds on one vehicle model: each law's mean with its 95 % interval
-    and its failures, SL-FLC against each law by their paired difference, the paper beside."""
+    and its failures, SL-FLC against each law by their paired difference, the paper beside; with
+    the default gains, then with every law's tuned ones where they were flown."""
     by_case = s[model]
-    cases = list(by_case)
     n = len(s["seeds"])
     vehicle = "idealised" if model == "ideal" else "calibrated"
     rep.heading(f"Cases I-III over {n} seeds, {vehicle} vehicle", 2 if model == "ideal" else 3)
@@ -375,13 +373,35 @@ def _report_seeds(rep: Report, s: dict, model: str) -> None:
         "crashed or diverged are counted apart, never averaged in. SL-FLC is compared with each "
         "law on the same seeds by the interval of their paired difference: it is called lower or "
         "higher only where that interval excludes zero.")
+    _seed_table(rep, by_case, n, model, "")
+    if any("tuned_laws" in by_case[c] for c in by_case):
+        rep.paragraph(
+            f"The same, with every law tuned on this vehicle with the same budget "
+            f"(`slflc baselines`: {baselines.TRIALS} Optuna trials per law and case, on seeds "
+            f"{', '.join(map(str, baselines.TUNING_SEEDS))}, none of those above; its gains and "
+            "its own keys, e.g. DOB-FLC's observer bandwidth and SL-FLC's learning rates). "
+            "SL-FLC is compared with each law, both tuned." + _untuned_sentence(by_case, model))
+        _seed_table(rep, by_case, n, model, "tuned_")
+
+
+def _untuned_sentence(by_case: dict, model: str) -> str:
+    failing = []
+    for case in by_case:
+        for law, entry in baselines.shipped().get(model, {}).get(case, {}).items():
+            if "failing" in entry:
+                failing.append(f"{LAW_LABELS.get(law, law)} on {case} ({entry['failing']})")
+    return (" No trial of the tuning completed for " + "; ".join(failing) + ".") if failing else ""
+
+
+def _seed_table(rep: Report, by_case: dict, n: int, model: str, prefix: str) -> None:
+    cases = [c for c in by_case if f"{prefix}laws" in by_case[c]]
     rows = []
     for law in REPORT_LAWS:
-        if not all(law in by_case[c]["laws"] for c in cases):
+        if not all(law in by_case[c][f"{prefix}laws"] for c in cases):
             continue
-        row = [LAW_LABELS[law]]
+        row = [LAW_LABELS[law] + (" (tuned)" if prefix else "")]
         for case in cases:
-            st = by_case[case]["laws"][law]
+            st = by_case[case][f"{prefix}laws"][law]
             row += [prose._interval(st["mean_euclidean_error_m"]), prose._interval(st["mean_abs_z_error_m"]),
                     f"{st['failed']} of {st['seeds']}"]
         rows.append(row)
@@ -396,11 +416,12 @@ def _report_seeds(rep: Report, s: dict, model: str) -> None:
     for case in cases:
         header += [f"{case} Euclidean", f"{case} abs z", f"{case} failed"]
     rep.table(header, rows)
-    bullets = [prose.failures_sentence(by_case, list(REPORT_LAWS), n)]
+    stats_by_case = {c: {"laws": by_case[c][f"{prefix}laws"]} for c in cases}
+    bullets = [prose.failures_sentence(stats_by_case, list(REPORT_LAWS), n)]
     reference = seeds.REFERENCE
     for case in cases:
-        against = by_case[case][f"against_{reference}"]
-        stats = by_case[case]["laws"]
+        against = by_case[case].get(f"{prefix}against_{reference}", {})
+        stats = by_case[case][f"{prefix}laws"]
         for law in REPORT_LAWS:
             if law in against:
                 bullets.append(prose.seed_comparison_sentence(case, reference, law, against[law], stats))
@@ -575,6 +596,16 @@ def _report_airframes(rep: Report, summary: dict) -> None:
     rep.bullets(sentences)
 
 
+def _provenance_sentence(provenance: dict) -> str:
+    bounded = provenance.get("bounded_by_real_flights", {})
+    if not bounded:
+        return " No key was bounded by real flights: every one was fitted to the paper's numbers."
+    return (" From real flights: " + ", ".join(
+        f"{k} was searched only up to {v[0]:.3g}, the largest level of the real flights it was "
+        f"measured on ({v[1]})" for k, v in bounded.items())
+        + "; every key was then fitted to the paper's FLC numbers within those bounds.")
+
+
 def _report_calibrated(rep: Report, summary: dict, out_dir: Path) -> None:
     cal = summary["calibrated"]
     cases = [c for c in case_studies.CASES if c in cal]
@@ -584,7 +615,8 @@ def _report_calibrated(rep: Report, summary: dict, out_dir: Path) -> None:
         "level wander, vibration, battery thrust loss) so that FLC's errors in the three cases "
         "match the paper's FLC errors; it never flew another law. Every row below but FLC's is "
         "therefore an out-of-sample prediction. Fitted keys: "
-        + ", ".join(f"{k} = {v:.4g}" for k, v in cal["unmodelled"].items()) + ".")
+        + ", ".join(f"{k} = {v:.4g}" for k, v in cal["unmodelled"].items()) + "."
+        + _provenance_sentence(calibration.shipped_provenance()))
     rows = []
     for case in cases:
         paper = case_studies.PAPER[case]

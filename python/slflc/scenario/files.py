@@ -105,7 +105,8 @@ def load_scenario(path: str | Path, sampled_check: bool = True, law_checks: bool
     return parse_scenario(data, str(path), sampled_check, law_checks)
 
 
-def _toml_value(v) -> str:
+def toml_value(v) -> str:
+    """A value as TOML writes it (a string escaped, a list of values as an array)."""
     if isinstance(v, bool):
         return "true" if v else "false"
     if isinstance(v, (int, float)):
@@ -115,7 +116,7 @@ def _toml_value(v) -> str:
     if isinstance(v, str):
         return '"' + v.replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n") + '"'
     if isinstance(v, (list, tuple)):
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+        return "[" + ", ".join(toml_value(x) for x in v) + "]"
     raise ValueError(f"not representable in TOML: {v!r}")
 
 
@@ -129,14 +130,14 @@ def scenario_toml(data: dict, header: str = "") -> str:
                    and not (isinstance(v, list) and v and all(isinstance(x, dict) for x in v))}
         if path and scalars:
             lines.append(f"\n[{path}]")
-        lines.extend(f"{k} = {_toml_value(v)}" for k, v in scalars.items())
+        lines.extend(f"{k} = {toml_value(v)}" for k, v in scalars.items())
         for k, v in d.items():
             if isinstance(v, dict):
                 table(f"{path}.{k}" if path else k, v)
             elif isinstance(v, list) and v and all(isinstance(x, dict) for x in v):
                 for item in v:
                     lines.append(f"\n[[{path}.{k}]]" if path else f"\n[[{k}]]")
-                    lines.extend(f"{ik} = {_toml_value(iv)}" for ik, iv in item.items() if iv is not None)
+                    lines.extend(f"{ik} = {toml_value(iv)}" for ik, iv in item.items() if iv is not None)
 
     table("", data)
     return "\n".join(lines) + "\n"

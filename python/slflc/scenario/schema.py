@@ -20,7 +20,7 @@ from slflc import _core
 from slflc.core.parameters import schema_fields
 
 from slflc.core.errors import InputError
-from slflc.core.laws import LAW_LABELS, LAWS
+from slflc.core.laws import LAW_LABELS, LAWS  # noqa: F401 (LAW_LABELS: the layer's API)
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -107,12 +107,18 @@ Unmodelled = _declared(
 VEHICLE_MODELS = ("ideal", "calibrated")
 
 
-def vehicle_model_preset(name: str) -> dict:
-    """The [unmodelled] keys of a vehicle model: none for "ideal", the fitted ones otherwise."""
+def vehicle_model_file(name: str) -> dict:
+    """A shipped vehicle model's file (python/slflc/scenario/vehicle_models/NAME.toml) as tables;
+    {} for "ideal"."""
     if name == "ideal":
         return {}
     path = Path(__file__).parent / "vehicle_models" / f"{name}.toml"
-    return tomllib.loads(path.read_text(encoding="utf-8")).get("unmodelled", {})
+    return tomllib.loads(path.read_text(encoding="utf-8"))
+
+
+def vehicle_model_preset(name: str) -> dict:
+    """The [unmodelled] keys of a vehicle model: none for "ideal", the fitted ones otherwise."""
+    return vehicle_model_file(name).get("unmodelled", {})
 
 
 class PayloadDrops(Section):

@@ -152,7 +152,19 @@ def read(path) -> table.FlightTable:
     for name in ("IMU", "GPS"):
         if msgs.get(name):
             rates[name] = table.rate_hz([r["_t"] for r in msgs[name]])
-    return table.assemble(path, "ArduPilot DataFlash", estimator, base, columns, rates, parameters, airframe)
+    return table.assemble(path, "ArduPilot DataFlash", estimator, base, columns, rates, parameters,
+                          airframe, _gyro(msgs))
+
+
+def _gyro(msgs):
+    """IMU's rate gyro (the first IMU's GyrX, GyrY, GyrZ: FRD, rad/s), or None."""
+    imu = [r for r in msgs.get("IMU", []) if all(k in r for k in ("GyrX", "GyrY", "GyrZ"))]
+    if len(imu) < 2:
+        return None
+    t = np.array([r["_t"] for r in imu], float)
+    rates = np.array([[r["GyrX"], r["GyrY"], r["GyrZ"]] for r in imu], float)
+    keep = np.concatenate([[True], np.diff(t) > 0])  # a repeated stamp once
+    return t[keep], rates[keep]
 
 
 def _parameters(msgs) -> dict:

@@ -49,6 +49,9 @@ class FlightTable:
     rates: dict                 # signal group -> its logged rate in Hz
     parameters: dict = field(default_factory=dict)
     airframe: dict = field(default_factory=dict)  # kind ("multirotor", "fixed-wing", "VTOL", ...) and its evidence
+    #: the rate gyro at its own logged rate, (time (s, the frame's time base), rates (n, 3) in
+    #: rad/s about the body's x forward, y left, z up), or None where the log holds none
+    gyro: tuple | None = None
 
     def describe(self) -> str:
         rates = ", ".join(f"{k} {v:.0f} Hz" for k, v in self.rates.items())
@@ -117,8 +120,10 @@ def unwrap_like(command, measured):
     return m + np.angle(np.exp(1j * (c - m))), m
 
 
-def assemble(path, source, estimator, base, columns: dict, rates, parameters, airframe) -> FlightTable:
-    """The table from signals already on ``base`` (s, absolute); time starts at 0."""
+def assemble(path, source, estimator, base, columns: dict, rates, parameters, airframe,
+             gyro=None) -> FlightTable:
+    """The table from signals already on ``base`` (s, absolute); time starts at 0. ``gyro``:
+    (times (s, absolute), FRD body rates (n, 3), rad/s) at their own rate, or None."""
     base = np.asarray(base, float)
     frame = pd.DataFrame({"time": base - base[0]})
     for name in SIGNALS:
@@ -133,7 +138,10 @@ def assemble(path, source, estimator, base, columns: dict, rates, parameters, ai
     frame["landed"] = np.asarray(columns.get("landed", np.full(len(base), np.nan)), float)
     frame["voltage"] = np.asarray(columns.get("voltage", np.full(len(base), np.nan)), float)
     frame["mode"] = pd.Series(columns.get("mode", [""] * len(base)), dtype=object).fillna("").astype(str)
-    return FlightTable(str(path), source, estimator, frame, rates, parameters, airframe)
+    if gyro is not None:
+        t, frd = np.asarray(gyro[0], float), np.asarray(gyro[1], float)
+        gyro = (t - base[0], frd * np.array([1.0, -1.0, -1.0]))  # FRD to the core's FLU
+    return FlightTable(str(path), source, estimator, frame, rates, parameters, airframe, gyro)
 
 
 #: the simulated airframe (slflc's presets) nearest to a MAV_TYPE

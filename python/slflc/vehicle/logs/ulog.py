@@ -71,7 +71,19 @@ def read(path) -> table.FlightTable:
     group = parameters.get("SYS_MC_EST_GROUP")
     estimator = ESTIMATOR_GROUP.get(int(group), "PX4") if group is not None else "PX4 EKF2"
     estimator += " (vehicle_local_position, vehicle_attitude)"
-    return table.assemble(path, "PX4 ULog", estimator, base, columns, rates, parameters, airframe)
+    return table.assemble(path, "PX4 ULog", estimator, base, columns, rates, parameters, airframe,
+                          _gyro(ulog))
+
+
+def _gyro(ulog):
+    """sensor_combined's rate gyro (gyro_rad: FRD, rad/s), or None."""
+    d = _topic(ulog, "sensor_combined")
+    rates = [_field(d, f"gyro_rad[{i}]") for i in range(3)] if d is not None else [None]
+    if any(r is None for r in rates) or len(d.data["timestamp"]) < 2:
+        return None
+    t = d.data["timestamp"] * 1e-6
+    keep = np.concatenate([[True], np.diff(t) > 0])
+    return t[keep], np.stack(rates, axis=1)[keep]
 
 
 def _open(path):
