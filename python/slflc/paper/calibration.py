@@ -9,7 +9,9 @@ flies SL-FLC: the SL-FLC, FLC-I and DOB-FLC rows that ``slflc reproduce`` then f
 calibrated vehicle are predictions.
 
 The objective is the mean of the squared log ratios sim / paper over the paper's FLC figures, so
-that a factor of two too large and too small cost the same.
+that a factor of two too large and too small cost the same. One fact of the paper's SL-FLC flights
+is used, not their numbers: they flew, so a vehicle on which the stability check refuses the
+paper's SL-FLC configuration in any case is pruned (:func:`refusal_of_the_papers_sl_flc`).
 
 With real flights (``noise_from``), the noise keys a log shows directly (the gyro's vibration and
 the velocity estimate's noise, :mod:`slflc.vehicle.measured_noise`) are searched only up to the
@@ -109,6 +111,19 @@ def case_with(case: str, unmodelled: dict, seed: int):
     return parse_scenario(data, case, sampled_check=False)
 
 
+def refusal_of_the_papers_sl_flc(unmodelled: dict) -> str | None:
+    """Why the stability check would refuse the paper's SL-FLC in a case on the vehicle with
+    ``unmodelled``, or None. The paper flew SL-FLC in all three cases with these learning rates:
+    a vehicle on which the check refuses them is not the paper's vehicle, whatever FLC does."""
+    for case in dict.fromkeys(c for c, _ in TARGETS):
+        data = case_with(case, unmodelled, 1).model_dump()
+        try:
+            parse_scenario(data, case)
+        except InputError as exc:
+            return str(exc)
+    return None
+
+
 def flc_figures(unmodelled: dict, seeds: Sequence[int] = DEFAULT_SEEDS, law: str = "flc") -> dict:
     """``law``'s mean Euclidean and |z| errors in each case (mean over ``seeds``); a flight that
     does not complete counts as an error of 10 m."""
@@ -180,7 +195,7 @@ def calibrate(out_dir: Path, trials: int = 300, seeds: Sequence[int] = DEFAULT_S
     real_bounds = dict(real_bounds or {})
     ranges = search_ranges(real_bounds)
     # a study per search space: bounded and unbounded fits do not share trials
-    name = "slflc-calibrate" + "".join(f"-{k}<{ranges[k][1]:.4g}" for k in sorted(real_bounds))
+    name = "slflc-calibrate-sl_flc_flies" + "".join(f"-{k}<{ranges[k][1]:.4g}" for k in sorted(real_bounds))
     study = open_study(storage, name, ["minimize"], optuna.samplers.TPESampler(seed=sampler_seed))
     if not study.trials:
         study.enqueue_trial({k: lo for k, (lo, hi, log) in ranges.items() if not log}
@@ -188,6 +203,10 @@ def calibrate(out_dir: Path, trials: int = 300, seeds: Sequence[int] = DEFAULT_S
 
     def trial_objective(trial) -> float:
         params = {k: trial.suggest_float(k, lo, hi, log=log) for k, (lo, hi, log) in ranges.items()}
+        refused = refusal_of_the_papers_sl_flc(params)
+        if refused is not None:
+            trial.set_user_attr("refused", refused)
+            raise optuna.TrialPruned(refused)
         figures = flc_figures(params, seeds)
         for (case, metric), value in figures.items():
             trial.set_user_attr(f"{case}.{metric}", value)
