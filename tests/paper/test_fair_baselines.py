@@ -58,3 +58,11 @@ def test_real_flights_cap_the_calibrations_noise_search():
     provenance = tomllib.loads(result.toml())["provenance"]
     assert provenance["bounded_by_real_flights"] == {"gyro_vibration": [0.24, "a.BIN"]}
     assert "gyro_vibration" in provenance["fitted_to_the_paper"]
+
+
+def test_the_calibration_prunes_a_vehicle_on_which_the_papers_sl_flc_would_be_refused():
+    """The paper flew SL-FLC in every case: a vehicle whose set-point delay puts the paper's
+    learning rates past the sampled loop's boundary is not the paper's vehicle."""
+    assert calibration.refusal_of_the_papers_sl_flc({}) is None
+    why = calibration.refusal_of_the_papers_sl_flc({"setpoint_delay": 0.15, "attitude_time_constant": 0.2})
+    assert why is not None and "sl_flc" in why
