@@ -158,6 +158,24 @@ def test_logs_without_a_usable_flight_are_refused_for_what_they_are(path, says, 
 
 
 @needs_logs
+@pytest.mark.parametrize("name", FLIGHTS)
+def test_identify_writes_a_scenario_and_a_report_on_every_usable_flight(name, tmp_path):
+    """Every usable flight's identified vehicle is one the simulator takes (a total delay of
+    0.2 s and more included) and comes with its report."""
+    r = _identify(LOGS / "ardupilot" / name, tmp_path)
+    assert r.returncode == 0, r.stdout + r.stderr
+    out = tmp_path / "out"
+    assert (out / "report.html").stat().st_size > 10_000  # the figures are embedded
+    assert "Held out" in (out / "report.md").read_text()
+    for args in (["analyze", str(out / "scenario.toml"), "--no-flights", "--json"],
+                 ["simulate", str(out / "scenario.toml"), "--duration", "3", "--controller", "flc",
+                  "--out", str(tmp_path / "sim")]):
+        run = subprocess.run([sys.executable, "-m", "slflc.cli", *args], capture_output=True,
+                             text=True, timeout=300)
+        assert run.returncode == 0, args[0] + ": " + run.stdout + run.stderr
+
+
+@needs_logs
 def test_identify_writes_a_scenario_that_flies(tmp_path):
     r = _identify(LOGS / "ardupilot" / "10-11-2014_103.BIN", tmp_path)
     assert r.returncode == 0, r.stdout + r.stderr
@@ -168,6 +186,12 @@ def test_identify_writes_a_scenario_that_flies(tmp_path):
     assert data["airframe"]["simulated_airframe"] == "quad_x"  # ArduCopter, FRAME = 1 (X)
     assert "AHRS_EKF_USE = 0" in data["estimator"]
     assert tomllib.loads((tmp_path / "out" / "vehicle.toml").read_text())["vehicle"]["airframe"] == "quad_x"
+    # the identified scenario tunes as it is (one trial: the scenario's own parameters)
+    tune = subprocess.run([sys.executable, "-m", "slflc.cli", "tune", str(tmp_path / "out" / "scenario.toml"),
+                           "--controller", "flc", "--trials", "1", "--seeds", "1", "--duration", "3",
+                           "--serial", "--no-progress", "--out", str(tmp_path / "tune")],
+                          capture_output=True, text=True, timeout=300)
+    assert tune.returncode == 0, tune.stdout + tune.stderr
     # every law the identified vehicle accepts flies; one it refuses (SL-FLC at the paper's
     # rates, whose sampled loop with this vehicle's 0.3 s response is unstable) is said so
     for law, reason in data["refused_laws"].items():

@@ -223,7 +223,8 @@ def identify_autopilot_log(log_file, scenario, mass, holdout, out_dir) -> None:
     for law, reason in result["refused_laws"].items():
         click.echo(f"warning: {law} left out of the identified scenario's controllers: {reason}",
                    err=True)
-    click.echo(f"wrote {path}, {out_dir}/vehicle.toml, {out_dir}/identification.json, {out_dir}/figures/")
+    click.echo(f"wrote {path}, {out_dir}/vehicle.toml, {out_dir}/identification.json, {out_dir}/report.html, "
+               f"{out_dir}/figures/")
 
 
 def identify_slflc_log(log_file, scenario, scenario_file, law, mass, out_dir) -> None:

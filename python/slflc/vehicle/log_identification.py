@@ -326,9 +326,55 @@ def write(result: dict, tables: dict, scenario, out_dir) -> "Path":
     saved = {k: v for k, v in result.items() if not k.startswith("_")}
     write_text(out_dir / "identification.json",
                json.dumps({**saved, "tables": tables}, indent=2, allow_nan=False, default=float))
-    if "_series" in result:
-        figures(result, out_dir / "figures")
+    paths = figures(result, out_dir / "figures") if "_series" in result else []
+    write_report(result, tables, out_dir, paths)
     return path
+
+
+def write_report(result: dict, tables: dict, out_dir, figure_paths) -> None:
+    """DIR/report.html (self-contained) and DIR/report.md: what the log is, the fitted model
+    with its bootstrap spread, the held-out validation beside the baselines, the verdict per law
+    and the figures."""
+    from slflc.report.flight_report import Report
+
+    rep = Report(f"slflc identify: {Path(result['log']).name}")
+    rep.paragraph(f"{result['source']}, {result['airframe'].get('kind', 'airframe unknown')} "
+                  f"({result['airframe'].get('evidence', '')}); estimate from {result['estimator']}. "
+                  f"Airborne {result['airborne_s']:.0f} s in {len(result['segments'])} segment(s); "
+                  f"fitted on {result['training_s']:.0f} s, validated on the held-out last "
+                  f"{result['validation']['holdout']:.0%} of each ({result['held_out_s']:.0f} s).")
+    rep.heading("The model (mean +- bootstrap standard deviation)")
+    rep.table(["axis", "total lag (ms)", "delay (ms)", "lag (ms)", "gain", "bias (rad)"],
+              [[axis, f"{a['total_lag'] * 1e3:.0f} +- {a['total_lag_std'] * 1e3:.0f}",
+                f"{a['delay'] * 1e3:.0f} +- {a['delay_std'] * 1e3:.0f}",
+                f"{a['time_constant'] * 1e3:.0f} +- {a['time_constant_std'] * 1e3:.0f}",
+                f"{a['gain']:.3f} +- {a['gain_std']:.3f}", f"{a['bias']:.4f} +- {a['bias_std']:.4f}"]
+               for axis, a in result["attitude"].items()])
+    td = result["thrust_drag_wind"]
+    rep.bullets([f"{name}: {td[key]:.4g} +- {td[key + '_std']:.2g}" for name, key in (
+        ("hover thrust", "hover_thrust"), ("battery thrust loss per minute", "thrust_loss_per_minute"),
+        ("drag per unit mass (1/s)", "drag_per_mass"), ("wind x (m/s)", "wind_x"),
+        ("wind y (m/s)", "wind_y")) if key in td and key + "_std" in td]
+                + [f"estimate's velocity noise {result['estimate_noise']['velocity_noise']:.3g} m/s, "
+                   f"bandwidth {result['estimate_noise']['bandwidth_hz']:.2g} Hz"])
+    rep.heading("Held out: variance accounted for (VAF) beside the baselines")
+    v = result["validation"]
+    columns = ("model", "model_measured_attitude", "unchanged", "command", "double_integrator")
+    rows = [[f"{group.replace('_', ' ')} {axis}"]
+            + [f"{r[c]['vaf']:.2f}" if c in r else "-" for c in columns]
+            for group in ("attitude", "velocity_change") for axis, r in v[group].items()]
+    rep.table(["held-out signal", "model (from the commands)", "model (measured attitude)",
+               "unchanged", "the command", "double integrator"], rows)
+    notes = list(result["warnings"]) + [f"{law} left out of the identified scenario: {why}"
+                                        for law, why in result.get("refused_laws", {}).items()]
+    if notes:
+        rep.bullets(notes)
+    rep.paragraph("Written: scenario.toml (flies in `slflc simulate`, `analyze`, `tune`, `campaign` "
+                  "and `sitl`), vehicle.toml (the tables: " + ", ".join(tables) + "), "
+                  "identification.json.")
+    if figure_paths:
+        rep.figures(list(figure_paths), "held out: logged against the model and the baselines")
+    rep.write(out_dir)
 
 
 def figures(result: dict, out_dir) -> list:

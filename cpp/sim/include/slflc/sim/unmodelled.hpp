@@ -17,7 +17,7 @@ namespace slflc::sim {
 
 // Ranges: at 1 rad/s of gyro vibration FLC and SL-FLC still fly the 8-shape (1.5 diverges).
 #define SLFLC_UNMODELLED_PARAMETERS(P)                                                           \
-    P(double, setpoint_delay, 0.0, 0.15, closed, "s",                                            \
+    P(double, setpoint_delay, 0.0, 0.5, closed, "s",                                             \
       "transport delay of each set-point from the position controller to the attitude loop", 0.0) \
     P(double, setpoint_jitter, 0.0, 0.05, closed, "s",                                           \
       "extra delay of each set-point, uniform in [0, jitter] (order kept)", 0.0)                 \
