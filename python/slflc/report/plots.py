@@ -134,7 +134,7 @@ def _path_3d(plt, responses: Mapping[str, Response], first: Response):
     for name, r in responses.items():
         ax.plot(r.state("x"), r.state("y"), r.state("z"), color=_color(name), lw=1, label=_label(name))
     ax.set(xlabel="x (m)", ylabel="y (m)", zlabel="z (m)")
-    ax.legend(fontsize=8)
+    ax.legend(loc="best", fontsize=8)
     return fig
 
 
@@ -147,7 +147,7 @@ def _reference_and_states(plt, responses: Mapping[str, Response], first: Respons
         for name, r in responses.items():
             ax.plot(r.time, r.state(f"{prefix}{a}"), color=_color(name), lw=1, label=_label(name))
         ax.set_ylabel(f"{prefix}{a} ({unit})")
-    axes[0].legend(fontsize=8, ncol=5)
+    axes[0].legend(loc="best", fontsize=8, ncol=5)
     axes[-1].set_xlabel("time (s)")
     return fig, axes
 
@@ -161,7 +161,7 @@ def _tracking_errors(plt, responses: Mapping[str, Response]):
     axes[0].set_ylabel("Euclidean error (m)")
     axes[1].set_ylabel("|z error| (m)")
     axes[1].set_xlabel("time (s)")
-    axes[0].legend(fontsize=8, ncol=4)
+    axes[0].legend(loc="best", fontsize=8, ncol=4)
     return fig, axes
 
 
@@ -178,7 +178,7 @@ def _commands(plt, name: str, r: Response):
         ax.plot(r.time, series * scale, color="k", lw=1, label="command")
         ax.plot(r.time, r.signal(act) * scale, color=_color(name), lw=1, alpha=0.8, label="actual")
         ax.set_ylabel(unit)
-    axes[0].legend(fontsize=8, ncol=2)
+    axes[0].legend(loc="best", fontsize=8, ncol=2)
     axes[0].set_title(f"{_label(name)}: commands and response", fontsize=9)
     axes[-1].set_xlabel("time (s)")
     return fig, axes
@@ -192,7 +192,7 @@ def _gains(plt, learning: Mapping[str, Response]):
         for name, r in learning.items():
             ax.plot(r.time, r.gains[j], color=_color(name), lw=1, label=_label(name))
         ax.set_title(g, fontsize=9)
-    axes.flat[0].legend(fontsize=8)
+    axes.flat[0].legend(loc="best", fontsize=8)
     for ax in axes[1]:
         ax.set_xlabel("time (s)")
     return fig, axes.flat
@@ -205,7 +205,7 @@ def _disturbance_estimates(plt, responses: Mapping[str, Response]):
         for name, r in responses.items():
             ax.plot(r.time, r.disturbance_estimate[j], color=_color(name), lw=1, label=_label(name))
         ax.set_ylabel(lbl + r" (m/s$^2$)")
-    axes[0].legend(fontsize=8, ncol=4)
+    axes[0].legend(loc="best", fontsize=8, ncol=4)
     axes[-1].set_xlabel("time (s)")
     return fig, axes
 
@@ -260,7 +260,7 @@ def _fig2_error(plt, responses: Mapping[str, Response], labels: Mapping[str, str
                 label=labels[name])
     ax.set(xlabel="time (s)", ylabel=f"${symbol}$", title=f"Fig. 2{panel}: ${symbol}$")
     ax.grid(True, alpha=0.3)
-    ax.legend()
+    ax.legend(loc="best")
     return fig
 
 
@@ -277,7 +277,7 @@ def _fig2_abs_errors(plt, responses: Mapping[str, Response], labels: Mapping[str
     for ax in axes:
         ax.set_ylim(1e-4, 20)
         ax.grid(True, alpha=0.3)
-    axes[0].legend()
+    axes[0].legend(loc="best")
     return fig
 
 
@@ -289,7 +289,7 @@ def _fig2_phase_portrait(plt, responses: Mapping[str, Response], labels: Mapping
         ax.plot(e1, e2, color=SECOND_ORDER_COLORS[name], label=labels[name])
     ax.set(xlabel="$e_1$", ylabel="$e_2$", title="Fig. 2d: phase portrait")
     ax.grid(True, alpha=0.3)
-    ax.legend()
+    ax.legend(loc="best")
     return fig
 
 
@@ -314,7 +314,7 @@ def _fig2_control_input(plt, responses: Mapping[str, Response], labels: Mapping[
     ax.set(xlabel="time (s)", ylabel="u", title="Fig. 2f: control input")
     ax.set_ylim(np.percentile(np.concatenate([r.inputs[0] for r in responses.values()]), [0.5, 99.5]))
     ax.grid(True, alpha=0.3)
-    ax.legend()
+    ax.legend(loc="best")
     return fig
 
 
@@ -358,7 +358,7 @@ def box_plot(
     ax.set_ylabel(ylabel)
     ax.set_title(title, fontsize=10)
     ax.grid(True, axis="y", alpha=0.3)
-    ax.legend(fontsize=8)
+    ax.legend(loc="best", fontsize=8)
     fit_texts(fig)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -417,7 +417,7 @@ def remark_12(sweep: Sequence[Mapping], boundaries: Mapping[str, float], path: s
     ax.set_ylabel("mean Euclidean error (m)")
     ax.set_title("Remark 12: alpha_d against the stability checks", fontsize=10)
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=7)
+    ax.legend(loc="best", fontsize=7)
     return _save(plt, fig, path)
 
 
@@ -430,7 +430,7 @@ def gain_growth_with_noise(rows: Sequence[Mapping], path: str | Path) -> Path:
         left.plot(noise_mm, [row[f"growth_{name}"] for row in rows], "o-", label=name)
     left.set_xlabel("position noise (mm, 1 sigma)")
     left.set_ylabel("k(end) - k(0)")
-    left.legend(fontsize=7, ncol=2)
+    left.legend(loc="best", fontsize=7, ncol=2)
     right.plot(noise_mm, [row["mean_euclidean_error_m"] for row in rows], "o-", color=_color("sl_flc"))
     right.set_xlabel("position noise (mm, 1 sigma)")
     right.set_ylabel("mean Euclidean error (m)")
@@ -453,5 +453,5 @@ def long_flight_gains(responses: Mapping[str, Response], path: str | Path) -> Pa
     ax.set_ylabel("velocity gain k2 (1/s)")
     ax.set_title("Case III for an hour: the paper's learning drifts, the robust preset holds", fontsize=10)
     ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=7, ncol=2)
+    ax.legend(loc="best", fontsize=7, ncol=2)
     return _save(plt, fig, path)

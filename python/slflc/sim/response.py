@@ -182,7 +182,7 @@ class Response:
         ax.set_xlabel("time (s)")
         ax.set_title(self.label)
         ax.grid(True, alpha=0.3)
-        ax.legend()
+        ax.legend(loc="best")
         return ax
 
 
@@ -234,5 +234,5 @@ class ResponseSet(Mapping[str, Response]):
         ax.set_xlabel("time (s)")
         ax.set_ylabel(first.label_of(signal) if first else signal)
         ax.grid(True, alpha=0.3)
-        ax.legend()
+        ax.legend(loc="best")
         return ax
