@@ -374,7 +374,7 @@ public:
         }
         update_environment();
         const Vec3 velocity = state_.velocity;
-        state_ = rk4_step(truth_, state_, actuators_, env_, h_);
+        state_ = rk4_step(truth_, geometry_, state_, actuators_, env_, h_);
         acceleration_ = (state_.velocity - velocity) * (1.0 / h_);  // over the last physics step
         t_ += h_;
         return check_state();
@@ -483,7 +483,7 @@ private:
         for (int i = 0, n = rotor_count(truth_); i < n; ++i) {
             env_.thrust_factor[i] = 1.0;
             if (ge.enabled) {
-                const Vec3 rotor = rotate(state_.attitude, rotor_position(truth_, i)) + state_.position;
+                const Vec3 rotor = rotate(state_.attitude, geometry_.position[i]) + state_.position;
                 env_.thrust_factor[i] = ground_effect_factor(
                     rotor.z + ge.rotor_plane_offset - ge.ground_height, truth_.rotor_radius,
                     ge.min_height_ratio);
@@ -518,6 +518,7 @@ private:
 
     FlightConfig cfg_;
     TricopterParams truth_, belief_;
+    RotorGeometry geometry_ = rotor_geometry(truth_);  // the true airframe's, worked out once
     AttitudeController attitude_;
     MotionCapture mocap_;
     Turbulence turbulence_;

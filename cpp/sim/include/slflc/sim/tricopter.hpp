@@ -218,20 +218,41 @@ inline BodyWrench rotor_wrench(const TricopterParams& p, const double speed[3], 
     return w;
 }
 
+// Where each rotor sits and which way it spins, worked out once per vehicle (rotor_position()
+// and rotor_spin(), whose trigonometry the integrator then never repeats).
+struct RotorGeometry {
+    Vec3 position[max_rotors] = {};
+    double spin[max_rotors] = {};
+};
+
+inline RotorGeometry rotor_geometry(const TricopterParams& p) noexcept {
+    RotorGeometry g;
+    for (int i = 0, n = rotor_count(p); i < n; ++i) {
+        g.position[i] = rotor_position(p, i);
+        g.spin[i] = rotor_spin(p, i);
+    }
+    return g;
+}
+
 // The wrench of fixed, upright rotors at rotor_position() with rotor_spin(): each rotor's
 // thrust T_i = Kf W_i^2 along body z at p_i = (x_i, y_i, 0), and its drag torque spin_i kappa T_i,
 //   F = (0, 0, sum T_i),  tau = sum (y_i T_i, -x_i T_i, spin_i kappa T_i).
 // For the tricopter's geometry at zero tilt this is rotor_wrench() (a test checks it).
-inline BodyWrench fixed_rotor_wrench(const TricopterParams& p, const double speed[],
-                                     const double thrust_factor[]) noexcept {
+inline BodyWrench fixed_rotor_wrench(const TricopterParams& p, const RotorGeometry& g, int rotors,
+                                     const double speed[], const double thrust_factor[]) noexcept {
     BodyWrench w;
-    for (int i = 0, n = rotor_count(p); i < n; ++i) {
+    for (int i = 0; i < rotors; ++i) {
         const double T = p.thrust_coefficient * speed[i] * speed[i] * thrust_factor[i];
-        const Vec3 r = rotor_position(p, i);
+        const Vec3 r = g.position[i];
         w.force.z += T;
-        w.torque += Vec3{r.y * T, -r.x * T, rotor_spin(p, i) * p.drag_torque_ratio * T};
+        w.torque += Vec3{r.y * T, -r.x * T, g.spin[i] * p.drag_torque_ratio * T};
     }
     return w;
+}
+
+inline BodyWrench fixed_rotor_wrench(const TricopterParams& p, const double speed[],
+                                     const double thrust_factor[]) noexcept {
+    return fixed_rotor_wrench(p, rotor_geometry(p), rotor_count(p), speed, thrust_factor);
 }
 
 // The time derivative of every state component, laid out like the state.
@@ -250,16 +271,29 @@ struct TiltGeometry {
     }
 };
 
-// Eqs. 34-35 in vector form (Newton-Euler), with rotor and servo first-order lags.
-inline TricopterDerivative tricopter_derivative(const TricopterParams& p, const TricopterState& s,
-                                                const ActuatorCommand& u, const Environment& env,
-                                                const TiltGeometry& tilt) noexcept {
+// What the integrator knows of an airframe at compile time: its rotors and whether one tilts.
+// The state it integrates holds the airframe's own rotors only (the first state_size_of<A>
+// doubles of a TricopterState), so the tricopter pays nothing for the hexarotor.
+template <Airframe A>
+inline constexpr int rotors_of = airframes[static_cast<int>(A)].rotors;
+template <Airframe A>
+inline constexpr int state_size_of = 14 + rotors_of<A>;
+
+// Eqs. 34-35 in vector form (Newton-Euler), with rotor and servo first-order lags, for airframe A.
+template <Airframe A>
+inline TricopterDerivative airframe_derivative(const TricopterParams& p, const RotorGeometry& g,
+                                               const TricopterState& s, const ActuatorCommand& u,
+                                               const Environment& env,
+                                               const TiltGeometry& tilt) noexcept {
     TricopterDerivative d;
-    double st, ct;
-    tilt.at(s.tilt, st, ct);
-    const BodyWrench w = p.airframe == Airframe::tricopter
-                             ? rotor_wrench(p, s.rotor_speed, st, ct, env.thrust_factor)
-                             : fixed_rotor_wrench(p, s.rotor_speed, env.thrust_factor);
+    BodyWrench w;
+    if constexpr (A == Airframe::tricopter) {
+        double st, ct;
+        tilt.at(s.tilt, st, ct);
+        w = rotor_wrench(p, s.rotor_speed, st, ct, env.thrust_factor);
+    } else {
+        w = fixed_rotor_wrench(p, g, rotors_of<A>, s.rotor_speed, env.thrust_factor);
+    }
     // rotation matrix body -> world from the (unit) quaternion
     const Quat& q = s.attitude;
     const double xx = q.x * q.x, yy = q.y * q.y, zz = q.z * q.z, xy = q.x * q.y, xz = q.x * q.z,
@@ -286,38 +320,53 @@ inline TricopterDerivative tricopter_derivative(const TricopterParams& p, const 
     d.rates = {net.x / J.x, net.y / J.y, net.z / J.z};
     // u is already inside the actuator limits (rk4_step clamps it once per step)
     const double inv_rotor = 1.0 / p.rotor_time_constant;
-    // every slot (a fixed loop the compiler vectorises): an unused rotor's command and speed are
-    // both 0, so its rate is 0
-    for (int i = 0; i < max_rotors; ++i)
+    for (int i = 0; i < rotors_of<A>; ++i)
         d.rotor_speed[i] = (u.rotor_speed[i] - s.rotor_speed[i]) * inv_rotor;
     d.tilt = (u.tilt - s.tilt) / p.servo_time_constant;
     return d;
+}
+
+// Eqs. 34-35 for the airframe that `p` names.
+inline TricopterDerivative tricopter_derivative(const TricopterParams& p, const TricopterState& s,
+                                                const ActuatorCommand& u, const Environment& env,
+                                                const TiltGeometry& tilt) noexcept {
+    const RotorGeometry g = rotor_geometry(p);
+    switch (p.airframe) {
+        case Airframe::quad_x: return airframe_derivative<Airframe::quad_x>(p, g, s, u, env, tilt);
+        case Airframe::hex_x: return airframe_derivative<Airframe::hex_x>(p, g, s, u, env, tilt);
+        default: return airframe_derivative<Airframe::tricopter>(p, g, s, u, env, tilt);
+    }
 }
 
 // The state as plain numbers, for the integrator's arithmetic.
 inline constexpr int state_size = 14 + max_rotors;
 static_assert(sizeof(TricopterState) == state_size * sizeof(double), "state must be plain doubles");
 
+template <int N>
 struct FlatState {
-    double y[state_size];
+    double y[N];
 };
 
-inline FlatState flatten(const TricopterState& s) noexcept {
-    FlatState f;
-    std::memcpy(f.y, &s, sizeof s);
+template <int N>
+inline FlatState<N> flatten(const TricopterState& s) noexcept {
+    FlatState<N> f;
+    std::memcpy(f.y, &s, sizeof f.y);
     return f;
 }
 
-inline TricopterState unflatten(const FlatState& f) noexcept {
+// The state of N doubles, the rest of the slots (rotors the airframe lacks) zero.
+template <int N>
+inline TricopterState unflatten(const FlatState<N>& f) noexcept {
     TricopterState s;
-    std::memcpy(&s, f.y, sizeof s);
+    std::memcpy(&s, f.y, sizeof f.y);
     return s;
 }
 
 // a + h b, componentwise
-inline FlatState axpy(const FlatState& a, const FlatState& b, double h) noexcept {
-    FlatState r;
-    for (int i = 0; i < state_size; ++i) r.y[i] = a.y[i] + h * b.y[i];
+template <int N>
+inline FlatState<N> axpy(const FlatState<N>& a, const FlatState<N>& b, double h) noexcept {
+    FlatState<N> r;
+    for (int i = 0; i < N; ++i) r.y[i] = a.y[i] + h * b.y[i];
     return r;
 }
 
@@ -329,23 +378,46 @@ inline ActuatorCommand within_limits(const TricopterParams& p, const ActuatorCom
     return c;
 }
 
-// One fixed RK4 step with the command and environment held; the quaternion is renormalised.
-inline TricopterState rk4_step(const TricopterParams& p, const TricopterState& s,
-                               const ActuatorCommand& command, const Environment& env,
-                               double h) noexcept {
+// One fixed RK4 step of airframe A with the command and environment held; the quaternion is
+// renormalised. The state components of rotors A lacks stay zero.
+template <Airframe A>
+inline TricopterState airframe_rk4_step(const TricopterParams& p, const RotorGeometry& geometry,
+                                        const TricopterState& s, const ActuatorCommand& command,
+                                        const Environment& env, double h) noexcept {
+    constexpr int N = state_size_of<A>;
     const ActuatorCommand u = within_limits(p, command);
     const TiltGeometry g(s.tilt);
-    const FlatState y = flatten(s);
-    const FlatState k1 = flatten(tricopter_derivative(p, s, u, env, g));
-    const FlatState k2 = flatten(tricopter_derivative(p, unflatten(axpy(y, k1, h / 2)), u, env, g));
-    const FlatState k3 = flatten(tricopter_derivative(p, unflatten(axpy(y, k2, h / 2)), u, env, g));
-    const FlatState k4 = flatten(tricopter_derivative(p, unflatten(axpy(y, k3, h)), u, env, g));
-    FlatState next;
-    for (int i = 0; i < state_size; ++i)
+    const auto f = [&](const TricopterState& x) {
+        return flatten<N>(airframe_derivative<A>(p, geometry, x, u, env, g));
+    };
+    const FlatState<N> y = flatten<N>(s);
+    const FlatState<N> k1 = f(s);
+    const FlatState<N> k2 = f(unflatten(axpy(y, k1, h / 2)));
+    const FlatState<N> k3 = f(unflatten(axpy(y, k2, h / 2)));
+    const FlatState<N> k4 = f(unflatten(axpy(y, k3, h)));
+    FlatState<N> next;
+    for (int i = 0; i < N; ++i)
         next.y[i] = y.y[i] + h / 6 * (k1.y[i] + 2 * (k2.y[i] + k3.y[i]) + k4.y[i]);
     TricopterState n = unflatten(next);
     n.attitude = normalized(n.attitude);
     return n;
+}
+
+// One RK4 step of the airframe that `p` names (the geometry given: worked out once per vehicle).
+inline TricopterState rk4_step(const TricopterParams& p, const RotorGeometry& geometry,
+                               const TricopterState& s, const ActuatorCommand& command,
+                               const Environment& env, double h) noexcept {
+    switch (p.airframe) {
+        case Airframe::quad_x: return airframe_rk4_step<Airframe::quad_x>(p, geometry, s, command, env, h);
+        case Airframe::hex_x: return airframe_rk4_step<Airframe::hex_x>(p, geometry, s, command, env, h);
+        default: return airframe_rk4_step<Airframe::tricopter>(p, geometry, s, command, env, h);
+    }
+}
+
+inline TricopterState rk4_step(const TricopterParams& p, const TricopterState& s,
+                               const ActuatorCommand& command, const Environment& env,
+                               double h) noexcept {
+    return rk4_step(p, rotor_geometry(p), s, command, env, h);
 }
 
 // ---- Mixer --------------------------------------------------------------------------------
