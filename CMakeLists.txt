@@ -27,7 +27,8 @@ add_library(slflc_sim INTERFACE)
 add_library(slflc::sim ALIAS slflc_sim)
 target_include_directories(slflc_sim INTERFACE
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/cpp/sim/include>)
-target_link_libraries(slflc_sim INTERFACE slflc_core)
+find_package(Threads REQUIRED)  # simulate_many()'s pool
+target_link_libraries(slflc_sim INTERFACE slflc_core Threads::Threads)
 
 if(SLFLC_BUILD_PYTHON)
   find_package(Python 3.9 REQUIRED COMPONENTS Interpreter Development.Module)

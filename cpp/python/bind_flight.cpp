@@ -15,6 +15,7 @@
 #include <type_traits>
 
 #include "bind_common.hpp"
+#include "slflc/sim/batch.hpp"
 #include "slflc/sim/flight.hpp"
 #include "slflc/sim/second_order.hpp"
 
@@ -418,6 +419,25 @@ void bind_configuration(nb::module_& m) {
           "config"_a, "None if the core accepts `config`, else its one-line reason.");
 }
 
+// A flight's log as Python sees it: {'columns': {name: array} (empty without `columns`),
+// 'exit', 'exit_status' and the counters}.
+nb::dict flight_dict(FlightLog&& log, bool columns) {
+    nb::dict record;
+    if (columns)
+        for (int i = 0; i < flight_record_size; ++i)
+            if (flight_record[i].recorded != Recorded::flight)
+                record[flight_record[i].name] = to_numpy(std::move(log.record.column(i)));
+    nb::dict d;
+    d["columns"] = record;
+    d["exit"] = log.status;
+    d["exit_status"] = log.exit_status;
+    d["rejected_estimates"] = log.rejected_estimates;
+    d["sensor_faults"] = log.sensor_faults;
+    d["mixer_saturations"] = log.mixer_saturations;
+    d["physics_steps"] = log.physics_steps;
+    return d;
+}
+
 // The flight record and the closed loop that fills it.
 void bind_simulation(nb::module_& m) {
     m.def("flight_record", [] {
@@ -448,21 +468,31 @@ void bind_simulation(nb::module_& m) {
             }
             if (log.status == ExitStatus::invalid_configuration)
                 throw nb::value_error(log.exit_status.c_str());
-            nb::dict columns;
-            for (int i = 0; i < flight_record_size; ++i)
-                if (flight_record[i].recorded != Recorded::flight)
-                    columns[flight_record[i].name] = to_numpy(std::move(log.record.column(i)));
-            nb::dict d;
-            d["columns"] = columns;
-            d["exit"] = log.status;
-            d["exit_status"] = log.exit_status;
-            d["rejected_estimates"] = log.rejected_estimates;
-            d["sensor_faults"] = log.sensor_faults;
-            d["mixer_saturations"] = log.mixer_saturations;
-            d["physics_steps"] = log.physics_steps;
-            return d;
+            return flight_dict(std::move(log), true);
         },
         "config"_a, "Fly the closed loop; returns {'columns': {name: array}, 'exit_status': ...}.");
+    m.def(
+        "simulate_many",
+        [](const std::vector<FlightConfig>& configs, int threads, bool columns) {
+            if (threads < 0) throw nb::value_error("threads: must be >= 0 (0: every core)");
+            std::vector<BatchFlight> flights;
+            {
+                nb::gil_scoped_release release;
+                flights = simulate_many(configs, threads);
+            }
+            nb::list runs;
+            for (BatchFlight& f : flights) {
+                nb::dict d = flight_dict(std::move(f.log), columns);
+                d["wall_s"] = f.wall_s;
+                runs.append(d);
+            }
+            return runs;
+        },
+        "configs"_a, "threads"_a = 0, "columns"_a = true,
+        "Fly each config on `threads` threads (0: every core) without the GIL; a list of "
+        "simulate_flight()'s dicts in order, with each flight's 'wall_s' (columns=False: "
+        "without the record). A config the core refuses is a run whose 'exit' is "
+        "invalid_configuration and whose 'exit_status' says why.");
 }
 
 }  // namespace

@@ -60,8 +60,9 @@ def test_a_small_study_is_no_worse_than_the_paper_resumes_and_writes_a_loadable_
 
 def test_an_unstable_trial_is_refused_before_any_flight(tmp_path, setup, monkeypatch):
     flown = []
-    real_fly = campaigns.fly
-    monkeypatch.setattr(campaigns, "fly", lambda f, s=None: flown.append(f) or real_fly(f, s))
+    real_fly_batch = campaigns.fly_batch
+    monkeypatch.setattr(campaigns, "fly_batch",
+                        lambda b, s=None: flown.extend(b) or real_fly_batch(b, s))
     unstable = {**tuning.paper_params(setup), **{f"disturbance_learning_rates[{i}]": 20.0 for i in range(3)}}
     study = optuna.create_study(storage=f"sqlite:///{tmp_path / 'study.db'}",
                                 study_name=tuning.study_name(setup))

@@ -565,14 +565,41 @@ def fly(flight_spec: Flight, series_dir: str | None = None) -> dict:
     """Fly one campaign flight and return its row. Never raises: a refused configuration, a
     crash or an error in the worker is the row's ``exit_status``; a time series that cannot be
     written is no outcome of the flight but the row's :data:`NOT_RECORDED` message."""
+    return fly_batch([flight_spec], series_dir)[0]
+
+
+def _parsed(flight_spec: Flight):
+    """The flight's scenario, or the exception that refuses it."""
+    try:
+        return parse_scenario(flight_spec.scenario, flight_spec.scenario["name"], law_checks=False)
+    except Exception as exc:  # noqa: BLE001 - the row says what it was
+        return exc
+
+
+def fly_batch(batch: list[Flight], series_dir: str | None = None, threads: int = 1) -> list[dict]:
+    """:func:`fly` for each flight of ``batch``, the flights themselves in one call to the core
+    (:func:`slflc.sim.flight.simulate_many` on ``threads`` threads): one Dask task a batch.
+    Each row's ``flight_s`` is its own work: its scenario, its flight and its metrics."""
+    started = time.perf_counter()
+    scenarios = [_parsed(f) for f in batch]
+    runs = [(s, f.law) for s, f in zip(scenarios, batch) if not isinstance(s, Exception)]
+    prepared_s = (time.perf_counter() - started) / max(len(batch), 1)
+    flown = iter(flight.simulate_many(runs, threads))
+    return [_row(f, s if isinstance(s, Exception) else next(flown), s, series_dir, prepared_s)
+            for f, s in zip(batch, scenarios)]
+
+
+def _row(flight_spec: Flight, outcome, scenario, series_dir: str | None, prepared_s: float) -> dict:
+    """The row of a flown (or refused) flight: its factors, metrics, exit status and time."""
     started = time.perf_counter()
     row = {"hash": flight_spec.hash, "index": flight_spec.index, "controller": flight_spec.law,
            **{k: _cell(v) for k, v in flight_spec.factors.items()}, **flight_spec.tags}
     metrics = dict.fromkeys(METRICS, float("nan"))
     response = None
     try:
-        scenario = parse_scenario(flight_spec.scenario, flight_spec.scenario["name"], law_checks=False)
-        response = flight.simulate(scenario, flight_spec.law)
+        if isinstance(outcome, Exception):
+            raise outcome
+        response = outcome
         metrics.update(flight_metrics(response, scenario.duration))
         status = response.exit_status
         code = flight_exit_code(status)
@@ -587,20 +614,20 @@ def fly(flight_spec: Flight, series_dir: str | None = None) -> dict:
     row["exit_status"] = status
     row["exit_code"] = code
     if series_dir is not None and flight_spec.time_series and response is not None:
-        path = Path(series_dir) / f"{flight_spec.hash}.parquet"
-        try:
-            with replacing(path) as tmp:
-                ResponseSet({flight_spec.law: response}).to_pandas().to_parquet(tmp, index=False)
-        except Exception as exc:  # noqa: BLE001 - Arrow's own errors too: still not the flight's
-            error = exc if isinstance(exc, StorageError) else storage_error(exc, path)
-            row[NOT_RECORDED] = (error.path, error.reason, error.remedy)
-    row["flight_s"] = time.perf_counter() - started
+        _write_series(row, flight_spec, response, series_dir)
+    own = 0.0 if response is None else response.info.get("wall_s", 0.0)
+    row["flight_s"] = prepared_s + own + time.perf_counter() - started
     return row
 
 
-def fly_batch(batch: list[Flight], series_dir: str | None = None) -> list[dict]:
-    """:func:`fly` for each flight of ``batch`` (one Dask task for several short flights)."""
-    return [fly(f, series_dir) for f in batch]
+def _write_series(row: dict, flight_spec: Flight, response, series_dir: str) -> None:
+    path = Path(series_dir) / f"{flight_spec.hash}.parquet"
+    try:
+        with replacing(path) as tmp:
+            ResponseSet({flight_spec.law: response}).to_pandas().to_parquet(tmp, index=False)
+    except Exception as exc:  # noqa: BLE001 - Arrow's own errors too: still not the flight's
+        error = exc if isinstance(exc, StorageError) else storage_error(exc, path)
+        row[NOT_RECORDED] = (error.path, error.reason, error.remedy)
 
 
 def batch_size(flights: int, workers: int, target: int = 8, largest: int = 32) -> int:

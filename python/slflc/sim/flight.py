@@ -76,6 +76,12 @@ def simulate(scenario: Scenario, law: str, seed: int | None = None) -> Response:
     Response
         The whole record at the position controller's rate; ``info`` holds the run's counters.
     """
+    run = _core.simulate_flight(_checked_config(scenario, law, seed))
+    return _response(law, run)
+
+
+def _checked_config(scenario: Scenario, law: str, seed: int | None):
+    """The core's FlightConfig of ``law`` through ``scenario``, or the InputError that refuses it."""
     if not isinstance(scenario, Scenario):
         raise InputError(f"scenario: must be a Scenario (load_scenario() gives one; got "
                          f"{type(scenario).__name__})")
@@ -85,12 +91,43 @@ def simulate(scenario: Scenario, law: str, seed: int | None = None) -> Response:
     reason = check_law(scenario, law, config=config)
     if reason is not None:
         raise InputError(f"{scenario.name}: {reason}")
-    run = _core.simulate_flight(config)
+    return config
+
+
+def _response(law: str, run: dict) -> Response:
     return response_from_columns(
         law, run["columns"], run["exit_status"], status=run["exit"].name,
         rejected_estimates=run["rejected_estimates"], sensor_faults=run["sensor_faults"],
         mixer_saturations=run["mixer_saturations"],
     )
+
+
+def simulate_many(runs, threads: int = 0) -> list:
+    """Fly each ``(scenario, law)`` or ``(scenario, law, seed)`` of ``runs`` in one call to the
+    core, on ``threads`` threads (0: every core) without the GIL.
+
+    Returns, in order, for each run its :class:`Response` (``info['wall_s']``: the flight's own
+    time) or the exception that refused it (an :class:`InputError`, or the ValueError of a
+    configuration the core refuses), as :func:`simulate` would have raised it."""
+    results, configs, laws = [], [], []
+    for run in runs:
+        scenario, law, seed = (*run, None)[:3]
+        try:
+            configs.append(_checked_config(scenario, law, seed))
+            laws.append(law)
+            results.append(None)
+        except InputError as exc:
+            results.append(exc)
+    flown = iter(zip(laws, _core.simulate_many(configs, threads)))
+    for i, result in enumerate(results):
+        if result is None:
+            law, run = next(flown)
+            if run["exit"] == _core.ExitStatus.invalid_configuration:
+                results[i] = ValueError(run["exit_status"])
+            else:
+                results[i] = _response(law, run)
+                results[i].info["wall_s"] = run["wall_s"]
+    return results
 
 
 def simulate_all(scenario: Scenario, laws=None, seed: int | None = None) -> ResponseSet:

@@ -162,6 +162,7 @@ public:
             if (flight_record[i].recorded != Recorded::flight) columns_[i].push_back(values[i]);
     }
     std::vector<double>& column(int i) noexcept { return columns_[i]; }
+    const std::vector<double>& column(int i) const noexcept { return columns_[i]; }
     // The column of the field called `name` (an empty one for an unknown name).
     const std::vector<double>& column(const char* name) const noexcept {
         for (int i = 0; i < flight_record_size; ++i)

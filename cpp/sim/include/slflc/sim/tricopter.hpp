@@ -358,7 +358,7 @@ inline FlatState<N> flatten(const TricopterState& s) noexcept {
 template <int N>
 inline TricopterState unflatten(const FlatState<N>& f) noexcept {
     TricopterState s;
-    std::memcpy(&s, f.y, sizeof f.y);
+    std::memcpy(static_cast<void*>(&s), f.y, sizeof f.y);
     return s;
 }
 
