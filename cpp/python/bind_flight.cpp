@@ -81,8 +81,8 @@ void set_triple(double v[3], const Triple& t) {
     v[2] = std::get<2>(t);
 }
 
-// The pieces a flight runtime and the MAVLink simulator drive step by step.
-void bind_runtime(nb::module_& m) {
+// What the position controller reads and commands.
+void bind_controller_signals(nb::module_& m) {
     using slflc::AttitudeThrustCommand, slflc::PositionController, slflc::PositionReference,
         slflc::VehicleEstimate;
 
@@ -135,7 +135,11 @@ void bind_runtime(nb::module_& m) {
         .def_prop_ro("learning_signals", [](const AttitudeThrustCommand& c) {
             return std::make_tuple(c.axis[0].c, c.axis[1].c, c.axis[2].c);
         }, "SL-FLC's c of eq. 12 on x, y, z (NaN for the other laws).");
+}
 
+// The core's velocity filter and position controller, as a flight runtime steps them.
+void bind_position_controller(nb::module_& m) {
+    using slflc::PositionController;
     using Filter3 = slflc::FilteredDifference<Vec3>;
     nb::class_<Filter3>(m, "FilteredDifference3",
                         "The core's low-passed backward difference of a 3-vector")
@@ -174,7 +178,10 @@ void bind_runtime(nb::module_& m) {
             return std::make_tuple(c.axis(0).disturbance_estimate(), c.axis(1).disturbance_estimate(),
                                    c.axis(2).disturbance_estimate());
         });
+}
 
+// The reference generator and the simulated autopilot's way to a target.
+void bind_reference(nb::module_& m) {
     nb::class_<ReferenceGenerator>(m, "ReferenceGenerator")
         .def(nb::init<const TrajectoryParams&, const ReferenceFilterParams&>(), "trajectory"_a,
              "filter"_a)
@@ -202,7 +209,11 @@ void bind_runtime(nb::module_& m) {
             "target"_a, "dt"_a)
         .def_prop_ro("position", [](const TargetApproach& a) { return as_triple(a.position()); })
         .def_prop_ro("velocity", [](const TargetApproach& a) { return as_triple(a.velocity()); });
+}
 
+// The simulated vehicle under attitude-and-thrust commands (`slflc sitl`, `slflc identify`).
+void bind_simulated_vehicle(nb::module_& m) {
+    using slflc::AttitudeThrustCommand;
     nb::class_<SimulatedVehicle>(m, "SimulatedVehicle",
                                  "The simulated tricopter under attitude-and-thrust commands")
         .def("__init__",
@@ -350,7 +361,10 @@ void bind_value_types(nb::module_& m) {
     m.attr("airframes") = airframe_table;
     m.def("airframe_preset", &airframe_preset, "airframe"_a,
           "The vehicle parameters of an airframe's preset (tricopter: Table 1's).");
+}
 
+// The trajectories, payload steps, position-controller and disturbance settings of a scenario.
+void bind_scenario_types(nb::module_& m) {
     nb::enum_<TrajectoryKind>(m, "TrajectoryKind")
         .value("hover", TrajectoryKind::hover)
         .value("figure_eight", TrajectoryKind::figure_eight)
@@ -499,10 +513,14 @@ void bind_simulation(nb::module_& m) {
 
 void bind_flight(nb::module_& m) {
     bind_value_types(m);
+    bind_scenario_types(m);
     bind_declared_structs(m);
     bind_configuration(m);
     bind_simulation(m);
-    bind_runtime(m);
+    bind_controller_signals(m);
+    bind_position_controller(m);
+    bind_reference(m);
+    bind_simulated_vehicle(m);
 }
 
 }  // namespace slflc_bindings

@@ -84,12 +84,8 @@ nb::dict run_dict(slflc::sim::SecondOrderRun&& run) {
     return d;
 }
 
-}  // namespace
-
-NB_MODULE(_core, m) {
-    m.doc() = "slflc control core (C++17, header-only) and simulations";
-    slflc_bindings::bind_flight(m);
-
+// The axis' status and output, and its limits.
+void bind_axis_values(nb::module_& m) {
     nb::enum_<slflc::StepStatus>(m, "StepStatus")
         .value("ok", slflc::StepStatus::ok)
         .value("rejected_measurement", slflc::StepStatus::rejected_measurement)
@@ -116,7 +112,10 @@ NB_MODULE(_core, m) {
         .def_rw("command_min", &slflc::AxisLimits::command_min)
         .def_rw("command_max", &slflc::AxisLimits::command_max)
         .def_rw("acceleration_filter_tau", &slflc::AxisLimits::acceleration_filter_tau);
+}
 
+// The laws' parameters, bound from their declarations, and what derives from them.
+void bind_law_parameters(nb::module_& m) {
     using slflc::FlcParams, slflc::FlcIParams, slflc::SlflcParams, slflc::DobFlcParams;
     using slflc::PidEquivalentParams, slflc::L1Params, slflc::IndiParams;
     // the laws' parameters, bound from their declarations (SLFLC_*_PARAMETERS in the laws' headers)
@@ -156,7 +155,12 @@ NB_MODULE(_core, m) {
             std::visit([](const auto& p) { raise_if_failed(slflc::check(p)); }, params);
         },
         "params"_a, "Raise ValueError naming the field if the parameters are invalid.");
+}
 
+// Each law's axis, and the table of laws in the order of the core's AxisParams.
+void bind_laws(nb::module_& m) {
+    using slflc::FlcParams, slflc::FlcIParams, slflc::SlflcParams, slflc::DobFlcParams;
+    using slflc::PidEquivalentParams, slflc::L1Params, slflc::IndiParams;
     bind_axis<slflc::FlcAxis, FlcParams>(m, "FlcAxis", "Traditional FLC of one axis (eqs. 3-4)");
     bind_axis<slflc::FlcIAxis, FlcIParams>(m, "FlcIAxis", "FLC-I of one axis (eq. 8)");
     bind_axis<slflc::SlflcAxis, SlflcParams>(m, "SlflcAxis", "SL-FLC of one axis (eqs. 10-19)");
@@ -189,7 +193,10 @@ NB_MODULE(_core, m) {
         laws[slflc::law_names[i].key] = law;
     }
     m.attr("laws") = laws;
+}
 
+// Attitude conversions and the stability analysis of eqs. 28-30.
+void bind_attitude_and_stability(nb::module_& m) {
     m.def(
         "quaternion_from_euler",
         [](double roll, double pitch, double yaw) {
@@ -223,7 +230,10 @@ NB_MODULE(_core, m) {
         },
         "k1"_a, "k2"_a, "k1_des"_a, "k2_des"_a, "alpha_d"_a,
         "'stable' or the Routh-Hurwitz inequality of eqs. 28-30 that fails.");
+}
 
+// The sampled SL-FLC loop's state-space matrices.
+void bind_sampled_loop(nb::module_& m) {
     m.def(
         "sampled_slflc_loop",
         [](double k1, double k2, double k1_des, double k2_des, double alpha_d, double tau_a,
@@ -256,7 +266,10 @@ NB_MODULE(_core, m) {
         "k1"_a, "k2"_a, "k1_des"_a, "k2_des"_a, "alpha_d"_a, "acceleration_filter_tau"_a, "dt"_a,
         "lag"_a = 0.0,
         "The sampled SL-FLC loop's (A, B, C, D) of plant (inputs v, d) and controller (inputs x1, x2).");
+}
 
+// Section IV's second-order closed loop and the axis-step benchmark.
+void bind_second_order(nb::module_& m) {
     m.def(
         "simulate_second_order",
         [](const slflc::AxisParams& params, double delta_gain, double w, double x1_0, double x2_0,
@@ -293,4 +306,18 @@ NB_MODULE(_core, m) {
             return slflc::sim::time_slflc_axis_step(steps);
         },
         "steps"_a = 1000000, "Mean ns of one SL-FLC axis step in C++ (benchmark helper).");
+}
+
+}  // namespace
+
+NB_MODULE(_core, m) {
+    m.doc() = "slflc control core (C++17, header-only) and simulations";
+    slflc_bindings::bind_flight(m);
+
+    bind_axis_values(m);
+    bind_law_parameters(m);
+    bind_laws(m);
+    bind_attitude_and_stability(m);
+    bind_sampled_loop(m);
+    bind_second_order(m);
 }

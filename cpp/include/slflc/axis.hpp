@@ -195,7 +195,10 @@ inline double initial_command(const AxisLimits& limits) noexcept {
 // the estimate is not available (`valid()` is false).
 class AccelerationEstimator {
 public:
-    void set_time_constant(double tau) noexcept { tau_ = tau; }
+    void set_time_constant(double tau) noexcept {
+        tau_ = tau;
+        blend_dt_ = unset;  // the step gain is worked out afresh
+    }
     void reset() noexcept { filter_.reset(); }
 
     // x2' from the measured acceleration when it is finite, else the filtered difference of
@@ -205,7 +208,7 @@ public:
             filter_.assign(measured_acceleration);
             filter_.hold(velocity);
         } else {
-            filter_.update(velocity, dt, low_pass_blend(dt, tau_));
+            filter_.update(velocity, dt, blend(dt));
         }
         return filter_.value();
     }
@@ -214,7 +217,18 @@ public:
     double value() const noexcept { return filter_.value(); }
 
 private:
+    // low_pass_blend(dt, tau), worked out again only when dt changes (a fixed-rate loop pays
+    // one exp per configuration, not one per step)
+    double blend(double dt) noexcept {
+        if (!(dt == blend_dt_)) {
+            blend_dt_ = dt;
+            blend_ = low_pass_blend(dt, tau_);
+        }
+        return blend_;
+    }
+
     double tau_ = 0.0;
+    double blend_dt_ = unset, blend_ = 1.0;
     FilteredDifference<double> filter_{};
 };
 
