@@ -1035,12 +1035,8 @@ def _run_locked(campaign, out_dir, scheduler, workers, progress, flush_rows, flu
     remove_temporaries(out_dir)  # what a killed run left half-written (no writer runs now)
     total = flight_count(campaign)
     before = read_dataset(out_dir, quarantine=True)
-    done = set(before.rows["hash"])
     _write_manifest(campaign, out_dir, total)
-    writer = PartWriter(out_dir, flush_rows, flush_s)
-    counts = {"skipped": 0, "flown": 0, "failed": 0, "refused": 0, "unrecorded": 0}
-    seen: set[str] = set()
-    problem: InputError | None = None
+    run = _Run(campaign, set(before.rows["hash"]), PartWriter(out_dir, flush_rows, flush_s), on_row)
     series = str(out_dir / "series") if campaign.time_series else None
     own = engine is None
     engine = engine or Engine(scheduler, workers)
@@ -1048,63 +1044,80 @@ def _run_locked(campaign, out_dir, scheduler, workers, progress, flush_rows, flu
         if own:
             engine.__enter__()
         with tqdm(total=total, desc=f"slflc campaign {campaign.name}", unit="flight",
-                  disable=not progress, leave=True) as bar:
-
-            def todo():
-                """The flights still to fly, as the design expands: the bar counts the ones
-                found done (and a design's repeats of a flight) from the first second."""
-                for f in iter_flights(campaign):
-                    if f.hash in done or f.hash in seen:
-                        counts["skipped"] += 1
-                        seen.add(f.hash)
-                        bar.update(1)
-                        continue
-                    seen.add(f.hash)
-                    counts["flown"] += 1
-                    yield f
-
+                  disable=not progress, leave=True) as run.bar:
             size = 1 if engine.client is None else batch_size(total, engine.n_workers)
-            tasks = _chunks(todo(), size)
-            for rows in engine.map(fly_batch, tasks, series,
+            for rows in engine.map(fly_batch, _chunks(run.todo(), size), series,
                                    key=lambda t: f"flights-{t[0].hash[:16]}-{len(t)}-{uuid.uuid4().hex[:8]}"):
-                for row in rows:
-                    bar.update(1)
-                    message = row.pop(NOT_RECORDED, None)
-                    if message is not None:  # flown, not stored: it flies again next time
-                        counts["unrecorded"] += 1
-                        problem = problem or StorageError(*message)
-                        continue
-                    writer.add(row)
-                    counts["failed"] += row["exit_code"] == 1
-                    counts["refused"] += row["exit_code"] == 2
-                    if on_row is not None:
-                        on_row(row, writer)
-                if problem is not None:
+                if not run.take(rows):
                     break  # a full disk or a read-only folder: stop flying into it
     except (StorageError, ClusterLost) as exc:
-        problem = problem or exc
+        run.problem = run.problem or exc
     finally:
         try:
-            writer.flush()
+            run.writer.flush()
         except StorageError as exc:
-            problem = problem or exc
+            run.problem = run.problem or exc
         if own:
             engine.__exit__(None, None, None)
-    if problem is not None:
-        lost = len(writer.buffer) + counts["unrecorded"]
+    if run.problem is not None:
+        run.raise_problem(total)
+    after = read_dataset(out_dir)
+    return CampaignResult(flights=total, skipped=total - run.counts["flown"], flown=run.counts["flown"],
+                          failed=run.counts["failed"], refused=run.counts["refused"],
+                          elapsed_s=time.perf_counter() - started, engine=engine.description,
+                          rows=after.rows,
+                          notes=before.notes() + (after.notes() if after.duplicates else []),
+                          hashes=run.seen)
+
+
+class _Run:
+    """One run of a campaign: the flights still to fly, the rows as they come and what stopped it."""
+
+    def __init__(self, campaign: Campaign, done: set, writer: PartWriter, on_row):
+        self.campaign, self.done, self.writer, self.on_row = campaign, done, writer, on_row
+        self.counts = {"skipped": 0, "flown": 0, "failed": 0, "refused": 0, "unrecorded": 0}
+        self.seen: set[str] = set()
+        self.problem: Exception | None = None
+        self.bar = None
+
+    def todo(self):
+        """The flights still to fly, as the design expands: the bar counts the ones found done
+        (and a design's repeats of a flight) from the first second."""
+        for f in iter_flights(self.campaign):
+            if f.hash in self.done or f.hash in self.seen:
+                self.counts["skipped"] += 1
+                self.seen.add(f.hash)
+                self.bar.update(1)
+                continue
+            self.seen.add(f.hash)
+            self.counts["flown"] += 1
+            yield f
+
+    def take(self, rows: list[dict]) -> bool:
+        """Write a batch's rows; False once a row could not be stored (the run must stop)."""
+        for row in rows:
+            self.bar.update(1)
+            message = row.pop(NOT_RECORDED, None)
+            if message is not None:  # flown, not stored: it flies again next time
+                self.counts["unrecorded"] += 1
+                self.problem = self.problem or StorageError(*message)
+                continue
+            self.writer.add(row)
+            self.counts["failed"] += row["exit_code"] == 1
+            self.counts["refused"] += row["exit_code"] == 2
+            if self.on_row is not None:
+                self.on_row(row, self.writer)
+        return self.problem is None
+
+    def raise_problem(self, total: int) -> None:
+        problem, writer = self.problem, self.writer
+        lost = len(writer.buffer) + self.counts["unrecorded"]
         then = (f" ({writer.written} flight(s) of this run written and kept; {lost} flown but not "
-                f"written, and the {total - counts['skipped'] - writer.written - lost} not flown, "
-                "fly on the next run)")
+                f"written, and the {total - self.counts['skipped'] - writer.written - lost} not "
+                "flown, fly on the next run)")
         if isinstance(problem, StorageError):
             raise StorageError(problem.path, problem.reason, problem.remedy + then)
         raise type(problem)(f"{problem}{then}")
-    elapsed = time.perf_counter() - started
-    after = read_dataset(out_dir)
-    return CampaignResult(flights=total, skipped=total - counts["flown"], flown=counts["flown"],
-                          failed=counts["failed"], refused=counts["refused"], elapsed_s=elapsed,
-                          engine=engine.description, rows=after.rows,
-                          notes=before.notes() + (after.notes() if after.duplicates else []),
-                          hashes=seen)
 
 
 def _chunks(items, size: int):

@@ -52,8 +52,9 @@ def _fly_case_calibrated(case: str, law: str):
     return ("calibrated", case, law, flight.simulate(parse_scenario(data, case), law))
 
 
-def _fly_seed(case: str, model: str, law: str, seed: int):
-    return ("seed", None, None, seeds.fly(case, model, law, seed))
+def _fly_seeds(jobs: list):
+    """A batch of the seeds' flights, flown in one call to the core."""
+    return ("seeds", None, None, seeds.fly_many(jobs))
 
 
 def _remark12(model: str):
@@ -97,6 +98,207 @@ def statistics_campaigns(laws: list[str]) -> dict:
     return specs
 
 
+class _Pool:
+    """The jobs of `slflc reproduce` on the engine's workers: submitted, collected by kind (each
+    section registers its collectors), counted on the bar."""
+
+    def __init__(self, engine, bar, out_dir: Path, laws: list[str]):
+        from distributed import as_completed
+
+        self.engine, self.bar, self.out_dir, self.laws = engine, bar, out_dir, laws
+        self.pending = as_completed()
+        self.handled: set[str] = set()
+        self.collectors: dict = {"figures": lambda key, law, value: None}
+        self.summary: dict = {}
+
+    def submit(self, fn, *args):
+        future = self.engine.client.submit(fn, *args, pure=False)
+        self.pending.add(future)
+        return future
+
+    def handle(self, future) -> None:
+        if future.key in self.handled:
+            return
+        self.handled.add(future.key)
+        kind, key, law, value = future.result()
+        self.bar.update(len(value) if kind == "seeds" else 1)
+        self.collectors[kind](key, law, value)
+
+
+class _Section:
+    """One section of `slflc reproduce`: its jobs (how many the bar counts, then submitted), how
+    their results are collected, and what it writes into the summary once all are in."""
+
+    def jobs(self, laws: list[str]) -> int:
+        return 1
+
+    def submit(self, pool: _Pool) -> None:
+        pass
+
+    def write(self, pool: _Pool) -> None:
+        pass
+
+
+class _Single(_Section):
+    """A study that is one job whose result is its summary (Section IV, the learning study)."""
+
+    def __init__(self, kind: str, job):
+        self.kind, self.job = kind, job
+
+    def submit(self, pool):
+        pool.collectors[self.kind] = lambda key, law, value: pool.summary.__setitem__(self.kind, value)
+        pool.submit(self.job, pool.out_dir)
+
+
+class _Cases(_Section):
+    """Cases I-III flown by every law, each case's panels as soon as its flights are in."""
+
+    kind, figures = "case", ()
+
+    def __init__(self):
+        self.responses = {case: {} for case in case_studies.CASES}
+        self.futures = {case: {} for case in case_studies.CASES}
+
+    def jobs(self, laws):
+        return len(case_studies.CASES) * (len(laws) + 1)
+
+    def fly(self, pool, case, law):
+        return pool.submit(_fly_case, case, law)
+
+    def submit(self, pool):
+        pool.collectors[self.kind] = lambda key, law, value: self.collect(pool, key, law, value)
+        for case in case_studies.CASES:
+            for law in pool.laws:
+                self.futures[case][law] = self.fly(pool, case, law)
+
+    def collect(self, pool, case, law, response):
+        self.responses[case][law] = response
+        if len(self.responses[case]) == len(pool.laws):
+            self.responses[case] = {l: self.responses[case][l] for l in pool.laws}
+            events = case_studies.load_case(case).disturbances.payload_drops.times
+            pool.submit(_plot_case, case, [self.futures[case][l] for l in pool.laws],
+                        pool.out_dir.joinpath("figures", *self.figures, case), events)
+
+    def wait(self, pool):
+        """The cases' flights are short: their panels start before the statistics fly."""
+        from distributed import wait
+
+        for futures in self.futures.values():
+            wait(list(futures.values()))
+            for future in futures.values():
+                pool.handle(future)
+
+    def write(self, pool):
+        for case, responses in self.responses.items():
+            runs.write_responses(responses, pool.out_dir / "data" / f"{case}.parquet")
+            pool.summary[case] = runs.summarize(responses)
+
+
+class _Calibrated(_Cases):
+    """The cases on the calibrated vehicle, and Remark 12's sweep on both vehicle models."""
+
+    kind, figures = "calibrated", ("calibrated",)
+
+    def __init__(self):
+        super().__init__()
+        self.remark12: dict[str, list] = {}
+
+    def jobs(self, laws):
+        return super().jobs(laws) + 2
+
+    def fly(self, pool, case, law):
+        return pool.submit(_fly_case_calibrated, case, law)
+
+    def submit(self, pool):
+        pool.collectors["remark12"] = lambda key, law, value: self.remark12.__setitem__(key, value)
+        for model in ("ideal", "calibrated"):
+            pool.submit(_remark12, model)
+        super().submit(pool)
+
+    def write(self, pool):
+        for case, responses in self.responses.items():
+            runs.write_responses(responses, pool.out_dir / "data" / f"calibrated_{case}.parquet")
+        pool.summary["calibrated"] = {"unmodelled": vehicle_model_preset("calibrated"),
+                                      "remark12": self.remark12,
+                                      **{case: runs.summarize(r) for case, r in self.responses.items()}}
+
+
+class _Airframes(_Section):
+    """The three cases on the other airframes."""
+
+    def __init__(self):
+        self.jobs_ = [(case, a) for a in OTHER_AIRFRAMES for case in case_studies.CASES]
+        self.metrics = {a: {case: {} for case in case_studies.CASES} for a in OTHER_AIRFRAMES}
+
+    def jobs(self, laws):
+        return len(self.jobs_) * len(laws)
+
+    def submit(self, pool):
+        pool.collectors["airframe"] = lambda key, law, value: self.metrics[key[0]][key[1]].__setitem__(law, value)
+        for case, airframe in self.jobs_:
+            for law in pool.laws:
+                pool.submit(_fly_case_on, case, airframe, law)
+
+    def write(self, pool):
+        pool.summary["airframes"] = {
+            a: {case: runs.with_improvement({l: m[l] for l in pool.laws}) for case, m in by_case.items()}
+            for a, by_case in self.metrics.items()}
+
+
+class _Seeds(_Section):
+    """Every law on every case over the seeds, on both vehicle models, in batches of flights."""
+
+    def __init__(self, laws):
+        self.jobs_ = [(case, model, law, seed) for model in seeds.VEHICLE_MODELS
+                      for case in case_studies.CASES for law in laws for seed in seeds.SEEDS]
+        self.rows: list[dict] = []
+
+    def jobs(self, laws):
+        return len(self.jobs_)
+
+    def submit(self, pool):
+        pool.collectors["seeds"] = lambda key, law, value: self.rows.extend(value)
+        size = campaign.batch_size(len(self.jobs_), pool.engine.n_workers)
+        for i in range(0, len(self.jobs_), size):
+            pool.submit(_fly_seeds, self.jobs_[i:i + size])
+
+    def write(self, pool):
+        pool.summary["seeds"] = seeds.summarize(self.rows, pool.laws)
+
+
+class _Statistics(_Section):
+    """Figs. 8, 9 and 12: the packaged statistics campaigns, on the same workers as the rest."""
+
+    def __init__(self, laws):
+        self.specs = statistics_campaigns(laws)
+        self.rows: dict[str, list[dict]] = {"mass_drop": [], "wind": []}
+
+    def jobs(self, laws):
+        return sum(campaign.flight_count(spec) for spec in self.specs.values())
+
+    def fly(self, pool):
+        for study, spec in self.specs.items():
+            data = pool.out_dir / "data" / "campaigns" / spec.name
+            shutil.rmtree(data, ignore_errors=True)
+            campaign.run_campaign(
+                spec, data, engine=pool.engine, progress=False,
+                on_row=lambda row, writer, study=study: (
+                    self.rows[study].append(_statistics_row(study, row)), pool.bar.update(1)))
+
+    def write(self, pool):
+        pool.summary.update(_statistics_summary(self.rows, self.specs, pool.laws, pool.out_dir))
+
+
+def _sections(names, laws: list[str]) -> dict:
+    """The sections asked for, by name, in the order their jobs are submitted (the longest first)."""
+    made = {"learning": lambda: _Single("learning", _learning_study),
+            "calibrated": _Calibrated,
+            "second-order": lambda: _Single("second_order", _second_order),
+            "cases": _Cases, "airframes": _Airframes,
+            "seeds": lambda: _Seeds(laws), "statistics": lambda: _Statistics(laws)}
+    return {name: make() for name, make in made.items() if name in names}
+
+
 def reproduce(out_dir: Path, sections=SECTIONS, workers: int | None = None,
               progress: bool = True) -> dict:
     """Run the paper's studies on an embedded Dask cluster; write the report, summary, figures
@@ -119,139 +321,35 @@ def reproduce(out_dir: Path, sections=SECTIONS, workers: int | None = None,
     dict
         What summary.json holds (one object a study), plus ``elapsed_s``.
     """
-    from distributed import as_completed, wait
-
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     started = time.perf_counter()
     laws = list(LAWS)
-    case_responses: dict[str, dict] = {case: {} for case in case_studies.CASES}
-    statistics: dict[str, list[dict]] = {"mass_drop": [], "wind": []}
-    specs = statistics_campaigns(laws) if "statistics" in sections else {}
-    stats_flights = sum(campaign.flight_count(spec) for spec in specs.values())
-    summary: dict = {}
-    airframe_jobs = ([(case, a) for a in OTHER_AIRFRAMES for case in case_studies.CASES]
-                     if "airframes" in sections else [])
-    airframe_metrics: dict = {a: {case: {} for case in case_studies.CASES} for a in OTHER_AIRFRAMES}
-    calibrated: dict[str, dict] = {case: {} for case in case_studies.CASES}
-    calibrated_futures: dict[str, dict] = {case: {} for case in case_studies.CASES}
-    remark12: dict[str, list] = {}
-    calibrated_jobs = len(case_studies.CASES) * (len(laws) + 1) + 2 if "calibrated" in sections else 0
-    seed_jobs = ([(case, model, law, seed) for model in seeds.VEHICLE_MODELS
-                  for case in case_studies.CASES for law in laws for seed in seeds.SEEDS]
-                 if "seeds" in sections else [])
-    seed_rows: list[dict] = []
-
-    total = (("second-order" in sections) + ("learning" in sections)
-             + ("cases" in sections) * len(case_studies.CASES) * (len(laws) + 1) + stats_flights
-             + len(airframe_jobs) * len(laws) + calibrated_jobs + len(seed_jobs))
+    parts = _sections(sections, laws)
+    total = sum(part.jobs(laws) for part in parts.values())
     with campaign.Engine(None, workers) as engine, tqdm(
         total=total, desc="slflc reproduce", unit="job", disable=not progress, leave=True
     ) as bar:
-        pending = as_completed()
-
-        case_futures: dict[str, dict] = {case: {} for case in case_studies.CASES}
-
-        def submit(fn, *args):
-            future = engine.client.submit(fn, *args, pure=False)
-            pending.add(future)
-            return future
-
-        if "learning" in sections:  # the longest job: first
-            submit(_learning_study, out_dir)
-        if "calibrated" in sections:
-            for model in ("ideal", "calibrated"):
-                submit(_remark12, model)
-        if "second-order" in sections:
-            submit(_second_order, out_dir)
-        if "cases" in sections:
-            for case in case_studies.CASES:
-                for law in laws:
-                    case_futures[case][law] = submit(_fly_case, case, law)
-        for case, airframe in airframe_jobs:
-            for law in laws:
-                submit(_fly_case_on, case, airframe, law)
-        if "calibrated" in sections:
-            for case in case_studies.CASES:
-                for law in laws:
-                    calibrated_futures[case][law] = submit(_fly_case_calibrated, case, law)
-        for job in seed_jobs:
-            submit(_fly_seed, *job)
-        handled: set[str] = set()
-
-        def handle(future):
-            if future.key in handled:
-                return
-            handled.add(future.key)
-            kind, key, law, value = future.result()
-            bar.update(1)
-            if kind == "second_order":
-                summary["second_order"] = value
-            elif kind == "learning":
-                summary["learning"] = value
-            elif kind == "case":
-                case_responses[key][law] = value
-                if len(case_responses[key]) == len(laws):
-                    ordered = {l: case_responses[key][l] for l in laws}
-                    case_responses[key] = ordered
-                    events = case_studies.load_case(key).disturbances.payload_drops.times
-                    submit(_plot_case, key, [case_futures[key][l] for l in laws],
-                           out_dir / "figures" / key, events)
-            elif kind == "airframe":
-                airframe_metrics[key[0]][key[1]][law] = value
-            elif kind == "remark12":
-                remark12[key] = value
-            elif kind == "seed":
-                seed_rows.append(value)
-            elif kind == "calibrated":
-                calibrated[key][law] = value
-                if len(calibrated[key]) == len(laws):
-                    calibrated[key] = {l: calibrated[key][l] for l in laws}
-                    events = case_studies.load_case(key).disturbances.payload_drops.times
-                    submit(_plot_case, key, [calibrated_futures[key][l] for l in laws],
-                           out_dir / "figures" / "calibrated" / key, events)
-
-        # the cases' flights are short: their panels start before the statistics fly
-        for futures in case_futures.values():
-            wait(list(futures.values()))
-            for future in futures.values():
-                handle(future)
-        for study, spec in specs.items():  # on the same workers, beside the jobs above
-            data = out_dir / "data" / "campaigns" / spec.name
-            shutil.rmtree(data, ignore_errors=True)
-            campaign.run_campaign(
-                spec, data, engine=engine, progress=False,
-                on_row=lambda row, writer, study=study: (
-                    statistics[study].append(_statistics_row(study, row)), bar.update(1)))
-        for future in pending:
-            handle(future)
-
-    if "cases" in sections:
-        data = out_dir / "data"
-        for case, responses in case_responses.items():
-            runs.write_responses(responses, data / f"{case}.parquet")
-            summary[case] = runs.summarize(responses)
-    if "statistics" in sections:
-        summary.update(_statistics_summary(statistics, specs, laws, out_dir))
-    if "airframes" in sections:
-        summary["airframes"] = {a: {case: runs.with_improvement({l: m[l] for l in laws})
-                                    for case, m in by_case.items()}
-                                for a, by_case in airframe_metrics.items()}
-    if "calibrated" in sections:
-        for case, responses in calibrated.items():
-            runs.write_responses(responses, out_dir / "data" / f"calibrated_{case}.parquet")
-        summary["calibrated"] = {"unmodelled": vehicle_model_preset("calibrated"),
-                                 "remark12": remark12,
-                                 **{case: runs.summarize(r) for case, r in calibrated.items()}}
-    if "seeds" in sections:
-        summary["seeds"] = seeds.summarize(seed_rows, laws)
+        pool = _Pool(engine, bar, out_dir, laws)
+        for part in parts.values():
+            part.submit(pool)
+        if "cases" in parts:
+            parts["cases"].wait(pool)
+        if "statistics" in parts:
+            parts["statistics"].fly(pool)
+        for future in pool.pending:
+            pool.handle(future)
+    for name in ("cases", "statistics", "airframes", "calibrated", "seeds"):
+        if name in parts:
+            parts[name].write(pool)
+    summary = pool.summary
     for key, value in summary.items():
         save_summary(out_dir, key, value)
-    elapsed = time.perf_counter() - started
-    summary["elapsed_s"] = elapsed
+    summary["elapsed_s"] = elapsed = time.perf_counter() - started
     save_summary(out_dir, "elapsed_s", elapsed)
-    learning = ({case: _learning(case, responses["sl_flc"]) for case, responses in case_responses.items()
-                 if "sl_flc" in responses} if "cases" in sections else None)
+    learning = ({case: _learning(case, responses["sl_flc"])
+                 for case, responses in parts["cases"].responses.items() if "sl_flc" in responses}
+                if "cases" in parts else None)
     write_report(summary, out_dir, sections, learning)
     return summary
 

@@ -24,10 +24,22 @@ def scenario(case: str, vehicle_model: str):
 
 def fly(case: str, vehicle_model: str, law: str, seed: int) -> dict:
     """One flight's row: the case, vehicle model, law, seed, the measures and the exit status."""
-    r = flight.simulate(scenario(case, vehicle_model), law, seed)
-    m = flight.metrics(r)
-    return {"case": case, "vehicle_model": vehicle_model, "law": law, "seed": seed,
-            **{k: m[k] for k in statistics.MEASURES}, "exit_status": r.exit_status}
+    return fly_many([(case, vehicle_model, law, seed)])[0]
+
+
+def fly_many(jobs) -> list[dict]:
+    """:func:`fly` for each ``(case, vehicle_model, law, seed)`` of ``jobs``, the flights in one
+    call to the core (one thread: a pool's worker flies a batch)."""
+    jobs = list(jobs)
+    flown = flight.simulate_many([(scenario(c, m), law, seed) for c, m, law, seed in jobs], threads=1)
+    rows = []
+    for (case, vehicle_model, law, seed), r in zip(jobs, flown):
+        if isinstance(r, Exception):
+            raise r
+        m = flight.metrics(r)
+        rows.append({"case": case, "vehicle_model": vehicle_model, "law": law, "seed": seed,
+                     **{k: m[k] for k in statistics.MEASURES}, "exit_status": r.exit_status})
+    return rows
 
 
 def summarize(rows: list[dict], laws) -> dict:
