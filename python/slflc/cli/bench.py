@@ -104,3 +104,137 @@ def run(quick: bool = False) -> dict:
     if not quick:
         figures["reproduce_s"] = reproduce_s()
     return figures
+
+
+# ---- beside the peers (`python -m slflc.cli.bench --peers`) -------------------------------------
+# What a user would otherwise pick, measured in the same run on the same machine: slflc's one
+# flight and its batch on all cores, RotorPy's Multirotor with SE3Control at 100 Hz, and
+# crazyflow at 1, 64 and 1,024 worlds with its state controller at slflc's physics rate. A peer
+# that is not installed (or fails) is one line saying so, not a traceback.
+
+def slflc_batch(flights: int | None = None, repeats: int = 2) -> dict:
+    """Drone-seconds per wall second of 60 s 8-shape SL-FLC flights (distinct seeds) flown by
+    one ``simulate_many`` call on every core, and the threads it used."""
+    import os
+
+    threads = os.cpu_count() or 1
+    flights = flights or 4 * threads
+    scenario = parse_scenario({"duration": 60.0})
+    configs = [flight_config(scenario, "sl_flc", seed) for seed in range(1, flights + 1)]
+    wall = best_of(repeats, lambda: _core.simulate_many(configs, threads=0, columns=False))
+    return {"slflc_batch_drone_s_per_s": flights * 60.0 / wall, "slflc_batch_threads": threads,
+            "slflc_batch_flights": flights}
+
+
+def rotorpy_realtime_factor(seconds: float = 10.0) -> float:
+    """RotorPy's Crazyflie Multirotor under its SE3Control at 100 Hz on a figure-eight."""
+    import numpy as np
+    from rotorpy.controllers.quadrotor_control import SE3Control
+    from rotorpy.environments import Environment
+    from rotorpy.trajectories.lissajous_traj import TwoDLissajous
+    from rotorpy.vehicles.crazyflie_params import quad_params
+    from rotorpy.vehicles.multirotor import Multirotor
+
+    env = Environment(vehicle=Multirotor(quad_params), controller=SE3Control(quad_params),
+                      trajectory=TwoDLissajous(A=1.3, B=0.65, a=1, b=2, height=1.5), sim_rate=100)
+    env.vehicle.initial_state = {"x": np.array([0.0, 0.0, 1.5]), "v": np.zeros(3),
+                                 "q": np.array([0.0, 0.0, 0.0, 1.0]), "w": np.zeros(3),
+                                 "wind": np.zeros(3), "rotor_speeds": np.ones(4) * 1788.53}
+    start = time.perf_counter()
+    env.run(t_final=seconds, use_mocap=False, terminate=False, plot=False, animate_bool=False,
+            verbose=False)
+    return seconds / (time.perf_counter() - start)
+
+
+def crazyflow_drone_s_per_s(worlds: int, seconds: float = 10.0, physics_hz: int = 600) -> float:
+    """:func:`crazyflow_in_process` in a fresh interpreter (crazyflow needs SCIPY_ARRAY_API=1
+    before scipy is first imported, and JAX its own threads)."""
+    import json
+    import os
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, "-m", "slflc.cli.bench", "--crazyflow", str(worlds),
+                          str(seconds), str(physics_hz)], capture_output=True, text=True,
+                         env={**os.environ, "SCIPY_ARRAY_API": "1"}, timeout=900)
+    lines = [l for l in out.stdout.splitlines() if l.startswith("{")]
+    if out.returncode != 0 or not lines:
+        raise RuntimeError((out.stderr.strip().splitlines() or ["no output"])[-1])
+    return json.loads(lines[-1])["drone_s_per_s"]
+
+
+def crazyflow_in_process(worlds: int, seconds: float = 10.0, physics_hz: int = 600) -> float:
+    """crazyflow's batched simulation (CPU) of ``worlds`` drones under its state controller
+    (100 Hz) on a figure-eight, physics at ``physics_hz``: drone-seconds per wall second, the JIT
+    compilation excluded. The peer at its best: the set-point moves once a simulated second and
+    each second is one ``step`` call (stepping it at 100 Hz from Python costs it a dispatch each
+    time, about 20 ms here)."""
+    import numpy as np
+    from crazyflow.control import Control
+    from crazyflow.sim import Sim
+
+    sim = Sim(n_worlds=worlds, control=Control.state, freq=physics_hz, state_freq=100,
+              attitude_freq=physics_hz // 2, device="cpu")
+    cmd = np.zeros((worlds, 1, 16))
+    cmd[..., 12] = 1.0  # qw
+
+    def fly(duration: int) -> None:
+        for t in range(duration):
+            cmd[..., 0], cmd[..., 1], cmd[..., 2] = 1.3 * np.sin(t), 0.65 * np.sin(2 * t), 1.5
+            sim.state_control(cmd)
+            sim.step(physics_hz)
+        np.asarray(sim.data.states.pos)  # wait for the last step
+
+    sim.reset()
+    fly(1)  # compiles
+    start = time.perf_counter()
+    fly(max(1, int(seconds)))
+    return worlds * max(1, int(seconds)) / (time.perf_counter() - start)
+
+
+def _peer(name: str, fn, *args) -> dict:
+    try:
+        return {name: fn(*args)}
+    except Exception as exc:  # noqa: BLE001 - a peer's failure is a line of the bench, not ours
+        return {f"{name}_skipped": f"{type(exc).__name__}: {' '.join(str(exc).split())[:160]}"}
+
+
+def peers(quick: bool = False) -> dict:
+    """slflc beside RotorPy and crazyflow, in one run, with the ratios and the load average."""
+    import os
+
+    figures = {"load_average_before": os.getloadavg()[0],
+               "slflc_flight_realtime_factor": flight_realtime_factor(2 if quick else 5),
+               **slflc_batch(None if not quick else 4, 1 if quick else 2)}
+    figures.update(_peer("rotorpy_realtime_factor", rotorpy_realtime_factor, 2.0 if quick else 10.0))
+    for worlds in ((1, 64) if quick else (1, 64, 1024)):
+        figures.update(_peer(f"crazyflow_{worlds}_worlds_drone_s_per_s", crazyflow_drone_s_per_s,
+                             worlds, 1.0 if quick else 10.0))
+    single = figures["slflc_flight_realtime_factor"]
+    figures["batch_vs_single"] = figures["slflc_batch_drone_s_per_s"] / single
+    if "rotorpy_realtime_factor" in figures:
+        figures["single_vs_rotorpy"] = single / figures["rotorpy_realtime_factor"]
+    largest = max((k for k in figures if k.startswith("crazyflow_") and k.endswith("_per_s")),
+                  key=lambda k: int(k.split("_")[1]), default=None)
+    if largest:
+        figures["batch_vs_crazyflow_largest"] = figures["slflc_batch_drone_s_per_s"] / figures[largest]
+    figures["load_average_after"] = os.getloadavg()[0]
+    figures["machine"] = machine()
+    return figures
+
+
+if __name__ == "__main__":  # python -m slflc.cli.bench --peers [--json] [--quick]
+    import json
+    import sys
+
+    if sys.argv[1:2] == ["--crazyflow"]:
+        worlds, seconds, hz = int(sys.argv[2]), float(sys.argv[3]), int(sys.argv[4])
+        print(json.dumps({"drone_s_per_s": crazyflow_in_process(worlds, seconds, hz)}))
+        sys.exit(0)
+
+    figures = peers(quick="--quick" in sys.argv) if "--peers" in sys.argv else run("--quick" in sys.argv)
+    if "--json" in sys.argv:
+        print(json.dumps(figures))
+    else:
+        for key, value in figures.items():
+            print(f"{key:>40}: {value:.4g}" if isinstance(value, float) else f"{key:>40}: {value}")
