@@ -579,19 +579,24 @@ def _parsed(flight_spec: Flight):
 def fly_batch(batch: list[Flight], series_dir: str | None = None, threads: int = 1) -> list[dict]:
     """:func:`fly` for each flight of ``batch``, the flights themselves in one call to the core
     (:func:`slflc.sim.flight.simulate_many` on ``threads`` threads): one Dask task a batch.
-    Each row's ``flight_s`` is its own work: its scenario, its flight and its metrics."""
+    Each row's ``flight_s`` is its flight's own time in the core plus an equal share of the
+    batch's work around it (scenarios, configurations, records, metrics): the rows' times add up
+    to the batch's."""
     started = time.perf_counter()
     scenarios = [_parsed(f) for f in batch]
     runs = [(s, f.law) for s, f in zip(scenarios, batch) if not isinstance(s, Exception)]
-    prepared_s = (time.perf_counter() - started) / max(len(batch), 1)
     flown = iter(flight.simulate_many(runs, threads))
-    return [_row(f, s if isinstance(s, Exception) else next(flown), s, series_dir, prepared_s)
+    rows = [_row(f, s if isinstance(s, Exception) else next(flown), s, series_dir)
             for f, s in zip(batch, scenarios)]
+    around = (time.perf_counter() - started - sum(r["flight_s"] for r in rows)) / max(len(rows), 1)
+    for row in rows:
+        row["flight_s"] += around
+    return rows
 
 
-def _row(flight_spec: Flight, outcome, scenario, series_dir: str | None, prepared_s: float) -> dict:
-    """The row of a flown (or refused) flight: its factors, metrics, exit status and time."""
-    started = time.perf_counter()
+def _row(flight_spec: Flight, outcome, scenario, series_dir: str | None) -> dict:
+    """The row of a flown (or refused) flight: its factors, metrics, exit status and its own
+    time in the core (``flight_s``; :func:`fly_batch` adds its share of the rest)."""
     row = {"hash": flight_spec.hash, "index": flight_spec.index, "controller": flight_spec.law,
            **{k: _cell(v) for k, v in flight_spec.factors.items()}, **flight_spec.tags}
     metrics = dict.fromkeys(METRICS, float("nan"))
@@ -615,8 +620,7 @@ def _row(flight_spec: Flight, outcome, scenario, series_dir: str | None, prepare
     row["exit_code"] = code
     if series_dir is not None and flight_spec.time_series and response is not None:
         _write_series(row, flight_spec, response, series_dir)
-    own = 0.0 if response is None else response.info.get("wall_s", 0.0)
-    row["flight_s"] = prepared_s + own + time.perf_counter() - started
+    row["flight_s"] = 0.0 if response is None else response.info.get("wall_s", 0.0)
     return row
 
 
