@@ -223,7 +223,37 @@ def peers(quick: bool = False) -> dict:
     return figures
 
 
-if __name__ == "__main__":  # python -m slflc.cli.bench --peers [--json] [--quick]
+#: the peers' table: figure -> what it measures (docs/results.md's, from ``--peers --json``)
+PEER_ROWS = {
+    "slflc_flight_realtime_factor": "slflc: simulated s per wall s, one 60 s 8-shape SL-FLC flight, one core",
+    "slflc_batch_drone_s_per_s": "slflc: drone-seconds per wall s, `simulate_many` on every core",
+    "rotorpy_realtime_factor": "RotorPy: Multirotor (Crazyflie) + SE3Control at 100 Hz, one drone",
+    "crazyflow_1_worlds_drone_s_per_s": "crazyflow 0.4 (JAX + MuJoCo, CPU): 1 world, state controller, 600 Hz physics",
+    "crazyflow_64_worlds_drone_s_per_s": "crazyflow: 64 worlds, drone-seconds per wall s",
+    "crazyflow_1024_worlds_drone_s_per_s": "crazyflow: 1,024 worlds, drone-seconds per wall s",
+    "batch_vs_single": "slflc's batch against its one flight",
+    "single_vs_rotorpy": "slflc's one flight against RotorPy",
+    "batch_vs_crazyflow_largest": "slflc's batch against crazyflow's largest batch",
+}
+
+
+def peers_table(figures: dict) -> str:
+    """The Markdown table of a ``--peers`` run (a skipped peer says why)."""
+    lines = ["| figure | measured | what it measures |", "| --- | --- | --- |"]
+    for key, what in PEER_ROWS.items():
+        if key in figures:
+            value = figures[key]
+            lines.append(f"| `{key}` | {value:,.0f} | {what} |" if value >= 100 else
+                         f"| `{key}` | {value:.3g} | {what} |")
+        elif f"{key}_skipped" in figures:
+            lines.append(f"| `{key}` | skipped: {figures[key + '_skipped']} | {what} |")
+    lines.append("")
+    lines.append(f"{figures.get('machine', '')}; load average {figures.get('load_average_before', float('nan')):.2f} "
+                 f"before, {figures.get('load_average_after', float('nan')):.2f} after.")
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":  # python -m slflc.cli.bench --peers [--json | --table] [--quick]
     import json
     import sys
 
@@ -232,9 +262,15 @@ if __name__ == "__main__":  # python -m slflc.cli.bench --peers [--json] [--quic
         print(json.dumps({"drone_s_per_s": crazyflow_in_process(worlds, seconds, hz)}))
         sys.exit(0)
 
+    if sys.argv[1:2] == ["--table-from"]:  # a saved `--peers --json` run
+        with open(sys.argv[2]) as f:
+            print(peers_table(json.loads(f.read().strip().splitlines()[-1])))
+        sys.exit(0)
     figures = peers(quick="--quick" in sys.argv) if "--peers" in sys.argv else run("--quick" in sys.argv)
     if "--json" in sys.argv:
         print(json.dumps(figures))
+    elif "--table" in sys.argv:
+        print(peers_table(figures))
     else:
         for key, value in figures.items():
             print(f"{key:>40}: {value:.4g}" if isinstance(value, float) else f"{key:>40}: {value}")
