@@ -110,13 +110,14 @@ def test_the_shipped_calibration_brings_flc_closer_to_the_paper():
 @pytest.mark.slow
 def test_calibrate_flies_only_flc_and_writes_a_preset_that_loads(tmp_path, monkeypatch):
     flown = set()
-    simulate = flight.simulate
+    simulate_many = flight.simulate_many
 
-    def spy(scenario, law, *a, **k):
-        flown.add(law)
-        return simulate(scenario, law, *a, **k)
+    def spy(runs, *a, **k):
+        runs = list(runs)
+        flown.update(run[1] for run in runs)
+        return simulate_many(runs, *a, **k)
 
-    monkeypatch.setattr(calibration.flight, "simulate", spy)
+    monkeypatch.setattr(calibration.flight, "simulate_many", spy)
     result = calibration.calibrate(tmp_path, trials=3, seeds=(1,), progress=False)
     assert flown == {"flc"}  # the fit never looks at SL-FLC
     assert result.trials == 3

@@ -86,14 +86,22 @@ def case_with(case: str, unmodelled: dict, seed: int):
     return parse_scenario(data, case, sampled_check=False)
 
 
-def flc_figures(unmodelled: dict, seeds: Sequence[int] = DEFAULT_SEEDS, law: str = "flc") -> dict:
+def flc_figures(unmodelled: dict, seeds: Sequence[int] = DEFAULT_SEEDS, law: str = "flc",
+                threads: int = 0) -> dict:
     """``law``'s mean Euclidean and |z| errors in each case (mean over ``seeds``); a flight that
-    does not complete counts as an error of 10 m."""
+    does not complete counts as an error of 10 m. The flights fly in one call to the core on
+    ``threads`` threads (0: every core)."""
+    cases = list(dict.fromkeys(c for c, _ in TARGETS))
+    jobs = [(case, seed) for case in cases for seed in seeds]
+    flown = flight.simulate_many([(case_with(c, unmodelled, seed), law) for c, seed in jobs], threads)
     out = {}
-    for case in dict.fromkeys(c for c, _ in TARGETS):
+    for case in cases:
         values = {metric: [] for c, metric in TARGETS if c == case}
-        for seed in seeds:
-            r = flight.simulate(case_with(case, unmodelled, seed), law)
+        for (c, _), r in zip(jobs, flown):
+            if c != case:
+                continue
+            if isinstance(r, Exception):
+                raise r
             metrics = flight.metrics(r)
             for m in values:
                 values[m].append(metrics[m] if r.status == "completed" else 10.0)
@@ -217,15 +225,21 @@ def d_hat_oscillation(r, window_s: float = 1.0) -> float:
     return float(math.sqrt(np.mean(out)))
 
 
-def remark12_sweep(unmodelled: dict, values: Sequence[float] = REMARK12_ALPHA_D) -> list[dict]:
+def remark12_sweep(unmodelled: dict, values: Sequence[float] = REMARK12_ALPHA_D,
+                   threads: int = 1) -> list[dict]:
     """Case III's SL-FLC with alpha_d on every axis, on the vehicle with ``unmodelled``: the
-    mean error and the d_hat oscillation of each."""
-    rows = []
+    mean error and the d_hat oscillation of each (the flights in one call to the core, on
+    ``threads`` threads: one in a pool's worker)."""
+    scenarios = []
     for a in values:
         data = case_with("case_III", unmodelled, 1).model_dump()
         data["controller"]["disturbance_learning_rates"] = (a, a, a)
         data["controller"]["allow_unstable"] = True
-        r = flight.simulate(parse_scenario(data, "case_III"), "sl_flc")
+        scenarios.append((parse_scenario(data, "case_III"), "sl_flc"))
+    rows = []
+    for a, r in zip(values, flight.simulate_many(scenarios, threads)):
+        if isinstance(r, Exception):
+            raise r
         rows.append({"alpha_d": a, "status": r.status,
                      "mean_euclidean_error_m": flight.metrics(r)["mean_euclidean_error_m"],
                      "d_hat_oscillation": d_hat_oscillation(r)})
