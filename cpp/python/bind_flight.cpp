@@ -492,7 +492,7 @@ void bind_simulation(nb::module_& m) {
             std::vector<BatchFlight> flights;
             {
                 nb::gil_scoped_release release;
-                flights = simulate_many(configs, threads);
+                flights = simulate_many(configs, threads, columns);
             }
             nb::list runs;
             for (BatchFlight& f : flights) {
@@ -505,7 +505,7 @@ void bind_simulation(nb::module_& m) {
         "configs"_a, "threads"_a = 0, "columns"_a = true,
         "Fly each config on `threads` threads (0: every core) without the GIL; a list of "
         "simulate_flight()'s dicts in order, with each flight's 'wall_s' (columns=False: "
-        "without the record). A config the core refuses is a run whose 'exit' is "
+        "summary-only flights, the record neither filled nor returned). A config the core refuses is a run whose 'exit' is "
         "invalid_configuration and whose 'exit_status' says why.");
 }
 

@@ -71,6 +71,20 @@ TEST(SimulateMany, RefusedConfigsSayWhyAndTheOthersFly) {
     EXPECT_TRUE(batch[1].log.record.column("x").empty());
 }
 
+TEST(SimulateMany, ASummaryOnlyFlightHasTheSameOutcomeAndNoRecord) {
+    const std::vector<FlightConfig> configs = seeded_flights(3);
+    const std::vector<BatchFlight> full = simulate_many(configs, 2);
+    const std::vector<BatchFlight> summary = simulate_many(configs, 2, false);
+    for (std::size_t i = 0; i < configs.size(); ++i) {
+        EXPECT_EQ(summary[i].log.status, full[i].log.status);
+        EXPECT_EQ(summary[i].log.physics_steps, full[i].log.physics_steps);
+        EXPECT_EQ(summary[i].log.mixer_saturations, full[i].log.mixer_saturations);
+        EXPECT_EQ(summary[i].log.sensor_faults, full[i].log.sensor_faults);
+        EXPECT_TRUE(summary[i].log.record.column("x").empty());
+        EXPECT_FALSE(full[i].log.record.column("x").empty());
+    }
+}
+
 TEST(SimulateMany, AnEmptyBatchAndMoreThreadsThanFlights) {
     EXPECT_TRUE(simulate_many({}, 4).empty());
     EXPECT_EQ(batch_threads(8, 3), 3);

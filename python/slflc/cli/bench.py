@@ -114,16 +114,19 @@ def run(quick: bool = False) -> dict:
 
 def slflc_batch(flights: int | None = None, repeats: int = 2) -> dict:
     """Drone-seconds per wall second of 60 s 8-shape SL-FLC flights (distinct seeds) flown by
-    one ``simulate_many`` call on every core, and the threads it used."""
+    one ``simulate_many`` call on every core, with their records and summary-only, and the
+    threads it used."""
     import os
 
     threads = os.cpu_count() or 1
     flights = flights or 4 * threads
     scenario = parse_scenario({"duration": 60.0})
     configs = [flight_config(scenario, "sl_flc", seed) for seed in range(1, flights + 1)]
-    wall = best_of(repeats, lambda: _core.simulate_many(configs, threads=0, columns=False))
-    return {"slflc_batch_drone_s_per_s": flights * 60.0 / wall, "slflc_batch_threads": threads,
-            "slflc_batch_flights": flights}
+    wall = best_of(repeats, lambda: _core.simulate_many(configs, threads=0))
+    summary = best_of(repeats, lambda: _core.simulate_many(configs, threads=0, columns=False))
+    return {"slflc_batch_drone_s_per_s": flights * 60.0 / wall,
+            "slflc_batch_summary_drone_s_per_s": flights * 60.0 / summary,
+            "slflc_batch_threads": threads, "slflc_batch_flights": flights}
 
 
 def rotorpy_realtime_factor(seconds: float = 10.0) -> float:
@@ -226,7 +229,8 @@ def peers(quick: bool = False) -> dict:
 #: the peers' table: figure -> what it measures (docs/results.md's, from ``--peers --json``)
 PEER_ROWS = {
     "slflc_flight_realtime_factor": "slflc: simulated s per wall s, one 60 s 8-shape SL-FLC flight, one core",
-    "slflc_batch_drone_s_per_s": "slflc: drone-seconds per wall s, `simulate_many` on every core",
+    "slflc_batch_drone_s_per_s": "slflc: drone-seconds per wall s, `simulate_many` on every core, with the records",
+    "slflc_batch_summary_drone_s_per_s": "the same batch, summary-only (`columns=False`: no record)",
     "rotorpy_realtime_factor": "RotorPy: Multirotor (Crazyflie) + SE3Control at 100 Hz, one drone",
     "crazyflow_1_worlds_drone_s_per_s": "crazyflow 0.4 (JAX + MuJoCo, CPU): 1 world, state controller, 600 Hz physics",
     "crazyflow_64_worlds_drone_s_per_s": "crazyflow: 64 worlds, drone-seconds per wall s",

@@ -27,14 +27,14 @@ struct BatchFlight {
 };
 
 // The flight of `cfg`, or the reason check() refuses it.
-inline FlightLog checked_flight(const FlightConfig& cfg) {
+inline FlightLog checked_flight(const FlightConfig& cfg, bool record = true) {
     if (const ConfigCheck c = check(cfg); !c) {
         FlightLog log;
         log.status = ExitStatus::invalid_configuration;
         log.exit_status = c.message;
         return log;
     }
-    return simulate_flight(cfg);
+    return simulate_flight(cfg, record);
 }
 
 // The threads to use for `flights` flights when `threads` are asked for (0: every core).
@@ -44,7 +44,9 @@ inline int batch_threads(int threads, std::size_t flights) noexcept {
     return static_cast<int>(std::min<std::size_t>(static_cast<std::size_t>(n), std::max<std::size_t>(flights, 1)));
 }
 
-inline std::vector<BatchFlight> simulate_many(const std::vector<FlightConfig>& configs, int threads = 0) {
+// `record` false: summary-only flights (simulate_flight()'s).
+inline std::vector<BatchFlight> simulate_many(const std::vector<FlightConfig>& configs, int threads = 0,
+                                              bool record = true) {
     std::vector<BatchFlight> flights(configs.size());
     std::atomic<std::size_t> next{0};
     std::exception_ptr failure;
@@ -53,7 +55,7 @@ inline std::vector<BatchFlight> simulate_many(const std::vector<FlightConfig>& c
         for (std::size_t i; (i = next.fetch_add(1)) < configs.size();) {
             try {
                 const auto start = std::chrono::steady_clock::now();
-                flights[i].log = checked_flight(configs[i]);
+                flights[i].log = checked_flight(configs[i], record);
                 flights[i].wall_s =
                     std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
             } catch (...) {

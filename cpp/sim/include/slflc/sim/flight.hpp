@@ -571,7 +571,55 @@ inline std::string describe(const LawHealth& h) {
     return text;
 }
 
-inline FlightLog simulate_flight(const FlightConfig& cfg) {
+// One sample of the record at time t, after the position controller's update.
+inline void record_sample(FlightRecorder& record, double t, const SimulatedVehicle& vehicle,
+                          const PositionController& controller, const PositionReference& ref,
+                          const VehicleEstimate& est, const AttitudeThrustCommand& command) {
+    const TricopterState& s = vehicle.state();
+    const Environment& env = vehicle.environment();
+    const Euler att = to_euler(s.attitude);
+    const Vec3 position = s.position, velocity = s.velocity;
+    FlightSample r;
+    r.time = t;
+    r.x = position.x, r.y = position.y, r.z = position.z;
+    r.x_ref = ref.position[0], r.y_ref = ref.position[1], r.z_ref = ref.position[2];
+    r.vx = velocity.x, r.vy = velocity.y, r.vz = velocity.z;
+    r.vx_ref = ref.velocity[0], r.vy_ref = ref.velocity[1], r.vz_ref = ref.velocity[2];
+    r.vx_est = est.velocity[0], r.vy_est = est.velocity[1], r.vz_est = est.velocity[2];
+    r.roll_cmd = command.roll, r.pitch_cmd = command.pitch, r.yaw_cmd = command.yaw;
+    r.thrust_cmd = command.thrust;
+    r.tilt_cmd = total_tilt(command.roll, command.pitch);
+    r.tilt_limited = command.tilt_limited, r.thrust_limited = command.thrust_limited;
+    r.roll = att.roll, r.pitch = att.pitch, r.yaw = att.yaw;
+    r.thrust = collective_thrust(vehicle.truth(), s);
+    r.k_x = controller.axis(0).k1(), r.k_y = controller.axis(1).k1();
+    r.k_z = controller.axis(2).k1();
+    r.k_u = controller.axis(0).k2(), r.k_v = controller.axis(1).k2();
+    r.k_w = controller.axis(2).k2();
+    r.d_hat_u = controller.axis(0).disturbance_estimate();
+    r.d_hat_v = controller.axis(1).disturbance_estimate();
+    r.d_hat_w = controller.axis(2).disturbance_estimate();
+    r.c_x = command.axis[0].c, r.c_y = command.axis[1].c, r.c_z = command.axis[2].c;
+    r.a_cmd_x = command.axis[0].command, r.a_cmd_y = command.axis[1].command;
+    r.a_cmd_z = command.axis[2].command;
+    const int rotors = rotor_count(vehicle.truth());
+    double* const speeds[max_rotors] = {&r.rotor1, &r.rotor2, &r.rotor3,
+                                        &r.rotor4, &r.rotor5, &r.rotor6};
+    for (int i = 0; i < max_rotors; ++i)
+        *speeds[i] = i < rotors ? s.rotor_speed[i] : std::numeric_limits<double>::quiet_NaN();
+    r.tilt = s.tilt;
+    r.mass = vehicle.mass();
+    r.wind_x = env.wind.x, r.wind_y = env.wind.y, r.wind_z = env.wind.z;
+    double factor_sum = 0.0;
+    for (int i = 0; i < rotors; ++i) factor_sum += env.thrust_factor[i];
+    r.ground_effect = factor_sum / rotors;
+    r.rejected = static_cast<double>(controller.rejected());
+    record.record(r);
+}
+
+// The closed loop of `cfg`; `record` false keeps only the outcome and the counters (the record
+// is neither filled nor allocated: a summary-only flight).
+inline FlightLog simulate_flight(const FlightConfig& cfg, bool record = true) {
     FlightLog log;
     PositionController controller;
     if (auto c = controller.configure(cfg.position, cfg.axes[0], cfg.axes[1], cfg.axes[2]); !c) {
@@ -580,7 +628,7 @@ inline FlightLog simulate_flight(const FlightConfig& cfg) {
         return log;
     }
     const long steps = std::lround(cfg.duration * cfg.physics_hz);
-    log.record.reserve(static_cast<std::size_t>(cfg.duration * cfg.position_hz) + 2);
+    if (record) log.record.reserve(static_cast<std::size_t>(cfg.duration * cfg.position_hz) + 2);
 
     SimulatedVehicle vehicle(cfg);
     ReferenceGenerator reference(cfg.trajectory, cfg.reference);
@@ -596,47 +644,7 @@ inline FlightLog simulate_flight(const FlightConfig& cfg) {
             const PositionReference ref = reference.update(t, position_task.period);
             const VehicleEstimate est = vehicle.estimate();
             command = controller.update(est, ref, position_task.period);
-
-            const TricopterState& s = vehicle.state();
-            const Environment& env = vehicle.environment();
-            const Euler att = to_euler(s.attitude);
-            const Vec3 position = s.position, velocity = s.velocity;
-            FlightSample r;
-            r.time = t;
-            r.x = position.x, r.y = position.y, r.z = position.z;
-            r.x_ref = ref.position[0], r.y_ref = ref.position[1], r.z_ref = ref.position[2];
-            r.vx = velocity.x, r.vy = velocity.y, r.vz = velocity.z;
-            r.vx_ref = ref.velocity[0], r.vy_ref = ref.velocity[1], r.vz_ref = ref.velocity[2];
-            r.vx_est = est.velocity[0], r.vy_est = est.velocity[1], r.vz_est = est.velocity[2];
-            r.roll_cmd = command.roll, r.pitch_cmd = command.pitch, r.yaw_cmd = command.yaw;
-            r.thrust_cmd = command.thrust;
-            r.tilt_cmd = total_tilt(command.roll, command.pitch);
-            r.tilt_limited = command.tilt_limited, r.thrust_limited = command.thrust_limited;
-            r.roll = att.roll, r.pitch = att.pitch, r.yaw = att.yaw;
-            r.thrust = collective_thrust(vehicle.truth(), s);
-            r.k_x = controller.axis(0).k1(), r.k_y = controller.axis(1).k1();
-            r.k_z = controller.axis(2).k1();
-            r.k_u = controller.axis(0).k2(), r.k_v = controller.axis(1).k2();
-            r.k_w = controller.axis(2).k2();
-            r.d_hat_u = controller.axis(0).disturbance_estimate();
-            r.d_hat_v = controller.axis(1).disturbance_estimate();
-            r.d_hat_w = controller.axis(2).disturbance_estimate();
-            r.c_x = command.axis[0].c, r.c_y = command.axis[1].c, r.c_z = command.axis[2].c;
-            r.a_cmd_x = command.axis[0].command, r.a_cmd_y = command.axis[1].command;
-            r.a_cmd_z = command.axis[2].command;
-            const int rotors = rotor_count(vehicle.truth());
-            double* const speeds[max_rotors] = {&r.rotor1, &r.rotor2, &r.rotor3,
-                                                &r.rotor4, &r.rotor5, &r.rotor6};
-            for (int i = 0; i < max_rotors; ++i)
-                *speeds[i] = i < rotors ? s.rotor_speed[i] : std::numeric_limits<double>::quiet_NaN();
-            r.tilt = s.tilt;
-            r.mass = vehicle.mass();
-            r.wind_x = env.wind.x, r.wind_y = env.wind.y, r.wind_z = env.wind.z;
-            double factor_sum = 0.0;
-            for (int i = 0; i < rotors; ++i) factor_sum += env.thrust_factor[i];
-            r.ground_effect = factor_sum / rotors;
-            r.rejected = static_cast<double>(controller.rejected());
-            log.record.record(r);
+            if (record) record_sample(log.record, t, vehicle, controller, ref, est, command);
             if (!controller.health()) {  // a law that can no longer fly ends the flight
                 log.status = ExitStatus::diverged;
                 log.exit_status = "diverged: " + describe(controller.health()) + " at t = " +
@@ -657,5 +665,6 @@ inline FlightLog simulate_flight(const FlightConfig& cfg) {
     log.physics_steps = vehicle.physics_steps();
     return log;
 }
+
 
 }  // namespace slflc::sim
