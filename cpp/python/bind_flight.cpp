@@ -15,6 +15,7 @@
 #include <type_traits>
 
 #include "bind_common.hpp"
+#include "slflc/sim/batch.hpp"
 #include "slflc/sim/flight.hpp"
 #include "slflc/sim/second_order.hpp"
 
@@ -80,8 +81,8 @@ void set_triple(double v[3], const Triple& t) {
     v[2] = std::get<2>(t);
 }
 
-// The pieces a flight runtime and the MAVLink simulator drive step by step.
-void bind_runtime(nb::module_& m) {
+// What the position controller reads and commands.
+void bind_controller_signals(nb::module_& m) {
     using slflc::AttitudeThrustCommand, slflc::PositionController, slflc::PositionReference,
         slflc::VehicleEstimate;
 
@@ -134,7 +135,11 @@ void bind_runtime(nb::module_& m) {
         .def_prop_ro("learning_signals", [](const AttitudeThrustCommand& c) {
             return std::make_tuple(c.axis[0].c, c.axis[1].c, c.axis[2].c);
         }, "SL-FLC's c of eq. 12 on x, y, z (NaN for the other laws).");
+}
 
+// The core's velocity filter and position controller, as a flight runtime steps them.
+void bind_position_controller(nb::module_& m) {
+    using slflc::PositionController;
     using Filter3 = slflc::FilteredDifference<Vec3>;
     nb::class_<Filter3>(m, "FilteredDifference3",
                         "The core's low-passed backward difference of a 3-vector")
@@ -173,7 +178,10 @@ void bind_runtime(nb::module_& m) {
             return std::make_tuple(c.axis(0).disturbance_estimate(), c.axis(1).disturbance_estimate(),
                                    c.axis(2).disturbance_estimate());
         });
+}
 
+// The reference generator and the simulated autopilot's way to a target.
+void bind_reference(nb::module_& m) {
     nb::class_<ReferenceGenerator>(m, "ReferenceGenerator")
         .def(nb::init<const TrajectoryParams&, const ReferenceFilterParams&>(), "trajectory"_a,
              "filter"_a)
@@ -201,7 +209,11 @@ void bind_runtime(nb::module_& m) {
             "target"_a, "dt"_a)
         .def_prop_ro("position", [](const TargetApproach& a) { return as_triple(a.position()); })
         .def_prop_ro("velocity", [](const TargetApproach& a) { return as_triple(a.velocity()); });
+}
 
+// The simulated vehicle under attitude-and-thrust commands (`slflc sitl`, `slflc identify`).
+void bind_simulated_vehicle(nb::module_& m) {
+    using slflc::AttitudeThrustCommand;
     nb::class_<SimulatedVehicle>(m, "SimulatedVehicle",
                                  "The simulated tricopter under attitude-and-thrust commands")
         .def("__init__",
@@ -349,7 +361,10 @@ void bind_value_types(nb::module_& m) {
     m.attr("airframes") = airframe_table;
     m.def("airframe_preset", &airframe_preset, "airframe"_a,
           "The vehicle parameters of an airframe's preset (tricopter: Table 1's).");
+}
 
+// The trajectories, payload steps, position-controller and disturbance settings of a scenario.
+void bind_scenario_types(nb::module_& m) {
     nb::enum_<TrajectoryKind>(m, "TrajectoryKind")
         .value("hover", TrajectoryKind::hover)
         .value("figure_eight", TrajectoryKind::figure_eight)
@@ -418,6 +433,25 @@ void bind_configuration(nb::module_& m) {
           "config"_a, "None if the core accepts `config`, else its one-line reason.");
 }
 
+// A flight's log as Python sees it: {'columns': {name: array} (empty without `columns`),
+// 'exit', 'exit_status' and the counters}.
+nb::dict flight_dict(FlightLog&& log, bool columns) {
+    nb::dict record;
+    if (columns)
+        for (int i = 0; i < flight_record_size; ++i)
+            if (flight_record[i].recorded != Recorded::flight)
+                record[flight_record[i].name] = to_numpy(std::move(log.record.column(i)));
+    nb::dict d;
+    d["columns"] = record;
+    d["exit"] = log.status;
+    d["exit_status"] = log.exit_status;
+    d["rejected_estimates"] = log.rejected_estimates;
+    d["sensor_faults"] = log.sensor_faults;
+    d["mixer_saturations"] = log.mixer_saturations;
+    d["physics_steps"] = log.physics_steps;
+    return d;
+}
+
 // The flight record and the closed loop that fills it.
 void bind_simulation(nb::module_& m) {
     m.def("flight_record", [] {
@@ -448,31 +482,45 @@ void bind_simulation(nb::module_& m) {
             }
             if (log.status == ExitStatus::invalid_configuration)
                 throw nb::value_error(log.exit_status.c_str());
-            nb::dict columns;
-            for (int i = 0; i < flight_record_size; ++i)
-                if (flight_record[i].recorded != Recorded::flight)
-                    columns[flight_record[i].name] = to_numpy(std::move(log.record.column(i)));
-            nb::dict d;
-            d["columns"] = columns;
-            d["exit"] = log.status;
-            d["exit_status"] = log.exit_status;
-            d["rejected_estimates"] = log.rejected_estimates;
-            d["sensor_faults"] = log.sensor_faults;
-            d["mixer_saturations"] = log.mixer_saturations;
-            d["physics_steps"] = log.physics_steps;
-            return d;
+            return flight_dict(std::move(log), true);
         },
         "config"_a, "Fly the closed loop; returns {'columns': {name: array}, 'exit_status': ...}.");
+    m.def(
+        "simulate_many",
+        [](const std::vector<FlightConfig>& configs, int threads, bool columns) {
+            if (threads < 0) throw nb::value_error("threads: must be >= 0 (0: every core)");
+            std::vector<BatchFlight> flights;
+            {
+                nb::gil_scoped_release release;
+                flights = simulate_many(configs, threads, columns);
+            }
+            nb::list runs;
+            for (BatchFlight& f : flights) {
+                nb::dict d = flight_dict(std::move(f.log), columns);
+                d["wall_s"] = f.wall_s;
+                runs.append(d);
+            }
+            return runs;
+        },
+        "configs"_a, "threads"_a = 0, "columns"_a = true,
+        "Fly each config on `threads` threads (0: every core) without the GIL; a list of "
+        "simulate_flight()'s dicts in order, with each flight's 'wall_s' (columns=False: "
+        "summary-only flights, the record neither filled nor returned). A config the core refuses is a run whose 'exit' is "
+        "invalid_configuration and whose 'exit_status' says why.");
 }
 
 }  // namespace
 
 void bind_flight(nb::module_& m) {
     bind_value_types(m);
+    bind_scenario_types(m);
     bind_declared_structs(m);
     bind_configuration(m);
     bind_simulation(m);
-    bind_runtime(m);
+    bind_controller_signals(m);
+    bind_position_controller(m);
+    bind_reference(m);
+    bind_simulated_vehicle(m);
 }
 
 }  // namespace slflc_bindings

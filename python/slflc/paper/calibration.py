@@ -124,14 +124,22 @@ def refusal_of_the_papers_sl_flc(unmodelled: dict) -> str | None:
     return None
 
 
-def flc_figures(unmodelled: dict, seeds: Sequence[int] = DEFAULT_SEEDS, law: str = "flc") -> dict:
+def flc_figures(unmodelled: dict, seeds: Sequence[int] = DEFAULT_SEEDS, law: str = "flc",
+                threads: int = 0) -> dict:
     """``law``'s mean Euclidean and |z| errors in each case (mean over ``seeds``); a flight that
-    does not complete counts as an error of 10 m."""
+    does not complete counts as an error of 10 m. The flights fly in one call to the core on
+    ``threads`` threads (0: every core)."""
+    cases = list(dict.fromkeys(c for c, _ in TARGETS))
+    jobs = [(case, seed) for case in cases for seed in seeds]
+    flown = flight.simulate_many([(case_with(c, unmodelled, seed), law) for c, seed in jobs], threads)
     out = {}
-    for case in dict.fromkeys(c for c, _ in TARGETS):
+    for case in cases:
         values = {metric: [] for c, metric in TARGETS if c == case}
-        for seed in seeds:
-            r = flight.simulate(case_with(case, unmodelled, seed), law)
+        for (c, _), r in zip(jobs, flown):
+            if c != case:
+                continue
+            if isinstance(r, Exception):
+                raise r
             metrics = flight.metrics(r)
             for m in values:
                 values[m].append(metrics[m] if r.status == "completed" else 10.0)
@@ -194,12 +202,35 @@ def calibrate(out_dir: Path, trials: int = 300, seeds: Sequence[int] = DEFAULT_S
 
     real_bounds = dict(real_bounds or {})
     ranges = search_ranges(real_bounds)
-    # a study per search space: bounded and unbounded fits do not share trials
+    study = _open_calibration_study(storage, ranges, real_bounds, sampler_seed)
+    trial_objective = _trial_objective(ranges, seeds)
+    study.optimize(trial_objective, n_trials=trials, show_progress_bar=progress)
+    best = dict(study.best_params)
+    result = Calibration(parameters=best, objective=study.best_value,
+                         fitted=flc_figures(best, seeds), ideal=flc_figures({}, seeds),
+                         trials=len(study.trials), seeds=tuple(seeds), real_bounds=real_bounds)
+    write_text(out_dir / "calibrated.toml", result.toml())
+    write_text(out_dir / "calibration.json", json.dumps(result.as_json(), indent=2))
+    _plot(study, result, out_dir / "figures")
+    return result
+
+
+def _open_calibration_study(storage: str, ranges: dict, real_bounds: dict, sampler_seed: int):
+    """The study (a study per search space: bounded and unbounded fits share no trials), its
+    first trial the idealised vehicle."""
+    import optuna
+
     name = "slflc-calibrate-sl_flc_flies" + "".join(f"-{k}<{ranges[k][1]:.4g}" for k in sorted(real_bounds))
     study = open_study(storage, name, ["minimize"], optuna.samplers.TPESampler(seed=sampler_seed))
     if not study.trials:
         study.enqueue_trial({k: lo for k, (lo, hi, log) in ranges.items() if not log}
                             | {k: 2.0 for k, (lo, hi, log) in ranges.items() if log})
+    return study
+
+
+def _trial_objective(ranges: dict, seeds):
+    """A trial: the keys drawn in ``ranges``; pruned where the paper's SL-FLC would be refused."""
+    import optuna
 
     def trial_objective(trial) -> float:
         params = {k: trial.suggest_float(k, lo, hi, log=log) for k, (lo, hi, log) in ranges.items()}
@@ -212,15 +243,7 @@ def calibrate(out_dir: Path, trials: int = 300, seeds: Sequence[int] = DEFAULT_S
             trial.set_user_attr(f"{case}.{metric}", value)
         return objective(figures)
 
-    study.optimize(trial_objective, n_trials=trials, show_progress_bar=progress)
-    best = dict(study.best_params)
-    result = Calibration(parameters=best, objective=study.best_value,
-                         fitted=flc_figures(best, seeds), ideal=flc_figures({}, seeds),
-                         trials=len(study.trials), seeds=tuple(seeds), real_bounds=real_bounds)
-    write_text(out_dir / "calibrated.toml", result.toml())
-    write_text(out_dir / "calibration.json", json.dumps(result.as_json(), indent=2))
-    _plot(study, result, out_dir / "figures")
-    return result
+    return trial_objective
 
 
 def shipped_provenance() -> dict:
@@ -282,15 +305,21 @@ def d_hat_oscillation(r, window_s: float = 1.0) -> float:
     return float(math.sqrt(np.mean(out)))
 
 
-def remark12_sweep(unmodelled: dict, values: Sequence[float] = REMARK12_ALPHA_D) -> list[dict]:
+def remark12_sweep(unmodelled: dict, values: Sequence[float] = REMARK12_ALPHA_D,
+                   threads: int = 1) -> list[dict]:
     """Case III's SL-FLC with alpha_d on every axis, on the vehicle with ``unmodelled``: the
-    mean error and the d_hat oscillation of each."""
-    rows = []
+    mean error and the d_hat oscillation of each (the flights in one call to the core, on
+    ``threads`` threads: one in a pool's worker)."""
+    scenarios = []
     for a in values:
         data = case_with("case_III", unmodelled, 1).model_dump()
         data["controller"]["disturbance_learning_rates"] = (a, a, a)
         data["controller"]["allow_unstable"] = True
-        r = flight.simulate(parse_scenario(data, "case_III"), "sl_flc")
+        scenarios.append((parse_scenario(data, "case_III"), "sl_flc"))
+    rows = []
+    for a, r in zip(values, flight.simulate_many(scenarios, threads)):
+        if isinstance(r, Exception):
+            raise r
         rows.append({"alpha_d": a, "status": r.status,
                      "mean_euclidean_error_m": flight.metrics(r)["mean_euclidean_error_m"],
                      "d_hat_oscillation": d_hat_oscillation(r)})
