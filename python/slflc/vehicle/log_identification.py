@@ -28,6 +28,7 @@ import numpy as np
 from scipy import signal
 
 from slflc.core.errors import InputError
+from slflc.report.flight_report import Report
 from slflc import _core
 from slflc.scenario import checks, configuration
 from slflc.scenario.files import parse_scenario, scenario_toml, with_airframe
@@ -335,7 +336,6 @@ def write_report(result: dict, tables: dict, out_dir, figure_paths) -> None:
     """DIR/report.html (self-contained) and DIR/report.md: what the log is, the fitted model
     with its bootstrap spread, the held-out validation beside the baselines, the verdict per law
     and the figures."""
-    from slflc.report.flight_report import Report
 
     rep = Report(f"slflc identify: {Path(result['log']).name}")
     rep.paragraph(f"{result['source']}, {result['airframe'].get('kind', 'airframe unknown')} "
