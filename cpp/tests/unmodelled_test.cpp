@@ -79,3 +79,37 @@ TEST(Unmodelled, DropoutsHoldTheEstimate) {
 }
 
 }  // namespace
+
+// The velocity estimate's noise: white by default (reads uncorrelated), an EKF's low-pass noise
+// with a bandwidth (the correlation of reads dt apart is exp(-2 pi f dt)); its standard deviation
+// is the key's either way. Measured as the difference from the same vehicle without the noise.
+TEST(Unmodelled, VelocityNoiseIsWhiteOrGaussMarkovOfItsBandwidth) {
+    for (const double bandwidth : {0.0, 0.5}) {
+        FlightConfig quiet;
+        quiet.duration = 100.0;
+        FlightConfig noisy = quiet;
+        noisy.unmodelled.velocity_noise = 0.05;
+        noisy.unmodelled.velocity_noise_bandwidth = bandwidth;
+        SimulatedVehicle a(quiet), b(noisy);
+        slflc::AttitudeThrustCommand hold{};
+        hold.thrust = quiet.vehicle.mass * standard_gravity;
+        const double dt = 0.01;
+        double sum2 = 0, lag = 0, prev = 0;
+        int n = 0;
+        bool flying = true;
+        while (flying && a.time() < 100.0) {
+            const double next = a.time() + dt;
+            while (flying && a.time() < next - 1e-9) flying = a.step(hold) && b.step(hold);
+            if (!flying) break;
+            const double x = b.estimate().velocity[0] - a.estimate().velocity[0];
+            sum2 += x * x;
+            lag += x * prev;
+            prev = x;
+            ++n;
+        }
+        ASSERT_GT(n, 3000) << "held open loop, the vehicle must hover for 30 s at least";
+        EXPECT_NEAR(std::sqrt(sum2 / n), 0.05, bandwidth > 0 ? 0.01 : 0.002) << bandwidth;
+        const double expected = bandwidth > 0 ? std::exp(-2.0 * M_PI * bandwidth * dt) : 0.0;
+        EXPECT_NEAR(lag / sum2, expected, 4.0 / std::sqrt(double(n))) << bandwidth;
+    }
+}

@@ -289,6 +289,9 @@ def scenario_tables(result: dict, scenario, mass: float | None) -> tuple[dict, l
             "setpoint_delay": round(float(max(0.0, delay)), 4),
             "attitude_time_constant": round(float(max(0.0, lag)), 4),
             "velocity_noise": round(float(min(1.0, noise["velocity_noise"])), 5),
+            # an EKF's velocity noise is low-pass: its bandwidth, unless it reaches Nyquist (white)
+            "velocity_noise_bandwidth": (round(float(noise["bandwidth_hz"]), 4)
+                                         if noise["bandwidth_hz"] < 0.99 * noise["nyquist_hz"] else 0.0),
             "thrust_loss_per_minute": round(float(min(0.2, max(0.0, td["thrust_loss_per_minute"]))), 5),
         },
     }

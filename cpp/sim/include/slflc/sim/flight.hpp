@@ -317,10 +317,11 @@ public:
         const MocapEstimate& est = mocap_.deliver(t_);
         const Vec3 gyro = mocap_.gyro(state_.rates) + vibration_.value();
         VehicleEstimate ve;
-        const double vn = cfg_.unmodelled.velocity_noise;
+        const Vec3 vn = velocity_noise();
+        const double noise[3] = {vn.x, vn.y, vn.z};
         for (int i = 0; i < 3; ++i) {
             ve.position[i] = est.position[i];
-            ve.velocity[i] = est.velocity[i] + (vn > 0.0 ? vn * unmodelled_rng_.normal() : 0.0);
+            ve.velocity[i] = est.velocity[i] + noise[i];
         }
         ve.roll = est.attitude.roll;
         ve.pitch = est.attitude.pitch;
@@ -333,6 +334,24 @@ public:
             ve.acceleration[0] = a.x, ve.acceleration[1] = a.y, ve.acceleration[2] = a.z;
         }
         return ve;
+    }
+
+    // The velocity estimate's noise at this read: white (a new draw per read) or, with a
+    // bandwidth f, first-order Gauss-Markov, n' = a n + sigma sqrt(1 - a^2) w with
+    // a = exp(-2 pi f (t - t_last)), started from its stationary distribution.
+    Vec3 velocity_noise() noexcept {
+        const double sigma = cfg_.unmodelled.velocity_noise;
+        if (!(sigma > 0.0)) return {};
+        const double f = cfg_.unmodelled.velocity_noise_bandwidth;
+        const double a = f > 0.0 && velocity_noise_t_ == velocity_noise_t_
+                             ? std::exp(-2.0 * 3.14159265358979323846 * f * (t_ - velocity_noise_t_))
+                             : 0.0;
+        const double b = sigma * std::sqrt(1.0 - a * a);
+        velocity_noise_t_ = t_;
+        const double x = unmodelled_rng_.normal(), y = unmodelled_rng_.normal(), z = unmodelled_rng_.normal();
+        velocity_noise_ = {a * velocity_noise_.x + b * x, a * velocity_noise_.y + b * y,
+                           a * velocity_noise_.z + b * z};
+        return velocity_noise_;
     }
 
     // Whether any axis of `cfg` flies a law that reads the accelerometer (law_names).
@@ -473,6 +492,8 @@ private:
         lagged_roll_ = lagged_pitch_ = 0.0;
         history_count_ = history_head_ = 0;
         dropout_until_ = -1.0;
+        velocity_noise_ = {};
+        velocity_noise_t_ = std::numeric_limits<double>::quiet_NaN();  // the next read: stationary
     }
 
     void update_environment() noexcept {
@@ -527,6 +548,8 @@ private:
     Vibration vibration_, level_wander_;
     bool thrust_changes_ = changes_thrust(cfg_.unmodelled);  // battery loss or rotor mismatch
     Random unmodelled_rng_;  // jitter, dropouts and velocity noise (drawn only when on)
+    Vec3 velocity_noise_{};
+    double velocity_noise_t_ = std::numeric_limits<double>::quiet_NaN();
     struct AttitudeSample {
         Quat attitude;
         Vec3 rates;

@@ -32,7 +32,10 @@ namespace slflc::sim {
       "accelerometers): Gauss-Markov, standard deviation per axis", 0.0)                         \
     P(double, level_wander_time, 0.05, 60.0, closed, "s", "its correlation time", 2.0)           \
     P(double, velocity_noise, 0.0, 1.0, closed, "m/s",                                           \
-      "vibration in the velocity estimate the position controller reads (white, per read)", 0.0) \
+      "noise in the velocity estimate the position controller reads (standard deviation)", 0.0)   \
+    P(double, velocity_noise_bandwidth, 0.0, 1000.0, closed, "Hz",                               \
+      "its bandwidth: first-order Gauss-Markov of this corner frequency, as an EKF's velocity "  \
+      "(0: white, a new draw per read, as motion capture's)", 0.0)                               \
     P(double, dropout_rate, 0.0, 10.0, closed, "1/s", "motion-capture dropouts per second", 0.0)  \
     P(double, dropout_duration, 0.0, 0.5, closed, "s", "length of each dropout", 0.1)             \
     P(double, thrust_loss_per_minute, 0.0, 0.2, closed, "1/min",                                 \
