@@ -15,7 +15,7 @@ import types
 import numpy as np
 import pytest
 
-from slflc.vehicle import modes, runtime
+from slflc.vehicle import controlled_flight, estimate_stream, modes, offboard, runtime
 from slflc.vehicle.flight_log import read_log
 from slflc.vehicle.link import MAV, LinkCounters
 from slflc.scenario import parse_scenario
@@ -137,8 +137,9 @@ def estimate_at(k: int | None) -> tuple:
 
 def fly(tmp_path, monkeypatch, name: str, stall_seed: int | None, latency: float):
     clock = SimulatedClock(random.Random(stall_seed) if stall_seed is not None else None)
-    monkeypatch.setattr(runtime, "time", types.SimpleNamespace(
-        monotonic=clock.monotonic, time=clock.time, sleep=clock.sleep))
+    simulated_time = types.SimpleNamespace(monotonic=clock.monotonic, time=clock.time, sleep=clock.sleep)
+    for module in (runtime, offboard, controlled_flight, estimate_stream):  # the loop's modules
+        monkeypatch.setattr(module, "time", simulated_time)
     scenario = parse_scenario({"name": "jitter", "duration": 3.0,
                                "trajectory": {"kind": "figure_eight", "center": [0.0, 0.0, 1.5]}})
     options = runtime.RuntimeOptions(connection="udpout:127.0.0.1:9", log_path=str(tmp_path / f"{name}.csv"),

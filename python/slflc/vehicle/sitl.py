@@ -36,34 +36,22 @@ import math
 import signal
 import struct
 import time
-from dataclasses import dataclass, field
 
 from slflc import _core
 from slflc.sim import flight
-from slflc.scenario import checks
-from slflc.scenario import configuration
-from slflc.core.errors import InputError
 from slflc.sim.status import COMPLETED, flight_exit_code
 from slflc.vehicle import frames
 from slflc.vehicle import modes
 from slflc.vehicle.link import MAV, Link
-from slflc.vehicle.mission import MISSION_MODE, MissionServer, item_goal
+from slflc.vehicle.simulated_flight import (  # noqa: F401 (the names users knew from here)
+    BATTERY_CAPACITY_MAH, BATTERY_CELLS, CLIMB_ACCELERATION, CLIMB_SPEED, CRASH_SPEED,
+    CRUISE_ACCELERATION, CRUISE_SPEED, EARTH_RADIUS, FLYABLE, FORCED_DISARM, HOLD_MODES,
+    LOCKSTEP_IDLE, ORIGIN, PX4_OFFBOARD_LOSS, REST_HEIGHT, RTL_MODES, SETPOINT_MODES,
+    SETPOINT_STREAM, TAKEOFF_SPEED, Counters, Parameter, Setpoint, SimulatedFlight, SitlOptions,
+    approach_params, parameter_table)
+from slflc.vehicle.mission import MISSION_MODE
 from slflc.scenario.schema import Scenario
 
-LOCKSTEP_IDLE = 0.05   # s of wall time after which a silent lockstep simulation steps on its own
-REST_HEIGHT = 0.06     # m: the centre of mass above the ground, standing on the landing gear
-TAKEOFF_SPEED = 1.0    # m/s
-CRUISE_SPEED = 2.0     # m/s horizontally, to a hold target (return, reposition, position set-point)
-CRUISE_ACCELERATION = 1.5  # m/s^2 horizontally (PX4 MPC_ACC_HOR 3, ArduCopter WPNAV_ACCEL 2.5: gentler, for the FLC hold)
-CLIMB_SPEED = 1.5      # m/s vertically at most (above either autopilot's landing speed)
-CLIMB_ACCELERATION = 0.7   # m/s^2 vertically: a climb beside a horizontal move stays within the tilt limit
-CRASH_SPEED = 3.5      # m/s: a touchdown faster than the fastest landing either autopilot allows
-SETPOINT_STREAM = 0.5  # s: offboard needs a set-point at least this recent (PX4: > 2 Hz)
-FORCED_DISARM = 21196  # MAV_CMD_COMPONENT_ARM_DISARM param2 that disarms in the air
-ORIGIN = (47.397742, 8.545594, 488.0)  # lat, lon (deg), altitude AMSL (m) of the local origin
-EARTH_RADIUS = 6378137.0
-BATTERY_CAPACITY_MAH = 5000.0
-BATTERY_CELLS = 4
 
 # Sensors SYS_STATUS reports present, enabled and healthy (MAV_SYS_STATUS_SENSOR bits).
 SENSORS = (MAV.MAV_SYS_STATUS_SENSOR_3D_GYRO | MAV.MAV_SYS_STATUS_SENSOR_3D_ACCEL
@@ -97,67 +85,6 @@ DEFAULT_INTERVALS = {
 ESTIMATE_MESSAGES = ("LOCAL_POSITION_NED", "ATTITUDE_QUATERNION")
 
 
-@dataclass
-class SitlOptions:
-    connection: str = "udpout:127.0.0.1:14540"
-    autopilot: str = "px4"            # or "ardupilot"
-    lockstep: bool = False
-    speed: float = 1.0                # simulated seconds per wall second (real-time clock)
-    estimate_rate: float = 100.0      # Hz of LOCAL_POSITION_NED / ATTITUDE_QUATERNION
-    hover_thrust: float | None = None  # None: the scenario's [flight] hover_thrust
-    offboard_timeout: float = 1.0     # s (PX4 COM_OF_LOSS_T)
-    guid_options: int = 8             # ArduPilot GUID_OPTIONS
-    duration: float | None = None     # stop after this much simulated time
-    system_id: int = 1
-    on_ground: bool = False           # start standing, disarmed, instead of hovering
-    mocap_connection: str | None = None  # also stream ATT_POS_MOCAP here, as a mocap bridge would
-    signing_key: bytes | None = None
-
-
-@dataclass
-class Parameter:
-    value: float
-    kind: int       # MAV_PARAM_TYPE
-    minimum: float  # a PARAM_SET outside [minimum, maximum] is refused
-    maximum: float
-
-
-def parameter_table(autopilot: int, options: SitlOptions, hover: float) -> dict[str, Parameter]:
-    """The parameters each flavour serves: value, type and range, declared once."""
-    real, int32 = MAV.MAV_PARAM_TYPE_REAL32, MAV.MAV_PARAM_TYPE_INT32
-    if autopilot == modes.PX4:
-        return {"MPC_THR_HOVER": Parameter(hover, real, 0.1, 0.8),
-                "COM_OF_LOSS_T": Parameter(options.offboard_timeout, real, 0.0, 60.0),
-                "COM_OBL_RC_ACT": Parameter(0, int32, 0, 7),  # 0 position, 3 return, 4 land, 5 hold
-                "MIS_TAKEOFF_ALT": Parameter(2.5, real, 0.5, 100.0),  # m
-                "MPC_LAND_SPEED": Parameter(0.7, real, 0.2, 3.0)}     # m/s
-    return {"GUID_OPTIONS": Parameter(options.guid_options, int32, 0, 2**16 - 1),
-            "MOT_THST_HOVER": Parameter(hover, real, 0.125, 0.6875),
-            "PILOT_TKOFF_ALT": Parameter(250.0, real, 0.0, 1000.0),  # cm (ArduCopter's 0 = 1 m)
-            "LAND_SPEED": Parameter(50, int32, 30, 200)}             # cm/s
-
-
-# PX4 COM_OBL_RC_ACT: what offboard loss switches to (the simulator has no RC, so the manual
-# choices hold position, and termination or disarm land).
-PX4_OFFBOARD_LOSS = {0: "posctl", 1: "altctl", 2: "posctl", 3: "rtl", 4: "land", 5: "loiter",
-                     6: "land", 7: "land"}
-# The modes the simulator flies, by what it does in them.
-HOLD_MODES = {"posctl", "altctl", "loiter", "ready", "poshold", "alt_hold", "brake"}
-RTL_MODES = {"rtl", "smart_rtl", "auto_rtl"}
-SETPOINT_MODES = {modes.PX4: {"offboard"}, modes.ARDUPILOT: {"guided", "guided_nogps"}}
-FLYABLE = {modes.PX4: {"posctl", "altctl", "loiter", "ready", "takeoff", "land", "rtl", "offboard",
-                       "mission"},
-           modes.ARDUPILOT: {"guided", "guided_nogps", "loiter", "poshold", "alt_hold", "brake",
-                             "land", "rtl", "smart_rtl", "auto_rtl", "auto"}}
-
-
-def approach_params() -> _core.TargetApproachParams:
-    p = _core.TargetApproachParams()
-    p.horizontal_speed, p.horizontal_acceleration = CRUISE_SPEED, CRUISE_ACCELERATION
-    p.vertical_speed, p.vertical_acceleration = CLIMB_SPEED, CLIMB_ACCELERATION
-    return p
-
-
 def encode_param(autopilot: int, p: Parameter) -> float:
     """PX4 puts an integer's bytes in the float field; ArduPilot casts the value."""
     if p.kind == MAV.MAV_PARAM_TYPE_INT32 and autopilot == modes.PX4:
@@ -171,76 +98,189 @@ def decode_param(autopilot: int, value: float, kind: int) -> float:
     return value
 
 
-@dataclass
-class Counters:
-    setpoints: int = 0
-    rejected_setpoints: int = 0
-    position_setpoints: int = 0
-    commands: int = 0
-    unsupported_commands: int = 0
-    params_set: int = 0
-    bad_messages: int = 0
+class MavlinkTelemetry:
+    """What the simulated autopilot sends on its link (a mixin of :class:`SimulatedAutopilot`):
+    the telemetry streams, on demand and on a schedule, status texts and parameters."""
 
+    def statustext(self, text: str, severity: int = MAV.MAV_SEVERITY_WARNING) -> None:
+        self.events.append(f"t={self.vehicle.time:.2f} {text}")
+        self.link.send(self.link.mav.statustext_encode(severity, text.encode()[:50]))
 
-@dataclass
-class Setpoint:
-    """The latest offboard set-point: an attitude (with thrust) or a position target."""
-    kind: str                                   # "attitude" or "position"
-    received_sim: float
-    received_wall: float
-    command: object = None                      # core AttitudeThrustCommand (attitude)
-    rates: tuple | None = None                  # body rates to integrate (rate mode)
-    position: list = field(default_factory=lambda: [math.nan] * 3)   # core frame, NaN = unset
-    velocity: list = field(default_factory=lambda: [math.nan] * 3)
-    acceleration: list = field(default_factory=lambda: [0.0] * 3)
-    yaw: float = math.nan
-
-
-class SimulatedAutopilot:
-    def __init__(self, scenario: Scenario, options: SitlOptions):
-        self.scenario = scenario
-        self.options = options
-        self.autopilot = modes.PX4 if options.autopilot == "px4" else modes.ARDUPILOT
-        try:
-            self.vehicle = _core.SimulatedVehicle(configuration.flight_config(scenario, "flc"))
-        except ValueError as exc:
-            raise InputError(f"{scenario.name}: {exc}") from None
-        # the autopilot's own position control (hold, land, takeoff, return, position set-points)
-        self.hold_controller = checks.position_controller(scenario, "flc")
-        hover = options.hover_thrust if options.hover_thrust is not None else scenario.flight.hover_thrust
-        self.params = parameter_table(self.autopilot, options, hover)
-        name = "MPC_THR_HOVER" if self.autopilot == modes.PX4 else "MOT_THST_HOVER"
+    def send_param(self, name: str) -> None:
+        names = list(self.params)
         p = self.params[name]
-        if not p.minimum <= hover <= p.maximum:
-            raise InputError(f"hover thrust: {hover:g} is outside {name}'s range "
-                             f"[{p.minimum:g}, {p.maximum:g}]")
+        self.link.send(self.link.mav.param_value_encode(
+            name.encode(), encode_param(self.autopilot, p), p.kind, len(names), names.index(name)))
+
+    @staticmethod
+    def message_name(message_id: float) -> str | None:
+        if not math.isfinite(message_id):
+            return None
+        entry = MAV.mavlink_map.get(int(message_id))
+        return entry.msgname if entry is not None else None
+
+    def set_interval(self, name: str | None, interval_us: float) -> int:
+        if name not in self.intervals and name not in ESTIMATE_MESSAGES:
+            return MAV.MAV_RESULT_DENIED
+        if name in ESTIMATE_MESSAGES:
+            return MAV.MAV_RESULT_ACCEPTED  # streamed at the estimate rate
+        if interval_us == 0:
+            self.intervals[name] = DEFAULT_INTERVALS[name]
+        elif interval_us < 0:
+            self.intervals[name] = math.inf
+        else:
+            self.intervals[name] = max(interval_us / 1e6, self.period)
+        self.next_send[name] = 0.0
+        return MAV.MAV_RESULT_ACCEPTED
+
+    def send_named(self, name: str | None) -> int:
+        builder = self.builders.get(name)
+        message = builder() if builder is not None else None
+        if message is None:
+            return MAV.MAV_RESULT_DENIED
+        self.link.send(message)
+        return MAV.MAV_RESULT_ACCEPTED
+
+    def finite_estimate(self):
+        """The estimate, or None during a sensor fault (NaN), when the integer-coded
+        messages (GLOBAL_POSITION_INT, GPS_RAW_INT, ATTITUDE) are not sent."""
+        e = self.vehicle.estimate()
+        values = (*e.position, *e.velocity, e.roll, e.pitch, e.yaw, *e.rates)
+        return e if all(math.isfinite(v) for v in values) else None
+
+    def boot_ms(self) -> int:
+        return int(round(self.vehicle.time * 1000)) & 0xFFFFFFFF
+
+    def heartbeat(self):
+        base = MAV.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (MAV.MAV_MODE_FLAG_SAFETY_ARMED if self.armed else 0)
+        status = (MAV.MAV_STATE_CRITICAL if self.crashed else
+                  MAV.MAV_STATE_ACTIVE if self.armed else MAV.MAV_STATE_STANDBY)
+        mav_type = _core.airframes[self.scenario.vehicle.airframe]["mav_type"]
+        return self.link.mav.heartbeat_encode(mav_type, self.autopilot, base,
+                                              modes.custom_mode(self.autopilot, self.mode), status)
+
+    def battery_state(self) -> tuple[float, float, int]:
+        remaining = max(0.0, 1.0 - self.consumed_mah / BATTERY_CAPACITY_MAH)
+        voltage = BATTERY_CELLS * (3.5 + 0.7 * remaining)
+        current = 0.5 if self.landed else 20.0
+        return voltage, current, int(round(100 * remaining))
+
+    def sys_status(self):
+        voltage, current, remaining = self.battery_state()
+        # the geofence bit is healthy (no breach) though no fence is present, as ArduPilot
+        # reports it: ground stations read a clear health bit as a breach
+        return self.link.mav.sys_status_encode(SENSORS, SENSORS, SENSORS | MAV.MAV_SYS_STATUS_GEOFENCE, 200,
+                                               int(voltage * 1000), int(current * 100), remaining,
+                                               0, 0, 0, 0, 0, 0)
+
+    def extended_sys_state(self):
+        if self.landed:
+            state = MAV.MAV_LANDED_STATE_ON_GROUND
+        elif self.mode == "land":
+            state = MAV.MAV_LANDED_STATE_LANDING
+        elif self.mode == "takeoff":
+            state = MAV.MAV_LANDED_STATE_TAKEOFF
+        else:
+            state = MAV.MAV_LANDED_STATE_IN_AIR
+        return self.link.mav.extended_sys_state_encode(MAV.MAV_VTOL_STATE_MC, state)
+
+    def geodetic(self, position) -> tuple[int, int, int]:
+        north, east, down = frames.core_to_ned(position)
+        lat = ORIGIN[0] + math.degrees(north / EARTH_RADIUS)
+        lon = ORIGIN[1] + math.degrees(east / (EARTH_RADIUS * math.cos(math.radians(ORIGIN[0]))))
+        return int(round(lat * 1e7)), int(round(lon * 1e7)), int(round((ORIGIN[2] - down) * 1000))
+
+    def home_position(self):
+        lat, lon, alt = self.geodetic(self.home)
+        n, e, d = frames.core_to_ned(self.home)
+        return self.link.mav.home_position_encode(lat, lon, alt, n, e, d, (1.0, 0.0, 0.0, 0.0),
+                                                  0.0, 0.0, 0.0, int(self.vehicle.time * 1e6))
+
+    def global_position(self):
+        e = self.finite_estimate()
+        if e is None:
+            return None
+        lat, lon, alt = self.geodetic(e.position)
+        vn, ve, vd = frames.core_to_ned(e.velocity)
+        heading = int(round(math.degrees(-e.yaw) % 360 * 100))
+        return self.link.mav.global_position_int_encode(
+            self.boot_ms(), lat, lon, alt, int(round((e.position[2] - self.home[2]) * 1000)),
+            int(vn * 100), int(ve * 100), int(vd * 100), heading)
+
+    def gps_raw(self):
+        e = self.finite_estimate()
+        if e is None:
+            return None
+        lat, lon, alt = self.geodetic(e.position)
+        return self.link.mav.gps_raw_int_encode(int(self.vehicle.time * 1e6), MAV.GPS_FIX_TYPE_3D_FIX,
+                                                lat, lon, alt, 80, 120, 0, 0, 14)
+
+    def attitude(self):
+        e = self.finite_estimate()
+        if e is None:
+            return None
+        euler, rates = frames.attitude_to_mavlink(e.roll, e.pitch, e.yaw, e.rates)
+        return self.link.mav.attitude_encode(self.boot_ms(), *euler, *rates)
+
+    def battery(self):
+        voltage, current, remaining = self.battery_state()
+        cells = [int(voltage / BATTERY_CELLS * 1000)] * BATTERY_CELLS + [65535] * (10 - BATTERY_CELLS)
+        return self.link.mav.battery_status_encode(
+            0, MAV.MAV_BATTERY_FUNCTION_ALL, MAV.MAV_BATTERY_TYPE_LIPO, 2500, cells,
+            int(current * 100), int(self.consumed_mah), -1, remaining)
+
+    def autopilot_version(self):
+        encoding = (MAV.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE if self.autopilot == modes.PX4
+                    else MAV.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_C_CAST)
+        version = (1 << 24) | (15 << 16) | (0 << 8) | 255 if self.autopilot == modes.PX4 else \
+            (4 << 24) | (5 << 16) | (0 << 8) | 255
+        return self.link.mav.autopilot_version_encode(
+            CAPABILITIES | encoding, version, 0, 0, 0, b"slflc\0\0\0", [0] * 8, [0] * 8, 0, 0,
+            0x5F1F1C)
+
+    def publish(self) -> None:
+        now, wall = self.vehicle.time, time.monotonic()
+        self.mission.poll(wall)
+        for name, interval in self.intervals.items():
+            due = now >= self.next_send[name]
+            if name == "HEARTBEAT" and wall - self.last_heartbeat_wall >= 1.0:
+                due = True  # at least 1 Hz of wall time, also while a lockstep clock waits
+            if due and math.isfinite(interval):
+                self.next_send[name] = now + interval
+                if name == "HEARTBEAT":
+                    self.last_heartbeat_wall = wall
+                message = self.builders[name]()
+                if message is not None:
+                    self.link.send(message)
+        e = self.vehicle.estimate()
+        boot_ms = self.boot_ms()
+        pos = frames.core_to_ned(e.position)
+        vel = frames.core_to_ned(e.velocity)
+        if not all(math.isfinite(v) for v in pos + vel):
+            pos = vel = (math.nan,) * 3  # a sensor fault travels on as NaN, as a real link would
+        self.link.send(self.link.mav.local_position_ned_encode(boot_ms, *pos, *vel))
+        euler, rates = frames.attitude_to_mavlink(e.roll, e.pitch, e.yaw, e.rates)
+        q = frames.quaternion_from_euler(*euler)
+        self.link.send(self.link.mav.attitude_quaternion_encode(boot_ms, *q, *rates))
+        if self.mocap is not None:
+            self.mocap.send(self.mocap.mav.att_pos_mocap_encode(boot_ms * 1000, q, *pos))
+
+
+
+class SimulatedAutopilot(MavlinkTelemetry, SimulatedFlight):
+    """The simulated vehicle as a MAVLink autopilot: telemetry streams, commands, parameters,
+    missions and set-points over a :class:`~slflc.vehicle.link.Link`."""
+
+    def __init__(self, scenario: Scenario, options: SitlOptions):
+        super().__init__(scenario, options)
         self.link = Link(options.connection, options.system_id, MAV.MAV_COMP_ID_AUTOPILOT1,
                          lock_on_autopilot=False, signing_key=options.signing_key)
         self.mocap = (Link(options.mocap_connection, 200, 1, lock_on_autopilot=False)
                       if options.mocap_connection else None)
-        self.mass = configuration.model_mass(scenario)
-        self.period = 1.0 / options.estimate_rate
-        self.counters = Counters()
-        self.events: list[str] = []
-        x, y, z = self.vehicle.position
-        self.home = (x, y, 0.0)
-        self.landed = options.on_ground
-        self.armed = not options.on_ground
-        if self.landed:
-            self.vehicle.place_at_rest(x, y, REST_HEIGHT)
-        self.mode = "posctl" if self.autopilot == modes.PX4 else "loiter"
-        self.target = list(self.vehicle.position)  # what hold, land, takeoff and rtl fly to
-        self.approach = _core.TargetApproach(approach_params())  # the way there
-        self.mission = MissionServer(self.link, self.autopilot, self.event)
-        self.reached_at: float | None = None  # when the current mission item's goal was reached
-        self.approach.reset(self.vehicle.position, self.vehicle.velocity)
-        self.setpoint: Setpoint | None = None
+        self.mission.link = self.link
         self.intervals = dict(DEFAULT_INTERVALS)
         self.next_send = {name: 0.0 for name in self.intervals}
         self.last_heartbeat_wall = -math.inf
-        self.consumed_mah = 0.0
-        self.crashed: str | None = None
-        self.taking_off = False  # ArduCopter's takeoff in GUIDED
         self.builders = {"HEARTBEAT": self.heartbeat, "SYS_STATUS": self.sys_status,
                          "EXTENDED_SYS_STATE": self.extended_sys_state,
                          "HOME_POSITION": self.home_position,
@@ -249,230 +289,8 @@ class SimulatedAutopilot:
                          "AUTOPILOT_VERSION": self.autopilot_version,
                          "MISSION_CURRENT": self.mission.current_message}
 
-    # ---- parameters ----------------------------------------------------------------------
-    @property
-    def hover_thrust(self) -> float:
-        return self.params["MPC_THR_HOVER" if self.autopilot == modes.PX4 else "MOT_THST_HOVER"].value
-
-    def takeoff_altitude(self) -> float:
-        if self.autopilot == modes.PX4:
-            return self.params["MIS_TAKEOFF_ALT"].value
-        return max(1.0, self.params["PILOT_TKOFF_ALT"].value / 100.0)
-
-    def land_speed(self) -> float:
-        if self.autopilot == modes.PX4:
-            return self.params["MPC_LAND_SPEED"].value
-        return self.params["LAND_SPEED"].value / 100.0
-
-    def offboard_timeout(self) -> float:
-        return self.params["COM_OF_LOSS_T"].value if self.autopilot == modes.PX4 else 1.0
-
-    # ---- modes and arming ------------------------------------------------------------------
-    def event(self, text: str) -> None:
-        self.events.append(f"t={self.vehicle.time:.2f} {text}")
-
-    def set_mode(self, name: str) -> int:
-        """Switch mode; returns the MAV_RESULT."""
-        if name not in FLYABLE[self.autopilot]:
-            self.statustext(f"mode {name} is not available in the simulator")
-            return MAV.MAV_RESULT_DENIED
-        if name == "offboard" and not self.setpoint_fresh(SETPOINT_STREAM):
-            self.statustext("offboard refused: no set-point stream")
-            return MAV.MAV_RESULT_DENIED  # PX4 refuses offboard unless set-points already stream
-        if name == "takeoff" and not (self.armed and self.landed):
-            return MAV.MAV_RESULT_DENIED
-        if name == MISSION_MODE[self.autopilot]:
-            if not self.mission.flyable():
-                self.statustext("mission refused: no mission stored")
-                return MAV.MAV_RESULT_DENIED
-            if name != self.mode:
-                self.mission.restart_if_finished()
-                self.reached_at = None
-        x, y, z = self.vehicle.position
-        if name in HOLD_MODES or name in SETPOINT_MODES[self.autopilot]:
-            self.target = [x, y, z]
-        elif name == "takeoff":
-            self.target = [x, y, z]  # the climb ramps the altitude up from here
-        elif name in RTL_MODES:
-            self.target = [self.home[0], self.home[1], max(z, self.home[2] + 1.0)]
-        if name != self.mode:
-            self.taking_off = False
-            self.approach.reset(self.vehicle.position, self.vehicle.velocity)
-            self.event(f"mode {self.mode} -> {name}")
-            self.next_send["HEARTBEAT"] = 0.0  # announce the new mode at once
-        self.mode = name
-        return MAV.MAV_RESULT_ACCEPTED
-
-    def arm(self, arm: bool, force: bool) -> int:
-        if arm == self.armed:
-            return MAV.MAV_RESULT_ACCEPTED
-        if arm:
-            self.armed = True
-            self.event("armed")
-            return MAV.MAV_RESULT_ACCEPTED
-        if not self.landed and not force:
-            self.statustext("disarming refused: the vehicle is flying")
-            return MAV.MAV_RESULT_DENIED
-        self.armed = False
-        self.event("disarmed" + ("" if self.landed else " in the air (forced)"))
-        return MAV.MAV_RESULT_ACCEPTED
-
-    def setpoint_fresh(self, age: float) -> bool:
-        sp = self.setpoint
-        return sp is not None and time.monotonic() - sp.received_wall <= age / max(self.options.speed, 1e-9)
-
-    # ---- what the vehicle does -------------------------------------------------------------
-    def command(self):
-        """The attitude-and-thrust command the autopilot flies this period."""
-        t = self.vehicle.time
-        sp = self.setpoint
-        if self.mode in SETPOINT_MODES[self.autopilot] and sp is not None:
-            if t - sp.received_sim > self.offboard_timeout():
-                self.setpoint = None
-                loss = (PX4_OFFBOARD_LOSS.get(int(self.params["COM_OBL_RC_ACT"].value), "posctl")
-                        if self.autopilot == modes.PX4 else "loiter")
-                self.event(f"offboard set-points lost for {self.offboard_timeout():g} s")
-                self.set_mode(loss)
-            elif sp.kind == "attitude":
-                return self.attitude_command(sp)
-            elif self.mode != "guided_nogps":
-                return self.position_command(sp)
-        return self.mode_command()
-
-    def attitude_command(self, sp: Setpoint):
-        if sp.rates is not None:  # rate mode: the attitude target follows the body rates
-            c = sp.command
-            c.roll += sp.rates[0] * self.period
-            c.pitch += sp.rates[1] * self.period
-            c.yaw += sp.rates[2] * self.period
-            limit = math.radians(60.0)
-            c.roll, c.pitch = max(-limit, min(limit, c.roll)), max(-limit, min(limit, c.pitch))
-        return sp.command
-
-    def position_command(self, sp: Setpoint):
-        """PX4 offboard position / velocity / acceleration control, by the core's FLC: a position
-        alone is approached at the cruise speed and acceleration; with a velocity the set-point
-        is followed as it is."""
-        e = self.vehicle.estimate()
-        if all(math.isfinite(v) for v in sp.position) and not any(math.isfinite(v) for v in sp.velocity):
-            self.target = list(sp.position)
-            reference = self.approach.update(tuple(sp.position), self.period)
-            reference.acceleration = tuple(a + (f if math.isfinite(f) else 0.0)
-                                           for a, f in zip(reference.acceleration, sp.acceleration))
-            reference.yaw = sp.yaw if math.isfinite(sp.yaw) else e.yaw
-            return self.hold_controller.update(e, reference, self.period)
-        self.approach.reset(self.vehicle.position, self.vehicle.velocity)
-        reference = _core.PositionReference()
-        position = list(self.target)
-        velocity = [0.0, 0.0, 0.0]
-        for i in range(3):
-            if math.isfinite(sp.position[i]):
-                position[i] = sp.position[i]
-            elif math.isfinite(sp.velocity[i]):
-                position[i] = self.target[i] + sp.velocity[i] * self.period
-            if math.isfinite(sp.velocity[i]):
-                velocity[i] = sp.velocity[i]
-        self.target = position
-        reference.position = tuple(position)
-        reference.velocity = tuple(velocity)
-        reference.acceleration = tuple(sp.acceleration)
-        reference.yaw = sp.yaw if math.isfinite(sp.yaw) else e.yaw
-        return self.hold_controller.update(e, reference, self.period)
-
-    def mode_command(self):
-        """Hold, land, take off, return or fly the mission with the core's FLC."""
-        e = self.vehicle.estimate()
-        if self.mode == MISSION_MODE[self.autopilot]:
-            self.fly_mission(e.position)
-        x, y, z = self.target
-        if self.mode == "land" or (self.mode in RTL_MODES and math.dist(e.position[:2], (x, y)) < 0.3):
-            if self.mode != "land":
-                self.set_mode("land")
-            vz = -self.land_speed()
-            z = self.target[2] = max(self.home[2] - 1.0, self.target[2] + vz * self.period)
-        elif self.mode == "takeoff" or self.taking_off:
-            goal = self.home[2] + self.takeoff_altitude()
-            if e.position[2] > goal - 0.1:
-                self.taking_off = False
-                if self.mode == "takeoff":  # PX4 loiters where its takeoff ends
-                    self.set_mode("loiter")
-            else:
-                vz = TAKEOFF_SPEED
-                z = self.target[2] = min(goal, self.target[2] + vz * self.period)
-        # the target (home, a reposition, the climb or descent) is approached at the cruise
-        # speed and acceleration, not by one saturated step; RTL flies at the current altitude
-        reference = self.approach.update((x, y, z), self.period)
-        reference.yaw = e.yaw
-        return self.hold_controller.update(e, reference, self.period)
-
-    def fly_mission(self, here) -> None:
-        """Set the target for the current mission item; go on to the next once it is done. A
-        return or a landing hands over to that mode (PX4 reports no item reached for it)."""
-        m = self.mission
-        for _ in range(len(m.items) + 1):  # items that move nothing are done at once
-            item = m.current_item()
-            if item is None:  # finished: hold where the last item ended
-                return
-            goal = item_goal(item, self.local, ORIGIN[2] + self.home[2], tuple(here))
-            if goal.kind == "skip":
-                m.advance()
-                continue
-            if goal.kind in ("rtl", "land"):
-                m.advance()
-                self.set_mode(goal.kind)
-                return
-            self.target = list(goal.position)
-            if goal.kind == "takeoff":
-                done = here[2] >= goal.position[2] - 0.3
-            else:
-                # reached once the set-point has stopped at the waypoint and the vehicle is
-                # within the acceptance radius (a waypoint that is not flown through)
-                arrived = not any(self.approach.velocity)
-                if (self.reached_at is None and arrived
-                        and math.dist(here, goal.position) <= goal.acceptance):
-                    self.reached_at = self.vehicle.time
-                done = self.reached_at is not None and self.vehicle.time - self.reached_at >= goal.hold
-            if not done:
-                return
-            self.reached_at = None
-            m.advance()
-
-    def advance(self) -> bool:
-        """One period of the vehicle; False once it crashed."""
-        command = self.command()
-        if not self.armed:
-            command = _core.AttitudeThrustCommand(0.0, 0.0, self.vehicle.attitude[2], 0.0)
-        # on the gear until the thrust clearly exceeds the weight (a climb from rest at the
-        # approach's 0.7 m/s^2 asks for 1.07 m g)
-        standing = self.landed and not (self.armed and command.thrust > 1.03 * self.mass * flight.GRAVITY)
-        if self.landed and not standing:
-            self.landed = False
-            self.event("took off")
-        if not self.vehicle.advance(command, self.period):
-            self.crashed = self.vehicle.exit_status
-            return False
-        x, y, z = self.vehicle.position
-        if standing:  # on the gear: the physics runs, the ground holds the vehicle
-            self.vehicle.place_at_rest(x, y, REST_HEIGHT)
-            self.hold_controller.reset()
-            self.approach.reset(self.vehicle.position, (0.0, 0.0, 0.0))
-        elif z < REST_HEIGHT and self.vehicle.velocity[2] <= 0.0:  # touched down
-            if -self.vehicle.velocity[2] > CRASH_SPEED:  # fell: a crash, not a landing
-                self.crashed = (f"crashed: hit the ground at {-self.vehicle.velocity[2]:.1f} m/s "
-                                f"at t = {self.vehicle.time:.2f} s")
-                return False
-            self.landed = True
-            self.vehicle.place_at_rest(x, y, REST_HEIGHT)
-            self.event("landed")
-            if self.mode == "land" or not self.armed:
-                self.armed = False
-                self.event("disarmed after landing")
-        self.drain_battery(self.period)
-        return True
-
-    def drain_battery(self, dt: float) -> None:
-        current = 20.0 if not self.landed else 0.5  # A
-        self.consumed_mah += current * dt / 3.6
+    def announce_mode(self) -> None:
+        self.next_send["HEARTBEAT"] = 0.0  # announce the new mode at once
 
     # ---- MAVLink in ------------------------------------------------------------------------
     def for_me(self, msg) -> bool:
@@ -646,16 +464,6 @@ class SimulatedAutopilot:
             self.target = list(target)
         return result
 
-    def local(self, lat: float, lon: float, alt: float) -> tuple | None:
-        """The core-frame position of a latitude, longitude (deg) and altitude AMSL (m); an
-        unset (NaN) altitude keeps the current one."""
-        if not (math.isfinite(lat) and math.isfinite(lon)):
-            return None
-        north = math.radians(lat - ORIGIN[0]) * EARTH_RADIUS
-        east = math.radians(lon - ORIGIN[1]) * EARTH_RADIUS * math.cos(math.radians(ORIGIN[0]))
-        up = alt - ORIGIN[2] if math.isfinite(alt) else self.vehicle.position[2]
-        return frames.ned_to_core((north, east, -up))
-
     def on_param_read(self, msg) -> None:
         names = list(self.params)
         pid = msg.param_id if isinstance(msg.param_id, str) else msg.param_id.decode(errors="replace")
@@ -689,170 +497,6 @@ class SimulatedAutopilot:
     def on_timesync(self, msg) -> None:
         if msg.tc1 == 0:  # a request: answer with our time, echoing theirs
             self.link.send(self.link.mav.timesync_encode(time.monotonic_ns(), msg.ts1))
-
-    # ---- MAVLink out -----------------------------------------------------------------------
-    def statustext(self, text: str, severity: int = MAV.MAV_SEVERITY_WARNING) -> None:
-        self.events.append(f"t={self.vehicle.time:.2f} {text}")
-        self.link.send(self.link.mav.statustext_encode(severity, text.encode()[:50]))
-
-    def send_param(self, name: str) -> None:
-        names = list(self.params)
-        p = self.params[name]
-        self.link.send(self.link.mav.param_value_encode(
-            name.encode(), encode_param(self.autopilot, p), p.kind, len(names), names.index(name)))
-
-    @staticmethod
-    def message_name(message_id: float) -> str | None:
-        if not math.isfinite(message_id):
-            return None
-        entry = MAV.mavlink_map.get(int(message_id))
-        return entry.msgname if entry is not None else None
-
-    def set_interval(self, name: str | None, interval_us: float) -> int:
-        if name not in self.intervals and name not in ESTIMATE_MESSAGES:
-            return MAV.MAV_RESULT_DENIED
-        if name in ESTIMATE_MESSAGES:
-            return MAV.MAV_RESULT_ACCEPTED  # streamed at the estimate rate
-        if interval_us == 0:
-            self.intervals[name] = DEFAULT_INTERVALS[name]
-        elif interval_us < 0:
-            self.intervals[name] = math.inf
-        else:
-            self.intervals[name] = max(interval_us / 1e6, self.period)
-        self.next_send[name] = 0.0
-        return MAV.MAV_RESULT_ACCEPTED
-
-    def send_named(self, name: str | None) -> int:
-        builder = self.builders.get(name)
-        message = builder() if builder is not None else None
-        if message is None:
-            return MAV.MAV_RESULT_DENIED
-        self.link.send(message)
-        return MAV.MAV_RESULT_ACCEPTED
-
-    def finite_estimate(self):
-        """The estimate, or None during a sensor fault (NaN), when the integer-coded
-        messages (GLOBAL_POSITION_INT, GPS_RAW_INT, ATTITUDE) are not sent."""
-        e = self.vehicle.estimate()
-        values = (*e.position, *e.velocity, e.roll, e.pitch, e.yaw, *e.rates)
-        return e if all(math.isfinite(v) for v in values) else None
-
-    def boot_ms(self) -> int:
-        return int(round(self.vehicle.time * 1000)) & 0xFFFFFFFF
-
-    def heartbeat(self):
-        base = MAV.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (MAV.MAV_MODE_FLAG_SAFETY_ARMED if self.armed else 0)
-        status = (MAV.MAV_STATE_CRITICAL if self.crashed else
-                  MAV.MAV_STATE_ACTIVE if self.armed else MAV.MAV_STATE_STANDBY)
-        mav_type = _core.airframes[self.scenario.vehicle.airframe]["mav_type"]
-        return self.link.mav.heartbeat_encode(mav_type, self.autopilot, base,
-                                              modes.custom_mode(self.autopilot, self.mode), status)
-
-    def battery_state(self) -> tuple[float, float, int]:
-        remaining = max(0.0, 1.0 - self.consumed_mah / BATTERY_CAPACITY_MAH)
-        voltage = BATTERY_CELLS * (3.5 + 0.7 * remaining)
-        current = 0.5 if self.landed else 20.0
-        return voltage, current, int(round(100 * remaining))
-
-    def sys_status(self):
-        voltage, current, remaining = self.battery_state()
-        # the geofence bit is healthy (no breach) though no fence is present, as ArduPilot
-        # reports it: ground stations read a clear health bit as a breach
-        return self.link.mav.sys_status_encode(SENSORS, SENSORS, SENSORS | MAV.MAV_SYS_STATUS_GEOFENCE, 200,
-                                               int(voltage * 1000), int(current * 100), remaining,
-                                               0, 0, 0, 0, 0, 0)
-
-    def extended_sys_state(self):
-        if self.landed:
-            state = MAV.MAV_LANDED_STATE_ON_GROUND
-        elif self.mode == "land":
-            state = MAV.MAV_LANDED_STATE_LANDING
-        elif self.mode == "takeoff":
-            state = MAV.MAV_LANDED_STATE_TAKEOFF
-        else:
-            state = MAV.MAV_LANDED_STATE_IN_AIR
-        return self.link.mav.extended_sys_state_encode(MAV.MAV_VTOL_STATE_MC, state)
-
-    def geodetic(self, position) -> tuple[int, int, int]:
-        north, east, down = frames.core_to_ned(position)
-        lat = ORIGIN[0] + math.degrees(north / EARTH_RADIUS)
-        lon = ORIGIN[1] + math.degrees(east / (EARTH_RADIUS * math.cos(math.radians(ORIGIN[0]))))
-        return int(round(lat * 1e7)), int(round(lon * 1e7)), int(round((ORIGIN[2] - down) * 1000))
-
-    def home_position(self):
-        lat, lon, alt = self.geodetic(self.home)
-        n, e, d = frames.core_to_ned(self.home)
-        return self.link.mav.home_position_encode(lat, lon, alt, n, e, d, (1.0, 0.0, 0.0, 0.0),
-                                                  0.0, 0.0, 0.0, int(self.vehicle.time * 1e6))
-
-    def global_position(self):
-        e = self.finite_estimate()
-        if e is None:
-            return None
-        lat, lon, alt = self.geodetic(e.position)
-        vn, ve, vd = frames.core_to_ned(e.velocity)
-        heading = int(round(math.degrees(-e.yaw) % 360 * 100))
-        return self.link.mav.global_position_int_encode(
-            self.boot_ms(), lat, lon, alt, int(round((e.position[2] - self.home[2]) * 1000)),
-            int(vn * 100), int(ve * 100), int(vd * 100), heading)
-
-    def gps_raw(self):
-        e = self.finite_estimate()
-        if e is None:
-            return None
-        lat, lon, alt = self.geodetic(e.position)
-        return self.link.mav.gps_raw_int_encode(int(self.vehicle.time * 1e6), MAV.GPS_FIX_TYPE_3D_FIX,
-                                                lat, lon, alt, 80, 120, 0, 0, 14)
-
-    def attitude(self):
-        e = self.finite_estimate()
-        if e is None:
-            return None
-        euler, rates = frames.attitude_to_mavlink(e.roll, e.pitch, e.yaw, e.rates)
-        return self.link.mav.attitude_encode(self.boot_ms(), *euler, *rates)
-
-    def battery(self):
-        voltage, current, remaining = self.battery_state()
-        cells = [int(voltage / BATTERY_CELLS * 1000)] * BATTERY_CELLS + [65535] * (10 - BATTERY_CELLS)
-        return self.link.mav.battery_status_encode(
-            0, MAV.MAV_BATTERY_FUNCTION_ALL, MAV.MAV_BATTERY_TYPE_LIPO, 2500, cells,
-            int(current * 100), int(self.consumed_mah), -1, remaining)
-
-    def autopilot_version(self):
-        encoding = (MAV.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE if self.autopilot == modes.PX4
-                    else MAV.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_C_CAST)
-        version = (1 << 24) | (15 << 16) | (0 << 8) | 255 if self.autopilot == modes.PX4 else \
-            (4 << 24) | (5 << 16) | (0 << 8) | 255
-        return self.link.mav.autopilot_version_encode(
-            CAPABILITIES | encoding, version, 0, 0, 0, b"slflc\0\0\0", [0] * 8, [0] * 8, 0, 0,
-            0x5F1F1C)
-
-    def publish(self) -> None:
-        now, wall = self.vehicle.time, time.monotonic()
-        self.mission.poll(wall)
-        for name, interval in self.intervals.items():
-            due = now >= self.next_send[name]
-            if name == "HEARTBEAT" and wall - self.last_heartbeat_wall >= 1.0:
-                due = True  # at least 1 Hz of wall time, also while a lockstep clock waits
-            if due and math.isfinite(interval):
-                self.next_send[name] = now + interval
-                if name == "HEARTBEAT":
-                    self.last_heartbeat_wall = wall
-                message = self.builders[name]()
-                if message is not None:
-                    self.link.send(message)
-        e = self.vehicle.estimate()
-        boot_ms = self.boot_ms()
-        pos = frames.core_to_ned(e.position)
-        vel = frames.core_to_ned(e.velocity)
-        if not all(math.isfinite(v) for v in pos + vel):
-            pos = vel = (math.nan,) * 3  # a sensor fault travels on as NaN, as a real link would
-        self.link.send(self.link.mav.local_position_ned_encode(boot_ms, *pos, *vel))
-        euler, rates = frames.attitude_to_mavlink(e.roll, e.pitch, e.yaw, e.rates)
-        q = frames.quaternion_from_euler(*euler)
-        self.link.send(self.link.mav.attitude_quaternion_encode(boot_ms, *q, *rates))
-        if self.mocap is not None:
-            self.mocap.send(self.mocap.mav.att_pos_mocap_encode(boot_ms * 1000, q, *pos))
 
     # ---- the loop --------------------------------------------------------------------------
     def run(self) -> tuple[str, int]:
@@ -898,3 +542,4 @@ class SimulatedAutopilot:
             self.link.close()
             if self.mocap is not None:
                 self.mocap.close()
+
