@@ -10,6 +10,7 @@ from slflc.cli.bench import bench
 from slflc.cli.errors import OneLineErrors
 from slflc.cli.experiments import calibrate, campaign, tune
 from slflc.cli.paper import reproduce
+from slflc.cli.ros2 import ros2
 from slflc.cli.simulation import analyze, simulate
 from slflc.cli.vehicle import fly, identify, replay, report, sitl
 
@@ -21,7 +22,7 @@ def main() -> None:
 
 
 for command in (reproduce, simulate, analyze, fly, sitl, report, identify, replay, campaign, tune,
-                calibrate, bench):
+                calibrate, bench, ros2):
     main.add_command(command)
 
 if __name__ == "__main__":

@@ -97,9 +97,13 @@ def fly(scenario_file, connection, law, log_path, clock, duration, target_system
 @click.option("--system-id", default=1, show_default=True, type=click.IntRange(1, 255),
               help="The simulated autopilot's MAVLink system id (`slflc fly --target-system`).")
 @signing_key_option
+@click.option("--ros2", "ros2", is_flag=True,
+              help="Serve PX4's ROS 2 topics (/fmu/out, /fmu/in) instead of MAVLink (slflc[ros2]).")
+@click.option("--namespace", default="", help="With --ros2: PX4's UXRCE_DDS_NS (topics /NS/fmu/...).")
 @fail_on_value_error
 def sitl(scenario_file, connection, autopilot, lockstep, speed, duration, seed, airframe,
-         guid_options, mocap_connection, on_ground, hover_thrust, system_id, signing_key) -> None:
+         guid_options, mocap_connection, on_ground, hover_thrust, system_id, signing_key, ros2,
+         namespace) -> None:
     """Run the simulated vehicle as a MAVLink autopilot (PX4 or ArduPilot flavour), reporting
     its airframe's MAV_TYPE (tricopter 15, quadrotor 2, hexarotor 13).
 
@@ -115,11 +119,16 @@ def sitl(scenario_file, connection, autopilot, lockstep, speed, duration, seed, 
 
     scenario = with_overrides(scenario_from(scenario_file), str(scenario_file or "scenario"),
                               seed=seed, airframe=airframe)
-    sim = SimulatedAutopilot(scenario, SitlOptions(
-        connection=connection, autopilot=autopilot, lockstep=lockstep, speed=speed,
-        duration=duration, guid_options=guid_options, mocap_connection=mocap_connection,
-        on_ground=on_ground, hover_thrust=hover_thrust, system_id=system_id,
-        signing_key=read_signing_key(signing_key) if signing_key else None))
+    if ros2:
+        sim = ros2_vehicle(scenario, autopilot, lockstep, mocap_connection, signing_key,
+                           speed=speed, duration=duration, on_ground=on_ground,
+                           hover_thrust=hover_thrust, system_id=system_id, namespace=namespace)
+    else:
+        sim = SimulatedAutopilot(scenario, SitlOptions(
+            connection=connection, autopilot=autopilot, lockstep=lockstep, speed=speed,
+            duration=duration, guid_options=guid_options, mocap_connection=mocap_connection,
+            on_ground=on_ground, hover_thrust=hover_thrust, system_id=system_id,
+            signing_key=read_signing_key(signing_key) if signing_key else None))
     status, _ = sim.run()
     for event in sim.events:
         click.echo(event)
@@ -127,12 +136,27 @@ def sitl(scenario_file, connection, autopilot, lockstep, speed, duration, seed, 
     exit_for_flights({"vehicle": status})
 
 
+def ros2_vehicle(scenario, autopilot, lockstep, mocap_connection, signing_key, **options):
+    """`slflc sitl --ros2`: the simulated vehicle on PX4's ROS 2 topics."""
+    from slflc.vehicle.ros2.sitl import Ros2SimulatedVehicle, Ros2SitlOptions
+
+    for given, what in ((autopilot != "px4", "--autopilot ardupilot"), (lockstep, "--lockstep"),
+                        (mocap_connection, "--mocap"), (signing_key, "--signing-key")):
+        if given:
+            raise ConfigurationError(f"--ros2: {what} is MAVLink's; PX4's ROS 2 topics have no such thing")
+    try:
+        return Ros2SimulatedVehicle(scenario, Ros2SitlOptions(**options))
+    except RuntimeError as exc:
+        raise ConfigurationError(f"--ros2: {exc}") from None
+
+
 @click.command()
-@click.argument("log_file", type=click.Path(exists=True, dir_okay=False, path_type=Path))
+@click.argument("log_file", type=click.Path(exists=True, path_type=Path))
 @out_option("flight_report", "Folder for the figures and summary.")
 @fail_on_value_error
 def report(log_file, out_dir) -> None:
-    """Panels and summary numbers of a flight log written by `slflc fly`."""
+    """Panels and summary numbers of a flight log written by `slflc fly`, or of the ROS 2 bag
+    of `slflc ros2 fly --bag` (told by content)."""
     from slflc.sim import flight
     from slflc.report import plots
     from slflc.vehicle import flight_log
@@ -160,7 +184,7 @@ def report(log_file, out_dir) -> None:
 
 
 @click.command()
-@click.argument("log_file", type=click.Path(exists=True, dir_okay=False, path_type=Path))
+@click.argument("log_file", type=click.Path(exists=True, path_type=Path))
 @click.option("--scenario", "scenario_file", type=click.Path(exists=True, dir_okay=False, path_type=Path),
               help="The scenario the log flew (default: the 8-shape defaults).")
 @click.option("--controller", "law", type=click.Choice(LAWS),
@@ -174,8 +198,9 @@ def report(log_file, out_dir) -> None:
 @out_option("identified", "Folder for scenario.toml, vehicle.toml and identification.json.")
 @fail_on_value_error
 def identify(log_file, scenario_file, law, mass, holdout, out_dir) -> None:
-    """Fit a model of the vehicle that flew a log: a PX4 ULog, an ArduPilot DataFlash .BIN or a
-    `slflc fly` CSV (told apart by content).
+    """Fit a model of the vehicle that flew a log: a PX4 ULog, an ArduPilot DataFlash .BIN, a
+    `slflc fly` CSV or a ROS 2 bag (`slflc ros2 fly --bag`'s, or PX4's /fmu topics; told apart by
+    content).
 
     A real autopilot's log: airborne segments, the attitude's total delay and lag per axis,
     hover thrust, battery loss, drag and wind, the estimate's noise, each with its bootstrap
@@ -186,10 +211,24 @@ def identify(log_file, scenario_file, law, mass, holdout, out_dir) -> None:
     from slflc.vehicle.logs.read import log_format
 
     scenario = scenario_from(scenario_file)
-    if log_format(log_file) != "csv":
+    kind = log_format(log_file)
+    if kind == "ros2bag" and bag_has_slflc_log(log_file):  # the node's own log, as its CSV
+        identify_slflc_log(log_file, scenario, scenario_file, law, mass, out_dir)
+    elif kind != "csv":
         identify_autopilot_log(log_file, scenario, mass, holdout, out_dir)
     else:
         identify_slflc_log(log_file, scenario, scenario_file, law, mass, out_dir)
+
+
+def bag_has_slflc_log(path) -> bool:
+    from slflc.core.errors import InputError
+    from slflc.vehicle import flight_log
+
+    try:
+        flight_log.bag_log_text(path)
+    except InputError:
+        return False
+    return True
 
 
 def identify_autopilot_log(log_file, scenario, mass, holdout, out_dir) -> None:

@@ -102,8 +102,12 @@ MIN_ROWS = 200
 
 
 def _offboard(frame: pd.DataFrame) -> pd.DataFrame:
-    """The offboard rows whose every signal is finite and plausible, in time order."""
+    """The offboard rows whose every signal is finite and plausible, in time order; a held
+    cycle (no fresh estimate: the last step's set-point again, ``controller_dt`` NaN) is no new
+    measurement and is left out."""
     active = frame[frame["phase"] == "offboard"] if "phase" in frame else frame
+    if "controller_dt" in active:
+        active = active[np.isfinite(active["controller_dt"].to_numpy(float))]
     columns = ["time", *PLAUSIBLE]
     values = active[columns].astype(float)
     finite = np.isfinite(values.to_numpy()).all(axis=1)

@@ -15,12 +15,14 @@ from slflc import _core
 from slflc.sim import flight
 from slflc.core.errors import InputError
 from slflc.experiments.identification import increasing_time
+from slflc.integrations.ros2 import bag
 
 #: The log's columns: the wall clock, the runtime's phase and the autopilot's mode, then every
 #: field of the core's flight record that a flight fills (declared once, in flight.hpp).
 COLUMNS = ("wall_time", "phase", "mode") + tuple(
     f["name"] for f in _core.flight_record() if f["recorded"] in ("both", "flight"))
 TEXT_COLUMNS = {"phase", "mode"}
+FLIGHT_LOG_TOPIC = "/slflc/flight_log"  # the log's lines in a ROS 2 bag (std_msgs/String)
 
 
 class FlightLogWriter:
@@ -41,7 +43,14 @@ class FlightLogWriter:
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._file = open(self.path, "w", buffering=1, newline="")  # line-buffered
-        self._file.write(",".join(COLUMNS) + "\n")
+        self.tap = None  # also given each line (the header first): a ROS 2 bag's flight_log topic
+        self._header = ",".join(COLUMNS) + "\n"
+        self._file.write(self._header)
+
+    def tap_into(self, tap) -> None:
+        """Give ``tap`` every line of the log from now on, the header first."""
+        self.tap = tap
+        tap(self._header)
 
     def write(self, row: dict) -> None:
         """Append one cycle.
@@ -64,7 +73,10 @@ class FlightLogWriter:
         for name in COLUMNS:
             v = row.get(name, math.nan)
             values.append(str(v) if name in TEXT_COLUMNS else repr(float(v)))
-        self._file.write(",".join(values) + "\n")
+        line = ",".join(values) + "\n"
+        self._file.write(line)
+        if self.tap is not None:
+            self.tap(line)
 
     def close(self) -> None:
         """Close the file; closing again does nothing."""
@@ -78,7 +90,8 @@ def read_log(path: str | Path) -> pd.DataFrame:
     Parameters
     ----------
     path : str or pathlib.Path
-        A log written by :class:`FlightLogWriter`.
+        A log written by :class:`FlightLogWriter`, or a ROS 2 bag of ``slflc ros2 fly --bag``
+        (whose ``/slflc/flight_log`` topic carries the same lines).
 
     Returns
     -------
@@ -92,10 +105,13 @@ def read_log(path: str | Path) -> pd.DataFrame:
     InputError
         When it is not UTF-8 text, not CSV, or lacks a column of :data:`COLUMNS`.
     """
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except UnicodeDecodeError:
-        raise InputError(f"{path}: not an slflc flight log (not UTF-8 text)") from None
+    if bag.is_bag(path):
+        text = bag_log_text(path)
+    else:
+        try:
+            text = Path(path).read_text(encoding="utf-8")
+        except UnicodeDecodeError:
+            raise InputError(f"{path}: not an slflc flight log (not UTF-8 text)") from None
     if not text.endswith("\n"):
         text = text[: text.rfind("\n") + 1]
     try:
@@ -116,6 +132,15 @@ def read_log(path: str | Path) -> pd.DataFrame:
     return frame
 
 
+def bag_log_text(path) -> str:
+    """The CSV text a bag's ``/slflc/flight_log`` topic carries (InputError where it has none)."""
+    lines = [msg.data for topic, _, msg in bag.read_messages(path) if topic == FLIGHT_LOG_TOPIC]
+    if not lines:
+        raise InputError(f"{path}: a ROS 2 bag without {FLIGHT_LOG_TOPIC} (not recorded by "
+                         "`slflc ros2 fly --bag`)")
+    return "".join(lines)
+
+
 def _is_number(value) -> bool:
     try:
         float(value)
@@ -125,7 +150,9 @@ def _is_number(value) -> bool:
 
 
 def response_from_log(frame: pd.DataFrame, label: str = "flight"):
-    """The controlled part of a flight (phase 'offboard') as a Response, for panels and metrics.
+    """The controlled part of a flight (phase 'offboard', one row per step of the core: a held
+    cycle, which repeats the last step's set-point with ``controller_dt`` NaN, is left out) as a
+    Response, for panels and metrics.
 
     Parameters
     ----------
@@ -145,6 +172,7 @@ def response_from_log(frame: pd.DataFrame, label: str = "flight"):
         When no cycle was under offboard control.
     """
     active = frame[frame["phase"] == "offboard"]
+    active = active[np.isfinite(active["controller_dt"].to_numpy(float))]
     if active.empty:
         raise InputError("log: no cycle under offboard control")
     increasing_time(active["time"].to_numpy(dtype=float))

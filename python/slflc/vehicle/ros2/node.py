@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from slflc.integrations.ros2 import environment, px4_topics
 from slflc.integrations.ros2.bag import BagRecorder
 from slflc.vehicle import modes
+from slflc.vehicle.flight_log import FLIGHT_LOG_TOPIC
 from slflc.vehicle.offboard import OffboardLoop
 from slflc.vehicle.ros2 import messages
 from slflc.vehicle.runtime import RuntimeOptions
@@ -25,7 +26,7 @@ from slflc.scenario.schema import Scenario
 
 COMPANION_SYSTEM = 245
 COMPANION_COMPONENT = 191   # MAV_COMP_ID_ONBOARD_COMPUTER
-READ_TIME_FRACTION = 0.5    # of the period spent handling callbacks at most
+READ_CALLBACKS_PER_CYCLE = 1024  # messages handled between two deadlines at most
 MOCAP_KINDS = ("pose", "odometry")
 
 
@@ -51,7 +52,11 @@ class Ros2OffboardRuntime(OffboardLoop):
             self.px4 = environment.px4_types()
             self.received = {"odometry": 0, "status": 0, "command_ack": 0, "mocap": 0}
             self.sent = {"setpoints": 0, "commands": 0}
+            self.callbacks = 0
             self.bag = BagRecorder(options.bag) if options.bag else None
+            if self.bag is not None:
+                from std_msgs.msg import String
+                self.log.tap_into(lambda line: self.bag.write(FLIGHT_LOG_TOPIC, String(data=line)))
             self._subscribe()
             self._advertise()
         except Exception:
@@ -94,6 +99,7 @@ class Ros2OffboardRuntime(OffboardLoop):
     # ---- input -------------------------------------------------------------------------------
     def heard(self) -> None:
         self.last_autopilot_message = time.monotonic()
+        self.callbacks += 1
 
     def on_odometry(self, msg) -> None:
         self.heard()
@@ -117,19 +123,21 @@ class Ros2OffboardRuntime(OffboardLoop):
             self.mode_denied = int(msg.result) != 0
 
     def on_mocap(self, msg) -> None:
+        self.callbacks += 1
         self.received["mocap"] += 1
         self.record(self.options.mocap_topic, msg)
         decode = messages.decode_odometry if self.options.mocap_type == "odometry" else messages.decode_pose
         self.take_estimate(decode(msg), rates=False)
 
     def read_until(self, deadline: float) -> None:
-        """Handle callbacks until `deadline`, within the cycle's time budget; then sleep to it."""
-        started = time.monotonic()
+        """Handle callbacks until `deadline`, within the cycle's budget of messages (so that no
+        input rate can starve the loop); then sleep to it."""
+        before = self.callbacks
         while True:
             now = time.monotonic()
             if now >= deadline:
                 return
-            if now - started >= READ_TIME_FRACTION * self.period:
+            if self.callbacks - before >= READ_CALLBACKS_PER_CYCLE:
                 self.loop.read_budget_hits += 1
                 time.sleep(max(0.0, deadline - now))
                 return
@@ -199,5 +207,6 @@ class Ros2OffboardRuntime(OffboardLoop):
 
     def close_transport(self) -> None:
         if self.bag is not None:
+            self.log.tap = None
             self.bag.close()
         self.session.close()

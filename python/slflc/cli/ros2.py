@@ -1,0 +1,69 @@
+"""``slflc ros2``: the commands on PX4's ROS 2 topics (``pip install "slflc[ros2]"``, then
+``scripts/build-px4-msgs``; docs/ros2.md). ``slflc sitl --ros2`` is the simulated vehicle on them."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import click
+
+from slflc.cli.errors import ConfigurationError, fail_on_value_error
+from slflc.cli.options import duration_option, hover_thrust_option, scenario_argument, scenario_from, writable_file
+from slflc.scenario.overrides import FLY_DEFAULT_LAW, fly_law, with_overrides
+from slflc.scenario.schema import LAWS
+
+
+@click.group()
+def ros2() -> None:
+    """SL-FLC on PX4's ROS 2 (uXRCE-DDS) topics."""
+
+
+@ros2.command()
+@scenario_argument
+@click.option("--controller", "law", type=click.Choice(LAWS),
+              help="The law to fly. Default: the scenario's controllers if they name one, else "
+                   f"{FLY_DEFAULT_LAW} when the scenario names none.")
+@click.option("--log", "log_path", default="flight.csv", show_default=True,
+              type=click.Path(dir_okay=False, path_type=Path), callback=writable_file,
+              help="The flight log (CSV) to write, as `slflc fly` writes it.")
+@click.option("--bag", "bag_dir", default=None, type=click.Path(path_type=Path),
+              help="Also record the flight's topics and its log as a ROS 2 bag (MCAP) in this new folder.")
+@click.option("--clock", type=click.Choice(["wall", "vehicle"]), default="wall", show_default=True,
+              help="'vehicle': one cycle per estimate.")
+@duration_option("Seconds of trajectory (default: the scenario's).")
+@click.option("--namespace", default="", help="PX4's UXRCE_DDS_NS (topics /NS/fmu/...).")
+@click.option("--target-system", default=1, show_default=True, type=click.IntRange(1, 255),
+              help="vehicle_command's target_system (PX4's MAV_SYS_ID).")
+@hover_thrust_option("Overrides [flight] hover_thrust.")
+@click.option("--mocap-topic", default=None,
+              help="A motion-capture topic (REP 103: ENU world, FLU body) instead of vehicle_odometry.")
+@click.option("--mocap-type", type=click.Choice(["pose", "odometry"]), default="pose", show_default=True,
+              help="geometry_msgs/PoseStamped or nav_msgs/Odometry.")
+@click.option("--priority", type=click.Choice(["normal", "high", "realtime"]), default="high",
+              show_default=True, help="Scheduling priority of the control loop (as `slflc fly`).")
+@fail_on_value_error
+def fly(scenario_file, law, log_path, bag_dir, clock, duration, namespace, target_system,
+        hover_thrust, mocap_topic, mocap_type, priority) -> None:
+    """Fly PX4 over ROS 2: the supervisor, core, failsafes, log and exit codes of `slflc fly`,
+    with attitude set-points on /fmu/in/vehicle_attitude_setpoint at the scenario's rate.
+
+    Exits 0 when the trajectory was flown (or the flight was ended by a signal or the pilot), 1
+    on a failsafe, 2 on bad input, a refusal to start, or without rclpy / px4_msgs.
+    """
+    from slflc.vehicle.ros2.node import Ros2OffboardRuntime, Ros2Options
+
+    if bag_dir is not None and bag_dir.exists():
+        raise ConfigurationError(f"--bag: {bag_dir} exists (a bag is written into a new folder)")
+    source = str(scenario_file or "scenario")
+    scenario = scenario_from(scenario_file)
+    law = fly_law(scenario, law, source)
+    scenario = with_overrides(scenario, source, hover_thrust=hover_thrust)
+    try:
+        runtime = Ros2OffboardRuntime(scenario, Ros2Options(
+            law=law, log_path=str(log_path), clock=clock, duration=duration, namespace=namespace,
+            target_system=target_system, mocap_topic=mocap_topic, mocap_type=mocap_type,
+            bag=str(bag_dir) if bag_dir else None, priority=priority))
+    except RuntimeError as exc:
+        raise ConfigurationError(f"ros2: {exc}") from None
+    sys.exit(runtime.run().exit_code)
