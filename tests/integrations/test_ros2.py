@@ -146,17 +146,19 @@ PX4_USER_CLIENT = textwrap.dedent('''
 
     target = [1.0, -0.5, -2.5]  # NED: north 1 m, west 0.5 m, 2.5 m up
     start, n = time.monotonic(), 0
-    while time.monotonic() - start < 14.0:
+    while time.monotonic() - start < 20.0:
         now = node.get_clock().now().nanoseconds // 1000
         mode_pub.publish(OffboardControlMode(timestamp=now, position=True))
         sp_pub.publish(TrajectorySetpoint(timestamp=now, position=target, velocity=[float("nan")] * 3,
                                           acceleration=[float("nan")] * 3, yaw=0.0))
-        if n == 10:
+        s, p = state.get("status"), state.get("pos")
+        engaged = s is not None and s.nav_state == VehicleStatus.NAVIGATION_STATE_OFFBOARD \
+            and s.arming_state == VehicleStatus.ARMING_STATE_ARMED
+        if n >= 10 and n % 10 == 0 and not engaged:  # after a second of set-points, until engaged
             command(VehicleCommand.VEHICLE_CMD_DO_SET_MODE, 1.0, 6.0)
             command(VehicleCommand.VEHICLE_CMD_COMPONENT_ARM_DISARM, 1.0)
         n += 1
         rclpy.spin_once(node, timeout_sec=0.05)
-        s, p = state.get("status"), state.get("pos")
         if n > 20 and s is not None and p is not None and s.nav_state == VehicleStatus.NAVIGATION_STATE_OFFBOARD \\
                 and s.arming_state == VehicleStatus.ARMING_STATE_ARMED \\
                 and sum((a - b) ** 2 for a, b in zip((p.x, p.y, p.z), target)) ** 0.5 < 0.15:
