@@ -22,6 +22,7 @@ the autopilot reported its current mode.
 
 from __future__ import annotations
 
+import gc
 import math
 import signal
 import time
@@ -125,6 +126,11 @@ class OffboardLoop(EstimateIntake):
         try:
             self.say(f"running at {raise_priority(self.options.priority)}")
             self.say(self.waiting_text())
+            # what was set up stays out of the collector's full passes: a full pass over a
+            # process that has loaded the CLI, pandas and a bag writer's type tables stalled the
+            # loop for 170 ms once a flight (measured on the ROS 2 node)
+            gc.collect()
+            gc.freeze()
             return self.fly()
         finally:
             for s, handler in previous.items():

@@ -39,9 +39,14 @@ def message_definition(type_name: str) -> str:
 
 class BagRecorder:
     """A rosbag2 folder (MCAP storage) written as the flight goes; timestamps are the host's
-    clock (ns since the epoch), as ros2 bag records."""
+    clock (ns since the epoch), as ros2 bag records. The caller's thread only serialises and
+    queues each message; a thread of its own writes (and compresses) the file, so that the
+    control loop never waits on the disk (writing in the loop stalled it up to 100 ms)."""
 
     def __init__(self, folder):
+        import queue
+        import threading
+
         from rosbags.rosbag2 import StoragePlugin, Writer
         from rosbags.typesys import Stores, get_typestore
         self.folder = Path(folder)
@@ -52,6 +57,9 @@ class BagRecorder:
         self.writer.open()
         self.connections: dict[str, object] = {}
         self.count = 0
+        self.queue: queue.SimpleQueue = queue.SimpleQueue()
+        self.thread = threading.Thread(target=self._write_queued, name="bag-writer", daemon=True)
+        self.thread.start()
 
     def connection(self, topic: str, msg):
         conn = self.connections.get(topic)
@@ -65,10 +73,17 @@ class BagRecorder:
 
     def write(self, topic: str, msg) -> None:
         from rclpy.serialization import serialize_message
-        self.writer.write(self.connection(topic, msg), time.time_ns(), serialize_message(msg))
+        self.queue.put((topic, msg, time.time_ns(), serialize_message(msg)))
         self.count += 1
 
+    def _write_queued(self) -> None:
+        while (item := self.queue.get()) is not None:
+            topic, msg, stamp, raw = item
+            self.writer.write(self.connection(topic, msg), stamp, raw)
+
     def close(self) -> None:
+        self.queue.put(None)
+        self.thread.join()
         self.writer.close()
 
 
@@ -86,14 +101,21 @@ def is_bag(path) -> bool:
 
 def read_messages(path):
     """``(topic, log time in s, message)`` for every message of the bag, in time order; the
-    messages are decoded from the definitions the bag carries."""
-    from rosbags.highlevel import AnyReader
-    from rosbags.typesys import Stores, get_typestore
+    messages are decoded from the definitions the bag carries (whatever the folder is named:
+    rosbags would take a ``.bag`` suffix for ROS 1)."""
+    from rosbags.rosbag2 import Reader
+    from rosbags.typesys import Stores, get_types_from_idl, get_types_from_msg, get_typestore
     path = Path(path)
     try:
-        with AnyReader([path], default_typestore=get_typestore(Stores.ROS2_KILTED)) as reader:
+        with Reader(path) as reader:
+            typestore = get_typestore(Stores.ROS2_KILTED)
+            for c in reader.connections:
+                if c.msgtype not in typestore.fielddefs and c.msgdef.data:
+                    parse = get_types_from_idl if c.msgdef.format.name == "IDL" else get_types_from_msg
+                    typestore.register(parse(c.msgdef.data, c.msgtype) if parse is get_types_from_msg
+                                       else parse(c.msgdef.data))
             for connection, stamp, raw in reader.messages():
-                yield connection.topic, stamp * 1e-9, reader.deserialize(raw, connection.msgtype)
+                yield connection.topic, stamp * 1e-9, typestore.deserialize_cdr(raw, connection.msgtype)
     except InputError:
         raise
     except Exception as exc:  # noqa: BLE001 -- rosbags raises its own errors on a damaged bag

@@ -12,6 +12,7 @@ COMPONENT_ARM_DISARM, NAV_TAKEOFF, NAV_LAND, NAV_RETURN_TO_LAUNCH). Real-time cl
 
 from __future__ import annotations
 
+import gc
 import math
 import signal
 import time
@@ -195,6 +196,8 @@ class Ros2SimulatedVehicle(SimulatedFlight):
         stopped: list[str] = []
         handlers = {s: signal.signal(s, lambda n, f: stopped.append(signal.Signals(n).name))
                     for s in (signal.SIGINT, signal.SIGTERM)}
+        gc.collect()
+        gc.freeze()  # no full pass of the collector over what was set up, mid-flight
         next_wall = time.monotonic()
         self.publish()
         try:
