@@ -96,17 +96,7 @@ def test_the_node_flies_the_eight_as_the_mavlink_runtime_does(tmp_path, processe
     assert errors[True] < 0.2, errors
 
 
-@pytest.mark.parametrize("what", ["stopped vehicle", "lost odometry"])
-def test_the_failsafe_fires_within_a_quarter_second(tmp_path, processes, what):
-    log = tmp_path / "cut.csv"
-    scenario = hover_scenario(tmp_path)
-    sitl, fly = fly_pair(processes, scenario, log, ros2=True)
-    assert offboard_for(log, 1.0), "never flew offboard"
-    if what == "stopped vehicle":
-        os.kill(sitl.pid, signal.SIGSTOP)  # every /fmu/out topic goes silent
-    else:
-        sitl.send_signal(signal.SIGTERM)   # the vehicle's process ends: odometry stops
-    cut = time.time()
+def check_failsafe(fly, log, cut):
     out, _ = fly.communicate(timeout=10)
     assert fly.returncode == 1, out
     assert "failsafe: no fresh estimate" in out, out
@@ -115,6 +105,56 @@ def test_the_failsafe_fires_within_a_quarter_second(tmp_path, processes, what):
     assert len(handback) == 1
     assert handback["wall_time"].iloc[0] - cut < 0.25
     assert handback["estimate_age"].iloc[0] >= 0.2
+
+
+def test_the_failsafe_fires_within_a_quarter_second_on_a_stopped_vehicle(tmp_path, processes):
+    log = tmp_path / "cut.csv"
+    sitl, fly = fly_pair(processes, hover_scenario(tmp_path), log, ros2=True)
+    assert offboard_for(log, 1.0), "never flew offboard"
+    os.kill(sitl.pid, signal.SIGSTOP)  # every /fmu/out topic goes silent
+    check_failsafe(fly, log, time.time())
+
+
+def test_the_failsafe_fires_within_a_quarter_second_on_lost_odometry(tmp_path, processes):
+    """The estimate from a motion-capture topic (PoseStamped, REP 103) that this test publishes;
+    it stops while the vehicle goes on publishing its status: the estimate's timeout fires, not
+    the link's."""
+    import threading
+
+    from geometry_msgs.msg import PoseStamped
+
+    session = environment.Ros2Session("test_mocap")
+    publisher = session.node.create_publisher(PoseStamped, "/test/mocap/pose", 1)
+    stop = threading.Event()
+
+    def publish():
+        while not stop.is_set():
+            msg = PoseStamped()
+            now = session.node.get_clock().now().to_msg()
+            msg.header.stamp, msg.header.frame_id = now, "world"
+            msg.pose.position.z = 1.5  # ENU: where the vehicle hovers
+            # body x to the north (yaw 0 in NED) is a 90 deg turn from ENU's x (east)
+            msg.pose.orientation.w = msg.pose.orientation.z = math.sqrt(0.5)
+            publisher.publish(msg)
+            time.sleep(0.01)
+
+    thread = threading.Thread(target=publish, daemon=True)
+    thread.start()
+    try:
+        log = tmp_path / "mocap.csv"
+        _, fly = fly_pair(processes, hover_scenario(tmp_path), log, ros2=True,
+                          fly_args=("--mocap-topic", "/test/mocap/pose"))
+        assert offboard_for(log, 1.0), "never flew offboard"
+        frame = flight_log.read_log(log)
+        active = frame[frame["phase"] == "offboard"]
+        assert np.allclose(active[["x", "y", "z"]].to_numpy(), (0.0, 0.0, 1.5), atol=1e-6)  # the pose's
+        assert np.allclose(active["yaw"], 0.0, atol=1e-6)
+        stop.set()
+        check_failsafe(fly, log, time.time())
+    finally:
+        stop.set()
+        thread.join()
+        session.close()
 
 
 PX4_USER_CLIENT = textwrap.dedent('''

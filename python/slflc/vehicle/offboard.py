@@ -133,6 +133,7 @@ class OffboardLoop(EstimateIntake):
             gc.freeze()
             return self.fly()
         finally:
+            gc.unfreeze()  # the set-up is the collector's again (rclpy's teardown needs it)
             for s, handler in previous.items():
                 signal.signal(s, handler)
             self.log.close()

@@ -215,6 +215,7 @@ class Ros2SimulatedVehicle(SimulatedFlight):
                 self.publish()
             return f"completed: reached {end:g} s", COMPLETED
         finally:
+            gc.unfreeze()  # the set-up is the collector's again (rclpy's teardown needs it)
             for sig, handler in handlers.items():
                 signal.signal(sig, handler)
             self.session.close()
