@@ -56,6 +56,10 @@ def cases(d):
         "sitl port above 65535": (["sitl", "--connection", "udpout:127.0.0.1:99999"], "connection"),
         "sitl port 0": (["sitl", "--connection", "udpout:127.0.0.1:0"], "connection"),
         "sitl speed NaN": (["sitl", "--speed", "nan", "--duration", "1"], "--speed"),
+        "sitl --ros2 with MAVLink's lockstep": (["sitl", "--ros2", "--lockstep"], "--lockstep"),
+        "sitl --ros2 as ArduPilot": (["sitl", "--ros2", "--autopilot", "ardupilot"], "--autopilot"),
+        "ros2 fly into an existing bag folder": (["ros2", "fly", "--bag", str(d), "--log", str(d / "l.csv")], "--bag"),
+        "report a folder that is no bag": (["report", str(locked), "--out", str(d / "r")], "locked"),
         "simulate --duration 0": (["simulate", "--duration", "0", "--out", str(d / "o")], "--duration"),
         "simulate --seed negative": (["simulate", "--seed", "-1", "--out", str(d / "o")], "--seed"),
         "fly a scenario with several controllers": (
