@@ -62,6 +62,20 @@ def test_report_refuses_time_that_goes_back_as_identify_does(tmp_path, log):
     assert not (tmp_path / "report" / "summary.json").exists()
 
 
+def test_held_cycles_are_left_out_of_the_flight_as_report_and_identify_read_it(log):
+    """A cycle without a fresh estimate repeats the last step (its time, controller_dt NaN): the
+    flight read from the log is its steps, and the held rows change nothing of it."""
+    from slflc.vehicle.flight_log import read_log, response_from_log
+
+    frame = read_log(log)
+    frame["controller_dt"] = 0.01
+    held = frame.iloc[[50, 120, 121]].assign(controller_dt=float("nan"))
+    with_held = pd.concat([frame, held]).sort_index(kind="stable").reset_index(drop=True)
+    plain, read = response_from_log(frame), response_from_log(with_held)
+    assert len(read.time) == len(plain.time) == len(frame)
+    assert flight.metrics(read) == flight.metrics(plain)
+
+
 @pytest.mark.parametrize("option", ["--connection", "--mocap"])
 def test_fly_refuses_udpin_on_port_0(tmp_path, option):
     args = ["fly", "--log", str(tmp_path / "f.csv"), "--duration", "1"]

@@ -106,8 +106,9 @@ def _offboard(frame: pd.DataFrame) -> pd.DataFrame:
     cycle (no fresh estimate: the last step's set-point again, ``controller_dt`` NaN) is no new
     measurement and is left out."""
     active = frame[frame["phase"] == "offboard"] if "phase" in frame else frame
-    if "controller_dt" in active:
-        active = active[np.isfinite(active["controller_dt"].to_numpy(float))]
+    dt = active["controller_dt"].to_numpy(float) if "controller_dt" in active else np.full(len(active), np.nan)
+    if np.isfinite(dt).any():  # a log whose steps carry their dt: its held cycles are NaN
+        active = active[np.isfinite(dt)]
     columns = ["time", *PLAUSIBLE]
     values = active[columns].astype(float)
     finite = np.isfinite(values.to_numpy()).all(axis=1)
@@ -116,17 +117,19 @@ def _offboard(frame: pd.DataFrame) -> pd.DataFrame:
     if len(active) < MIN_ROWS:
         raise InputError(f"log: needs at least {MIN_ROWS} offboard cycles with finite, plausible "
                          f"estimates and commands (has {len(active)} of {len(frame)})")
-    increasing_time(active["time"].to_numpy(float))
+    increasing_time(active["time"].to_numpy(float), rows=np.flatnonzero(frame.index.isin(active.index)))
     return active
 
 
-def increasing_time(t: np.ndarray, source: str = "log") -> np.ndarray:
+def increasing_time(t: np.ndarray, source: str = "log", rows=None) -> np.ndarray:
     """``t`` (s), refused in one line unless it increases from row to row (the offboard rows of
-    a log, which `identify` fits and `report` plots)."""
+    a log, which `identify` fits and `report` plots); ``rows``: each sample's row in the log
+    (0-based), which the message names (1-based), where the samples are a subset of it."""
     steps = np.diff(t)
     if not np.all(steps > 0):
         k = int(np.argmax(~(steps > 0)))
-        raise InputError(f"{source}: time must increase from row to row (row {k + 1}: {t[k]:g} s, "
+        row = int(rows[k]) + 1 if rows is not None else k + 1
+        raise InputError(f"{source}: time must increase from row to row (row {row}: {t[k]:g} s, "
                          f"then {t[k + 1]:g} s)")
     return t
 

@@ -171,14 +171,22 @@ def response_from_log(frame: pd.DataFrame, label: str = "flight"):
     InputError
         When no cycle was under offboard control.
     """
-    active = frame[frame["phase"] == "offboard"]
-    active = active[np.isfinite(active["controller_dt"].to_numpy(float))]
+    stepped = (frame["phase"] == "offboard").to_numpy() & stepped_rows(frame)
+    active = frame[stepped]
     if active.empty:
         raise InputError("log: no cycle under offboard control")
-    increasing_time(active["time"].to_numpy(dtype=float))
+    increasing_time(active["time"].to_numpy(dtype=float), rows=np.flatnonzero(stepped))
     columns = {c: active[c].to_numpy(dtype=float) for c in active.columns if c not in TEXT_COLUMNS}
     columns["thrust"] = np.full(len(active), np.nan)  # not measured by the autopilot's messages
     return flight.response_from_columns(label, columns, "completed: flight log")
+
+
+def stepped_rows(frame: pd.DataFrame) -> np.ndarray:
+    """Which rows stepped the core: all but the held cycles (``controller_dt`` NaN) of a log
+    whose steps carry their ``controller_dt``; every row of one that has none."""
+    dt = frame["controller_dt"].to_numpy(float) if "controller_dt" in frame else np.full(len(frame), np.nan)
+    finite = np.isfinite(dt)
+    return finite if finite.any() else np.ones(len(frame), bool)
 
 
 def timing_summary(frame: pd.DataFrame) -> dict:
