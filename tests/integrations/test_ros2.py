@@ -33,7 +33,11 @@ MISSING = environment.missing()
 pytestmark = [pytest.mark.ros2,
               pytest.mark.skipif(MISSING is not None, reason=f"ROS 2 side unavailable: {MISSING}")]
 
-EIGHT = 'name = "eight"\nduration = 12.0\n[trajectory]\nkind = "figure_eight"\ncenter = [0.0, 0.0, 1.5]\n'
+# the tracking comparison's 8-shape; the estimate's timeout widened from 0.2 s so that a stall of
+# this shared 2-core host does not end one of the two flights (the failsafes' timing has tests
+# of its own below)
+EIGHT = ('name = "eight"\nduration = 12.0\n[trajectory]\nkind = "figure_eight"\n'
+         'center = [0.0, 0.0, 1.5]\n[flight]\nestimate_timeout = 0.5\n')
 
 
 def slflc(*args) -> subprocess.Popen:
@@ -92,6 +96,7 @@ def test_the_node_flies_the_eight_as_the_mavlink_runtime_does(tmp_path, processe
         frame = flight_log.read_log(log)
         assert frame[frame["phase"] == "offboard"]["time"].max() >= 11.9
         errors[ros2] = tracking_error(log)
+    print(f"mean tracking error: ROS 2 {errors[True]:.4f} m, MAVLink {errors[False]:.4f} m")
     assert errors[True] == pytest.approx(errors[False], rel=0.10), errors
     assert errors[True] < 0.2, errors
 
@@ -310,3 +315,38 @@ def test_commands_are_bit_identical_to_the_mavlink_runtimes(tmp_path):
         mav_rt.close_transport()
         ros_rt.log.close()
         ros_rt.close_transport()
+
+
+def test_motion_capture_topics_are_read_in_ros_frames():
+    """REP 103 (world ENU, body FLU) into the core's frame (x north, y west, z up): a vehicle
+    at 2 m east, 1 m north, 3 m up, its nose to the north, flying forward at 1 m/s and yawing
+    left at 0.5 rad/s."""
+    from geometry_msgs.msg import PoseStamped
+    from nav_msgs.msg import Odometry
+
+    from slflc.vehicle import frames
+    from slflc.vehicle.ros2 import messages
+
+    odometry = Odometry()
+    odometry.header.stamp.sec, odometry.header.stamp.nanosec = 12, 500_000_000
+    p = odometry.pose.pose
+    p.position.x, p.position.y, p.position.z = 2.0, 1.0, 3.0
+    p.orientation.w = p.orientation.z = math.sqrt(0.5)  # body x along ENU's y: north
+    odometry.twist.twist.linear.x = 1.0                  # forward
+    odometry.twist.twist.angular.z = 0.5                 # yawing left (FLU z up)
+    m = messages.decode_odometry(odometry)
+    assert m.position == pytest.approx((1.0, -2.0, 3.0))
+    assert m.velocity == pytest.approx((1.0, 0.0, 0.0), abs=1e-12)
+    roll, pitch, yaw = frames.euler_from_quaternion(m.quaternion)
+    assert (roll, pitch, yaw) == pytest.approx((0.0, 0.0, 0.0), abs=1e-12)  # NED yaw 0: north
+    assert m.rates == pytest.approx((0.0, 0.0, -0.5))   # FRD: a left yaw is negative r
+    assert m.stamp == 12.5
+    pose = PoseStamped()
+    pose.pose = p
+    pose.header = odometry.header
+    q = messages.decode_pose(pose)
+    assert q.position == m.position and q.quaternion == m.quaternion and q.velocity is None
+    # facing east (ENU identity) is NED yaw +90 deg, the core's -90 deg
+    pose.pose.orientation.w, pose.pose.orientation.z = 1.0, 0.0
+    _, _, yaw_ned = frames.euler_from_quaternion(messages.decode_pose(pose).quaternion)
+    assert yaw_ned == pytest.approx(math.pi / 2)
