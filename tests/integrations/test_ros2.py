@@ -36,7 +36,7 @@ pytestmark = [pytest.mark.ros2,
 # the tracking comparison's 8-shape; the estimate's timeout widened from 0.2 s so that a stall of
 # this shared 2-core host does not end one of the two flights (the failsafes' timing has tests
 # of its own below)
-EIGHT = ('name = "eight"\nduration = 12.0\n[trajectory]\nkind = "figure_eight"\n'
+EIGHT = ('name = "eight"\nduration = 20.0\n[trajectory]\nkind = "figure_eight"\n'
          'center = [0.0, 0.0, 1.5]\n[flight]\nestimate_timeout = 0.5\n')
 
 
@@ -80,7 +80,7 @@ def fly_pair(processes, scenario, log, *, ros2: bool, fly_args=(), sitl_args=())
 
 
 def test_the_node_flies_the_eight_as_the_mavlink_runtime_does(tmp_path, processes):
-    """The same 12 s 8-shape flown over ROS 2 and over MAVLink: the mean tracking error within
+    """The same 20 s 8-shape flown over ROS 2 and over MAVLink: the mean tracking error within
     10 % (the same core and supervisor; only the transport differs)."""
     scenario = tmp_path / "eight.toml"
     scenario.write_text(EIGHT)
@@ -88,13 +88,13 @@ def test_the_node_flies_the_eight_as_the_mavlink_runtime_does(tmp_path, processe
     for ros2 in (True, False):
         log = tmp_path / f"{'ros2' if ros2 else 'mavlink'}.csv"
         sitl, fly = fly_pair(processes, str(scenario), log, ros2=ros2)
-        out, _ = fly.communicate(timeout=60)
+        out, _ = fly.communicate(timeout=90)
         assert fly.returncode == 0, out
         assert out.count("completed") >= 1, out
         sitl.send_signal(signal.SIGTERM)
         sitl.wait(timeout=10)
         frame = flight_log.read_log(log)
-        assert frame[frame["phase"] == "offboard"]["time"].max() >= 11.9
+        assert frame[frame["phase"] == "offboard"]["time"].max() >= 19.9
         errors[ros2] = tracking_error(log)
     print(f"mean tracking error: ROS 2 {errors[True]:.4f} m, MAVLink {errors[False]:.4f} m")
     assert errors[True] == pytest.approx(errors[False], rel=0.10), errors
