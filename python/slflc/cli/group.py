@@ -10,6 +10,7 @@ from slflc.cli.bench import bench
 from slflc.cli.errors import OneLineErrors
 from slflc.cli.experiments import calibrate, campaign, tune
 from slflc.cli.paper import baselines, reproduce
+from slflc.cli.ros2 import ros2
 from slflc.cli.simulation import analyze, simulate
 from slflc.cli.vehicle import fly, identify, replay, report, sitl
 
@@ -20,8 +21,8 @@ def main() -> None:
     """SL-FLC: simple-learning feedback-linearisation control for aerial robots."""
 
 
-for command in (reproduce, baselines, simulate, analyze, fly, sitl, report, identify, replay, campaign, tune,
-                calibrate, bench):
+for command in (reproduce, baselines, simulate, analyze, fly, sitl, report, identify, replay,
+                campaign, tune, calibrate, bench, ros2):
     main.add_command(command)
 
 if __name__ == "__main__":
