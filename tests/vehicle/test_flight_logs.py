@@ -385,3 +385,100 @@ def test_dataflash_time_going_back_is_one_line_and_nan_rows_are_left_out(tmp_pat
     write_dataflash(path, holes, {"FRAME": 1.0, "AHRS_EKF_USE": 1.0})
     r = _identify(path, tmp_path)
     assert r.returncode == 0 and "Traceback" not in r.stderr, r.stdout + r.stderr
+
+
+# ---- a ULog writer (the format: PX4's ULog file format documentation; what pyulog reads) -------
+
+def _ulog_message(kind: bytes, payload: bytes) -> bytes:
+    import struct
+
+    return struct.pack("<HB", len(payload), kind[0]) + payload
+
+
+def write_ulog(path, topics: dict, parameters: dict) -> None:
+    """A ULog file holding ``topics`` (name -> (fields [(type, name)], rows of values, the first
+    a uint64 timestamp in us)) and float ``parameters``."""
+    import struct
+
+    codes = {"uint64_t": "Q", "float": "f", "uint8_t": "B", "bool": "?", "int32_t": "i"}
+    out = bytearray(b"ULog\x01\x12\x35" + bytes([1]) + struct.pack("<Q", 0))
+    out += _ulog_message(b"B", bytes(8) + bytes(8) + struct.pack("<3Q", 0, 0, 0))  # flag bits
+    for name, (fields, _) in topics.items():
+        spec = ";".join(f"{t} {n}" for t, n in fields) + ";"
+        out += _ulog_message(b"F", f"{name}:{spec}".encode())
+    key = b"char[4] sys_name"
+    out += _ulog_message(b"I", bytes([len(key)]) + key + b"PX4\x00")
+    for k, v in parameters.items():
+        key = f"float {k}".encode()
+        out += _ulog_message(b"P", bytes([len(key)]) + key + struct.pack("<f", v))
+    for msg_id, name in enumerate(topics):
+        out += _ulog_message(b"A", struct.pack("<BH", 0, msg_id) + name.encode())
+    rows = sorted((row[0], msg_id, row) for msg_id, (_, (fields, data)) in enumerate(topics.items())
+                  for row in data)
+    fields_of = [fields for fields, _ in topics.values()]
+    for _, msg_id, row in rows:
+        fmt = "<" + "".join(codes[t.split("[")[0]] * (int(t.split("[")[1][:-1]) if "[" in t else 1)
+                            for t, _ in fields_of[msg_id])
+        flat = [x for v in row for x in (v if isinstance(v, (list, tuple)) else [v])]
+        out += _ulog_message(b"D", struct.pack("<H", msg_id) + struct.pack(fmt, *flat))
+    Path(path).write_bytes(bytes(out))
+
+
+def known_vehicle_as_ulog(path, rows) -> None:
+    """fly_known_vehicle's rows (ArduCopter's messages) as PX4 would log them: quaternions, NED,
+    thrust_body[2] = -thrust, vehicle_status armed (arming_state 2), a quadrotor (MAV_TYPE 2)."""
+    from slflc import _core
+
+    att, sp, pos = [], [], []
+    for r in rows:
+        us = int(r[1]) * 1000 + 3_000_000  # after 3 s on the ground (below)
+        if r[0] == "ATT":
+            roll_cmd, roll, pitch_cmd, pitch, yaw = np.radians([r[2], r[3], r[4], r[5], r[7]])
+            att.append((us, list(_core.quaternion_from_euler(roll, pitch, yaw))))
+            sp.append((us, float(roll_cmd), float(pitch_cmd), float(yaw), [0.0, 0.0, 0.0]))
+        elif r[0] == "EKF1":
+            pos.append((us, r[8], r[9], r[10], r[5], r[6], r[7]))  # PN, PE, PD, VN, VE, VD
+        elif r[0] == "CTUN":
+            sp[-1] = (*sp[-1][:4], [0.0, 0.0, -r[4] / 1000.0])  # ThrOut
+    t0, t1 = att[0][0], att[-1][0]
+    # the log begins as PX4's do, on the ground and disarmed (3 s at the local frame's origin),
+    # so that the segmentation finds the ground from the log itself
+    ground = range(t0 - 3_000_000, t0, 20_000)
+    att = [(t, [1.0, 0.0, 0.0, 0.0]) for t in ground] + att
+    sp = [(t, 0.0, 0.0, 0.0, [0.0, 0.0, 0.0]) for t in ground] + sp
+    pos = [(t, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0) for t in ground] + pos
+    status = [(t, 1, 4) for t in ground[::25]] + [(t, 2, 14) for t in range(t0, t1, 500_000)]
+    landed = [(t, True) for t in ground[::25]] + [(t, False) for t in range(t0, t1, 500_000)]
+    write_ulog(path, {
+        "vehicle_attitude": ([("uint64_t", "timestamp"), ("float[4]", "q")], att),
+        "vehicle_attitude_setpoint": ([("uint64_t", "timestamp"), ("float", "roll_body"), ("float", "pitch_body"),
+                                       ("float", "yaw_body"), ("float[3]", "thrust_body")], sp),
+        "vehicle_local_position": ([("uint64_t", "timestamp")] + [("float", n) for n in ("x", "y", "z", "vx", "vy", "vz")],
+                                   pos),
+        "vehicle_status": ([("uint64_t", "timestamp"), ("uint8_t", "arming_state"), ("uint8_t", "nav_state")], status),
+        "vehicle_land_detected": ([("uint64_t", "timestamp"), ("bool", "landed")], landed),
+    }, {"MAV_TYPE": 2.0, "SYS_AUTOSTART": 4001.0})
+
+
+def test_a_known_vehicle_logged_as_ulog_is_recovered(tmp_path):
+    """The same known vehicle, logged in PX4's format (a ULog this test writes): the same values
+    recovered within the same tolerances as from its DataFlash log."""
+    from slflc.scenario import parse_scenario
+    from slflc.vehicle import log_identification as li
+    from slflc.vehicle.logs.read import log_format, read_flight
+
+    _, rows = fly_known_vehicle()
+    path = tmp_path / "known.bin"  # the name says nothing: the content does
+    known_vehicle_as_ulog(path, rows)
+    assert log_format(path) == "ulog"
+    table = read_flight(path)
+    assert table.airframe["simulated_airframe"] == "quad_x" and table.source == "PX4 ULog"
+    result = li.identify_log(table)
+    own = li.simulator_attitude_response(parse_scenario({"name": "own", "vehicle": {"airframe": "quad_x"}}, "own"))
+    td = result["thrust_drag_wind"]
+    assert td["hover_thrust"] == pytest.approx(KNOWN["hover_thrust"], abs=0.01)
+    assert td["drag_per_mass"] == pytest.approx(KNOWN["linear_drag"] / KNOWN["mass"], abs=0.03)
+    assert abs(td["wind_x"]) < 0.3 and abs(td["wind_y"]) < 0.3
+    for axis in ("roll", "pitch"):
+        expected = own[axis]["total_lag"] + KNOWN["setpoint_delay"] + KNOWN["attitude_time_constant"]
+        assert result["attitude"][axis]["total_lag"] == pytest.approx(expected, abs=0.02), (axis, own)
