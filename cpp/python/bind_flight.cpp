@@ -488,7 +488,8 @@ void bind_simulation(nb::module_& m) {
     m.def(
         "simulate_many",
         [](const std::vector<FlightConfig>& configs, int threads, bool columns) {
-            if (threads < 0) throw nb::value_error("threads: must be >= 0 (0: every core)");
+            if (threads < 0 || threads > 1024)
+                throw nb::value_error("threads: must be in [0, 1024] (0: every core)");
             std::vector<BatchFlight> flights;
             {
                 nb::gil_scoped_release release;

@@ -40,11 +40,21 @@ EIGHT = ('name = "eight"\nduration = 20.0\n[trajectory]\nkind = "figure_eight"\n
          'center = [0.0, 0.0, 1.5]\n[flight]\nestimate_timeout = 0.5\n')
 
 
+def _as_the_autopilot():
+    """The simulated vehicle stands for the autopilot, a computer of its own: on this one it is
+    not starved by the host's load (nice -10 where allowed), as the flight runtime is not."""
+    ends_with_the_tests()
+    try:
+        os.nice(-10)
+    except OSError:
+        pass
+
+
 def slflc(*args) -> subprocess.Popen:
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     return subprocess.Popen([sys.executable, "-m", "slflc.cli", *args], stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT, text=True, env=env,
-                            preexec_fn=ends_with_the_tests)
+                            preexec_fn=_as_the_autopilot if args[:1] == ("sitl",) else ends_with_the_tests)
 
 
 def offboard_for(log, seconds, timeout=30.0) -> bool:

@@ -71,3 +71,16 @@ def test_the_seeds_summary_compares_every_law_with_sl_flc():
     case = s["ideal"]["case_I"]
     assert set(case["laws"]) == {"flc", "sl_flc"} and "calibrated" not in s
     assert case["against_sl_flc"]["flc"]["mean_euclidean_error_m"]["verdict"] == "lower"
+
+
+def test_a_certain_but_negligible_difference_is_the_same_not_lower():
+    """Two laws whose errors differ by 2e-7 m on every seed (frozen-gain SL-FLC against its
+    PID): the paired interval excludes zero, but the difference means nothing."""
+    base = 0.0215 + 0.0001 * np.random.default_rng(3).standard_normal(10)
+    a, b = rows("sl_flc", base + 2e-7), rows("pid_equivalent", base)
+    c = statistics.paired_comparison(a, b)
+    assert c["verdict"] == "the_same" and c["difference"]["ci95"][0] > 0
+    law_stats = {"sl_flc": statistics.law_statistics(a), "pid_equivalent": statistics.law_statistics(b)}
+    text = prose.seed_comparison_sentence("case_I", "sl_flc", "pid_equivalent",
+                                          {statistics.MEASURES[0]: c}, law_stats)
+    assert "the same" in text and " is higher" not in text

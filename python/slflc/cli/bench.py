@@ -123,7 +123,7 @@ def slflc_batch(flights: int | None = None, repeats: int = 2) -> dict:
     import os
 
     threads = os.cpu_count() or 1
-    flights = flights or 4 * threads
+    flights = flights or 16 * threads  # many per thread: the batch's last flight ends a short tail
     scenario = parse_scenario({"duration": 60.0})
     configs = [flight_config(scenario, "sl_flc", seed) for seed in range(1, flights + 1)]
     wall = best_of(repeats, lambda: _core.simulate_many(configs, threads=0))
@@ -245,6 +245,21 @@ PEER_ROWS = {
 }
 
 
+def saved_peers(path) -> dict:
+    """The figures of a saved ``slflc bench --peers --json`` run (its last line)."""
+    from slflc.core.errors import InputError
+
+    with open(path) as f:
+        lines = f.read().strip().splitlines()
+    try:
+        figures = json.loads(lines[-1]) if lines else None
+    except ValueError:
+        figures = None
+    if not isinstance(figures, dict) or "slflc_flight_realtime_factor" not in figures:
+        raise InputError(f"--table-from: {path}: not the output of `slflc bench --peers --json`")
+    return figures
+
+
 def peers_table(figures: dict) -> str:
     """The Markdown table of a ``--peers`` run (a skipped peer says why)."""
     lines = ["| figure | measured | what it measures |", "| --- | --- | --- |"]
@@ -275,9 +290,10 @@ def bench(as_json: bool, quick: bool, beside_peers: bool, as_table: bool, table_
     """Measure the speed of the core, the binding, the studies, the simulator and the campaign
     engine (with --peers: beside RotorPy and crazyflow)."""
     if table_from:
-        with open(table_from) as f:
-            click.echo(peers_table(json.loads(f.read().strip().splitlines()[-1])))
+        click.echo(peers_table(saved_peers(table_from)))
         return
+    if as_table and not beside_peers:
+        raise click.UsageError("--table: the table is of a --peers run; add --peers")
     figures = peers(quick=quick) if beside_peers else run(quick=quick)
     if as_json:
         click.echo(json.dumps(figures))

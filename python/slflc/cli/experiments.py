@@ -156,8 +156,10 @@ def calibrate(out_dir, trials, sampler_seed, storage, noise_from) -> None:
         for line in skipped:
             click.echo(f"note: left out: {line}", err=True)
         for key, (value, log) in real_bounds.items():
-            click.echo(f"{key}: searched up to {value:.4g}, the largest of {len(levels)} real "
-                       f"flights ({log})")
+            top = calibration.FITTED[key][1]
+            click.echo(f"{key}: the largest level of {len(levels)} real flights is {value:.4g} ({log}); "
+                       + ("searched up to it" if value < top else f"above the search range's {top:g}: "
+                          "binds nothing"))
     result = calibration.calibrate(out_dir, trials=trials, sampler_seed=sampler_seed,
                                    storage=storage, progress=sys.stderr.isatty(),
                                    real_bounds=real_bounds)

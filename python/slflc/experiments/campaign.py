@@ -930,7 +930,10 @@ class Engine:
         if self.scheduler is None:
             self.cluster = LocalCluster(n_workers=self.workers or os.cpu_count() or 1,
                                         threads_per_worker=1, processes=True,
-                                        dashboard_address=None, silence_logs=logging.ERROR)
+                                        dashboard_address=None, silence_logs=logging.CRITICAL,
+                                        # no dashboard, and its HTTP server (which starts
+                                        # anyway) on a free port: no clash with another cluster
+                                        scheduler_kwargs={"dashboard": False, "dashboard_address": ":0"})
             self.client = Client(self.cluster)
         else:
             self.client = _connect(self.scheduler)
@@ -1072,6 +1075,8 @@ def _run_locked(campaign, out_dir, scheduler, workers, progress, flush_rows, flu
     run = _Run(campaign, set(before.rows["hash"]), PartWriter(out_dir, flush_rows, flush_s), on_row)
     series = str(out_dir / "series") if campaign.time_series else None
     own = engine is None
+    if own and len(set(before.rows["hash"])) >= total:
+        scheduler = "serial"  # every flight is already done: no cluster to start for none left
     engine = engine or Engine(scheduler, workers)
     try:
         if own:

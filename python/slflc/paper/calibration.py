@@ -71,8 +71,13 @@ class Calibration:
     real_bounds: dict = field(default_factory=dict)
 
     def provenance(self) -> dict:
-        """Which keys were bounded by real flights (and by what), which fitted to the paper."""
-        return {"bounded_by_real_flights": {k: [v, Path(log).name] for k, (v, log) in self.real_bounds.items()},
+        """Which keys real flights bounded (the level and the flight), which real levels lay
+        above the search range (measured, binding nothing), and which keys were fitted to the
+        paper (all of them, within their ranges)."""
+        binding = {k: b for k, b in self.real_bounds.items() if b[0] < FITTED[k][1]}
+        return {"bounded_by_real_flights": {k: [v, Path(log).name] for k, (v, log) in binding.items()},
+                "measured_above_the_search_range": {k: [v, Path(log).name] for k, (v, log)
+                                                    in self.real_bounds.items() if k not in binding},
                 "fitted_to_the_paper": [k for k in FITTED]}
 
     def as_json(self) -> dict:
@@ -88,16 +93,17 @@ class Calibration:
                  f"# (objective {self.objective:.4f} after {self.trials} trials, seeds "
                  f"{', '.join(map(str, self.seeds))}); vehicle_model = \"calibrated\" uses them."]
         for k, (v, log) in self.real_bounds.items():
-            lines.append(f"# {k} searched up to {v:.4g}, the largest level real flights show "
-                         f"({Path(log).name})")
+            lines.append(f"# {k}: the largest level real flights show is {v:.4g} ({Path(log).name}); "
+                         + ("searched up to it" if v < FITTED[k][1]
+                            else f"above the search range's {FITTED[k][1]:g}: binds nothing"))
         lines.append("[unmodelled]")
         lines += [f"{k} = {v!r}" for k, v in self.parameters.items()]
         lines.append("\n[provenance]")
         lines.append(f"fitted_to_the_paper = {toml_value(self.provenance()['fitted_to_the_paper'])}")
-        if self.real_bounds:
-            lines.append("\n[provenance.bounded_by_real_flights]")
-            lines += [f"{k} = {toml_value(v)}"
-                      for k, v in self.provenance()["bounded_by_real_flights"].items()]
+        for table in ("bounded_by_real_flights", "measured_above_the_search_range"):
+            if self.provenance()[table]:
+                lines.append(f"\n[provenance.{table}]")
+                lines += [f"{k} = {toml_value(v)}" for k, v in self.provenance()[table].items()]
         return "\n".join(lines) + "\n"
 
 

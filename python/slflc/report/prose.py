@@ -13,6 +13,7 @@ import numpy as np
 
 from slflc.sim.response import Response
 from slflc.scenario.schema import LAW_LABELS
+from slflc.report import statistics
 
 #: Below this largest relative change (%) SL-FLC's gains are said to "hardly change".
 HARDLY_CHANGE_PCT = 5.0
@@ -897,9 +898,13 @@ def seed_comparison_sentence(case: str, reference: str, law: str, comparison: Ma
     f = ".4f" if max(abs(lo), abs(hi)) >= 1e-3 else ".1e"  # a difference below 1 mm: its digits
     diff = (f"{d['mean']:+{f}} m [{lo:+{f}}, {hi:+{f}}] on the {c['pairs']} seeds both "
             "completed")
+    if c["verdict"] == "the_same":
+        return (head + f"; {label(reference)} minus {label(law)}, {diff}, lies within "
+                f"{statistics.RESOLUTION_M * 1000:g} mm of zero: the same, to the resolution of "
+                "these errors.")
     if c["verdict"] == "indistinguishable":
-        overlap = ("their intervals overlap" if c["intervals_overlap"]
-                   else "though their own intervals do not overlap")
+        overlap = ("the laws' own intervals overlap too" if c["intervals_overlap"]
+                   else "though the laws' own intervals do not overlap")
         return (head + f"; {label(reference)} minus {label(law)}, {diff}, includes zero: "
                 f"indistinguishable over these seeds ({overlap}).")
     return (head + f"; {label(reference)} minus {label(law)}: {diff}, so {label(reference)} is "

@@ -50,16 +50,24 @@ def law_statistics(rows: Sequence[Mapping]) -> dict:
             **{m: interval([r[m] for r in done]) for m in MEASURES}}
 
 
+#: a difference of tracking errors smaller than this is no difference (m): a tenth of a
+#: millimetre, half the motion capture's position noise
+RESOLUTION_M = 1e-4
+
+
 def paired_comparison(a: Sequence[Mapping], b: Sequence[Mapping], measure: str = MEASURES[0]) -> dict:
     """Law a against law b on the seeds both completed: the mean and 95 % interval of a - b,
-    whether a is ``lower``, ``higher``, ``indistinguishable`` (the interval includes zero) or
-    ``not_comparable`` (fewer than two such seeds), and whether the laws' own intervals overlap."""
+    whether a is ``lower``, ``higher``, ``indistinguishable`` (the interval includes zero),
+    ``the_same`` (the whole interval within :data:`RESOLUTION_M` of zero: a difference too small
+    to mean anything, however certain) or ``not_comparable`` (fewer than two such seeds), and
+    whether the laws' own intervals overlap."""
     by_seed = {r["seed"]: r for r in b if not _failed(r)}
     pairs = [(r[measure], by_seed[r["seed"]][measure]) for r in a
              if not _failed(r) and r["seed"] in by_seed]
     d = interval([x - y for x, y in pairs])
     lo_hi = d["ci95"]
     verdict = ("not_comparable" if lo_hi is None
+               else "the_same" if -RESOLUTION_M < lo_hi[0] and lo_hi[1] < RESOLUTION_M
                else "indistinguishable" if lo_hi[0] <= 0.0 <= lo_hi[1]
                else "lower" if lo_hi[1] < 0.0 else "higher")
     ia = interval([r[measure] for r in a if not _failed(r)])["ci95"]

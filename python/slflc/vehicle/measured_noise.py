@@ -88,8 +88,7 @@ def bounds(paths) -> tuple[dict, list[dict], list[str]]:
         except InputError as exc:
             skipped.append(str(exc))
     if not levels:
-        raise InputError("--noise-from: no usable flight in " + ", ".join(map(str, paths))
-                         + (f" ({skipped[0]})" if skipped else ""))
+        raise InputError(f"--noise-from: no usable flight in {len(skipped)} file(s): " + "; ".join(skipped))
     out = {}
     for key in ("gyro_vibration", "velocity_noise"):
         measured = [(m[key], m["log"]) for m in levels if m[key] is not None and math.isfinite(m[key])]
