@@ -161,10 +161,15 @@ def test_logs_without_a_usable_flight_are_refused_for_what_they_are(path, says, 
 @pytest.mark.parametrize("name", FLIGHTS)
 def test_identify_writes_a_scenario_and_a_report_on_every_usable_flight(name, tmp_path):
     """Every usable flight's identified vehicle is one the simulator takes (a total delay of
-    0.2 s and more included) and comes with its report."""
-    r = _identify(LOGS / "ardupilot" / name, tmp_path)
-    assert r.returncode == 0, r.stdout + r.stderr
+    0.2 s and more included) and comes with its report (the fit is the other tests', cached)."""
+    from slflc.scenario import Scenario
+    from slflc.vehicle import log_identification as li
+
+    _, result, _, _ = identified(name)
+    result = dict(result)
+    tables, _ = li.scenario_tables(result, Scenario(), None)
     out = tmp_path / "out"
+    li.write(result, tables, Scenario(), out)
     assert (out / "report.html").stat().st_size > 10_000  # the figures are embedded
     assert "Held out" in (out / "report.md").read_text()
     for args in (["analyze", str(out / "scenario.toml"), "--no-flights", "--json"],
@@ -288,6 +293,7 @@ KNOWN = {"setpoint_delay": 0.05, "attitude_time_constant": 0.05, "linear_drag": 
          "hover_thrust": 0.5}
 
 
+@lru_cache(maxsize=None)
 def fly_known_vehicle(rate_hz=50.0, duration=120.0, seed=5):
     """The simulated vehicle (the core's, with KNOWN's unmodelled delay and lag and drag) under
     random roll and pitch steps damped by its speed, thrust varying about hover; its true state
