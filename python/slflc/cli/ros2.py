@@ -9,9 +9,28 @@ from pathlib import Path
 import click
 
 from slflc.cli.errors import ConfigurationError, fail_on_value_error
-from slflc.cli.options import duration_option, hover_thrust_option, scenario_argument, scenario_from, writable_file
+from slflc.cli.options import (duration_option, hover_thrust_option, scenario_argument, scenario_from,
+                               writable_dir, writable_file)
 from slflc.scenario.overrides import FLY_DEFAULT_LAW, fly_law, with_overrides
 from slflc.scenario.schema import LAWS
+
+
+class _Named:
+    """What a click callback reads of its parameter: the option's name."""
+
+    def __init__(self, name: str):
+        self.opts = [name]
+
+
+def check_ros_names(namespace: str, mocap_topic: str | None) -> None:
+    """--namespace and --mocap-topic as ROS 2 names (rclpy's rules), each refused in one line."""
+    from slflc.integrations.ros2 import environment
+
+    for option, value, kind in (("--namespace", namespace, "namespace"),
+                                ("--mocap-topic", mocap_topic, "topic")):
+        why = environment.invalid_name(value, kind) if value else None
+        if why is not None:
+            raise ConfigurationError(f"{option}: {value!r} is no ROS 2 {kind} name ({why})")
 
 
 @click.group()
@@ -55,6 +74,14 @@ def fly(scenario_file, law, log_path, bag_dir, clock, duration, namespace, targe
 
     if bag_dir is not None and bag_dir.exists():
         raise ConfigurationError(f"--bag: {bag_dir} exists (a bag is written into a new folder)")
+    if bag_dir is not None:
+        writable_dir(None, _Named("--bag"), bag_dir.absolute().parent)
+    if mocap_topic is not None and not mocap_topic.strip():
+        raise ConfigurationError("--mocap-topic: an empty name (give the motion-capture topic)")
+    if mocap_topic is None and mocap_type != "pose":
+        raise ConfigurationError("--mocap-type: needs --mocap-topic (the estimate is vehicle_odometry "
+                                 "without it)")
+    check_ros_names(namespace, mocap_topic)
     source = str(scenario_file or "scenario")
     scenario = scenario_from(scenario_file)
     law = fly_law(scenario, law, source)

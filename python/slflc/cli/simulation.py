@@ -50,7 +50,7 @@ def simulate(scenario_file, laws, trajectory, airframe, duration, old_duration, 
                       if law != "improvement_pct"})
 
 
-@click.command()
+@click.command(short_help="SL-FLC's stability per axis, predicted and flown.")
 @scenario_argument
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")
 @click.option("--flights/--no-flights", default=True, show_default=True,

@@ -100,10 +100,14 @@ def fly(scenario_file, connection, law, log_path, clock, duration, target_system
 @click.option("--ros2", "ros2", is_flag=True,
               help="Serve PX4's ROS 2 topics (/fmu/out, /fmu/in) instead of MAVLink (slflc[ros2]).")
 @click.option("--namespace", default="", help="With --ros2: PX4's UXRCE_DDS_NS (topics /NS/fmu/...).")
+@click.option("--priority", type=click.Choice(["normal", "high", "realtime"]), default="normal",
+              show_default=True,
+              help="Scheduling priority (as `slflc fly`'s): the simulated vehicle stands for an "
+                   "autopilot, a computer of its own; high keeps a busy host from starving it.")
 @fail_on_value_error
 def sitl(scenario_file, connection, autopilot, lockstep, speed, duration, seed, airframe,
          guid_options, mocap_connection, on_ground, hover_thrust, system_id, signing_key, ros2,
-         namespace) -> None:
+         namespace, priority) -> None:
     """Run the simulated vehicle as a MAVLink autopilot (PX4 or ArduPilot flavour), reporting
     its airframe's MAV_TYPE (tricopter 15, quadrotor 2, hexarotor 13).
 
@@ -119,6 +123,14 @@ def sitl(scenario_file, connection, autopilot, lockstep, speed, duration, seed, 
 
     scenario = with_overrides(scenario_from(scenario_file), str(scenario_file or "scenario"),
                               seed=seed, airframe=airframe)
+    if ros2:
+        from slflc.cli.ros2 import check_ros_names
+
+        check_ros_names(namespace, None)
+    if priority != "normal":
+        from slflc.vehicle.offboard import raise_priority
+
+        click.echo(f"running at {raise_priority(priority)}", err=True)
     if ros2:
         sim = ros2_vehicle(scenario, autopilot, lockstep, mocap_connection, signing_key,
                            speed=speed, duration=duration, on_ground=on_ground,

@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from slflc.core.errors import InputError
+from slflc.core.laws import LAWS
 from slflc.experiments import campaign as campaigns
 from slflc.scenario.schema import ScenarioError
 from slflc.scenario.files import parse_scenario, scenario_toml
@@ -71,8 +72,8 @@ class TuneSetup:
 
     @property
     def space(self) -> dict:
-        """The law's searched keys and ranges (:data:`LAW_SPACES`)."""
-        return LAW_SPACES[self.law]
+        """The law's searched keys and ranges (:data:`LAW_SPACES`; none: its gains only)."""
+        return LAW_SPACES.get(self.law, {})
 
     def digest(self) -> str:
         blob = json.dumps({"flights": self.flights, "gains": self.gains, "second": self.second,
@@ -90,11 +91,11 @@ def make_setup(scenario, seeds: int = 3, duration: float | None = None, campaign
     base = scenario.model_dump(mode="json")  # best.toml is this with the best parameters
     if second is not None and second not in SECOND_OBJECTIVES:
         raise InputError(f"--second: must be one of {', '.join(SECOND_OBJECTIVES)} (got {second!r})")
-    if law not in LAW_SPACES:
-        raise InputError(f"--controller: must be one of {', '.join(LAW_SPACES)} (got {law!r})")
-    gains = gains or not LAW_SPACES[law]
+    if law not in LAWS:
+        raise InputError(f"--controller: must be one of {', '.join(LAWS)} (got {law!r})")
+    gains = gains or not LAW_SPACES.get(law)
     if campaign is not None:
-        tuned = {f"controller.{k}" for k in LAW_SPACES[law]}
+        tuned = {f"controller.{k}" for k in LAW_SPACES.get(law, {})}
         if gains:
             tuned |= {"controller.position_gains_desired", "controller.velocity_gains_desired",
                       "controller.position_gains_initial", "controller.velocity_gains_initial"}
@@ -144,7 +145,7 @@ def apply_params(data: dict, params: dict, gains: bool, law: str = LAW) -> dict:
     """A scenario dump with a trial's parameters set, flown by ``law`` (a new dict)."""
     data = copy.deepcopy(data)
     c = data["controller"]
-    for key in LAW_SPACES[law]:
+    for key in LAW_SPACES.get(law, {}):
         c[key] = [float(params[f"{key}[{i}]"]) for i in range(3)]
     if gains:
         for i, axis in enumerate(AXES):

@@ -604,8 +604,8 @@ def _report_differences(rep: Report, summary: dict, cases: list[str],
         bullets.append(prose.learning_sentence(
             learning, prose.span([v for c in controllers for v in c.dead_zone_position], "m"),
             prose.span([v for c in controllers for v in c.dead_zone_velocity], "m/s")))
-    laws = [law for law in ("flc_i", "dob_flc", "pid_equivalent", "l1", "indi")
-            if all(law in summary[c] for c in cases)]
+    laws = [law for law in REPORT_LAWS if law not in ("flc", "sl_flc")  # the baselines
+            and all(law in summary[c] for c in cases)]
     if "dob_flc" in laws and all("sl_flc" in summary[c] for c in cases):
         bandwidth = prose.span([v for c in controllers for v in c.observer_gains], "/s")
         bullets.append(prose.baselines_sentence(summary, case_studies.PAPER, cases, laws, bandwidth))

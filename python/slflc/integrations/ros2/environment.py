@@ -42,6 +42,33 @@ def px4_types():
     return importlib.import_module("px4_msgs.msg")
 
 
+def px4_topic(px4, direction: str, name: str, namespace: str = "") -> str:
+    """The topic PX4's bridge uses for ``name`` (a key of px4_topics.OUT or IN), versioned as the
+    px4_msgs type at hand declares (its ``MESSAGE_VERSION``; older px4_msgs have none)."""
+    kind = (px4_topics.OUT if direction == "out" else px4_topics.IN)[name]
+    version = int(getattr(getattr(px4, kind), "MESSAGE_VERSION", 0) or 0)
+    return px4_topics.topic(direction, name, namespace, version)
+
+
+def invalid_name(value: str, kind: str) -> str | None:
+    """Why ``value`` is no valid ROS 2 ``kind`` ("namespace" or "topic") name, or None (rclpy's
+    rules; None too where rclpy is missing: the command refuses for that)."""
+    try:
+        if kind == "namespace":
+            from rclpy.validate_namespace import validate_namespace as validate
+            value = "/" + value.strip("/") if value.strip("/") else "/"
+        else:  # as the node will use it: a relative name under the root namespace
+            from rclpy.validate_full_topic_name import validate_full_topic_name as validate
+            value = value if value.startswith("/") else "/" + value
+    except ImportError:
+        return None
+    try:
+        validate(value)
+    except Exception as exc:  # noqa: BLE001 -- rclpy's Invalid*NameException
+        return " ".join(str(exc).split())[:160]
+    return None
+
+
 def px4_qos():
     """PX4's QoS for the /fmu topics: best effort, transient local, keep last 1."""
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy

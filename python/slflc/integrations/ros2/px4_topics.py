@@ -23,8 +23,16 @@ IN = {
 MESSAGES = tuple(sorted(set(OUT.values()) | set(IN.values())))
 
 
-def topic(direction: str, name: str, namespace: str = "") -> str:
-    """``/[namespace/]fmu/{in,out}/name``, as PX4's bridge names them (a namespace for a second
-    vehicle: PX4's ``UXRCE_DDS_NS``)."""
+def topic(direction: str, name: str, namespace: str = "", version: int = 0) -> str:
+    """``/[namespace/]fmu/{in,out}/name[_vN]``, as PX4's bridge names them: a namespace for a
+    second vehicle (PX4's ``UXRCE_DDS_NS``), and since PX4 v1.16 the message's version as a
+    suffix where its definition declares ``MESSAGE_VERSION`` = N > 0 (version 0: no suffix)."""
     prefix = f"/{namespace.strip('/')}" if namespace.strip("/") else ""
-    return f"{prefix}/fmu/{direction}/{name}"
+    suffix = f"_v{int(version)}" if version else ""
+    return f"{prefix}/fmu/{direction}/{name}{suffix}"
+
+
+def unversioned(name: str) -> str:
+    """A topic's last part without PX4's ``_vN`` suffix (``vehicle_status_v4`` -> ``vehicle_status``)."""
+    base, sep, version = name.rpartition("_v")
+    return base if sep and version.isdigit() else name

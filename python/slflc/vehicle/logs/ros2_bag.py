@@ -12,13 +12,15 @@ from slflc.core.errors import InputError
 from slflc.integrations.ros2 import bag
 from slflc.vehicle import frames
 from slflc.vehicle.logs import table
+from slflc.integrations.ros2 import px4_topics
 from slflc.vehicle.ros2 import messages
 
 ARMED = messages.ARMING_STATE_ARMED
 
 
 def _suffix(topic: str) -> str:
-    return topic.rsplit("/", 1)[-1]
+    """The topic's name without its folder and PX4's version suffix (``_vN``)."""
+    return px4_topics.unversioned(topic.rsplit("/", 1)[-1])
 
 
 def read(path) -> table.FlightTable:

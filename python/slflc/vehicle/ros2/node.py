@@ -65,7 +65,9 @@ class Ros2OffboardRuntime(OffboardLoop):
 
     # ---- topics ------------------------------------------------------------------------------
     def topic(self, direction: str, name: str) -> str:
-        return px4_topics.topic(direction, name, self.options.namespace)
+        if not name:  # the folder of the topics: /[ns/]fmu/out
+            return px4_topics.topic(direction, name, self.options.namespace)
+        return environment.px4_topic(self.px4, direction, name, self.options.namespace)
 
     def _subscribe(self) -> None:
         node, qos, px4, o = self.session.node, environment.px4_qos(), self.px4, self.options

@@ -55,7 +55,7 @@ class Ros2SimulatedVehicle(SimulatedFlight):
         self.trajectory_msg = None        # the last trajectory_setpoint
         self.next_status = 0.0
         node, qos, px4 = self.session.node, environment.px4_qos(), self.px4
-        topic = lambda d, n: px4_topics.topic(d, n, options.namespace)  # noqa: E731
+        topic = lambda d, n: environment.px4_topic(px4, d, n, options.namespace)  # noqa: E731
         self.pubs = {name: node.create_publisher(getattr(px4, kind), topic("out", name), qos)
                      for name, kind in px4_topics.OUT.items()}
         node.create_subscription(px4.OffboardControlMode, topic("in", "offboard_control_mode"),

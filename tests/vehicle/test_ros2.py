@@ -186,12 +186,20 @@ PX4_USER_CLIENT = textwrap.dedent('''
     node = Node("px4_user")
     qos = QoSProfile(reliability=ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.TRANSIENT_LOCAL,
                      history=HistoryPolicy.KEEP_LAST, depth=1)
-    mode_pub = node.create_publisher(OffboardControlMode, "/fmu/in/offboard_control_mode", qos)
-    sp_pub = node.create_publisher(TrajectorySetpoint, "/fmu/in/trajectory_setpoint", qos)
-    cmd_pub = node.create_publisher(VehicleCommand, "/fmu/in/vehicle_command", qos)
+
+    def versioned(topic, kind):
+        # PX4 v1.16+: a message that declares MESSAGE_VERSION = N > 0 is on TOPIC_vN
+        version = getattr(kind, "MESSAGE_VERSION", 0)
+        return f"{topic}_v{version}" if version else topic
+
+    mode_pub = node.create_publisher(OffboardControlMode, versioned("/fmu/in/offboard_control_mode", OffboardControlMode), qos)
+    sp_pub = node.create_publisher(TrajectorySetpoint, versioned("/fmu/in/trajectory_setpoint", TrajectorySetpoint), qos)
+    cmd_pub = node.create_publisher(VehicleCommand, versioned("/fmu/in/vehicle_command", VehicleCommand), qos)
     state = {}
-    node.create_subscription(VehicleLocalPosition, "/fmu/out/vehicle_local_position", lambda m: state.update(pos=m), qos)
-    node.create_subscription(VehicleStatus, "/fmu/out/vehicle_status", lambda m: state.update(status=m), qos)
+    node.create_subscription(VehicleLocalPosition, versioned("/fmu/out/vehicle_local_position", VehicleLocalPosition),
+                             lambda m: state.update(pos=m), qos)
+    node.create_subscription(VehicleStatus, versioned("/fmu/out/vehicle_status", VehicleStatus),
+                             lambda m: state.update(status=m), qos)
 
     def command(c, p1=0.0, p2=0.0):
         m = VehicleCommand(command=c, param1=p1, param2=p2, target_system=1, target_component=1,
