@@ -74,7 +74,12 @@ def cases(d):
     })
 
 
-@pytest.mark.parametrize("name", list(cases(__import__("pathlib").Path("/d"))))
+#: the cases the inner loop runs (each is a process of its own, about a second); the rest are slow
+QUICK = ("missing scenario", "fly bad URL", "sitl speed NaN")
+
+
+@pytest.mark.parametrize("name", [n if n in QUICK else pytest.param(n, marks=pytest.mark.slow)
+                                  for n in cases(__import__("pathlib").Path("/d"))])
 def test_bad_input_is_one_line_and_exit_code_2(files, name):
     args, needle = cases(files)[name]
     result = run(*args)

@@ -291,7 +291,8 @@ def identify_slflc_log(log_file, scenario, scenario_file, law, mass, out_dir) ->
                f"drag {td.drag_per_mass:.4f} /s per kg, attitude beyond the simulator's: "
                f"{att.delay * 1000:.1f} ms delay and {att.time_constant * 1000:.1f} ms lag "
                f"(replay RMS {math.degrees(result.attitude_rms_error):.2f} deg), velocity noise "
-               f"{result.velocity_noise:.4f} m/s")
+               f"{result.velocity_noise:.4f} m/s (the simulator's own {result.baseline_velocity_noise:.4f}: "
+               f"[unmodelled] adds {result.tables['unmodelled']['velocity_noise']:.4g})")
     for table, keys in result.tables.items():
         click.echo(f"[{table}] " + ", ".join(f"{k} = {v:.5g}" for k, v in keys.items()))
     for warning in result.warnings:
