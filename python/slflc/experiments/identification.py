@@ -183,8 +183,6 @@ def replay_attitude_error(scenario, law: str, signals: dict, hover_thrust: float
     """The logged commands replayed through the simulated vehicle with the two [unmodelled] keys
     (see the module's notes). Each window starts at the logged position (height above the
     segment's ground), velocity and attitude; a window that crashes or diverges is left out."""
-    from slflc import _core
-
     cfg = configuration.flight_config(scenario, law)
     cfg.unmodelled.setpoint_delay = setpoint_delay
     cfg.unmodelled.attitude_time_constant = attitude_time_constant
