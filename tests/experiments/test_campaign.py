@@ -11,7 +11,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from slflc.experiments import campaign as campaigns
+from slflc.experiments import campaign as campaigns, campaign_spec, campaign_store
 
 SMALL = """
 name = "small"
@@ -38,8 +38,8 @@ def comparable(rows: pd.DataFrame) -> pd.DataFrame:
 
 
 def test_grid_expands_every_combination_for_every_law(tmp_path):
-    campaign = campaigns.load_campaign(write(tmp_path, SMALL))
-    flights = campaigns.expand(campaign)
+    campaign = campaign_spec.load_campaign(write(tmp_path, SMALL))
+    flights = campaign_spec.expand(campaign)
     assert len(flights) == 2 * 2 * 2
     assert len({f.hash for f in flights}) == len(flights)
     speeds = {f.factors["disturbances.wind.fans.speed_at_origin"] for f in flights}
@@ -65,7 +65,7 @@ def test_latin_hypercube_puts_one_point_in_each_stratum(tmp_path):
         low = 0.0
         high = 0.01
     """)
-    points = campaigns.design_points(campaigns.load_campaign(path))
+    points = campaign_spec.design_points(campaign_spec.load_campaign(path))
     assert len(points) == 7
     for key, (low, high) in {"controller.disturbance_learning_rates[2]": (0.1, 0.8),
                              "sensors.position_noise": (0.0, 0.01)}.items():
@@ -80,19 +80,19 @@ def test_per_axis_index_sets_one_axis_only(tmp_path):
         [factors."controller.position_learning_rates[1]"]
         values = [0.05]
     """)
-    (flight,) = campaigns.expand(campaigns.load_campaign(path))
+    (flight,) = campaign_spec.expand(campaign_spec.load_campaign(path))
     assert flight.scenario["controller"]["position_learning_rates"] == [0.02, 0.05, 0.03]
 
 
 @pytest.mark.slow
 def test_two_worker_cluster_and_an_existing_scheduler_give_the_same_rows_as_serial(tmp_path):
-    campaign = campaigns.load_campaign(write(tmp_path, SMALL))
+    campaign = campaign_spec.load_campaign(write(tmp_path, SMALL))
     serial = campaigns.run_campaign(campaign, tmp_path / "serial", "serial", progress=False)
     cluster = campaigns.run_campaign(campaign, tmp_path / "cluster", None, workers=2, progress=False)
     assert cluster.engine == "a LocalCluster of 2 workers"
     assert serial.flown == cluster.flown == 8
     a, b = comparable(serial.rows), comparable(cluster.rows)
-    assert list(a["hash"]) == sorted(f.hash for f in campaigns.expand(campaign))
+    assert list(a["hash"]) == sorted(f.hash for f in campaign_spec.expand(campaign))
     pd.testing.assert_frame_equal(a, b, check_exact=True)
     assert (a["exit_code"] == 0).all()
     # the same campaign on an existing cluster, reached through its scheduler's address
@@ -112,9 +112,9 @@ def test_two_worker_cluster_and_an_existing_scheduler_give_the_same_rows_as_seri
 
 KILLER = """
 import os, signal, sys
-from slflc.experiments import campaign as campaigns
+from slflc.experiments import campaign as campaigns, campaign_spec
 
-campaign = campaigns.load_campaign(sys.argv[1])
+campaign = campaign_spec.load_campaign(sys.argv[1])
 def kill_after_two(row, writer):
     if writer.written >= 2:
         os.kill(os.getpid(), signal.SIGKILL)
@@ -130,11 +130,11 @@ def test_a_killed_campaign_resumes_without_repeating_finished_flights(tmp_path):
     killer.write_text(KILLER)
     proc = subprocess.run([sys.executable, str(killer), str(path), str(out)], timeout=120)
     assert proc.returncode == -signal.SIGKILL
-    before = campaigns.done_hashes(out)
+    before = campaign_store.done_hashes(out)
     assert len(before) == 2
     assert not list((out / "flights").rglob(".*.tmp"))  # no half-written part file
 
-    campaign = campaigns.load_campaign(path)
+    campaign = campaign_spec.load_campaign(path)
     flown = []
     result = campaigns.run_campaign(campaign, out, "serial", progress=False,
                                     on_row=lambda row, writer: flown.append(row["hash"]))
@@ -160,7 +160,7 @@ def test_failed_and_refused_flights_are_recorded_and_the_campaign_goes_on(tmp_pa
         [factors."controller.disturbance_learning_rates"]
         values = [0.4, 0.4, 400.0]
     """)
-    result = campaigns.run_campaign(campaigns.load_campaign(path), tmp_path / "out", "serial",
+    result = campaigns.run_campaign(campaign_spec.load_campaign(path), tmp_path / "out", "serial",
                                     progress=False)
     rows = result.rows.sort_values("index").reset_index(drop=True)
     assert list(rows["exit_code"]) == [0, 1, 2]

@@ -11,7 +11,8 @@ import time
 
 import pytest
 
-from slflc.experiments import campaign as campaigns
+from slflc.experiments import campaign as campaigns, campaign_spec, campaign_store
+from slflc.core.storage import StorageError
 
 pytestmark = pytest.mark.slow  # campaigns in subprocesses, with faults
 
@@ -38,7 +39,7 @@ def run_cli(*args, timeout=180):
 
 
 def flights_once(out, expected):
-    rows = campaigns.read_rows(out)
+    rows = campaign_store.read_rows(out)
     assert len(rows) == expected and rows["hash"].is_unique
     return rows
 
@@ -47,13 +48,13 @@ def test_a_second_campaign_on_a_held_folder_is_one_line_and_exit_2(tmp_path):
     path = write(tmp_path)
     out = tmp_path / "out"
     out.mkdir()
-    with campaigns.FolderLock(out):
+    with campaign_store.FolderLock(out):
         busy = run_cli("campaign", str(path), "--out", str(out), "--serial", "--no-progress")
     assert busy.returncode == 2
     assert busy.stderr.count("\n") == 1 and "Traceback" not in busy.stderr
     assert busy.stderr.startswith(f"error: {out}: another slflc campaign is writing this folder "
                                   f"(pid {os.getpid()} since ")
-    assert campaigns.read_rows(out).empty
+    assert campaign_store.read_rows(out).empty
     done = run_cli("campaign", str(path), "--out", str(out), "--serial", "--no-progress")
     assert done.returncode == 0, done.stderr
     flights_once(out, 6)
@@ -80,12 +81,12 @@ def test_two_concurrent_campaigns_on_one_folder_fly_each_flight_once(tmp_path):
 def test_the_reader_keeps_one_row_a_hash_and_says_so(tmp_path):
     path = write(tmp_path)
     out = tmp_path / "out"
-    result = campaigns.run_campaign(campaigns.load_campaign(path), out, "serial", progress=False)
+    result = campaigns.run_campaign(campaign_spec.load_campaign(path), out, "serial", progress=False)
     assert result.notes == []
     # a second writer of an older version, without the lock, wrote the same flights again
     for part in (out / "flights").glob("controller=*/part-*.parquet"):
         shutil.copy(part, part.with_name("part-ffff" + part.name[4:]))
-    dataset = campaigns.read_dataset(out)
+    dataset = campaign_store.read_dataset(out)
     assert dataset.duplicates == 6 and len(dataset.rows) == 6 and dataset.rows["hash"].is_unique
     again = run_cli("campaign", str(path), "--out", str(out), "--serial", "--no-progress")
     assert again.returncode == 0
@@ -136,7 +137,7 @@ def test_a_full_tmpfs_is_one_line_exit_2_and_a_rerun_with_space_flies_each_fligh
     assert full.stderr.startswith(f"error: {out}/")
     assert "no space left on the device; free some space or choose another folder, and rerun" in full.stderr
     assert "fly on the next run" in full.stderr
-    kept = len(campaigns.read_rows(out))
+    kept = len(campaign_store.read_rows(out))
     assert no_temporaries(out) == []
     series_readable(out)  # whatever was written is whole
     subprocess.run(["mount", "-o", "remount,size=16m", str(small_tmpfs)], check=True)
@@ -157,7 +158,7 @@ def test_a_simulated_full_disk_on_series_is_not_a_flight_result_and_flies_again(
 
     path = write(tmp_path, SERIES)
     out = tmp_path / "out"
-    campaign = campaigns.load_campaign(path)
+    campaign = campaign_spec.load_campaign(path)
     real = pd.DataFrame.to_parquet
     written = []
 
@@ -169,13 +170,13 @@ def test_a_simulated_full_disk_on_series_is_not_a_flight_result_and_flies_again(
         return real(self, target, *args, **kwargs)
 
     monkeypatch.setattr(pd.DataFrame, "to_parquet", to_parquet)
-    with pytest.raises(campaigns.StorageError) as caught:
+    with pytest.raises(StorageError) as caught:
         campaigns.run_campaign(campaign, out, "serial", progress=False, flush_rows=1)
     message = str(caught.value)
     assert "\n" not in message and message.startswith(f"{out / 'series'}/")
     assert "no space left on the device" in message
     assert "2 flight(s) of this run written and kept; 1 flown but not written, and the 3 not flown" in message
-    rows = campaigns.read_rows(out)
+    rows = campaign_store.read_rows(out)
     assert len(rows) == 2 and (rows["exit_code"] == 0).all()  # the write error is no row
     monkeypatch.setattr(pd.DataFrame, "to_parquet", real)
     result = campaigns.run_campaign(campaign, out, "serial", progress=False)
@@ -187,7 +188,7 @@ def test_a_simulated_full_disk_on_series_is_not_a_flight_result_and_flies_again(
 def test_a_read_only_law_folder_keeps_the_other_laws_rows_and_flies_its_own_again(tmp_path, monkeypatch):
     path = write(tmp_path)
     out = tmp_path / "out"
-    campaign = campaigns.load_campaign(path)
+    campaign = campaign_spec.load_campaign(path)
     real = os.replace
 
     def replace(src, dst, *args, **kwargs):
@@ -196,12 +197,12 @@ def test_a_read_only_law_folder_keeps_the_other_laws_rows_and_flies_its_own_agai
         return real(src, dst, *args, **kwargs)
 
     monkeypatch.setattr(os, "replace", replace)
-    with pytest.raises(campaigns.StorageError) as caught:
+    with pytest.raises(StorageError) as caught:
         campaigns.run_campaign(campaign, out, "serial", progress=False, flush_rows=2)
     message = str(caught.value)
     assert message.startswith(f"{out / 'flights' / 'controller=flc'}: permission denied; "
                               "make it writable or choose another folder, and rerun")
-    rows = campaigns.read_rows(out)
+    rows = campaign_store.read_rows(out)
     assert set(rows["controller"]) == {"sl_flc"} and len(rows) >= 1
     assert no_temporaries(out) == []
     monkeypatch.setattr(os, "replace", real)
@@ -212,12 +213,12 @@ def test_a_read_only_law_folder_keeps_the_other_laws_rows_and_flies_its_own_agai
 def test_a_torn_or_empty_part_is_moved_aside_reported_and_its_flights_fly_again(tmp_path):
     path = write(tmp_path)
     out = tmp_path / "out"
-    campaigns.run_campaign(campaigns.load_campaign(path), out, "serial", progress=False)
+    campaigns.run_campaign(campaign_spec.load_campaign(path), out, "serial", progress=False)
     torn, = (out / "flights" / "controller=flc").glob("part-*.parquet")
     torn.write_bytes(torn.read_bytes()[: torn.stat().st_size // 2])
     empty = out / "flights" / "controller=sl_flc" / "part-0-empty.parquet"
     empty.write_bytes(b"")
-    assert len(campaigns.read_rows(out)) == 3  # the reader skips what it cannot read
+    assert len(campaign_store.read_rows(out)) == 3  # the reader skips what it cannot read
     again = run_cli("campaign", str(path), "--out", str(out), "--serial", "--no-progress")
     assert again.returncode == 0, again.stderr
     assert (f"note: {torn}: unreadable part file, moved aside to {torn.name}.corrupt; its flights "
@@ -232,7 +233,7 @@ def test_a_torn_or_empty_part_is_moved_aside_reported_and_its_flights_fly_again(
 KILL_IN_SERIES = """
 import os, signal, sys
 import pandas as pd
-from slflc.experiments import campaign as campaigns
+from slflc.experiments import campaign as campaigns, campaign_spec
 
 real = pd.DataFrame.to_parquet
 calls = []
@@ -247,7 +248,7 @@ def to_parquet(self, target, *args, **kwargs):
             os.kill(os.getpid(), signal.SIGKILL)
 
 pd.DataFrame.to_parquet = to_parquet
-campaigns.run_campaign(campaigns.load_campaign(sys.argv[1]), sys.argv[2], "serial",
+campaigns.run_campaign(campaign_spec.load_campaign(sys.argv[1]), sys.argv[2], "serial",
                        progress=False, flush_rows=1)
 """
 
@@ -261,8 +262,8 @@ def test_kill_9_during_a_series_write_leaves_no_unreadable_file(tmp_path):
     assert proc.returncode == -9
     assert len(series_readable(out)) == 2  # the torn third is under a temporary name only
     assert len(no_temporaries(out)) == 1
-    assert len(campaigns.read_rows(out)) == 2
-    result = campaigns.run_campaign(campaigns.load_campaign(path), out, "serial", progress=False)
+    assert len(campaign_store.read_rows(out)) == 2
+    result = campaigns.run_campaign(campaign_spec.load_campaign(path), out, "serial", progress=False)
     assert result.skipped == 2 and result.flown == 4
     assert no_temporaries(out) == []
     assert len(series_readable(out)) == 6
@@ -299,7 +300,7 @@ def test_a_cluster_without_workers_for_the_stated_time_says_so_and_keeps_the_row
 
             started = time.monotonic()
             with pytest.raises(campaigns.ClusterLost) as caught:
-                campaigns.run_campaign(campaigns.load_campaign(path), out, progress=False,
+                campaigns.run_campaign(campaign_spec.load_campaign(path), out, progress=False,
                                        flush_rows=1, on_row=lose_every_worker, engine=engine)
             waited = time.monotonic() - started
     finally:
@@ -311,9 +312,9 @@ def test_a_cluster_without_workers_for_the_stated_time_says_so_and_keeps_the_row
     assert message.startswith(f"--scheduler {address}: no workers for 2 s (")
     assert "start workers (or fly on the embedded LocalCluster) and rerun" in message
     assert "\n" not in message and waited < 30
-    kept = campaigns.read_rows(out)
+    kept = campaign_store.read_rows(out)
     assert 1 <= len(kept) < 16 and f"{len(kept)} flight(s) of this run written and kept" in message
-    result = campaigns.run_campaign(campaigns.load_campaign(path), out, "serial", progress=False)
+    result = campaigns.run_campaign(campaign_spec.load_campaign(path), out, "serial", progress=False)
     assert result.skipped == len(kept) and result.flown == 16 - len(kept)
     flights_once(out, 16)
 
@@ -333,8 +334,8 @@ def test_a_million_point_design_flies_its_first_flight_within_seconds(tmp_path):
         high = 1000000000
         integer = true
     """)
-    campaign = campaigns.load_campaign(path)
-    assert campaigns.flight_count(campaign) == 1_000_000
+    campaign = campaign_spec.load_campaign(path)
+    assert campaign_spec.flight_count(campaign) == 1_000_000
 
     class Enough(Exception):
         pass
@@ -347,6 +348,6 @@ def test_a_million_point_design_flies_its_first_flight_within_seconds(tmp_path):
         campaigns.run_campaign(campaign, tmp_path / "out", "serial", progress=False, flush_rows=1,
                                on_row=stop)
     assert time.monotonic() - started < 10  # the eager expansion took minutes before the first
-    assert len(campaigns.read_rows(tmp_path / "out")) == 1
+    assert len(campaign_store.read_rows(tmp_path / "out")) == 1
     manifest = (tmp_path / "out" / "campaign.json").read_text()
     assert '"flights": 1000000' in manifest

@@ -4,7 +4,7 @@ wind_runs build, with the same level and run."""
 
 import pytest
 
-from slflc.experiments import campaign as campaigns
+from slflc.experiments import campaign_spec
 from slflc.scenario.files import parse_scenario
 from slflc.paper import case_studies
 
@@ -12,9 +12,9 @@ from slflc.paper import case_studies
 @pytest.mark.parametrize("name, jobs", [("stats_mass_drop.toml", case_studies.mass_drop_runs),
                                         ("stats_wind.toml", case_studies.wind_runs)])
 def test_statistics_campaign_flies_the_statistics_runs(name, jobs):
-    spec = campaigns.packaged_campaign(name)
+    spec = campaign_spec.packaged_campaign(name)
     spec.controllers = ["flc"]
-    flights = campaigns.expand(spec)
+    flights = campaign_spec.expand(spec)
     expected = jobs()
     assert len(flights) == len(expected)
     for f, job in zip(flights, expected):

@@ -8,7 +8,7 @@ import sys
 import optuna
 import pytest
 
-from slflc.experiments import campaign as campaigns
+from slflc.experiments import campaign as campaigns, campaign_flight
 from slflc.experiments import tune as tuning
 from slflc.scenario.files import load_scenario
 from slflc.paper.case_studies import scenario_path
@@ -60,8 +60,8 @@ def test_a_small_study_is_no_worse_than_the_paper_resumes_and_writes_a_loadable_
 
 def test_an_unstable_trial_is_refused_before_any_flight(tmp_path, setup, monkeypatch):
     flown = []
-    real_fly_batch = campaigns.fly_batch
-    monkeypatch.setattr(campaigns, "fly_batch",
+    real_fly_batch = campaign_flight.fly_batch
+    monkeypatch.setattr(campaign_flight, "fly_batch",
                         lambda b, s=None: flown.extend(b) or real_fly_batch(b, s))
     unstable = {**tuning.paper_params(setup), **{f"disturbance_learning_rates[{i}]": 20.0 for i in range(3)}}
     study = optuna.create_study(storage=f"sqlite:///{tmp_path / 'study.db'}",

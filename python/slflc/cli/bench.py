@@ -13,7 +13,7 @@ from slflc.report.summary import machine
 from slflc.paper import reproduce, second_order
 from slflc.scenario.configuration import flight_config
 from slflc.scenario.files import parse_scenario
-from slflc.experiments import campaign as campaigns
+from slflc.experiments import campaign as campaigns, campaign_spec
 
 
 def best_of(repeats: int, fn) -> float:
@@ -70,7 +70,7 @@ def campaign_throughput(flights: int = 256, duration: float = 60.0, workers: int
     import tempfile
 
 
-    spec = campaigns.parse_campaign({
+    spec = campaign_spec.parse_campaign({
         "name": "bench", "scenario": "case_III_wind.toml", "controllers": ["sl_flc"],
         "set": {"duration": duration},
         "factors": {"seed": {"values": list(range(1, flights + 1))}}}, "bench")

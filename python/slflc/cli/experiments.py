@@ -31,23 +31,23 @@ def campaign(campaign_file, out_dir, scheduler, workers, serial, progress) -> No
     per controller over two factors and each law's improvement over FLC. Exits 1 if a flight
     failed, 2 if one was refused (and none failed), after writing everything.
     """
-    from slflc.experiments import campaign as campaigns
+    from slflc.experiments import campaign as campaigns, campaign_spec, campaign_store
     from slflc.report.campaign_report import write_campaign_report
 
-    spec = (campaigns.packaged_campaign(campaign_file.name)
-            if not campaign_file.exists() and campaigns.is_packaged(str(campaign_file))
-            else campaigns.load_campaign(campaign_file))
+    spec = (campaign_spec.packaged_campaign(campaign_file.name)
+            if not campaign_file.exists() and campaign_spec.is_packaged(str(campaign_file))
+            else campaign_spec.load_campaign(campaign_file))
     result = campaigns.run_campaign(spec, out_dir, engine_target(scheduler, serial), workers,
                                     progress=progress)
     for note in result.notes:
         click.echo(f"note: {note}", err=True)
-    rows = campaigns.campaign_rows(spec, result.rows, result.hashes)
+    rows = campaign_store.campaign_rows(spec, result.rows, result.hashes)
     page = write_campaign_report(spec, rows, out_dir, result)
     click.echo(f"{spec.name}: {result.flights} flights, {result.flown} flown on {result.engine}, "
                f"{result.skipped} already done, in {result.elapsed_s:.1f} s; of all "
                f"{len(rows)}, {int((rows['exit_code'] == FAILED).sum())} failed, "
                f"{int((rows['exit_code'] == BAD_INPUT).sum())} refused")
-    click.echo(f"wrote {out_dir / campaigns.FLIGHTS_DIR}/, {page}")
+    click.echo(f"wrote {out_dir / campaign_store.FLIGHTS_DIR}/, {page}")
     codes = rows["exit_code"].astype(int)
     # a failure outweighs a refusal: refused points (an unstable SL-FLC) are part of many maps
     worst = FAILED if (codes == FAILED).any() else BAD_INPUT if (codes == BAD_INPUT).any() else COMPLETED
@@ -95,12 +95,12 @@ def tune(scenario_file, trials, out_dir, storage, scheduler, workers, serial, se
     pruned before flying. The first trial is the scenario's own parameters. Writes DIR/best.toml
     (a scenario `slflc simulate` flies), DIR/tune.json, DIR/trials.csv and DIR/figures/.
     """
-    from slflc.experiments import campaign as campaigns
+    from slflc.experiments import campaign as campaigns, campaign_spec
     from slflc.experiments import tune as tuning
     from slflc.scenario.files import load_scenario
 
     scenario = load_scenario(scenario_file)
-    spec = campaigns.load_campaign(campaign_file) if campaign_file else None
+    spec = campaign_spec.load_campaign(campaign_file) if campaign_file else None
     setup = tuning.make_setup(scenario, seeds, duration, spec, gains, second, law)
     with campaigns.Engine(engine_target(scheduler, serial), workers) as engine:
         study = tuning.run_tune(setup, out_dir, trials, storage, engine, sampler_seed, progress)

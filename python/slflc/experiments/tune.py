@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from slflc.core.errors import InputError
-from slflc.experiments import campaign as campaigns
+from slflc.experiments import campaign_flight, campaign_spec
 from slflc.scenario.schema import ScenarioError
 from slflc.scenario.files import parse_scenario, scenario_toml
 from slflc.report.plots import fit_texts
@@ -85,7 +85,7 @@ class TuneSetup:
 def make_setup(scenario, seeds: int = 3, duration: float | None = None, campaign=None,
                gains: bool = False, second: str | None = None, law: str = LAW) -> TuneSetup:
     """The objective's flights: the scenario at ``seeds`` seeds from its own, or (``campaign``,
-    a :class:`slflc.experiments.campaign.Campaign`) the design points of a campaign, each flown by
+    a :class:`slflc.experiments.campaign_spec.Campaign`) the design points of a campaign, each flown by
     ``law`` (a law with no keys of its own, FLC, is tuned by its gains: ``gains`` is implied)."""
     base = scenario.model_dump(mode="json")  # best.toml is this with the best parameters
     if second is not None and second not in SECOND_OBJECTIVES:
@@ -107,7 +107,7 @@ def make_setup(scenario, seeds: int = 3, duration: float | None = None, campaign
                              f"{campaign.base.get('name')!r}, not SCENARIO's {base.get('name')!r}; "
                              "tune the campaign's own scenario")
         flights = []
-        for f in campaigns.expand(campaign):
+        for f in campaign_spec.expand(campaign):
             if f.law == campaign.controllers[0]:
                 data = copy.deepcopy(f.scenario)
                 if duration is not None:
@@ -180,10 +180,10 @@ def evaluate(setup: TuneSetup, params: dict, engine) -> tuple[list[float] | None
     specs = []
     for i, data in enumerate(setup.flights):
         data = apply_params(data, params, setup.gains, setup.law)
-        specs.append(campaigns.Flight(i, setup.law, {}, data,
-                                      campaigns.flight_hash(data, setup.law, False)))
-    rows = sorted((r for batch in engine.map(campaigns.fly_batch,
-                                             campaigns.batches(specs, engine.n_workers))
+        specs.append(campaign_spec.Flight(i, setup.law, {}, data,
+                                      campaign_spec.flight_hash(data, setup.law, False)))
+    rows = sorted((r for batch in engine.map(campaign_flight.fly_batch,
+                                             campaign_flight.batches(specs, engine.n_workers))
                    for r in batch), key=lambda r: r["index"])
     bad = [r for r in rows if r["exit_code"] != 0]
     if bad:

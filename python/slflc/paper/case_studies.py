@@ -12,7 +12,7 @@ from importlib import resources
 import numpy as np
 
 from slflc.sim import flight
-from slflc.experiments.campaign import STEADY_STATE_WINDOW_S
+from slflc.experiments.campaign_spec import STEADY_STATE_WINDOW_S
 from slflc.scenario.schema import Scenario
 from slflc.scenario.files import load_scenario, parse_scenario
 from slflc.core.errors import InputError

@@ -14,7 +14,7 @@ from pathlib import Path
 from tqdm import tqdm
 
 from slflc import _core
-from slflc.experiments import campaign
+from slflc.experiments import campaign, campaign_flight, campaign_spec
 from slflc.sim import flight
 from slflc.report import plots, prose, runs
 from slflc.report.flight_report import Report
@@ -92,7 +92,7 @@ def statistics_campaigns(laws: list[str]) -> dict:
     """study -> the packaged statistics campaign, flown by ``laws``."""
     specs = {}
     for study, name in STATISTICS_CAMPAIGNS.items():
-        spec = campaign.packaged_campaign(name)
+        spec = campaign_spec.packaged_campaign(name)
         spec.controllers = list(laws)
         specs[study] = spec
     return specs
@@ -257,7 +257,7 @@ class _Seeds(_Section):
 
     def submit(self, pool):
         pool.collectors["seeds"] = lambda key, law, value: self.rows.extend(value)
-        size = campaign.batch_size(len(self.jobs_), pool.engine.n_workers)
+        size = campaign_flight.batch_size(len(self.jobs_), pool.engine.n_workers)
         for i in range(0, len(self.jobs_), size):
             pool.submit(_fly_seeds, self.jobs_[i:i + size])
 
@@ -273,7 +273,7 @@ class _Statistics(_Section):
         self.rows: dict[str, list[dict]] = {"mass_drop": [], "wind": []}
 
     def jobs(self, laws):
-        return sum(campaign.flight_count(spec) for spec in self.specs.values())
+        return sum(campaign_spec.flight_count(spec) for spec in self.specs.values())
 
     def fly(self, pool):
         for study, spec in self.specs.items():
