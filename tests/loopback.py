@@ -7,9 +7,9 @@ import sys
 import time
 
 
-def free_port() -> int:
-    """A UDP port on 127.0.0.1 that nothing holds now."""
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+def free_port(kind: int = socket.SOCK_DGRAM) -> int:
+    """A port on 127.0.0.1 that nothing holds now: UDP, or TCP with ``socket.SOCK_STREAM``."""
+    with socket.socket(socket.AF_INET, kind) as s:
         s.bind(("127.0.0.1", 0))
         return s.getsockname()[1]
 

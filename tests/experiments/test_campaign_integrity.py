@@ -4,12 +4,14 @@ from flight outcomes, full and read-only disks, torn part files, kills during wr
 import errno
 import os
 import shutil
+import socket
 import subprocess
 import sys
 import textwrap
 import time
 
 import pytest
+from loopback import free_port
 
 from slflc.experiments import campaign as campaigns, campaign_spec, campaign_store
 from slflc.core.storage import StorageError
@@ -270,19 +272,11 @@ def test_kill_9_during_a_series_write_leaves_no_unreadable_file(tmp_path):
     flights_once(out, 6)
 
 
-def free_port():
-    import socket
-
-    with socket.socket() as sock:
-        sock.bind(("127.0.0.1", 0))
-        return sock.getsockname()[1]
-
-
 @pytest.mark.slow
 def test_a_cluster_without_workers_for_the_stated_time_says_so_and_keeps_the_rows(tmp_path):
     path = write(tmp_path, TINY.replace("values = [1, 2, 3]", "values = [1, 2, 3, 4, 5, 6, 7, 8]"))
     out = tmp_path / "out"
-    address = f"tcp://127.0.0.1:{free_port()}"
+    address = f"tcp://127.0.0.1:{free_port(socket.SOCK_STREAM)}"
     quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL}
     scheduler = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_scheduler", "--host",
                                   "127.0.0.1", "--port", address.rsplit(":", 1)[1],
