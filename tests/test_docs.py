@@ -1,6 +1,6 @@
-"""The documents match the code: every module docs/architecture.md names exists, every layer is
-in it, the README stays short and keeps its two commands, and the documents it sends a reader to
-exist."""
+"""The documents match the code: every module docs/architecture.md names exists and every
+module of the package is named there, every layer is in it, the README stays short and keeps its
+two commands, and the documents it sends a reader to exist."""
 
 from __future__ import annotations
 
@@ -41,12 +41,47 @@ def exists(dotted: str) -> bool:
     return False
 
 
-def test_every_module_the_architecture_names_exists():
-    named = set(re.findall(r"(?<![/\w])slflc(?:\.[A-Za-z_]\w*)+(?!\.hpp)", ARCHITECTURE))
+def named_in(text: str) -> set[str]:
+    """The dotted names of the package that ``text`` names: written out, or short after a module
+    in a table cell (`slflc.report.plots`, `flight_report`, ...)."""
+    named = set(re.findall(r"(?<![/\w])slflc(?:\.[A-Za-z_]\w*)+(?!\.hpp)", text))
     named = {n for n in named if not n.endswith(".hpp")}
-    # `slflc.report.plots`, `flight_report`, ...: the short names after a module in a table cell
-    for row in re.findall(r"`(slflc\.\w+)\.\w+`((?:, `\w+`)+)", ARCHITECTURE):
+    for row in re.findall(r"`(slflc(?:\.\w+)+)\.\w+`((?:, `\w+`)+)", text):
         named |= {f"{row[0]}.{name}" for name in re.findall(r"`(\w+)`", row[1])}
+    return named
+
+
+def package_modules() -> list[str]:
+    """Every module of the package (a subpackage's ``__init__`` is its layer, not a module)."""
+    return sorted(".".join(p.relative_to(PACKAGE.parent).with_suffix("").parts)
+                  for p in PACKAGE.rglob("*.py") if p.name != "__init__.py")
+
+
+def unnamed(text: str, modules: list[str]) -> list[str]:
+    named = named_in(text)
+    return [m for m in modules if m not in named]
+
+
+def test_every_module_of_the_package_is_named_in_the_architecture():
+    modules = package_modules()
+    assert "slflc.experiments.campaign_store" in modules and "slflc.vehicle.logs.ulog" in modules
+    assert unnamed(ARCHITECTURE, modules) == []
+
+
+def test_the_converse_check_finds_a_module_left_out():
+    row = "| experiments | `slflc.experiments.tune`, `onset` | tuning |\n"
+    modules = ["slflc.experiments.tune", "slflc.experiments.onset", "slflc.experiments.campaign_store"]
+    assert unnamed(row, modules) == ["slflc.experiments.campaign_store"]
+    assert unnamed(row.replace(", `onset`", ""), modules) == ["slflc.experiments.onset",
+                                                             "slflc.experiments.campaign_store"]
+    # three levels deep, and a name that merely starts like a module's is not the module
+    assert unnamed("`slflc.vehicle.logs.ulog`, `dataflash`; slflc.vehicle.logs.segmentsx",
+                   ["slflc.vehicle.logs.dataflash", "slflc.vehicle.logs.segments"]) == [
+        "slflc.vehicle.logs.segments"]
+
+
+def test_every_module_the_architecture_names_exists():
+    named = named_in(ARCHITECTURE)
     folders = set(re.findall(r"\b(?:python/slflc/)?(\w+)/(\w+)\.py\b", ARCHITECTURE))
     missing = sorted(n for n in named if not exists(n))
     missing += sorted(f"{a}/{b}.py" for a, b in folders
