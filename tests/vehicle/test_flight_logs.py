@@ -173,8 +173,8 @@ def test_identify_writes_a_scenario_and_a_report_on_every_usable_flight(name, tm
     assert (out / "report.html").stat().st_size > 10_000  # the figures are embedded
     assert "Held out" in (out / "report.md").read_text()
     for args in (["analyze", str(out / "scenario.toml"), "--no-flights", "--json"],
-                 ["simulate", str(out / "scenario.toml"), "--duration", "3", "--controller", "flc",
-                  "--out", str(tmp_path / "sim")]):
+                 # every law the scenario names flies it (those that do not were left out)
+                 ["simulate", str(out / "scenario.toml"), "--out", str(tmp_path / "sim")]):
         run = subprocess.run([sys.executable, "-m", "slflc.cli", *args], capture_output=True,
                              text=True, timeout=300)
         assert run.returncode == 0, args[0] + ": " + run.stdout + run.stderr
@@ -200,7 +200,8 @@ def test_identify_writes_a_scenario_that_flies(tmp_path):
     # every law the identified vehicle accepts flies; one it refuses (SL-FLC at the paper's
     # rates, whose sampled loop with this vehicle's 0.3 s response is unstable) is said so
     for law, reason in data["refused_laws"].items():
-        assert "sampled loop is unstable" in reason and law in r.stderr
+        assert ("sampled loop is unstable" in reason or "does not fly the scenario" in reason) \
+            and law in r.stderr
     flown = "sl_flc" if "sl_flc" not in data["refused_laws"] else "flc"
     sim = subprocess.run([sys.executable, "-m", "slflc.cli", "simulate", str(tmp_path / "out" / "scenario.toml"),
                           "--duration", "5", "--controller", flown, "--out", str(tmp_path / "sim")],

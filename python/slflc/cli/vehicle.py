@@ -251,6 +251,7 @@ def identify_autopilot_log(log_file, scenario, mass, holdout, out_dir) -> None:
     table = read_flight(log_file)
     result = log_identification.identify_log(table, holdout)
     tables, warnings = log_identification.scenario_tables(result, scenario, mass)
+    result["warnings"] = warnings + result["warnings"]  # the assumed mass in the report and JSON too
     path = log_identification.write(result, tables, scenario, out_dir)
     click.echo(table.describe())
     click.echo(f"airborne {result['airborne_s']:.0f} s in {len(result['segments'])} segment(s); "
@@ -269,7 +270,7 @@ def identify_autopilot_log(log_file, scenario, mass, holdout, out_dir) -> None:
         for axis, r in v[group].items():
             click.echo(f"held out {group} {axis}: VAF " + ", ".join(
                 f"{name} {m['vaf']:.2f}" for name, m in r.items()))
-    for warning in warnings + result["warnings"]:
+    for warning in result["warnings"]:
         click.echo(f"warning: {warning}", err=True)
     for law, reason in result["refused_laws"].items():
         click.echo(f"warning: {law} left out of the identified scenario's controllers: {reason}",

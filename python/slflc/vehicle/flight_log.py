@@ -108,10 +108,19 @@ def read_log(path: str | Path) -> pd.DataFrame:
     if bag.is_bag(path):
         text = bag_log_text(path)
     else:
+        raw = Path(path).read_bytes()
+        if not raw:
+            raise InputError(f"{path}: an empty file, not a flight log")
+        for magic, kind in ((b"ULog", "a PX4 ULog"), (b"\xa3\x95", "an ArduPilot DataFlash log")):
+            if raw.startswith(magic):
+                raise InputError(f"{path}: {kind}; this command reads slflc's own logs (the CSV "
+                                 "of `slflc fly`, or its bag): `slflc identify` and `slflc replay` "
+                                 "read this one")
         try:
-            text = Path(path).read_text(encoding="utf-8")
+            text = raw.decode("utf-8")
         except UnicodeDecodeError:
-            raise InputError(f"{path}: not an slflc flight log (not UTF-8 text)") from None
+            raise InputError(f"{path}: not a flight log slflc reads (neither an slflc CSV nor a "
+                             "PX4 ULog, an ArduPilot DataFlash log or a ROS 2 bag)") from None
     if not text.endswith("\n"):
         text = text[: text.rfind("\n") + 1]
     try:

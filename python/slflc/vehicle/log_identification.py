@@ -32,6 +32,7 @@ from slflc.report.flight_report import Report
 from slflc import _core
 from slflc.scenario import checks, configuration
 from slflc.scenario.files import parse_scenario, scenario_toml, with_airframe
+from slflc.sim import flight
 from slflc.vehicle import multirotor_model as mm
 from slflc.vehicle.logs import segments as seg
 from slflc.vehicle.logs.table import FlightTable
@@ -316,6 +317,14 @@ def write(result: dict, tables: dict, scenario, out_dir) -> "Path":
     # with the vehicle's response, say) leaves the scenario's controllers and is reported
     refused = {law: reason for law in model.controllers
                if (reason := checks.check_law(model, law)) is not None}
+    # and what the core accepts but does not fly through the scenario on this vehicle with its
+    # default keys (a delay the baselines' observers were not tuned for, say): flown, and left
+    # out with what happened, so that the scenario written flies every law it names
+    for law in [law for law in model.controllers if law not in refused]:
+        status = flight.simulate(model, law).exit_status
+        if not status.startswith("completed"):
+            refused[law] = (f"with its default keys it does not fly the scenario on this vehicle "
+                            f"({status}); tune them: slflc tune SCENARIO --controller {law} --gains")
     result["refused_laws"] = refused
     if refused:
         data["controllers"] = [law for law in model.controllers if law not in refused] or ["flc"]
@@ -346,6 +355,17 @@ def write_report(result: dict, tables: dict, out_dir, figure_paths) -> None:
                   f"Airborne {result['airborne_s']:.0f} s in {len(result['segments'])} segment(s); "
                   f"fitted on {result['training_s']:.0f} s, validated on the held-out last "
                   f"{result['validation']['holdout']:.0%} of each ({result['held_out_s']:.0f} s).")
+    v = result["validation"]
+    beaten = [f"{g.replace('_', ' ')} {a}" for g, axes in v.items() if g in ("attitude", "velocity_change")
+              for a, r in axes.items()
+              if not all(r["model"]["vaf"] > r[b]["vaf"] for b in r if b not in ("model", "model_measured_attitude"))]
+    total = len(v["attitude"]) + len(v["velocity_change"])
+    rep.paragraph(f"**Verdict:** on the held-out flight the model beats both baselines on "
+                  f"{total - len(beaten)} of {total} signals"
+                  + (f"; not on {', '.join(beaten)} (see the warnings)." if beaten else ".")
+                  + f" Mass {tables.get('vehicle', {}).get('mass', float('nan')):g} kg"
+                  + (" (assumed: logs do not hold it; give --mass)." if any("mass" in w for w in result["warnings"])
+                     else " (given)."))
     rep.heading("The model (mean +- bootstrap standard deviation)")
     rep.table(["axis", "total lag (ms)", "delay (ms)", "lag (ms)", "gain", "bias (rad)"],
               [[axis, f"{a['total_lag'] * 1e3:.0f} +- {a['total_lag_std'] * 1e3:.0f}",
@@ -361,7 +381,6 @@ def write_report(result: dict, tables: dict, out_dir, figure_paths) -> None:
                 + [f"estimate's velocity noise {result['estimate_noise']['velocity_noise']:.3g} m/s, "
                    f"bandwidth {result['estimate_noise']['bandwidth_hz']:.2g} Hz"])
     rep.heading("Held out: variance accounted for (VAF) beside the baselines")
-    v = result["validation"]
     columns = ("model", "model_measured_attitude", "unchanged", "command", "double_integrator")
     rows = [[f"{group.replace('_', ' ')} {axis}"]
             + [f"{r[c]['vaf']:.2f}" if c in r else "-" for c in columns]
