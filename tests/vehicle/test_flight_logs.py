@@ -215,7 +215,10 @@ def _bad_logs(tmp_path):
     out = []
     garbage = tmp_path / "garbage.bin"
     garbage.write_bytes(rng.bytes(4096))
-    out.append((garbage, "not an slflc flight log"))
+    out.append((garbage, "neither an slflc CSV nor a PX4 ULog, an ArduPilot DataFlash log or a ROS 2 bag"))
+    empty = tmp_path / "empty.BIN"
+    empty.write_bytes(b"")
+    out.append((empty, "an empty file"))
     fake_ulog = tmp_path / "fake.ulg"
     fake_ulog.write_bytes(b"ULog\x01\x12\x35\x01" + rng.bytes(2000))
     out.append((fake_ulog, "ULog"))
@@ -489,3 +492,10 @@ def test_a_known_vehicle_logged_as_ulog_is_recovered(tmp_path):
     for axis in ("roll", "pitch"):
         expected = own[axis]["total_lag"] + KNOWN["setpoint_delay"] + KNOWN["attitude_time_constant"]
         assert result["attitude"][axis]["total_lag"] == pytest.approx(expected, abs=0.02), (axis, own)
+
+
+@needs_logs
+def test_report_says_a_dataflash_log_is_for_identify(tmp_path):
+    r = subprocess.run([sys.executable, "-m", "slflc.cli", "report", str(LOGS / "ardupilot" / "15-12-2014_16.BIN"),
+                        "--out", str(tmp_path / "r")], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2 and "an ArduPilot DataFlash log" in r.stderr and "slflc identify" in r.stderr, r.stderr
