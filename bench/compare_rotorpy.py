@@ -8,27 +8,8 @@ controller, 100 Hz) beside slflc's 60 s SL-FLC flight (600 Hz RK4 physics, 300 H
 """
 
 import json
-import time
 
-import numpy as np
-
-
-def rotorpy_realtime_factor(seconds: float = 10.0) -> float:
-    from rotorpy.controllers.quadrotor_control import SE3Control
-    from rotorpy.environments import Environment
-    from rotorpy.trajectories.lissajous_traj import TwoDLissajous
-    from rotorpy.vehicles.crazyflie_params import quad_params
-    from rotorpy.vehicles.multirotor import Multirotor
-
-    env = Environment(vehicle=Multirotor(quad_params), controller=SE3Control(quad_params),
-                      trajectory=TwoDLissajous(A=1.3, B=0.65, a=1, b=2, height=1.5), sim_rate=100)
-    env.vehicle.initial_state = {"x": np.array([0.0, 0.0, 1.5]), "v": np.zeros(3),
-                                 "q": np.array([0.0, 0.0, 0.0, 1.0]), "w": np.zeros(3),
-                                 "wind": np.zeros(3), "rotor_speeds": np.ones(4) * 1788.53}
-    start = time.perf_counter()
-    env.run(t_final=seconds, use_mocap=False, terminate=False, plot=False, animate_bool=False,
-            verbose=False)
-    return seconds / (time.perf_counter() - start)
+from slflc.cli.bench import rotorpy_realtime_factor  # one measurement, the one `slflc bench --peers` makes
 
 
 if __name__ == "__main__":

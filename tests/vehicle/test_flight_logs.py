@@ -6,7 +6,6 @@ simulation, and the command-to-attitude lag by cross-correlation."""
 from __future__ import annotations
 
 import os
-import shutil
 import subprocess
 import sys
 from functools import lru_cache
@@ -339,7 +338,6 @@ def fly_known_vehicle(rate_hz=50.0, duration=120.0, seed=5):
 
 
 def test_a_known_vehicle_logged_as_dataflash_is_recovered(tmp_path):
-    from slflc.scenario import parse_scenario
     from slflc.vehicle import log_identification as li
     from slflc.vehicle.logs.read import log_format, read_flight
 
@@ -347,14 +345,21 @@ def test_a_known_vehicle_logged_as_dataflash_is_recovered(tmp_path):
     path = tmp_path / "known.log"  # no .BIN: the format is told by content
     write_dataflash(path, rows, {"FRAME": 1.0, "AHRS_EKF_USE": 1.0})
     assert log_format(path) == "dataflash"
-    result = li.identify_log(read_flight(path))
+    assert_known_vehicle_recovered(li.identify_log(read_flight(path)))
+
+
+def assert_known_vehicle_recovered(result) -> None:
+    """KNOWN's hover thrust, drag and no wind, and the total lag of the simulator's own loop plus
+    the known delay and lag (lags add at low frequency), within the tests' tolerances."""
+    from slflc.scenario import parse_scenario
+    from slflc.vehicle import log_identification as li
+
     own = li.simulator_attitude_response(parse_scenario({"name": "own", "vehicle": {"airframe": "quad_x"}}, "own"))
     td = result["thrust_drag_wind"]
     assert td["hover_thrust"] == pytest.approx(KNOWN["hover_thrust"], abs=0.01)
     assert td["drag_per_mass"] == pytest.approx(KNOWN["linear_drag"] / KNOWN["mass"], abs=0.03)
     assert abs(td["wind_x"]) < 0.3 and abs(td["wind_y"]) < 0.3
     for axis in ("roll", "pitch"):
-        # the simulator's own loop plus the known delay and lag (lags add at low frequency)
         expected = own[axis]["total_lag"] + KNOWN["setpoint_delay"] + KNOWN["attitude_time_constant"]
         assert result["attitude"][axis]["total_lag"] == pytest.approx(expected, abs=0.02), (axis, own)
 
@@ -473,7 +478,6 @@ def known_vehicle_as_ulog(path, rows) -> None:
 def test_a_known_vehicle_logged_as_ulog_is_recovered(tmp_path):
     """The same known vehicle, logged in PX4's format (a ULog this test writes): the same values
     recovered within the same tolerances as from its DataFlash log."""
-    from slflc.scenario import parse_scenario
     from slflc.vehicle import log_identification as li
     from slflc.vehicle.logs.read import log_format, read_flight
 
@@ -483,15 +487,7 @@ def test_a_known_vehicle_logged_as_ulog_is_recovered(tmp_path):
     assert log_format(path) == "ulog"
     table = read_flight(path)
     assert table.airframe["simulated_airframe"] == "quad_x" and table.source == "PX4 ULog"
-    result = li.identify_log(table)
-    own = li.simulator_attitude_response(parse_scenario({"name": "own", "vehicle": {"airframe": "quad_x"}}, "own"))
-    td = result["thrust_drag_wind"]
-    assert td["hover_thrust"] == pytest.approx(KNOWN["hover_thrust"], abs=0.01)
-    assert td["drag_per_mass"] == pytest.approx(KNOWN["linear_drag"] / KNOWN["mass"], abs=0.03)
-    assert abs(td["wind_x"]) < 0.3 and abs(td["wind_y"]) < 0.3
-    for axis in ("roll", "pitch"):
-        expected = own[axis]["total_lag"] + KNOWN["setpoint_delay"] + KNOWN["attitude_time_constant"]
-        assert result["attitude"][axis]["total_lag"] == pytest.approx(expected, abs=0.02), (axis, own)
+    assert_known_vehicle_recovered(li.identify_log(table))
 
 
 @needs_logs

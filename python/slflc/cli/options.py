@@ -8,6 +8,8 @@ import click
 
 from slflc import _core
 from slflc.cli.errors import ConfigurationError
+from slflc.scenario.overrides import FLY_DEFAULT_LAW
+from slflc.scenario.schema import LAWS
 
 
 class FiniteFloat(click.FloatRange):
@@ -46,6 +48,13 @@ def airframe_option(fn):
 def seed_option(fn):
     return click.option("--seed", type=click.IntRange(min=0, max=2**63 - 1),
                         help="Seed of noise and turbulence (default: the scenario's).")(fn)
+
+
+def fly_law_option(fn):
+    """``--controller`` of `fly` and `ros2 fly`: the one law they fly (slflc.scenario.overrides.fly_law)."""
+    return click.option("--controller", "law", type=click.Choice(LAWS),
+                        help="The law to fly. Default: the scenario's controllers if they name one, "
+                             f"else {FLY_DEFAULT_LAW} when the scenario names none.")(fn)
 
 
 def connection_option(default: str, help: str):

@@ -9,10 +9,9 @@ from pathlib import Path
 import click
 
 from slflc.cli.errors import ConfigurationError, fail_on_value_error
-from slflc.cli.options import (duration_option, hover_thrust_option, scenario_argument, scenario_from,
+from slflc.cli.options import (fly_law_option, duration_option, hover_thrust_option, scenario_argument, scenario_from,
                                writable_dir, writable_file)
-from slflc.scenario.overrides import FLY_DEFAULT_LAW, fly_law, with_overrides
-from slflc.scenario.schema import LAWS
+from slflc.scenario.overrides import fly_law, with_overrides
 
 
 class _Named:
@@ -40,9 +39,7 @@ def ros2() -> None:
 
 @ros2.command()
 @scenario_argument
-@click.option("--controller", "law", type=click.Choice(LAWS),
-              help="The law to fly. Default: the scenario's controllers if they name one, else "
-                   f"{FLY_DEFAULT_LAW} when the scenario names none.")
+@fly_law_option
 @click.option("--log", "log_path", default="flight.csv", show_default=True,
               type=click.Path(dir_okay=False, path_type=Path), callback=writable_file,
               help="The flight log (CSV) to write, as `slflc fly` writes it.")

@@ -11,11 +11,11 @@ from pathlib import Path
 import click
 
 from slflc.cli.errors import ConfigurationError, exit_for_flights, fail_on_value_error
-from slflc.cli.options import (FiniteFloat, airframe_option, connection_option, duration_option,
+from slflc.cli.options import (fly_law_option, FiniteFloat, airframe_option, connection_option, duration_option,
                                hover_thrust_option, out_option, scenario_argument, scenario_from,
                                seed_option, signing_key_option, writable_file)
 from slflc.core.storage import write_text
-from slflc.scenario.overrides import FLY_DEFAULT_LAW, fly_law, with_overrides
+from slflc.scenario.overrides import fly_law, with_overrides
 from slflc.scenario.schema import LAWS
 
 
@@ -23,9 +23,7 @@ from slflc.scenario.schema import LAWS
 @scenario_argument
 @connection_option("udpin:0.0.0.0:14540",
                    "The autopilot's link: udpin:HOST:PORT, udpout:HOST:PORT or serial:DEVICE[:BAUD].")
-@click.option("--controller", "law", type=click.Choice(LAWS),
-              help="The law to fly. Default: the scenario's controllers if they name one, else "
-                   f"{FLY_DEFAULT_LAW} when the scenario names none.")
+@fly_law_option
 @click.option("--log", "log_path", default="flight.csv", show_default=True,
               type=click.Path(dir_okay=False, path_type=Path), callback=writable_file,
               help="The flight log (CSV) to write.")
