@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 
 from slflc import _core
 from slflc.sim import flight
+from slflc.sim.status import COMPLETED, flight_exit_code
 from slflc.scenario import checks
 from slflc.scenario import configuration
 from slflc.core.errors import InputError
@@ -355,6 +356,20 @@ class SimulatedFlight:
                 return
             self.reached_at = None
             m.advance()
+
+    def fly_period(self, end: float, next_wall: float, remaining: float):
+        """The end of one real-time period, as both transports run it: resync a clock that fell
+        far behind (the process was stopped), advance the vehicle, publish what it now shows.
+        Returns the next period's wall time and, once the run ends, its (status, exit code)."""
+        if -remaining > 0.5:
+            next_wall = time.monotonic()
+        if not self.advance():
+            self.publish()
+            return next_wall, (self.crashed, flight_exit_code(self.crashed))
+        self.publish()
+        if self.vehicle.time >= end:
+            return next_wall, (f"completed: reached {end:g} s", COMPLETED)
+        return next_wall, None
 
     def advance(self) -> bool:
         """One period of the vehicle; False once it crashed."""

@@ -39,7 +39,7 @@ import time
 
 from slflc import _core
 from slflc.sim import flight
-from slflc.sim.status import COMPLETED, flight_exit_code
+from slflc.sim.status import COMPLETED
 from slflc.vehicle import frames
 from slflc.vehicle import modes
 from slflc.vehicle.link import MAV, Link
@@ -512,6 +512,7 @@ class SimulatedAutopilot(MavlinkTelemetry, SimulatedFlight):
             while self.vehicle.time < end:
                 if stopped:
                     return f"stopped by {stopped[0]} at t = {self.vehicle.time:.2f} s", COMPLETED
+                remaining = 0.0  # lockstep: no clock to keep
                 if o.lockstep:
                     deadline = time.monotonic() + LOCKSTEP_IDLE
                     stepped = False
@@ -526,12 +527,9 @@ class SimulatedAutopilot(MavlinkTelemetry, SimulatedFlight):
                             self.handle(msg)
                         if remaining <= 0:
                             break
-                    if -remaining > 0.5:  # fell far behind (the process was stopped): resync
-                        next_wall = time.monotonic()
-                if not self.advance():
-                    self.publish()
-                    return self.crashed, flight_exit_code(self.crashed)
-                self.publish()
+                next_wall, ended = self.fly_period(end, next_wall, remaining)
+                if ended is not None:
+                    return ended
             return f"completed: reached {end:g} s", COMPLETED
         finally:
             for sig, handler in handlers.items():

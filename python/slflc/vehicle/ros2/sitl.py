@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 from slflc import _core
 from slflc.sim import flight
-from slflc.sim.status import COMPLETED, flight_exit_code
+from slflc.sim.status import COMPLETED
 from slflc.integrations.ros2 import environment, px4_topics
 from slflc.vehicle import frames
 from slflc.vehicle import modes
@@ -207,12 +207,9 @@ class Ros2SimulatedVehicle(SimulatedFlight):
                 next_wall += self.period / o.speed
                 while (remaining := next_wall - time.monotonic()) > 0 and not stopped:
                     self.session.spin_once(remaining)
-                if -remaining > 0.5:  # fell far behind (the process was stopped): resync
-                    next_wall = time.monotonic()
-                if not self.advance():
-                    self.publish()
-                    return self.crashed, flight_exit_code(self.crashed)
-                self.publish()
+                next_wall, ended = self.fly_period(end, next_wall, remaining)
+                if ended is not None:
+                    return ended
             return f"completed: reached {end:g} s", COMPLETED
         finally:
             gc.unfreeze()  # the set-up is the collector's again (rclpy's teardown needs it)
