@@ -43,7 +43,7 @@ def test_the_seed_study_flies_the_tuned_keys_where_shipped(monkeypatch):
     assert tuple(s.controller.observer_gains) == (0.5, 0.6, 0.7) and s.controllers == ["dob_flc"]
     assert tuple(seeds.scenario("case_I", "ideal").controller.observer_gains) == (2.0, 2.0, 2.0)
     jobs = seeds.jobs(["dob_flc", "l1"])
-    tuned_jobs = {(c, m, law) for c, m, law, _, gains in jobs if gains == "tuned"}
+    tuned_jobs = {(c, m, law) for c, m, law, _, gains, _ in jobs if gains == "tuned"}
     assert tuned_jobs == {("case_I", "ideal", "dob_flc")}  # not L1 (failing), nor elsewhere
     assert len([j for j in jobs if j[4] == "default"]) == 2 * 3 * 2 * len(seeds.SEEDS)
 

@@ -219,3 +219,71 @@ def test_learning_against_its_pid_follows_the_numbers():
     growth = {"mass_drop": {"sl_flc": 0.03, "pid_equivalent": 0.04}}
     assert "mass_drop 0.0300 m against 0.0400 m" in prose.learning_against_pid(
         case_summary(errors), CASES, growth=growth)
+
+
+# ---- over seeds: the sentences follow the paired intervals, not the means ----------------------
+
+def seed_rows(law: str, errors, failed=()):
+    return [{"law": law, "seed": i + 1, "mean_euclidean_error_m": e, "mean_abs_z_error_m": e,
+             "exit_status": ("diverged: tilted past 80 deg at t = 3.000000 s" if i in failed
+                             else "completed: reached the end time")}
+            for i, e in enumerate(errors)]
+
+
+def seed_view(errors: dict, failed: dict | None = None) -> dict:
+    """One case over ten seeds, compared as the seed study compares it."""
+    from slflc.paper import seeds
+
+    flights = {law: seed_rows(law, e, (failed or {}).get(law, ())) for law, e in errors.items()}
+    return {"case_I": seeds.case_view(seeds.compare(flights))}
+
+
+def test_over_seeds_a_lower_mean_that_the_paired_interval_does_not_bear_out_is_said_so():
+    rng = np.random.default_rng(4)
+    common = 0.05 + 0.01 * rng.standard_normal(10)
+    # DOB-FLC's mean is lower than L1's, but by less than their seed-to-seed scatter
+    view = seed_view({"dob_flc": common - 0.0002 + 0.003 * rng.standard_normal(10),
+                      "l1": common + 0.003 * rng.standard_normal(10),
+                      "flc": common + 0.05})
+    c = view["case_I"]["paired"]["dob_flc"]["l1"]["mean_euclidean_error_m"]
+    assert c["verdict"] == "indistinguishable"
+    text = prose.lowest_sentence(view, ["case_I"], ["flc", "dob_flc", "l1"])
+    best = min(("dob_flc", "l1"), key=lambda law: view["case_I"][law]["mean_euclidean_error_m"])
+    assert "not distinguishable" in text and prose.label(best) in text
+    dominance = prose.dominance_sentence(view, ["case_I"], ["flc", "dob_flc", "l1"])
+    assert "lower than FLC's" in dominance and "lower than L1's" not in dominance
+    assert "lower than DOB-FLC's" not in dominance
+
+
+def test_over_seeds_a_law_that_failed_a_seed_is_ranked_nowhere():
+    view = seed_view({"dob_flc": [0.001] * 9 + [9.0], "sl_flc": np.linspace(0.02, 0.021, 10),
+                      "flc": np.linspace(0.1, 0.101, 10)}, failed={"dob_flc": (9,)})
+    assert view["case_I"]["dob_flc"]["mean_euclidean_error_m"] == pytest.approx(0.001)
+    assert prose.lowest(view, ["case_I"], ["flc", "sl_flc", "dob_flc"])["case_I"][0] == "sl_flc"
+    assert not prose.is_lower(view, "case_I", "dob_flc", "flc")
+    improvement = view["case_I"]["improvement_interval"]["mean_euclidean_error"]
+    assert improvement["mean"] == pytest.approx(100 * np.mean(1 - np.linspace(0.02, 0.021, 10)
+                                                             / np.linspace(0.1, 0.101, 10)))
+
+
+def test_over_seeds_the_report_tables_failures_as_failures_never_as_errors(tmp_path):
+    """The calibrated table: a law that diverged on every seed is 'failed 10 of 10', not the
+    error figure of its diverged flights; the improvement's verdict is the whole interval's."""
+    from slflc.paper import seeds
+
+    flights = {"flc": seed_rows("flc", np.linspace(0.15, 0.16, 10)),
+               "sl_flc": seed_rows("sl_flc", np.linspace(0.05, 0.09, 10)),
+               "dob_flc": seed_rows("dob_flc", [14.4] * 10, failed=range(10))}
+    entry = seeds.compare(flights)
+    summary = {"seeds": {"seeds": list(range(1, 11)), "level": 0.95,
+                         "calibrated": {case: entry for case in CASES}},
+               "calibrated": {"unmodelled": {"setpoint_delay": 0.02}}}
+    reproduce.write_report(summary, tmp_path, ("calibrated",))
+    md = (tmp_path / "report.md").read_text()
+    row = next(line for line in md.splitlines() if line.startswith("| case_I | DOB-FLC | predicted |"))
+    assert row.count("failed 10 of 10") == 2
+    assert "14.4" not in md
+    # 100 (FLC - SL-FLC) / FLC runs from 40 % to 44 %: Case III's 40 % requirement is met only
+    # where the whole interval clears it
+    lo = entry["improvement_pct"]["mean_euclidean_error"]["ci95"][0]
+    assert ("required 40 %: met" in md) == (lo >= 40.0)

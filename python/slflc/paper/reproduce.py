@@ -21,7 +21,7 @@ from slflc.report.flight_report import Report
 from slflc.scenario.schema import LAWS, LAW_LABELS, vehicle_model_preset
 from slflc.paper import baselines, calibration, case_studies, learning, second_order, seeds
 from slflc.report.summary import machine, save_summary
-from slflc.scenario.files import parse_scenario, with_airframe
+from slflc.scenario.files import parse_scenario
 from slflc.core.storage import replacing
 
 SECTIONS = ("second-order", "cases", "statistics", "learning", "airframes", "calibrated", "seeds")
@@ -38,12 +38,6 @@ def _fly_case(case: str, law: str):
     return ("case", case, law, flight.simulate(scenario, law))
 
 
-def _fly_case_on(case: str, airframe: str, law: str):
-    """A case flown on another airframe: the scenario's own keys kept, the rest its preset's."""
-    r = flight.simulate(with_airframe(case_studies.load_case(case), airframe, case), law)
-    return ("airframe", (airframe, case), law, {**flight.metrics(r), **r.info})
-
-
 def _fly_case_calibrated(case: str, law: str):
     """A case flown on the calibrated vehicle (vehicle_model = "calibrated")."""
     data = case_studies.load_case(case).model_dump(exclude_unset=True)
@@ -52,9 +46,10 @@ def _fly_case_calibrated(case: str, law: str):
     return ("calibrated", case, law, flight.simulate(parse_scenario(data, case), law))
 
 
-def _fly_seeds(jobs: list):
-    """A batch of the seeds' flights, flown in one call to the core."""
-    return ("seeds", None, None, seeds.fly_many(jobs))
+def _fly_seeds(kind: str, jobs: list):
+    """A batch of flights over seeds (:func:`slflc.paper.seeds.fly_many`), in one call to the
+    core."""
+    return (kind, None, None, seeds.fly_many(jobs))
 
 
 def _remark12(model: str):
@@ -121,7 +116,7 @@ class _Pool:
             return
         self.handled.add(future.key)
         kind, key, law, value = future.result()
-        self.bar.update(len(value) if kind == "seeds" else 1)
+        self.bar.update(len(value) if kind in ("seeds", "airframe_seeds") else 1)
         self.collectors[kind](key, law, value)
 
 
@@ -223,46 +218,30 @@ class _Calibrated(_Cases):
                                       **{case: runs.summarize(r) for case, r in self.responses.items()}}
 
 
-class _Airframes(_Section):
-    """The three cases on the other airframes."""
-
-    def __init__(self):
-        self.jobs_ = [(case, a) for a in OTHER_AIRFRAMES for case in case_studies.CASES]
-        self.metrics = {a: {case: {} for case in case_studies.CASES} for a in OTHER_AIRFRAMES}
-
-    def jobs(self, laws):
-        return len(self.jobs_) * len(laws)
-
-    def submit(self, pool):
-        pool.collectors["airframe"] = lambda key, law, value: self.metrics[key[0]][key[1]].__setitem__(law, value)
-        for case, airframe in self.jobs_:
-            for law in pool.laws:
-                pool.submit(_fly_case_on, case, airframe, law)
-
-    def write(self, pool):
-        pool.summary["airframes"] = {
-            a: {case: runs.with_improvement({l: m[l] for l in pool.laws}) for case, m in by_case.items()}
-            for a, by_case in self.metrics.items()}
-
-
 class _Seeds(_Section):
-    """Every law on every case over the seeds, on both vehicle models, in batches of flights."""
+    """Flights over the seeds in batches (each batch one call to the core): every law on every
+    case on both vehicle models, or (``kind = "airframe_seeds"``) on the other airframes."""
 
-    def __init__(self, laws):
-        self.jobs_ = seeds.jobs(laws)
+    def __init__(self, laws, kind: str = "seeds"):
+        self.kind = kind
+        self.jobs_ = (seeds.jobs(laws) if kind == "seeds"
+                      else seeds.airframe_jobs(laws, OTHER_AIRFRAMES))
         self.rows: list[dict] = []
 
     def jobs(self, laws):
         return len(self.jobs_)
 
     def submit(self, pool):
-        pool.collectors["seeds"] = lambda key, law, value: self.rows.extend(value)
+        pool.collectors[self.kind] = lambda key, law, value: self.rows.extend(value)
         size = campaign_flight.batch_size(len(self.jobs_), pool.engine.n_workers)
         for i in range(0, len(self.jobs_), size):
-            pool.submit(_fly_seeds, self.jobs_[i:i + size])
+            pool.submit(_fly_seeds, self.kind, self.jobs_[i:i + size])
 
     def write(self, pool):
-        pool.summary["seeds"] = seeds.summarize(self.rows, pool.laws)
+        if self.kind == "seeds":
+            pool.summary["seeds"] = seeds.summarize(self.rows, pool.laws)
+        else:
+            pool.summary["airframes"] = seeds.summarize_airframes(self.rows, pool.laws, OTHER_AIRFRAMES)
 
 
 class _Statistics(_Section):
@@ -293,7 +272,7 @@ def _sections(names, laws: list[str]) -> dict:
     made = {"learning": lambda: _Single("learning", _learning_study),
             "calibrated": _Calibrated,
             "second-order": lambda: _Single("second_order", _second_order),
-            "cases": _Cases, "airframes": _Airframes,
+            "cases": _Cases, "airframes": lambda: _Seeds(laws, "airframe_seeds"),
             "seeds": lambda: _Seeds(laws), "statistics": lambda: _Statistics(laws)}
     return {name: make() for name, make in made.items() if name in names}
 
@@ -436,12 +415,13 @@ def write_report(summary: dict, out_dir: Path, sections=SECTIONS,
     if "second_order" in summary:
         _report_second_order(rep, summary["second_order"], out_dir)
     cases = [c for c in case_studies.CASES if c in summary]
+    view = case_views(summary)
     if cases:
-        _report_cases(rep, summary, cases)
-        _report_improvements(rep, summary, cases)
-        _report_differences(rep, summary, cases, learning)
+        _report_cases(rep, view, cases)
+        _report_improvements(rep, view, cases)
+        _report_differences(rep, {**summary, **view}, cases, learning)
     if "ideal" in summary.get("seeds", {}):
-        _report_seeds(rep, summary["seeds"], "ideal")
+        _report_seeds(rep, summary["seeds"], "ideal", shown_above=bool(cases))
     if cases:
         _report_case_figures(rep, cases, out_dir)
     if "stats_mass_drop" in summary:
@@ -449,30 +429,58 @@ def write_report(summary: dict, out_dir: Path, sections=SECTIONS,
     if "learning" in summary:
         _report_learning(rep, summary["learning"], out_dir)
     if "airframes" in summary:
-        _report_airframes(rep, summary)
+        _report_airframes(rep, view, summary["airframes"])
     if "calibrated" in summary:
-        _report_calibrated(rep, summary, out_dir)
+        _report_calibrated(rep, summary, view, out_dir)
     if "calibrated" in summary.get("seeds", {}):
-        _report_seeds(rep, summary["seeds"], "calibrated")
+        _report_seeds(rep, summary["seeds"], "calibrated", shown_above="calibrated" in summary)
     rep.write(out_dir)
 
 
-def _report_seeds(rep: Report, s: dict, model: str) -> None:
+def case_views(summary: dict, model: str = "ideal") -> dict:
+    """case -> what the report compares on ``model``: the seed study's flights
+    (:func:`slflc.paper.seeds.case_view`: means, intervals, failures, paired comparisons) where
+    it ran, else the one flight a law of the cases' section."""
+    by_case = summary.get("seeds", {}).get(model, {})
+    source = summary if model == "ideal" else summary.get("calibrated", {})
+    return {case: seeds.case_view(by_case[case]) if case in by_case else source[case]
+            for case in case_studies.CASES if case in by_case or case in source}
+
+
+def _over_seeds(view: dict, cases) -> bool:
+    return bool(cases) and all(prose.over_seeds(view, c) for c in cases)
+
+
+def _cell(entry: dict, key: str):
+    """A table's entry for one law and measure: over seeds, the mean with its interval (and the
+    failures, never averaged in); for one flight, its value."""
+    if "stats" not in entry:
+        return entry[key]
+    st = entry["stats"]
+    if st["completed"] == 0:
+        return f"failed {st['failed']} of {st['seeds']}"
+    return prose._interval(st[key]) + (f", failed {st['failed']} of {st['seeds']}" if st["failed"] else "")
+
+
+def _report_seeds(rep: Report, s: dict, model: str, shown_above: bool = False) -> None:
     """Cases I-III over the seeds on one vehicle model: each law's mean with its 95 % interval
-    and its failures, SL-FLC against each law by their paired difference, the paper beside; with
-    the default gains, then with every law's tuned ones where they were flown."""
+    and its failures (unless ``shown_above``: the section before already tabled them), SL-FLC
+    against each law by their paired difference, the paper beside; with the default gains, then
+    with every law's tuned ones where they were flown."""
     by_case = s[model]
     n = len(s["seeds"])
     vehicle = "idealised" if model == "ideal" else "calibrated"
     rep.heading(f"Cases I-III over {n} seeds, {vehicle} vehicle", 2 if model == "ideal" else 3)
     rep.paragraph(
         f"Every law flies each case on seeds {s['seeds'][0]}-{s['seeds'][-1]} (sensor noise and "
-        "turbulence; seed 1 is the tables' above). Each entry is the mean error over the flights "
-        f"that completed, with its {s['level']:.0%} Student-t interval in brackets; flights that "
-        "crashed or diverged are counted apart, never averaged in. SL-FLC is compared with each "
-        "law on the same seeds by the interval of their paired difference: it is called lower or "
-        "higher only where that interval excludes zero.")
-    _seed_table(rep, by_case, n, model, "")
+        "turbulence; the panels show seed 1). "
+        + ("The table above gives each law's mean over them. " if shown_above else
+           "Each entry is the mean error over the flights "
+           f"that completed, with its {s['level']:.0%} Student-t interval in brackets; flights that "
+           "crashed or diverged are counted apart, never averaged in. ")
+        + "SL-FLC is compared with each law on the same seeds by the interval of their paired "
+        "difference: it is called lower or higher only where that interval excludes zero.")
+    _seed_table(rep, by_case, n, model, "", table=not shown_above)
     if any("tuned_laws" in by_case[c] for c in by_case):
         rep.paragraph(
             f"The same, with every law tuned on this vehicle with the same budget "
@@ -492,7 +500,7 @@ def _untuned_sentence(by_case: dict, model: str) -> str:
     return (" No trial of the tuning completed for " + "; ".join(failing) + ".") if failing else ""
 
 
-def _seed_table(rep: Report, by_case: dict, n: int, model: str, prefix: str) -> None:
+def _seed_table(rep: Report, by_case: dict, n: int, model: str, prefix: str, table: bool = True) -> None:
     cases = [c for c in by_case if f"{prefix}laws" in by_case[c]]
     rows = []
     for law in REPORT_LAWS:
@@ -514,7 +522,8 @@ def _seed_table(rep: Report, by_case: dict, n: int, model: str, prefix: str) -> 
     header = ["controller"]
     for case in cases:
         header += [f"{case} Euclidean", f"{case} abs z", f"{case} failed"]
-    rep.table(header, rows)
+    if table:
+        rep.table(header, rows)
     stats_by_case = {c: {"laws": by_case[c][f"{prefix}laws"]} for c in cases}
     bullets = [prose.failures_sentence(stats_by_case, list(REPORT_LAWS), n)]
     reference = seeds.REFERENCE
@@ -558,35 +567,46 @@ def _report_second_order(rep: Report, s: dict, out_dir: Path) -> None:
     rep.figures(sorted((out_dir / "figures" / "second_order").glob("*.png")), "Fig. 2 panels a-f")
 
 
-def _report_cases(rep: Report, summary: dict, cases: list[str]) -> None:
+def _report_cases(rep: Report, view: dict, cases: list[str]) -> None:
     rep.heading("Section V-B: the three experiments, ours beside the paper's")
+    seeded = _over_seeds(view, cases)
+    if seeded:
+        n = next(iter(view[cases[0]].values()))["seeds"]
+        rep.paragraph(f"Ours: the mean over {n} seeds (sensor noise and turbulence) with its 95 % "
+                      "interval, over the flights that completed (failures counted apart); the "
+                      "laws are compared by the paired difference on the same seeds. The paper's "
+                      "are one flight each. The panels below are seed 1's flights.")
     rows = []
     for case in cases:
-        ours, paper = summary[case], case_studies.PAPER[case]
+        ours, paper = view[case], case_studies.PAPER[case]
         for law in (law for law in REPORT_LAWS if law in ours):
             p = paper.get(law, (None, None))
-            rows.append([case, LAW_LABELS[law], p[0], ours[law]["mean_euclidean_error_m"],
-                         p[1], ours[law]["mean_abs_z_error_m"]])
+            rows.append([case, LAW_LABELS[law], p[0], _cell(ours[law], prose.EUCLIDEAN),
+                         p[1], _cell(ours[law], prose.ABS_Z)])
     rep.table(["case", "controller", "paper Euclidean (m)", "ours Euclidean (m)",
                "paper mean abs z (m)", "ours mean abs z (m)"], rows)
-    laws = [law for law in REPORT_LAWS if all(law in summary[c] for c in cases)]
+    laws = [law for law in REPORT_LAWS if all(law in view[c] for c in cases)]
     rep.paragraph("PID-equivalent is SL-FLC's PID of eq. 29 at its initial gains (its learning "
                   "of gains switched off); L1 is FLC with L1 adaptive augmentation (Hovakimyan "
                   "and Cao 2010; Wu et al. 2023); INDI increments the command from the measured "
                   "acceleration (Smeur et al. 2016; Tal and Karaman 2021) and alone reads the "
                   "simulated accelerometer.")
-    rep.paragraph(prose.lowest_sentence(summary, cases, laws) + " "
-                  + prose.dominance_sentence(summary, cases, laws))
+    rep.paragraph(prose.lowest_sentence(view, cases, laws) + " "
+                  + prose.dominance_sentence(view, cases, laws))
 
 
-def _report_improvements(rep: Report, summary: dict, cases: list[str]) -> None:
+def _report_improvements(rep: Report, view: dict, cases: list[str]) -> None:
     rows = []
     for case in cases:
         measure, need, paper_key = REQUIRED_IMPROVEMENT[case]
-        got = summary[case]["improvement_pct"][measure]
+        got, ci, verdict = prose.improvement(view[case], measure, need)
         rows.append([case, measure.replace("_", " "), _pct(case_studies.PAPER[case][paper_key]),
-                     _pct(got), f">= {need:.0f} %", "met" if got >= need else "NOT met"])
-    rep.paragraph("Improvement of SL-FLC over FLC in the paper's measure of each case:")
+                     _pct(got) + ci, f">= {need:.0f} %", verdict if ci else verdict.replace("not", "NOT")])
+    seeded = _over_seeds(view, cases)
+    rep.paragraph("Improvement of SL-FLC over FLC in the paper's measure of each case"
+                  + (" (over the seeds: the mean of each seed's improvement, its 95 % interval in "
+                     "brackets; met where the whole interval clears the requirement, undecided "
+                     "where it straddles it):" if seeded else ":"))
     rep.table(["case", "measure", "paper", "ours", "required", "verdict"], rows)
 
 
@@ -662,37 +682,33 @@ def _report_learning(rep: Report, s: dict, out_dir: Path) -> None:
     rep.figures(sorted((out_dir / "figures" / "learning").glob("*.png")))
 
 
-def _report_airframes(rep: Report, summary: dict) -> None:
+def _report_airframes(rep: Report, view: dict, airframes: dict) -> None:
+    """The cases on the other airframes over the seeds, beside the tricopter's."""
     rep.heading("The three cases on other multirotors")
-    airframes = summary["airframes"]
-    cases = [c for c in case_studies.CASES if all(c in airframes[a] for a in airframes)]
+    others = {a: {case: seeds.case_view(e) for case, e in by_case.items()} for a, by_case in airframes.items()}
+    cases = [c for c in case_studies.CASES if all(c in others[a] for a in others)]
     rep.paragraph(
         "The same scenarios (trajectories, payloads, fans, gains, learning rates, trim errors) "
         "flown with another airframe's preset in place of the tricopter's (PX4's X500 quadrotor "
         "and Typhoon H480 hexarotor: mass, inertia, rotor constants and geometry; the scenario's "
-        "own take-off mass is kept). They have no tilting rear rotor, so neither its side force "
+        "own take-off mass is kept), on the same seeds as the tricopter's: each entry is the mean "
+        "with its 95 % interval. They have no tilting rear rotor, so neither its side force "
         "nor its drag-torque trim, and faster rotors (12.5 ms against 30 ms).")
-    rows = []
-    for case in cases:
-        for law in REPORT_LAWS:
-            row = [case, LAW_LABELS[law]]
-            for a in ("tricopter", *airframes):
-                m = summary[case][law] if a == "tricopter" else airframes[a][case][law]
-                row += [m["mean_euclidean_error_m"], m["mean_abs_z_error_m"]]
-            rows.append(row)
-    header = ["case", "controller"]
-    for a in ("tricopter", *airframes):
-        header += [f"{a} Euclidean (m)", f"{a} abs z (m)"]
-    if all(c in summary for c in cases):
-        rep.table(header, rows)
-    sentences = [prose.airframe_sentence({c: summary[c] for c in cases if c in summary},
-                                            airframes[a], cases, REQUIRED_IMPROVEMENT,
-                                            _core.airframes[a]["label"])
-                 for a in airframes]
+    every_one = {"tricopter": view, **others}
+    if all(c in view for c in cases):
+        header = ["case", "controller"]
+        for a in every_one:
+            header += [f"{a} Euclidean (m)", f"{a} abs z (m)"]
+        rep.table(header, [[case, LAW_LABELS[law], *(_cell(every_one[a][case][law], k)
+                                                       for a in every_one for k in (prose.EUCLIDEAN, prose.ABS_Z))]
+                           for case in cases for law in REPORT_LAWS if all(law in every_one[a][case] for a in every_one)])
+    sentences = [prose.airframe_sentence({c: view[c] for c in cases if c in view}, others[a], cases,
+                                         REQUIRED_IMPROVEMENT, _core.airframes[a]["label"])
+                 for a in others]
     sentences += [f"On the {_core.airframes[a]['label']}: "
-                  + prose.lowest_sentence(airframes[a], cases, list(REPORT_LAWS)) for a in airframes]
-    if len(airframes) > 1:
-        sentences.append(prose.airframes_agree_sentence(airframes, cases, list(REPORT_LAWS)))
+                  + prose.lowest_sentence(others[a], cases, list(REPORT_LAWS)) for a in others]
+    if len(others) > 1:
+        sentences.append(prose.airframes_agree_sentence(others, cases, list(REPORT_LAWS)))
     rep.bullets(sentences)
 
 
@@ -706,30 +722,34 @@ def _provenance_sentence(provenance: dict) -> str:
         + "; every key was then fitted to the paper's FLC numbers within those bounds.")
 
 
-def _report_calibrated(rep: Report, summary: dict, out_dir: Path) -> None:
+def _report_calibrated(rep: Report, summary: dict, ideal: dict, out_dir: Path) -> None:
     cal = summary["calibrated"]
-    cases = [c for c in case_studies.CASES if c in cal]
+    view = case_views(summary, "calibrated")
+    cases = [c for c in case_studies.CASES if c in view]
+    seeded = _over_seeds(view, cases)
     rep.heading("The calibrated vehicle: FLC fitted to the paper, the other laws predicted")
     rep.paragraph(
         "`slflc calibrate` fitted the [unmodelled] dynamics (set-point delay, attitude-loop lag, "
         "level wander, vibration, battery thrust loss) so that FLC's errors in the three cases "
         "match the paper's FLC errors; it never flew another law. Every row below but FLC's is "
-        "therefore an out-of-sample prediction. Fitted keys: "
+        "therefore an out-of-sample prediction"
+        + (", each the mean over the seeds with its 95 % interval (a law that crashed or "
+           "diverged is counted as failing, never given an error)" if seeded else "")
+        + ". Fitted keys: "
         + ", ".join(f"{k} = {v:.4g}" for k, v in cal["unmodelled"].items()) + "."
         + _provenance_sentence(calibration.shipped_provenance()))
     rows = []
     for case in cases:
         paper = case_studies.PAPER[case]
-        for law in REPORT_LAWS:
+        for law in (law for law in REPORT_LAWS if law in view[case]):
             p = paper.get(law, (None, None))
-            ideal = summary.get(case, {}).get(law, {})
+            i, c = ideal.get(case, {}).get(law), view[case][law]
             rows.append([case, LAW_LABELS[law], "fitted" if law == "flc" else "predicted",
-                         p[0], ideal.get("mean_euclidean_error_m"), cal[case][law]["mean_euclidean_error_m"],
-                         p[1], ideal.get("mean_abs_z_error_m"), cal[case][law]["mean_abs_z_error_m"]])
+                         p[0], None if i is None else _cell(i, prose.EUCLIDEAN), _cell(c, prose.EUCLIDEAN),
+                         p[1], None if i is None else _cell(i, prose.ABS_Z), _cell(c, prose.ABS_Z)])
     rep.table(["case", "controller", "role", "paper Euclid (m)", "idealised", "calibrated",
                "paper abs z (m)", "idealised", "calibrated"], rows)
-    rep.bullets(prose.calibration_sentences(cal, case_studies.PAPER, cases,
-                                               REQUIRED_IMPROVEMENT))
+    rep.bullets(prose.calibration_sentences(view, case_studies.PAPER, cases, REQUIRED_IMPROVEMENT))
     if cal.get("remark12"):
         rep.paragraph(prose.remark12_sentence(cal["remark12"]))
         rep.table(["alpha_d", "idealised: mean Euclid (m)", "d_hat oscillation (m/s^2)",

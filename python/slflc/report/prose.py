@@ -145,13 +145,36 @@ def percent_below(value: float, reference: float) -> float:
 
 # ---- Cases I-III: the laws against each other --------------------------------------------------
 
+def over_seeds(summary: Mapping, case: str) -> bool:
+    """Whether ``summary[case]`` holds flights over seeds (:func:`slflc.paper.seeds.case_view`),
+    compared by their paired intervals, rather than one flight a law."""
+    return "paired" in summary[case]
+
+
+def is_lower(summary: Mapping, case: str, a: str, b: str, key: str = EUCLIDEAN) -> bool:
+    """Whether law ``a``'s ``key`` is lower than law ``b``'s in ``case``: over seeds, only where
+    ``a`` completed every seed and the paired difference's interval lies below zero (and
+    beyond the errors' resolution); for one flight a law, by value."""
+    if over_seeds(summary, case):
+        return (summary[case][a]["failed"] == 0 and summary[case][a][key] is not None
+                and summary[case]["paired"][a][b][key]["verdict"] == "lower")
+    return summary[case][a][key] < summary[case][b][key]
+
+
+def _rankable(summary: Mapping, case: str, law: str, key: str) -> bool:
+    """A law takes part in a ranking only where it completed every flight."""
+    entry = summary[case][law]
+    return entry[key] is not None and not entry.get("failed", 0)
+
+
 def lowest(summary: Mapping, cases: Sequence[str], laws: Sequence[str], key: str = EUCLIDEAN) -> dict:
     """The law with the lowest ``key`` in each case, and the one after it.
 
     Parameters
     ----------
     summary : mapping
-        summary.json's objects: case -> law -> metric -> value.
+        summary.json's objects: case -> law -> metric -> value (or a seed view, whose laws
+        that failed a seed are left out of the ranking).
     cases, laws : sequence of str
         The cases and laws to compare; ties go to the law named first.
     key : str
@@ -160,23 +183,32 @@ def lowest(summary: Mapping, cases: Sequence[str], laws: Sequence[str], key: str
     Returns
     -------
     dict
-        case -> (best law, its value, next law or None, its value or None).
+        case -> (best law, its value, next law or None, its value or None); a case where no
+        law completed every flight is left out.
     """
     out = {}
     for case in cases:
-        ranked = sorted(laws, key=lambda law: summary[case][law][key])
+        ranked = sorted((law for law in laws if _rankable(summary, case, law, key)),
+                        key=lambda law: summary[case][law][key])
+        if not ranked:
+            continue
         best, runner = ranked[0], ranked[1] if len(ranked) > 1 else None
         out[case] = (best, summary[case][best][key], runner,
                      None if runner is None else summary[case][runner][key])
     return out
 
 
-def _margin(best: str, value: float, runner: str | None, runner_value: float | None) -> str:
-    """'50.2 % below FLC-I's 0.0195 m' (or a tie), or '' when there is no other law."""
+def _margin(best: str, value: float, runner: str | None, runner_value: float | None,
+            distinct: bool = True) -> str:
+    """'50.2 % below FLC-I's 0.0195 m' (or a tie, or, over seeds where the paired interval
+    does not separate them, not distinguishable), or '' when there is no other law."""
     if runner is None:
         return ""
     if value == runner_value:
         return f"tied with {label(runner)}"
+    if not distinct:
+        return (f"{percent_below(value, runner_value):.1f} % below {label(runner)}'s "
+                f"{runner_value:.4f} m, not distinguishable from it over these seeds")
     return f"{percent_below(value, runner_value):.1f} % below {label(runner)}'s {runner_value:.4f} m"
 
 
@@ -195,16 +227,20 @@ def lowest_sentence(summary: Mapping, cases: Sequence[str], laws: Sequence[str],
     -------
     str
         E.g. 'DOB-FLC has the lowest mean Euclidean error in all three cases: 0.0097 m in
-        case_I (50.2 % below FLC-I's 0.0195 m), ...'.
+        case_I (50.2 % below FLC-I's 0.0195 m), ...'; over seeds, a margin the paired interval
+        does not bear out is said to be so.
     """
     best = lowest(summary, cases, laws, key)
+    if not best:
+        return f"No law completed every flight of any case, so none is ranked by its {measure}."
 
     def detail(case, b, name=""):
-        margin = _margin(*b)
+        distinct = b[2] is None or not over_seeds(summary, case) or is_lower(summary, case, b[0], b[2], key)
+        margin = _margin(*b, distinct=distinct)
         return f"{name}{b[1]:.4f} m in {case}" + (f" ({margin})" if margin else "")
 
     winners = {b[0] for b in best.values()}
-    if len(winners) == 1:
+    if len(winners) == 1 and len(best) == len(cases):
         details = listing([detail(case, b) for case, b in best.items()])
         return f"{label(winners.pop())} has the lowest {measure} in {every(len(cases))}: {details}."
     details = listing([detail(case, b, f"{label(b[0])}, ") for case, b in best.items()])
@@ -226,7 +262,7 @@ def lower_in_every_case(summary: Mapping, cases: Sequence[str], laws: Sequence[s
         In the order of ``laws``; empty when no law is lower than another in every case.
     """
     return [(a, b) for a in laws for b in laws
-            if a != b and cases and all(summary[c][a][key] < summary[c][b][key] for c in cases)]
+            if a != b and cases and all(is_lower(summary, c, a, b, key) for c in cases)]
 
 
 def dominance_sentence(summary: Mapping, cases: Sequence[str], laws: Sequence[str],
@@ -253,7 +289,8 @@ def dominance_sentence(summary: Mapping, cases: Sequence[str], laws: Sequence[st
         beaten = listing([f"{label(b)}'s" for x, b in pairs if x == a])
         clauses.append(f"that of {label(a)}, lower than {beaten}" if clauses
                        else f"the {measure} of {label(a)} is lower than {beaten}")
-    return f"In {every(len(cases))} " + "; ".join(clauses) + "."
+    seeds = " (by the paired interval over the seeds)" if cases and over_seeds(summary, cases[0]) else ""
+    return f"In {every(len(cases))}{seeds} " + "; ".join(clauses) + "."
 
 
 def head_to_head(summary: Mapping, cases: Sequence[str], a: str, b: str, key: str = EUCLIDEAN,
@@ -279,7 +316,7 @@ def head_to_head(summary: Mapping, cases: Sequence[str], a: str, b: str, key: st
         Whether ``a`` is lower in every case.
     """
     who = f"{label(a)} ({note})" if note else label(a)
-    lower = [c for c in cases if summary[c][a][key] < summary[c][b][key]]
+    lower = [c for c in cases if is_lower(summary, c, a, b, key)]
     margins = listing([f"{percent_below(summary[c][a][key], summary[c][b][key]):.1f} % in {c}"
                        for c in lower])
     if cases and len(lower) == len(cases):
@@ -318,7 +355,8 @@ def against_paper(summary: Mapping, paper: Mapping, cases: Sequence[str], index:
     rows = []
     for case in cases:
         for law, values in paper[case].items():
-            if law in summary[case] and isinstance(values, tuple) and values[index] is not None:
+            if (law in summary[case] and isinstance(values, tuple) and values[index] is not None
+                    and summary[case][law][key] is not None):
                 rows.append((case, law, summary[case][law][key], values[index]))
     return rows
 
@@ -474,17 +512,30 @@ def learning_against_pid(summary: Mapping, cases: Sequence[str], tie_pct: float 
     parts, wins, losses, ties = [], [], [], []
     for case in cases:
         sl, pid = summary[case]["sl_flc"], summary[case]["pid_equivalent"]
-        diffs = []
         for key, name in ((EUCLIDEAN, "Euclidean"), (ABS_Z, "|z|")):
+            label_ = f"{case} ({name})"
+            if over_seeds(summary, case):
+                c = summary[case]["paired"]["sl_flc"]["pid_equivalent"][key]
+                parts.append(f"{case} {name} {_pid_difference(sl, pid, key, c)}")
+                verdict = c["verdict"]
+                (wins if verdict == "lower" else losses if verdict == "higher" else ties).append(label_)
+                continue
             pct = percent_below(sl[key], pid[key])
-            diffs.append(pct)
             same = abs(sl[key] - pid[key]) <= 1e-12
             parts.append(f"{case} {name} {sl[key]:.5f} m against {pid[key]:.5f} m ("
                          + ("identical to rounding: the learning of the gains changed nothing"
                             if same else f"SL-FLC {sl[key] - pid[key]:+.1e} m, {-pct:+.3f} %")
                          + ")")
-            label_ = f"{case} ({name})"
             (wins if pct >= tie_pct else losses if pct <= -tie_pct else ties).append(label_)
+    if cases and over_seeds(summary, cases[0]):
+        text = ("Against its own equivalent PID (SL-FLC's eq. 29 gains at k(0), the same d_hat(0), "
+                "anti-windup and limits, i.e. SL-FLC without the learning of its gains), over the "
+                "seeds: " + "; ".join(parts) + ". ")
+        text += (f"SL-FLC's learning lowers the error in {listing(wins) if wins else 'no case'}; "
+                 f"it raises it in {listing(losses) if losses else 'no case'}; in "
+                 f"{listing(ties) if ties else 'no case'} the two are the same or "
+                 "indistinguishable over these seeds.")
+        return text + _growth_clause(growth)
     text = ("Against its own equivalent PID (SL-FLC's eq. 29 gains at k(0), the same d_hat(0), "
             "anti-windup and limits, i.e. SL-FLC without the learning of its gains): "
             + "; ".join(parts) + ". ")
@@ -493,13 +544,28 @@ def learning_against_pid(summary: Mapping, cases: Sequence[str], tie_pct: float 
              f"{listing(losses) if losses else 'no case'}; "
              f"{listing(ties) if ties else 'no case'} {'is' if len(ties) == 1 else 'are'} within "
              f"{tie_pct:g} %.")
-    if growth:
-        rows = [f"{study} {g['sl_flc']:.4f} m against {g['pid_equivalent']:.4f} m"
-                for study, g in growth.items() if "sl_flc" in g and "pid_equivalent" in g]
-        if rows:
-            text += (" In the statistics the growth of the median error from the lowest to the "
-                     "highest level is " + listing(rows) + " (SL-FLC against the PID).")
-    return text
+    return text + _growth_clause(growth)
+
+
+def _pid_difference(sl: Mapping, pid: Mapping, key: str, c: Mapping) -> str:
+    """'0.02156 m against 0.02156 m (SL-FLC minus PID +2.0e-07 m [...]: the same)'."""
+    d = c["difference"]
+    if d["ci95"] is None:
+        return f"{sl[key]:.5f} m against {pid[key]:.5f} m (too few seeds to compare)"
+    lo, hi = d["ci95"]
+    words = {"the_same": "the same, to the errors' resolution", "indistinguishable": "indistinguishable",
+             "lower": "lower", "higher": "higher"}
+    return (f"{sl[key]:.5f} m against {pid[key]:.5f} m (SL-FLC minus PID {d['mean']:+.1e} m "
+            f"[{lo:+.1e}, {hi:+.1e}]: {words.get(c['verdict'], c['verdict'])})")
+
+
+def _growth_clause(growth: Mapping | None) -> str:
+    if not growth:
+        return ""
+    rows = [f"{study} {g['sl_flc']:.4f} m against {g['pid_equivalent']:.4f} m"
+            for study, g in growth.items() if "sl_flc" in g and "pid_equivalent" in g]
+    return (" In the statistics the growth of the median error from the lowest to the "
+            "highest level is " + listing(rows) + " (SL-FLC against the PID).") if rows else ""
 
 
 # ---- SL-FLC's learning -----------------------------------------------------------------------
@@ -710,6 +776,20 @@ def long_flight_sentence(flights: Mapping[str, Mapping]) -> str:
             f"{robust['mean_euclidean_error_m']:.4f} m against {paper['mean_euclidean_error_m']:.4f} m.")
 
 
+def improvement(entry: Mapping, measure: str, need: float) -> tuple[float, str, str]:
+    """SL-FLC's improvement over FLC in one case (``entry``: law -> metrics, with
+    ``improvement_pct``, and over seeds ``improvement_interval``): its value, its interval as
+    printed (' [80.1, 84.0]', or '' for one flight) and whether it meets ``need`` (%): over
+    seeds by the whole interval (:func:`slflc.report.statistics.threshold_verdict`)."""
+    got = entry["improvement_pct"][measure]
+    ranged = entry.get("improvement_interval", {}).get(measure)
+    if ranged is None:
+        return got, "", "met" if got >= need else "not met"
+    ci = ranged["ci95"]
+    text = "" if ci is None else f" [{ci[0]:.1f}, {ci[1]:.1f}]"
+    return got, text, statistics.threshold_verdict(ranged, need)
+
+
 def airframe_sentence(tricopter: Mapping, airframe: Mapping, cases: Sequence[str],
                       required: Mapping[str, tuple], name: str) -> str:
     """What carries over from the tricopter to another airframe: SL-FLC's improvement over FLC
@@ -732,14 +812,15 @@ def airframe_sentence(tricopter: Mapping, airframe: Mapping, cases: Sequence[str
     parts, met = [], 0
     for case in cases:
         measure, need = required[case][0], required[case][1]
-        theirs = airframe[case]["improvement_pct"][measure]
-        ours = tricopter[case]["improvement_pct"][measure] if case in tricopter else None
-        met += theirs >= need
+        theirs, theirs_ci, verdict = improvement(airframe[case], measure, need)
+        ours = improvement(tricopter[case], measure, need) if case in tricopter else None
+        met += verdict == "met"
         word = "z" if measure == "mean_abs_z_error" else "Euclidean"
-        parts.append(f"{theirs:.1f} % ({word}) in {case}"
-                     + ("" if ours is None else f" against {ours:.1f} % on the tricopter"))
-    verdict = ("meets the paper's threshold in " + every(len(cases)) if met == len(cases)
-               else f"meets the paper's threshold in {met} of {len(cases)} cases")
+        parts.append(f"{theirs:.1f} %{theirs_ci} ({word}) in {case}"
+                     + ("" if ours is None else f" against {ours[0]:.1f} %{ours[1]} on the tricopter"))
+    seeds = " (the whole interval over the seeds above it)" if cases and over_seeds(airframe, cases[0]) else ""
+    verdict = ("meets the paper's threshold in " + every(len(cases)) + seeds if met == len(cases)
+               else f"meets the paper's threshold in {met} of {len(cases)} cases{seeds}")
     return (f"On the {name}, SL-FLC improves on FLC by {listing(parts)}; it {verdict}.")
 
 
@@ -774,6 +855,28 @@ def airframes_agree_sentence(airframes: Mapping, cases: Sequence[str], laws: Seq
 REACHED = 0.15
 
 
+def _sl_flc_predictions(cal: Mapping, paper: Mapping, cases: Sequence[str]) -> list[str]:
+    """SL-FLC's calibrated errors (with their intervals over seeds) beside the paper's, a case each."""
+    predictions = []
+    for case in cases:
+        theirs = paper[case].get("sl_flc")
+        if not theirs:
+            continue
+        parts = []
+        for i, (key, word) in enumerate(((EUCLIDEAN, "Euclidean"), (ABS_Z, "|z|"))):
+            if theirs[i] is not None:
+                entry = cal[case]["sl_flc"]
+                ours = entry[key]
+                if ours is None:
+                    parts.append(f"{word}: no flight completed, against {theirs[i]:.4f} m")
+                    continue
+                shown = _interval(entry["stats"][key]) if "stats" in entry else f"{ours:.4f} m"
+                parts.append(f"{word} {shown} against {theirs[i]:.4f} m "
+                             f"({100.0 * (ours - theirs[i]) / theirs[i]:+.0f} %)")
+        predictions.append(f"{case} {listing(parts)}")
+    return predictions
+
+
 def calibration_sentences(cal: Mapping, paper: Mapping, cases: Sequence[str],
                           required: Mapping[str, tuple]) -> list[str]:
     """What the calibration reached and what its predictions say, from the numbers.
@@ -799,6 +902,9 @@ def calibration_sentences(cal: Mapping, paper: Mapping, cases: Sequence[str],
             if theirs is None:
                 continue
             ours = cal[case]["flc"][key]
+            if ours is None:  # no flight completed: nothing reached
+                missed.append(f"{case} {word} (no flight completed) against {theirs:.4f} m")
+                continue
             off = 100.0 * (ours - theirs) / theirs
             text = f"{case} {word} {ours:.4f} m against {theirs:.4f} m ({off:+.0f} %)"
             (reached if abs(off) <= 100 * REACHED else missed).append(text)
@@ -810,26 +916,15 @@ def calibration_sentences(cal: Mapping, paper: Mapping, cases: Sequence[str],
         out.append(f"It could not reach {listing(missed)}: no combination of the fitted "
                    "dynamics gives these while keeping the other figures, within the searched "
                    "ranges.")
-    predictions = []
-    for case in cases:
-        theirs = paper[case].get("sl_flc")
-        if not theirs:
-            continue
-        parts = []
-        for i, (key, word) in enumerate(((EUCLIDEAN, "Euclidean"), (ABS_Z, "|z|"))):
-            if theirs[i] is not None:
-                ours = cal[case]["sl_flc"][key]
-                parts.append(f"{word} {ours:.4f} m against {theirs[i]:.4f} m "
-                             f"({100.0 * (ours - theirs[i]) / theirs[i]:+.0f} %)")
-        predictions.append(f"{case} {listing(parts)}")
+    predictions = _sl_flc_predictions(cal, paper, cases)
     if predictions:
         out.append("SL-FLC predicted on the calibrated vehicle: " + "; ".join(predictions) + ".")
     improvements = []
     for case in cases:
         measure, need, key = required[case][:3]
-        got = cal[case]["improvement_pct"][measure]
-        improvements.append(f"{got:.1f} % in {case} (paper {paper[case][key]:.1f} %, required "
-                            f"{need:.0f} %: {'met' if got >= need else 'not met'})")
+        got, ci, verdict = improvement(cal[case], measure, need)
+        improvements.append(f"{got:.1f} %{ci} in {case} (paper {paper[case][key]:.1f} %, required "
+                            f"{need:.0f} %: {verdict})")
     out.append("SL-FLC's improvement over FLC there: " + listing(improvements) + ".")
     return out
 

@@ -75,3 +75,22 @@ def paired_comparison(a: Sequence[Mapping], b: Sequence[Mapping], measure: str =
     overlap = None if ia is None or ib is None else bool(ia[0] <= ib[1] and ib[0] <= ia[1])
     return {"measure": measure, "pairs": len(pairs), "difference": d, "verdict": verdict,
             "intervals_overlap": overlap}
+
+
+def paired_improvement(a: Sequence[Mapping], b: Sequence[Mapping], measure: str = MEASURES[0]) -> dict:
+    """How much law a improves on law b, seed by seed, on the seeds both completed: the mean and
+    95 % interval of 100 (b - a) / b (%), as :func:`interval` gives them."""
+    by_seed = {r["seed"]: r for r in b if not _failed(r)}
+    return interval([100.0 * (by_seed[r["seed"]][measure] - r[measure]) / by_seed[r["seed"]][measure]
+                     for r in a if not _failed(r) and r["seed"] in by_seed
+                     and by_seed[r["seed"]][measure]])
+
+
+def threshold_verdict(improvement: Mapping, need: float) -> str:
+    """Whether an improvement's interval (:func:`paired_improvement`) clears ``need`` (%): "met"
+    when the whole interval lies at or above it, "not met" when the whole interval lies below,
+    "undecided" when it straddles it (or there is no interval)."""
+    ci = improvement.get("ci95")
+    if ci is None:
+        return "undecided"
+    return "met" if ci[0] >= need else "not met" if ci[1] < need else "undecided"
