@@ -106,3 +106,19 @@ def test_the_largest_leakages_do_not_destabilise_the_step():
                 "controllers": ["sl_flc"], "controller": controller}
         r = flight.simulate(parse_scenario(data), "sl_flc")
         assert r.completed and np.all(np.isfinite(r.gains)), controller
+
+
+def test_remark_12_s_sweep_counts_each_seed_and_never_averages_a_lost_flight_as_held():
+    """alpha_d = 0.4 (the paper's, eq. 56) holds Case III on every seed; 3.0, beyond the
+    sampled loop's boundary of about 2.2, loses it on every seed: the sweep says so per seed,
+    and the "best" rate it reports is one that held."""
+    from slflc.paper import learning
+    from slflc.report import prose
+
+    rows = learning.alpha_d_sweep((0.4, 3.0), seeds=(1, 2, 3))
+    held, lost = rows
+    assert (held["lost_seeds"], held["seeds"], held["status"]) == (0, 3, "completed")
+    assert held["ci95"][0] <= held["mean_euclidean_error_m"] <= held["ci95"][1]
+    assert lost["lost_seeds"] == 3 and lost["lost"]
+    text = prose.alpha_d_sentence(rows, {"paper_alpha_d": 0.4})
+    assert "flies best at alpha_d = 0.4" in text and "From alpha_d = 3 the vehicle loses" in text

@@ -16,6 +16,8 @@ from slflc.sim import flight
 from slflc.report import plots
 from slflc.scenario.files import parse_scenario
 from slflc.paper import case_studies
+from slflc.paper.seeds import SEEDS
+from slflc.report import statistics
 from slflc.experiments.onset import LOST
 from slflc import _core
 
@@ -33,16 +35,29 @@ def _case(case: str, **controller):
     return data
 
 
-def alpha_d_sweep(values=ALPHA_D) -> list[dict]:
-    """Case III flown with alpha_d = value on every axis (allow_unstable: nothing refused)."""
+def alpha_d_sweep(values=ALPHA_D, seeds=SEEDS) -> list[dict]:
+    """Case III flown with alpha_d = value on every axis (allow_unstable: nothing refused), on
+    each of ``seeds`` (in one call to the core): per value, the mean error over the flights that
+    completed with its 95 % interval (over every flight where none completed), the largest error
+    of any, the status (how many ended early, and how) and on how many seeds the trajectory was
+    lost (``lost``: on any)."""
+    runs = [(parse_scenario(_case("case_III", disturbance_learning_rates=(a, a, a), allow_unstable=True)),
+             "sl_flc", seed) for a in values for seed in seeds]
+    flown = iter(flight.simulate_many(runs, threads=1))
     rows = []
     for a in values:
-        s = parse_scenario(_case("case_III", disturbance_learning_rates=(a, a, a), allow_unstable=True))
-        r = flight.simulate(s, "sl_flc")
-        m = flight.metrics(r)
-        rows.append({"alpha_d": a, "mean_euclidean_error_m": m["mean_euclidean_error_m"],
-                     "max_euclidean_error_m": m["max_euclidean_error_m"], "status": r.status,
-                     "lost": (not r.completed) or m["max_euclidean_error_m"] > LOST})
+        responses = [next(flown) for _ in seeds]
+        m = [flight.metrics(r) for r in responses]
+        done = [x["mean_euclidean_error_m"] for r, x in zip(responses, m) if r.completed]
+        ended = [r.status for r in responses if not r.completed]
+        lost = sum((not r.completed) or x["max_euclidean_error_m"] > LOST for r, x in zip(responses, m))
+        spread = statistics.interval(done or [x["mean_euclidean_error_m"] for x in m])
+        rows.append({"alpha_d": a, "mean_euclidean_error_m": spread["mean"], "ci95": spread["ci95"],
+                     "max_euclidean_error_m": max(x["max_euclidean_error_m"] for x in m),
+                     "status": ("completed" if not ended else
+                                f"{ended[0]} ({len(ended)} of {len(seeds)})" if len(ended) < len(seeds)
+                                else ended[0]),
+                     "seeds": len(seeds), "lost_seeds": int(lost), "lost": bool(lost)})
     return rows
 
 
@@ -69,17 +84,23 @@ def _eq30_unstable(p, alpha_d: float) -> bool:
     return _core.stability_verdict(p.k1_initial, p.k2_initial, p.k1_des, p.k2_des, alpha_d) != "stable"
 
 
-def noise_sweep(levels=NOISE) -> list[dict]:
-    """Case I's SL-FLC with more motion-capture noise: how far its gains move, and its error."""
-    rows = []
+def noise_sweep(levels=NOISE, seeds=SEEDS) -> list[dict]:
+    """Case I's SL-FLC with more motion-capture noise, on each of ``seeds``: how far each gain
+    moves over the flight (its mean over the seeds) and the mean error with its 95 % interval."""
+    runs = []
     for sigma in levels:
         data = _case("case_I")
         data["sensors"]["position_noise"] = sigma
-        r = flight.simulate(parse_scenario(data), "sl_flc")
-        growth = r.gains[:, -1] - r.gains[:, 0]
+        runs += [(parse_scenario(data), "sl_flc", seed) for seed in seeds]
+    flown = iter(flight.simulate_many(runs, threads=1))
+    rows = []
+    for sigma in levels:
+        responses = [next(flown) for _ in seeds]
+        growth = np.mean([r.gains[:, -1] - r.gains[:, 0] for r in responses], axis=0)
+        error = statistics.interval([flight.metrics(r)["mean_euclidean_error_m"] for r in responses])
         rows.append({"position_noise_m": sigma,
-                     **{f"growth_{name}": float(g) for name, g in zip(r.gain_names, growth)},
-                     "mean_euclidean_error_m": flight.metrics(r)["mean_euclidean_error_m"]})
+                     **{f"growth_{name}": float(g) for name, g in zip(responses[0].gain_names, growth)},
+                     "mean_euclidean_error_m": error["mean"], "ci95": error["ci95"], "seeds": len(seeds)})
     return rows
 
 

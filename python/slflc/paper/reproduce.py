@@ -673,9 +673,10 @@ def _report_learning(rep: Report, s: dict, out_dir: Path) -> None:
     rep.paragraph(prose.pid_equivalence_sentence())
     b = s["alpha_d_boundaries"]
     rep.paragraph(prose.alpha_d_sentence(s["alpha_d_sweep"], {**b, "paper_alpha_d": s.get("paper_alpha_d", 0.4)}))
-    rep.table(["alpha_d (all axes)", "mean Euclid (m)", "max Euclid (m)", "status"],
-              [[row["alpha_d"], row["mean_euclidean_error_m"], row["max_euclidean_error_m"],
-                row["status"] + (" (trajectory lost)" if row["lost"] and row["status"] == "completed" else "")]
+    rep.table(["alpha_d (all axes)", "mean Euclid (m)", "max Euclid (m)", "status", "trajectory lost"],
+              [[row["alpha_d"], prose._interval({"mean": row["mean_euclidean_error_m"], "ci95": row.get("ci95")}),
+                row["max_euclidean_error_m"], row["status"],
+                f"{row.get('lost_seeds', int(row['lost']))} of {row.get('seeds', 1)}"]
                for row in s["alpha_d_sweep"]])
     rep.paragraph(prose.noise_sentence(s["noise_sweep"]))
     rep.paragraph(prose.long_flight_sentence(s["long_flight"]))

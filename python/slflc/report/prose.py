@@ -724,15 +724,21 @@ def _boundary(value) -> str:
 def alpha_d_sentence(sweep: Sequence[Mapping], bounds: Mapping) -> str:
     """Remark 12 from the sweep: the best alpha_d, where the trajectory was lost, and where each
     stability check puts the boundary."""
-    best = min(sweep, key=lambda row: row["mean_euclidean_error_m"])
+    held = [row for row in sweep if not row["lost"]] or list(sweep)
+    best = min(held, key=lambda row: row["mean_euclidean_error_m"])
     rate = bounds.get("paper_alpha_d", 0.4)
     paper = min(sweep, key=lambda row: abs(row["alpha_d"] - rate))
     lost = [row["alpha_d"] for row in sweep if row["lost"]]
-    text = (f"Case III flies best at alpha_d = {best['alpha_d']:g} on all axes "
-            f"({best['mean_euclidean_error_m']:.4f} m against {paper['mean_euclidean_error_m']:.4f} m "
-            f"at the paper's {paper['alpha_d']:g}, eq. 56). ")
+    shown = lambda row: _interval({"mean": row["mean_euclidean_error_m"], "ci95": row.get("ci95")})  # noqa: E731
+    seeds = f" (means over {best['seeds']} seeds)" if best.get("seeds", 1) > 1 else ""
+    text = (f"Of the rates that hold the trajectory, Case III flies best at alpha_d = "
+            f"{best['alpha_d']:g} on all axes{seeds}: {shown(best)} against {shown(paper)} at "
+            f"the paper's {paper['alpha_d']:g}, eq. 56. ")
     if lost:
-        text += f"From alpha_d = {min(lost):g} the vehicle loses the trajectory. "
+        first = next(row for row in sweep if row["lost"])
+        on = (f" (on {first['lost_seeds']} of {first['seeds']} seeds there)"
+              if first.get("seeds", 1) > 1 else "")
+        text += f"From alpha_d = {min(lost):g} the vehicle loses the trajectory{on}. "
     else:
         text += "No rate of the sweep loses the trajectory. "
     axis = lambda key: f" ({bounds[key + '_axis']} axis)" if bounds.get(key + "_axis") else ""  # noqa: E731
@@ -756,12 +762,13 @@ def noise_sentence(rows: Sequence[Mapping]) -> str:
     """Gain growth against motion-capture noise, from the noise sweep."""
     first, last = rows[0], rows[-1]
     grow = lambda row: max(abs(row[k]) for k in row if k.startswith("growth_"))  # noqa: E731
-    return (f"Measurement noise moves the velocity gains: in Case I the largest gain change over "
-            f"the flight is {grow(first):.3f} with {1000 * first['position_noise_m']:.1f} mm of "
+    shown = lambda row: _interval({"mean": row["mean_euclidean_error_m"], "ci95": row.get("ci95")})  # noqa: E731
+    seeds = f" (means over {first['seeds']} seeds)" if first.get("seeds", 1) > 1 else ""
+    return (f"Measurement noise moves the velocity gains{seeds}: in Case I the largest gain change "
+            f"over the flight is {grow(first):.3f} with {1000 * first['position_noise_m']:.1f} mm of "
             f"motion-capture noise and {grow(last):.3f} with {1000 * last['position_noise_m']:.1f} mm "
             f"(the backward-difference e2' correlates with the current e2 sample), while the mean "
-            f"error goes from {first['mean_euclidean_error_m']:.4f} m to "
-            f"{last['mean_euclidean_error_m']:.4f} m.")
+            f"error goes from {shown(first)} to {shown(last)}.")
 
 
 def long_flight_sentence(flights: Mapping[str, Mapping]) -> str:
@@ -971,7 +978,7 @@ def _interval(stat: Mapping, digits: int = 4) -> str:
     """'0.0216 m [0.0211, 0.0221]' (or without the interval for fewer than two flights)."""
     if stat["mean"] is None:
         return "none completed"
-    if stat["ci95"] is None:
+    if stat.get("ci95") is None:
         return f"{stat['mean']:.{digits}f} m (one flight)"
     lo, hi = stat["ci95"]
     return f"{stat['mean']:.{digits}f} m [{lo:.{digits}f}, {hi:.{digits}f}]"
