@@ -83,3 +83,25 @@ def test_fly_refuses_udpin_on_port_0(tmp_path, option):
         args += ["--connection", "udpin:127.0.0.1:14999"]
     r = run_cli(*args, option, "udpin:127.0.0.1:0")
     one_line_error(r, f"error: {option}: port 0 in udpin:127.0.0.1:0 listens on a port the system picks")
+
+
+def test_a_fly_log_reads_as_a_flight_table_without_its_cycles_that_did_not_step(tmp_path, log):
+    """`slflc fly` ends its log with a hand-back row that has no estimate (time NaN); that row,
+    the cycles before offboard and held ones are no samples of the flight table (`slflc replay`
+    reads it), a damaged field is read as missing, and the height is z (the ground at z = 0)."""
+    import numpy as np
+
+    from slflc.vehicle.logs.read import read_flight
+
+    frame = pd.read_csv(log)
+    frame["controller_dt"] = 0.01
+    frame.loc[40, "vx"] = 1e308
+    tail = frame.iloc[[-1]].assign(phase="handback_hold", time=float("nan"), controller_dt=float("nan"))
+    held = frame.iloc[[10]].assign(controller_dt=float("nan"))
+    damaged = pd.concat([frame.iloc[:11], held, frame.iloc[11:], tail]).reset_index(drop=True)
+    path = tmp_path / "flight.csv"
+    damaged.to_csv(path, index=False)
+    tab = read_flight(path).frame
+    assert len(tab) == len(frame) and np.all(np.diff(tab["time"]) > 0)
+    assert np.isnan(tab["vx"].iloc[40]) and np.isfinite(tab["vx"].drop(index=40)).all()
+    assert np.array_equal(tab["height"].to_numpy(), tab["z"].to_numpy())
