@@ -16,8 +16,8 @@
   minute, ``c`` the linear drag per unit mass and ``w`` a constant horizontal wind, so that the
   wind is not absorbed into drag: linear least squares in ``k, k r, c, c w_x, c w_y``.
 - **The estimate's noise:** from Welch's spectrum of the velocity's one-sample residual from that
-  model (:func:`estimate_noise`): its standard deviation and bandwidth (an EKF's velocity
-  noise is low-pass, not white).
+  model (:func:`estimate_noise`): its standard deviation, and its bandwidth where it is not
+  white (an EKF's velocity noise is low-pass; a simulated vehicle's is white).
 - **Uncertainty:** a block bootstrap (10 s blocks) of every fit, reported as the standard
   deviation over :data:`BOOTSTRAP` resamples.
 
@@ -289,26 +289,44 @@ def predict_velocity_change(td, t, v, attitude_windows, u, t0, s, e):
 
 
 NOISE_FLOOR_HZ = 0.5  # below it the residual is the model's error more than the estimate's noise
+#: white noise n makes the one-sample residual's spectrum rise as sin^2(pi f h) to Nyquist
+#: (S_r = (2 sin(pi f h))^2 S_n); a low-pass noise's is flat or falls there. The noise is white
+#: where S_r's level over the top quarter of the band, against its level at 0.2-0.3 of Nyquist,
+#: is at least this part of white noise's ratio (6.4): 1.0 on slflc's simulated vehicle, 0.01-0.1
+#: on the EKF velocities of the ArduCopter logs
+WHITE_RATIO = 0.5
 
 
 def estimate_noise(t, v, attitude, u, model: ThrustDragWind, t0) -> EstimateNoise:
     """The estimate's velocity noise from the spectrum of the velocity's one-sample residual
     from the model, r[k] = n[k+1] - n[k] + (model error): the noise's spectrum is
     S_n(f) = S_r(f) / (2 sin(pi f h))^2 (Welch, averaged over the axes), integrated from
-    :data:`NOISE_FLOOR_HZ` to Nyquist; its bandwidth is where S_n falls to half of its level
-    at the floor (an EKF's velocity noise is low-pass: a bandwidth well below Nyquist)."""
+    :data:`NOISE_FLOOR_HZ` to Nyquist. Its bandwidth: Nyquist where the noise is white
+    (:data:`WHITE_RATIO`), else where S_n falls to half of its level at the floor (an EKF's
+    velocity noise is low-pass: a bandwidth well below Nyquist)."""
     h = float(np.median(np.diff(t)))
     acc = acceleration(model, u, body_z(*attitude), v, (t - t0) / 60.0)
     resid = np.diff(v, axis=0) - h * acc[:-1]
     resid = resid[np.all(np.isfinite(resid), axis=1)]
     f, p = signal.welch(resid, fs=1.0 / h, axis=0, nperseg=min(512, len(resid)))
     p = p.mean(axis=1)
+    white = _looks_white(f, p, h)
     keep = f >= NOISE_FLOOR_HZ
     f, p = f[keep], p[keep] / (2.0 * np.sin(np.pi * f[keep] * h)) ** 2
     variance = float(integrate.trapezoid(p, f)) if len(f) > 1 else math.nan
     below = np.flatnonzero(p < 0.5 * p[0]) if len(p) else np.array([], int)
-    bandwidth = float(f[below[0]]) if below.size else float(0.5 / h)
+    bandwidth = float(f[below[0]]) if below.size and not white else float(0.5 / h)
     return EstimateNoise(float(np.sqrt(variance)), bandwidth, float(0.5 / h))
+
+
+def _looks_white(f, p_resid, h) -> bool:
+    """Whether the residual's spectrum ``p_resid`` rises to Nyquist as white noise's does."""
+    nyquist = 0.5 / h
+    top, mid = f >= 0.75 * nyquist, (f >= 0.2 * nyquist) & (f <= 0.3 * nyquist)
+    if not top.any() or not mid.any() or not np.mean(p_resid[mid]) > 0:
+        return False
+    rise = lambda m: np.mean(np.sin(np.pi * f[m] * h) ** 2)  # noqa: E731
+    return bool(np.mean(p_resid[top]) / np.mean(p_resid[mid]) >= WHITE_RATIO * rise(top) / rise(mid))
 
 
 def as_dict(x):

@@ -1,0 +1,52 @@
+"""The estimate's velocity noise that `slflc identify` reads from a log's spectrum: white noise
+(a simulated vehicle's) is white, first-order Gauss-Markov noise (an EKF's) has its corner."""
+
+import numpy as np
+import pytest
+from scipy import signal
+
+from slflc.vehicle import multirotor_model as mm
+
+
+def _hover(noise):
+    """A vehicle hovering still (attitude level, the hover command) whose velocity estimate is
+    ``noise`` (n, 3), logged at 100 Hz, and the model that explains it but for the noise."""
+    n = len(noise)
+    t = np.arange(n) * 0.01
+    model = mm.ThrustDragWind(hover_thrust=0.5, thrust_loss_per_minute=0.0, drag_per_mass=0.0, wind_x=0.0,
+                              wind_y=0.0, horizontal_thrust_ratio=1.0, vertical_drag_per_mass=0.0,
+                              thrust_offset=0.0, **{k: 0.0 for k in (
+                                  "hover_thrust_std", "thrust_loss_per_minute_std", "drag_per_mass_std",
+                                  "wind_x_std", "wind_y_std", "horizontal_thrust_ratio_std",
+                                  "vertical_drag_per_mass_std", "thrust_offset_std")}, samples=n)
+    zero = np.zeros(n)
+    return mm.estimate_noise(t, noise, (zero, zero, zero), np.full(n, 0.5), model, 0.0)
+
+
+def _unmodelled_motion(n, rng):
+    """A slow motion that the model does not explain (gusts through two 0.2 Hz lags, 0.1 m/s):
+    the model's error, which the residual's spectrum shows at low frequency as a low-pass
+    noise would."""
+    a = np.exp(-2 * np.pi * 0.2 * 0.01)
+    slow = signal.lfilter([(1 - a) ** 2], [1.0, -2 * a, a * a], rng.normal(0.0, 1.0, (n, 3)), axis=0)
+    return 0.1 * slow / slow.std(axis=0)
+
+
+def test_white_velocity_noise_is_white_and_of_its_size():
+    rng = np.random.default_rng(1)
+    noise = rng.normal(0.0, 0.02, (30_000, 3))
+    found = _hover(noise + _unmodelled_motion(len(noise), rng))
+    assert found.bandwidth_hz == found.nyquist_hz == pytest.approx(50.0)
+    # integrated from NOISE_FLOOR_HZ (all but 1 % of white noise's band): the slow motion's tail
+    # above it adds (0.024 here; 0.020 without the motion)
+    assert 0.019 < found.velocity_noise < 0.026
+
+
+def test_gauss_markov_velocity_noise_has_its_corner():
+    corner, h = 1.0, 0.01
+    a = np.exp(-2 * np.pi * corner * h)
+    rng = np.random.default_rng(2)
+    noise = signal.lfilter([np.sqrt(1 - a * a)], [1.0, -a], rng.normal(0.0, 1.0, (30_000, 3)), axis=0) * 0.05
+    found = _hover(noise + _unmodelled_motion(len(noise), rng))  # noise of sd 0.05
+    assert found.bandwidth_hz < found.nyquist_hz / 10
+    assert found.bandwidth_hz == pytest.approx(corner, rel=0.5)
