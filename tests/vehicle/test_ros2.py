@@ -251,12 +251,14 @@ def test_the_bag_round_trips_into_report_and_identify(tmp_path, processes):
     """`--bag` records the flight; its flight_log topic reads back as the CSV log, line for line,
     its PX4 topics as a flight table, and `slflc report` and `slflc identify` accept it."""
     log, bag = tmp_path / "flight.csv", tmp_path / "bag"
-    scenario = tmp_path / "hover.toml"  # a hover, with the estimate's timeout widened as above
-    scenario.write_text('name = "hover"\nduration = 4.0\n[trajectory]\nkind = "hover"\n'
+    # a hover, with the estimate's timeout widened as above, long enough for identify (20 s
+    # airborne after 1 s is trimmed from each end: the same rule as for an autopilot's log)
+    scenario = tmp_path / "hover.toml"
+    scenario.write_text('name = "hover"\nduration = 24.0\n[trajectory]\nkind = "hover"\n'
                         'center = [0.0, 0.0, 1.5]\n[flight]\nestimate_timeout = 0.5\n')
     scenario = str(scenario)
     sitl, fly = fly_pair(processes, scenario, log, ros2=True, fly_args=("--bag", str(bag)))
-    out, _ = fly.communicate(timeout=40)
+    out, _ = fly.communicate(timeout=60)
     assert fly.returncode == 0, out
     sitl.send_signal(signal.SIGTERM)
     from slflc.vehicle.logs.read import log_format, read_flight

@@ -4,7 +4,6 @@
 from __future__ import annotations
 
 import json
-import math
 import sys
 from pathlib import Path
 
@@ -198,7 +197,7 @@ def report(log_file, out_dir) -> None:
 @click.option("--scenario", "scenario_file", type=click.Path(exists=True, dir_okay=False, path_type=Path),
               help="The scenario the log flew (default: the 8-shape defaults).")
 @click.option("--controller", "law", type=click.Choice(LAWS),
-              help="The law the log flew (default: as `slflc fly` chooses from the scenario).")
+              help="The law an slflc log flew, recorded (default: as `slflc fly` chooses from the scenario).")
 @click.option("--mass", type=FiniteFloat(0.3, 10.0),
               help="The vehicle's mass in kg, which no log holds (default: the scenario's; motion "
                    "and commands alone give thrust and drag per unit mass).")
@@ -212,22 +211,22 @@ def identify(log_file, scenario_file, law, mass, holdout, out_dir) -> None:
     `slflc fly` CSV or a ROS 2 bag (`slflc ros2 fly --bag`'s, or PX4's /fmu topics; told apart by
     content).
 
-    A real autopilot's log: airborne segments, the attitude's total delay and lag per axis,
-    hover thrust, battery loss, drag and wind, the estimate's noise, each with its bootstrap
-    spread, validated on the held-out rest of each flight beside two baselines. An slflc log:
-    also the replay through the simulator. Writes DIR/scenario.toml (flies in `slflc simulate`
+    Every log alike, read into one flight table: airborne segments, the attitude's total delay
+    and lag per axis, hover thrust, battery loss, drag and wind, the estimate's noise, each with
+    its bootstrap spread, validated on the held-out rest of each flight beside two baselines
+    (`slflc replay` feeds a log's commands through the simulator). Writes DIR/scenario.toml (flies in `slflc simulate`
     and `slflc sitl`), DIR/vehicle.toml and DIR/identification.json.
     """
-    from slflc.vehicle.logs.read import log_format
+    from slflc.vehicle.logs import slflc_csv
+    from slflc.vehicle.logs.read import log_format, read_flight
 
     scenario = scenario_from(scenario_file)
-    kind = log_format(log_file)
-    if kind == "ros2bag" and bag_has_slflc_log(log_file):  # the node's own log, as its CSV
-        identify_slflc_log(log_file, scenario, scenario_file, law, mass, out_dir)
-    elif kind != "csv":
-        identify_autopilot_log(log_file, scenario, mass, holdout, out_dir)
+    if log_format(log_file) == "ros2bag" and bag_has_slflc_log(log_file):  # the node's own log, as its CSV
+        table = slflc_csv.read(log_file)
     else:
-        identify_slflc_log(log_file, scenario, scenario_file, law, mass, out_dir)
+        table = read_flight(log_file)
+    flown = fly_law(scenario, law, str(scenario_file or "scenario")) if table.source == "slflc CSV" else None
+    identify_flight(table, scenario, mass, holdout, out_dir, flown)
 
 
 def bag_has_slflc_log(path) -> bool:
@@ -241,13 +240,14 @@ def bag_has_slflc_log(path) -> bool:
     return True
 
 
-def identify_autopilot_log(log_file, scenario, mass, holdout, out_dir) -> None:
-    """identify on a PX4 or ArduPilot log: the model fitted on the log's own samples."""
+def identify_flight(table, scenario, mass, holdout, out_dir, flown_law=None) -> None:
+    """identify on a flight table, whatever log it came from: the model fitted on the log's own
+    samples and validated on its held-out rest (``flown_law``: the law an slflc log flew, recorded)."""
     from slflc.vehicle import log_identification
-    from slflc.vehicle.logs.read import read_flight
 
-    table = read_flight(log_file)
     result = log_identification.identify_log(table, holdout)
+    if flown_law:
+        result["flown_law"] = flown_law
     tables, warnings = log_identification.scenario_tables(result, scenario, mass)
     result["warnings"] = warnings + result["warnings"]  # the assumed mass in the report and JSON too
     path = log_identification.write(result, tables, scenario, out_dir)
@@ -275,28 +275,6 @@ def identify_autopilot_log(log_file, scenario, mass, holdout, out_dir) -> None:
                    err=True)
     click.echo(f"wrote {path}, {out_dir}/vehicle.toml, {out_dir}/identification.json, {out_dir}/report.html, "
                f"{out_dir}/figures/")
-
-
-def identify_slflc_log(log_file, scenario, scenario_file, law, mass, out_dir) -> None:
-    """identify on a `slflc fly` CSV: the replay through the simulator."""
-    from slflc.experiments import identification
-    from slflc.vehicle import flight_log
-
-    law = fly_law(scenario, law, str(scenario_file or "scenario"))
-    result = identification.identify(flight_log.read_log(log_file), scenario, law, mass)
-    path = identification.write(result, scenario, out_dir)
-    td, att = result.thrust_drag, result.attitude
-    click.echo(f"hover thrust {td.hover_thrust:.4f} (believed {result.believed_hover_thrust:.4f}), "
-               f"drag {td.drag_per_mass:.4f} /s per kg, attitude beyond the simulator's: "
-               f"{att.delay * 1000:.1f} ms delay and {att.time_constant * 1000:.1f} ms lag "
-               f"(replay RMS {math.degrees(result.attitude_rms_error):.2f} deg), velocity noise "
-               f"{result.velocity_noise:.4f} m/s (the simulator's own {result.baseline_velocity_noise:.4f}: "
-               f"[unmodelled] adds {result.tables['unmodelled']['velocity_noise']:.4g})")
-    for table, keys in result.tables.items():
-        click.echo(f"[{table}] " + ", ".join(f"{k} = {v:.5g}" for k, v in keys.items()))
-    for warning in result.warnings:
-        click.echo(f"warning: {warning}", err=True)
-    click.echo(f"wrote {path}, {out_dir}/vehicle.toml, {out_dir}/identification.json")
 
 
 @click.command()

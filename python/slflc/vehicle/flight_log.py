@@ -14,7 +14,6 @@ import pandas as pd
 from slflc import _core
 from slflc.sim import flight
 from slflc.core.errors import InputError
-from slflc.experiments.identification import increasing_time
 from slflc.integrations.ros2 import bag
 
 #: The log's columns: the wall clock, the runtime's phase and the autopilot's mode, then every
@@ -82,6 +81,19 @@ class FlightLogWriter:
         """Close the file; closing again does nothing."""
         if not self._file.closed:
             self._file.close()
+
+
+def increasing_time(t: np.ndarray, source: str = "log", rows=None) -> np.ndarray:
+    """``t`` (s), refused in one line unless it increases from row to row (the offboard rows of
+    a log, which `identify` fits and `report` plots); ``rows``: each sample's row in the log
+    (0-based), which the message names (1-based), where the samples are a subset of it."""
+    steps = np.diff(t)
+    if not np.all(steps > 0):
+        k = int(np.argmax(~(steps > 0)))
+        row = int(rows[k]) + 1 if rows is not None else k + 1
+        raise InputError(f"{source}: time must increase from row to row (row {row}: {t[k]:g} s, "
+                         f"then {t[k + 1]:g} s)")
+    return t
 
 
 def read_log(path: str | Path) -> pd.DataFrame:
