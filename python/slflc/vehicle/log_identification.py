@@ -94,7 +94,7 @@ class _Logged:
     t: np.ndarray
     v: np.ndarray                  # velocity (n, 3)
     att: dict                      # roll, pitch, yaw
-    nav: tuple                     # roll, pitch, yaw of the velocity's frame
+    nav: tuple                     # roll, pitch, yaw of the velocity's frame, roll and pitch of vz's
     cmd: dict                      # roll and pitch commands
     u: np.ndarray                  # thrust
 
@@ -103,7 +103,8 @@ class _Logged:
         col = lambda n: tab.frame[n].to_numpy(float)  # noqa: E731
         return cls(t=col("time"), v=np.stack([col("vx"), col("vy"), col("vz")], axis=1),
                    att={n: col(n) for n in ("roll", "pitch", "yaw")},
-                   nav=(col("nav_roll"), col("nav_pitch"), col("nav_yaw")),
+                   nav=(col("nav_roll"), col("nav_pitch"), col("nav_yaw"), col("vertical_nav_roll"),
+                        col("vertical_nav_pitch")),
                    cmd={"roll": col("roll_cmd"), "pitch": col("pitch_cmd")}, u=col("thrust"))
 
 
@@ -180,10 +181,10 @@ def _validate_velocity_change(d: _Logged, attitude: dict, tdw, t0: float, tr: np
         free = [simulate_attitude(attitude[n], tp, cmd[n][p], tp, d.att[n][p][0]) for n in ("roll", "pitch")]
 
         def from_commands(a, b, p=p, free=free):
-            """Roll and pitch predicted from the commands, in the velocity's frame."""
-            r = free[0][a:b + 1] + (nav[0][p][a] - free[0][a])
-            q = free[1][a:b + 1] + (nav[1][p][a] - free[1][a])
-            return r, q, yawp[a:b + 1]
+            """Roll and pitch predicted from the commands, in the velocity's frames."""
+            r, q = (free[k][a:b + 1] + (nav[k][p][a] - free[k][a]) for k in (0, 1))
+            rz, qz = (free[k][a:b + 1] + (nav[k + 3][p][a] - free[k][a]) for k in (0, 1))
+            return r, q, yawp[a:b + 1], rz, qz
 
         measured = lambda a, b, p=p: tuple(x[p][a:b + 1] for x in nav)  # noqa: E731
         dv.append(vp[e] - vp[s])

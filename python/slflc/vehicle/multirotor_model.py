@@ -9,7 +9,8 @@
   between samples (first-order hold: no half-sample error at 10 Hz) on the log's time base and
   choosing ``d``, ``tau`` on a grid (5 ms, 10 ms) with ``K``, ``b`` by least squares at each.
   ``d + tau`` is the total lag from the command to the attitude (not relative to any simulator).
-- **Thrust, drag and wind:** Newton along the body z axis of the measured attitude, integrated
+- **Thrust, drag and wind:** Newton along the body z axis of the measured attitude (in each
+  velocity's estimator's frame: :func:`thrust_direction`), integrated
   over windows of :data:`HORIZON_S` (the EKF's velocity is low-pass, so differences of single
   samples are mostly noise): ``dv = integral of (k u (1 - r t) b3 - g e_z - c (v - w))`` with
   ``u`` the collective command, ``k = g / hover_thrust``, ``r`` the battery's thrust loss per
@@ -173,6 +174,18 @@ def body_z(roll, pitch, yaw):
     return np.stack([cy * sp * cr + sy * sr, sy * sp * cr - cy * sr, cp * cr], axis=-1)
 
 
+def thrust_direction(attitude):
+    """The thrust's axis (body z) in the velocity's frames, (N, 3): of (roll, pitch, yaw), the
+    attitude of the estimator that gave the horizontal velocity; where ``attitude`` also holds
+    (roll_z, pitch_z), the vertical component is that attitude's (the vertical velocity is
+    another estimator's, in its own frame: an ArduCopter 3.3 flown on its inertial nav)."""
+    b3 = body_z(*attitude[:3])
+    if len(attitude) == 5:
+        b3 = b3.copy()
+        b3[..., 2] = np.cos(attitude[3]) * np.cos(attitude[4])
+    return b3
+
+
 def _cumulative(t, x):
     """Trapezoidal running integral of x (N, ...) over t."""
     dt = np.diff(t).reshape((-1,) + (1,) * (x.ndim - 1))
@@ -197,7 +210,7 @@ PARAMS = ("k", "k_r", "c_z", "k_h", "c", "c_wx", "c_wy", "k_0")
 
 def _thrust_rows(t, v, attitude, u, t0):
     """Per window: regressors (3 axes x PARAMS) and the right-hand side dv + g H e_z."""
-    b3 = body_z(*attitude)
+    b3 = thrust_direction(attitude)
     minutes = (t - t0) / 60.0
     I_ub3 = _cumulative(t, u[:, None] * b3)
     I_tub3 = _cumulative(t, (minutes * u)[:, None] * b3)
@@ -278,7 +291,7 @@ def predict_velocity_change(td, t, v, attitude_windows, u, t0, s, e):
     a function giving (roll, pitch, yaw) over samples k0..k1 inclusive."""
     out = np.zeros((len(s), 3))
     for n, (a, b) in enumerate(zip(s, e)):
-        b3 = body_z(*attitude_windows(a, b))
+        b3 = thrust_direction(attitude_windows(a, b))
         vel = v[a].copy()
         for i in range(b - a):
             kk = a + i
@@ -305,7 +318,7 @@ def estimate_noise(t, v, attitude, u, model: ThrustDragWind, t0) -> EstimateNois
     (:data:`WHITE_RATIO`), else where S_n falls to half of its level at the floor (an EKF's
     velocity noise is low-pass: a bandwidth well below Nyquist)."""
     h = float(np.median(np.diff(t)))
-    acc = acceleration(model, u, body_z(*attitude), v, (t - t0) / 60.0)
+    acc = acceleration(model, u, thrust_direction(attitude), v, (t - t0) / 60.0)
     resid = np.diff(v, axis=0) - h * acc[:-1]
     resid = resid[np.all(np.isfinite(resid), axis=1)]
     f, p = signal.welch(resid, fs=1.0 / h, axis=0, nperseg=min(512, len(resid)))

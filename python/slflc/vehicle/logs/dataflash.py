@@ -140,6 +140,10 @@ def read(path) -> table.FlightTable:
     estimate, estimator = _estimate_columns(path, base, ekf, est_kind, t_ekf, msgs["CTUN"], t_ctun,
                                             parameters, estimator)
     columns.update(estimate)
+    if parameters.get("AHRS_EKF_USE") == 0:
+        # the inertial nav integrates the accelerometers rotated by DCM's attitude (ATT's): its
+        # climb rate is in DCM's frame, the EKF's horizontal velocity in the EKF's
+        columns["vertical_nav_roll"], columns["vertical_nav_pitch"] = columns["roll"], columns["pitch"]
     thr = _column(msgs["CTUN"], "ThrOut", path, "CTUN")
     if np.nanmax(thr) > 1.5:  # 0-1000 before ArduCopter 3.6
         thr = thr / 1000.0
@@ -204,12 +208,12 @@ def _estimate_columns(path, base, ekf, est_kind, t_ekf, ctun, t_ctun, parameters
     width = max(1, int(round(table.rate_hz(t_ctun))))
     smooth = np.convolve(baro, np.ones(width) / width, mode="same")
     baro_climb = table.interpolate(base, t_ctun, np.gradient(smooth, t_ctun))
+    columns = {"height": alt, "climb_check": baro_climb}
     if parameters.get("AHRS_EKF_USE") == 0:  # flown on DCM and the inertial nav: the EKF is a bystander
         z, vz = alt, climb
-        estimator = (f"height and climb rate from the inertial nav (CTUN Alt, CRt), horizontal "
-                     f"position and velocity from {estimator} (AHRS_EKF_USE = 0: logged, not flown on)")
-    columns = {"x": x, "y": y, "z": z, "vx": vx, "vy": vy, "vz": vz, "height": alt,
-               "climb_check": baro_climb}
+        estimator = (f"height and climb rate from the inertial nav (CTUN Alt, CRt; in DCM's attitude, ATT's), "
+                     f"horizontal position and velocity from {estimator} (AHRS_EKF_USE = 0: logged, not flown on)")
+    columns.update({"x": x, "y": y, "z": z, "vx": vx, "vy": vy, "vz": vz})
     if all(n in ekf[0] for n in ("Roll", "Pitch", "Yaw")):  # the EKF's own attitude: its velocity's frame
         ea = [_column(ekf, n, path, est_kind) * deg for n in ("Roll", "Pitch", "Yaw")]
         ea[2] = np.unwrap(ea[2])

@@ -10,7 +10,9 @@ Columns of :attr:`FlightTable.frame` (SI units, rad):
 ``time`` (s from the log's first sample), ``x y z`` (m), ``vx vy vz`` (m/s, the estimator's),
 ``roll pitch yaw`` (the attitude the attitude loop flew on), ``nav_roll nav_pitch nav_yaw``
 (the attitude of the estimator that gave the velocity, in whose frame the velocity is: the same
-as ``roll pitch yaw`` unless the log has both), ``roll_cmd pitch_cmd yaw_cmd`` (the attitude
+as ``roll pitch yaw`` unless the log has both), ``vertical_nav_roll vertical_nav_pitch`` (the
+attitude of the estimator that gave ``z vz``, where another than the horizontal velocity's: the
+same as ``nav_roll nav_pitch`` unless the log says so), ``roll_cmd pitch_cmd yaw_cmd`` (the attitude
 loop's set-point), ``thrust`` (the collective command, 0-1), ``height`` (m above the take-off point where the log
 has its own, else NaN), ``climb_check`` (m/s up, an independent climb rate to check the
 estimator's against, NaN where absent), ``armed`` (0/1), ``landed`` (0/1, NaN where the log does
@@ -132,6 +134,8 @@ def assemble(path, source, estimator, base, columns: dict, rates, parameters, ai
     for name in ("roll", "pitch", "yaw"):
         frame[f"nav_{name}"] = np.asarray(columns.get(f"nav_{name}", frame[name].to_numpy()), float)
     frame["nav_yaw"] = unwrap_like(frame["nav_yaw"].to_numpy(), frame["yaw"].to_numpy())[0]
+    for name in ("roll", "pitch"):
+        frame[f"vertical_nav_{name}"] = np.asarray(columns.get(f"vertical_nav_{name}", frame[f"nav_{name}"].to_numpy()), float)
     for name in ("height", "climb_check"):
         frame[name] = np.asarray(columns.get(name, np.full(len(base), np.nan)), float)
     frame["armed"] = np.asarray(columns.get("armed", np.ones(len(base))), float)
