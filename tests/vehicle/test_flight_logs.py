@@ -34,8 +34,9 @@ FLIGHTS = ("09-10-2014_25.BIN", "10-11-2014_103.BIN", "14-11-2014_118.BIN", "15-
 #:   change correlates with the accelerometers' at -0.11 (x) and 0.25 (y) on the training part,
 #:   GPS's own at 0.61, 0.62 there and 0.34, -0.02 held out: no estimate in the log measures the
 #:   horizontal velocity change the model predicts.
-#: - 14-11 y: from the measured attitude VAF 0.79; from the commands -0.13: the roll predicted
-#:   from DesRoll (held-out roll VAF 0.24, in loiter and RTL) is what misses.
+#: - 14-11 y: from the measured attitude VAF 0.79; from the commands -0.14: the roll predicted
+#:   from DesRoll (held-out roll VAF 0.24, in loiter and RTL) is what misses; a roll response
+#:   fitted per mode (manual, automatic) reaches 0.26.
 #: - 6-11 pitch: in RTL (t = 213-227 s) DesPitch reaches -19 deg for 2 s while the pitch stays
 #:   within 8.4 deg, the motors unsaturated (RCOU 1460-1680): the logged set-point is not what
 #:   the attitude loop tracked there; the model (VAF -0.34) still beats "the command" (-1.92).

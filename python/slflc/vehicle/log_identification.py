@@ -12,7 +12,8 @@ per axis, as variance accounted for (VAF = 1 - var(y - y_hat) / var(y)) and NRMS
   sample (but those where the collective command saturates), predicted from the velocity at
   the window's start with the logged thrust and the attitude predicted from the logged commands
   (``model``: the attitude model's response to the commands, shifted to the measured attitude at
-  the window's start) or the measured attitude
+  the window's start, the shift decaying by the disturbance's correlation time) or the measured
+  attitude
   (``model_measured_attitude``), beside "velocity unchanged" (dv = 0) and "a double integrator
   on the commanded attitude and the mean thrust" (dv = integral of (T b3(command) - g e_z), T =
   g / mean(cos roll cos pitch) over the training part).
@@ -176,14 +177,16 @@ def _validate_velocity_change(d: _Logged, attitude: dict, tdw, t0: float, tr: np
         yawp = nav[2][p]
 
         # the attitude the model predicts from the commands over the whole stretch, its
-        # offset from the measured one at a window's start held over the window (the
-        # disturbance that the attitude shows but the command does not persists over 1 s)
+        # offset from the measured one at a window's start (the disturbance that the attitude
+        # shows but the command does not) decaying over the window by its correlation time
         free = [simulate_attitude(attitude[n], tp, cmd[n][p], tp, d.att[n][p][0]) for n in ("roll", "pitch")]
+        memory = [attitude[n].disturbance_time for n in ("roll", "pitch")]
 
-        def from_commands(a, b, p=p, free=free):
+        def from_commands(a, b, p=p, free=free, tp=tp):
             """Roll and pitch predicted from the commands, in the velocity's frames."""
-            r, q = (free[k][a:b + 1] + (nav[k][p][a] - free[k][a]) for k in (0, 1))
-            rz, qz = (free[k][a:b + 1] + (nav[k + 3][p][a] - free[k][a]) for k in (0, 1))
+            w = [np.exp(-(tp[a:b + 1] - tp[a]) / m) if np.isfinite(m) else 1.0 for m in memory]
+            r, q = (free[k][a:b + 1] + w[k] * (nav[k][p][a] - free[k][a]) for k in (0, 1))
+            rz, qz = (free[k][a:b + 1] + w[k] * (nav[k + 3][p][a] - free[k][a]) for k in (0, 1))
             return r, q, yawp[a:b + 1], rz, qz
 
         measured = lambda a, b, p=p: tuple(x[p][a:b + 1] for x in nav)  # noqa: E731
@@ -368,11 +371,12 @@ def write_report(result: dict, tables: dict, out_dir, figure_paths) -> None:
                   + (" (assumed: logs do not hold it; give --mass)." if any("mass" in w for w in result["warnings"])
                      else " (given)."))
     rep.heading("The model (mean +- bootstrap standard deviation)")
-    rep.table(["axis", "total lag (ms)", "delay (ms)", "lag (ms)", "gain", "bias (rad)"],
+    rep.table(["axis", "total lag (ms)", "delay (ms)", "lag (ms)", "gain", "bias (rad)", "disturbance's time (s)"],
               [[axis, f"{a['total_lag'] * 1e3:.0f} +- {a['total_lag_std'] * 1e3:.0f}",
                 f"{a['delay'] * 1e3:.0f} +- {a['delay_std'] * 1e3:.0f}",
                 f"{a['time_constant'] * 1e3:.0f} +- {a['time_constant_std'] * 1e3:.0f}",
-                f"{a['gain']:.3f} +- {a['gain_std']:.3f}", f"{a['bias']:.4f} +- {a['bias_std']:.4f}"]
+                f"{a['gain']:.3f} +- {a['gain_std']:.3f}", f"{a['bias']:.4f} +- {a['bias_std']:.4f}",
+                f"{a['disturbance_time']:.2f}"]
                for axis, a in result["attitude"].items()])
     td = result["thrust_drag_wind"]
     rep.bullets([f"{name}: {td[key]:.4g} +- {td[key + '_std']:.2g}" for name, key in (

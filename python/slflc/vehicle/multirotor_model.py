@@ -9,6 +9,10 @@
   between samples (first-order hold: no half-sample error at 10 Hz) on the log's time base and
   choosing ``d``, ``tau`` on a grid (5 ms, 10 ms) with ``K``, ``b`` by least squares at each.
   ``d + tau`` is the total lag from the command to the attitude (not relative to any simulator).
+  The disturbance, what the attitude shows but the command does not (gusts, the loop's own
+  corrections), is first-order Gauss-Markov with a correlation time fitted on the training
+  part's residuals (:func:`disturbance_time`): seen at a window's start, it decays over the
+  window by that time.
 - **Thrust, drag and wind:** Newton along the body z axis of the measured attitude (in each
   velocity's estimator's frame: :func:`thrust_direction`), integrated
   over windows of :data:`HORIZON_S` (the EKF's velocity is low-pass, so differences of single
@@ -58,6 +62,9 @@ class AttitudeAxis:
     gain_std: float
     bias_std: float
     train_vaf: float
+    #: s: the correlation time of the attitude's disturbance (what the attitude shows but the
+    #: command does not), from the training part (:func:`disturbance_time`)
+    disturbance_time: float = math.nan
 
 
 @dataclass
@@ -161,11 +168,40 @@ def fit_attitude_axis(t, command, measured, pieces, rng) -> AttitudeAxis:
         bi, bj, bK, bb, *_ = best(w)
         boots.append((DELAYS[bi], LAGS[bj], bK, bb))
     boots = np.array(boots)
+    residual = [measured[p] - (K * respond(t[p], command[p], DELAYS[i], LAGS[j]) + b) for p in pieces]
     return AttitudeAxis(delay=float(DELAYS[i]), time_constant=float(LAGS[j]), gain=float(K), bias=float(b), total_lag=float(DELAYS[i] + LAGS[j]),
                         delay_std=float(boots[:, 0].std()), time_constant_std=float(boots[:, 1].std()),
                         total_lag_std=float((boots[:, 0] + boots[:, 1]).std()),
                         gain_std=float(boots[:, 2].std()), bias_std=float(boots[:, 3].std()),
-                        train_vaf=float(1.0 - sse / n / var_y) if var_y > 0 else math.nan)
+                        train_vaf=float(1.0 - sse / n / var_y) if var_y > 0 else math.nan,
+                        disturbance_time=disturbance_time([t[p] for p in pieces], residual))
+
+
+DISTURBANCE_LAGS_S = 2.0  # the autocorrelation fitted over lags up to it
+DISTURBANCE_TIMES = np.arange(0.02, 5.0, 0.01)
+
+
+def disturbance_time(times, residuals) -> float:
+    """The correlation time of the attitude's disturbance: exp(-lag / T) fitted (least squares,
+    lags up to :data:`DISTURBANCE_LAGS_S`) to the autocorrelation of the residuals of the
+    attitude model (after each piece's first :data:`SETTLE_S`), pooled over the pieces. The
+    disturbance as a first-order Gauss-Markov process: its conditional mean a time s after it
+    was seen is exp(-s / T) of it."""
+    parts = [r[(tt - tt[0]) >= SETTLE_S] for tt, r in zip(times, residuals)]
+    parts = [r for r in parts if len(r) > 2]
+    if not parts:
+        return math.nan
+    mean = np.concatenate(parts).mean()  # pooled: a piece's own mean would take its slow part
+    parts = [r - mean for r in parts]
+    h = float(np.median(np.concatenate([np.diff(tt) for tt in times])))
+    ks = np.arange(1, int(DISTURBANCE_LAGS_S / h) + 1)
+    variance = sum(np.sum(r * r) for r in parts) / sum(len(r) for r in parts)
+    if not variance > 0:
+        return math.nan
+    pairs = np.array([sum(len(r) - k for r in parts if len(r) > k) for k in ks])
+    rho = np.array([sum(np.sum(r[:-k] * r[k:]) for r in parts if len(r) > k) for k in ks]) / np.maximum(pairs, 1) / variance
+    err = ((rho[None, :] - np.exp(-ks[None, :] * h / DISTURBANCE_TIMES[:, None])) ** 2).sum(axis=1)
+    return float(DISTURBANCE_TIMES[int(np.argmin(err))])
 
 
 def body_z(roll, pitch, yaw):

@@ -1,5 +1,6 @@
-"""The estimate's velocity noise that `slflc identify` reads from a log's spectrum: white noise
-(a simulated vehicle's) is white, first-order Gauss-Markov noise (an EKF's) has its corner."""
+"""What `slflc identify` reads from a log's residuals: the estimate's velocity noise from its
+spectrum (white noise, a simulated vehicle's, is white; first-order Gauss-Markov noise, an EKF's,
+has its corner), and the attitude disturbance's correlation time."""
 
 import numpy as np
 import pytest
@@ -50,3 +51,16 @@ def test_gauss_markov_velocity_noise_has_its_corner():
     found = _hover(noise + _unmodelled_motion(len(noise), rng))  # noise of sd 0.05
     assert found.bandwidth_hz < found.nyquist_hz / 10
     assert found.bandwidth_hz == pytest.approx(corner, rel=0.5)
+
+
+def test_the_attitude_disturbance_correlation_time_is_recovered():
+    """A first-order Gauss-Markov disturbance of 0.4 s, in 20 pieces of 30 s at 50 Hz (the
+    spread of the estimate over seeds there: about 10 %)."""
+    rng = np.random.default_rng(3)
+    h, T = 0.02, 0.4
+    a = np.exp(-h / T)
+    times, residuals = [], []
+    for _ in range(20):
+        times.append(np.arange(1500) * h)
+        residuals.append(signal.lfilter([1.0], [1.0, -a], rng.normal(0.0, 0.01, 1500)))
+    assert mm.disturbance_time(times, residuals) == pytest.approx(T, rel=0.2)
