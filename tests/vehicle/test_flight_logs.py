@@ -27,27 +27,24 @@ FLIGHTS = ("09-10-2014_25.BIN", "10-11-2014_103.BIN", "14-11-2014_118.BIN", "15-
 #: one hold shows here). Every log has AHRS_EKF_USE = 0: it flew on DCM attitude and the inertial
 #: nav (CTUN Alt, CRt: the table's z and vz, in DCM's frame: 09-10's z holds since the thrust is
 #: taken along DCM's attitude there, not EKF1's); EKF1's horizontal velocity was logged, not flown
-#: on (no log holds the inertial nav's horizontal velocity). Measured against the velocity change
-#: that the IMU's accelerometers give over the same 1 s windows (rotated by ATT, integrated):
+#: on (no log holds the inertial nav's horizontal velocity). 15-12's z and y hold with the wind's
+#: change (what thrust and drag leave unexplained persists over the next second). Measured
+#: against the velocity change that the IMU's accelerometers give over the same 1 s windows
+#: (rotated by ATT, integrated):
 #: - 09-10 x, y: GPS 5 satellites, no fix for 35 % of the airborne time (from t = 70 s), EKF1's
 #:   velocity running to 15 m/s without it; even in windows wholly inside a 3D fix its velocity
 #:   change correlates with the accelerometers' at -0.11 (x) and 0.25 (y) on the training part,
 #:   GPS's own at 0.61, 0.62 there and 0.34, -0.02 held out: no estimate in the log measures the
 #:   horizontal velocity change the model predicts.
-#: - 14-11 y: from the measured attitude VAF 0.79; from the commands -0.14: the roll predicted
-#:   from DesRoll (held-out roll VAF 0.24, in loiter and RTL) is what misses; a roll response
-#:   fitted per mode (manual, automatic) reaches 0.26.
+#: - 14-11 y: from the measured attitude VAF 0.83; from the commands -0.03 (NRMSE 1.03): the roll
+#:   predicted from DesRoll (held-out roll VAF 0.24, in loiter and RTL) is what misses; a roll
+#:   response fitted per mode (manual, automatic) reaches 0.26.
 #: - 6-11 pitch: in RTL (t = 213-227 s) DesPitch reaches -19 deg for 2 s while the pitch stays
 #:   within 8.4 deg, the motors unsaturated (RCOU 1460-1680): the logged set-point is not what
 #:   the attitude loop tracked there; the model (VAF -0.34) still beats "the command" (-1.92).
-#: - 15-12 z: the training part holds the throttle within 1 % (sd 0.010: hover in alt-hold,
-#:   loiter, guided), the held-out part is the manual landing (sd 0.073): the thrust's slope is
-#:   extrapolated (VAF 0.08 but a held-out bias, NRMSE 1.35 > 1.01); a thrust through zero, a
-#:   thrust delay (0-0.2 s) or a running thrust scale from the preceding 10-60 s were tried and
-#:   do not make it hold. 15-12 y from the measured attitude: VAF 0.48 (< 0.5).
 BEATS_BOTH_FAILS = {("09-10-2014_25.BIN", "x"), ("09-10-2014_25.BIN", "y"), ("14-11-2014_118.BIN", "y"),
-                    ("6-11-2014_Loiter_RTL.bin", "pitch"), ("15-12-2014_16.BIN", "z")}
-HORIZONTAL_FAILS = {("09-10-2014_25.BIN", "x"), ("09-10-2014_25.BIN", "y"), ("15-12-2014_16.BIN", "y")}
+                    ("6-11-2014_Loiter_RTL.bin", "pitch")}
+HORIZONTAL_FAILS = {("09-10-2014_25.BIN", "x"), ("09-10-2014_25.BIN", "y")}
 
 
 @lru_cache(maxsize=None)

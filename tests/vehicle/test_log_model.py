@@ -9,9 +9,10 @@ from scipy import signal
 from slflc.vehicle import multirotor_model as mm
 
 
-def _hover(noise):
+def _hover(noise, model_only=False):
     """A vehicle hovering still (attitude level, the hover command) whose velocity estimate is
-    ``noise`` (n, 3), logged at 100 Hz, and the model that explains it but for the noise."""
+    ``noise`` (n, 3), logged at 100 Hz: the noise found with the model that explains it but for
+    the noise (that model, where ``model_only``)."""
     n = len(noise)
     t = np.arange(n) * 0.01
     model = mm.ThrustDragWind(hover_thrust=0.5, thrust_loss_per_minute=0.0, drag_per_mass=0.0, wind_x=0.0,
@@ -20,6 +21,8 @@ def _hover(noise):
                                   "hover_thrust_std", "thrust_loss_per_minute_std", "drag_per_mass_std",
                                   "wind_x_std", "wind_y_std", "horizontal_thrust_ratio_std",
                                   "vertical_drag_per_mass_std", "thrust_offset_std")}, samples=n)
+    if model_only:
+        return model
     zero = np.zeros(n)
     return mm.estimate_noise(t, noise, (zero, zero, zero), np.full(n, 0.5), model, 0.0)
 
@@ -64,3 +67,26 @@ def test_the_attitude_disturbance_correlation_time_is_recovered():
         times.append(np.arange(1500) * h)
         residuals.append(signal.lfilter([1.0], [1.0, -a], rng.normal(0.0, 0.01, 1500)))
     assert mm.disturbance_time(times, residuals) == pytest.approx(T, rel=0.2)
+
+
+def _wind_change_persistence(correlation_s, seed):
+    """The fitted persistence of an unmodelled acceleration (first-order Gauss-Markov of
+    ``correlation_s``, or white where 0) acting on a vehicle hovering level, 100 s at 50 Hz."""
+    rng = np.random.default_rng(seed)
+    n, h = 5000, 0.02
+    w = rng.normal(0.0, 1.0, (n, 3))
+    if correlation_s:
+        a = np.exp(-h / correlation_s)
+        w = signal.lfilter([np.sqrt(1 - a * a)], [1.0, -a], w, axis=0)
+    v = np.concatenate([np.zeros((1, 3)), np.cumsum(0.2 * w[:-1] * h, axis=0)])
+    t = np.arange(n) * h
+    model = _hover(np.zeros((10, 3)), model_only=True)
+    zero = np.zeros(n)
+    found = mm.fit_wind_change(model, t, v, (zero, zero, zero), np.full(n, 0.5), [np.arange(n)], 0.0,
+                               np.random.default_rng(1))
+    return np.array(found["persistence"])
+
+
+def test_a_slowly_changing_wind_persists_and_a_white_one_does_not():
+    assert np.all(_wind_change_persistence(20.0, 4) > 0.85)  # over 1 s: exp(-1 / 20) = 0.95
+    assert np.all(np.abs(_wind_change_persistence(0.0, 5)) < 0.1)

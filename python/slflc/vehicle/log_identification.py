@@ -13,8 +13,10 @@ per axis, as variance accounted for (VAF = 1 - var(y - y_hat) / var(y)) and NRMS
   the window's start with the logged thrust and the attitude predicted from the logged commands
   (``model``: the attitude model's response to the commands, shifted to the measured attitude at
   the window's start, the shift decaying by the disturbance's correlation time) or the measured
-  attitude
-  (``model_measured_attitude``), beside "velocity unchanged" (dv = 0) and "a double integrator
+  attitude (``model_measured_attitude``), both with the wind's change (the residual of the
+  window that ends where this one starts, times its persistence fitted on the training part:
+  :func:`multirotor_model.fit_wind_change`; ``model_measured_attitude_constant_wind`` without
+  it), beside "velocity unchanged" (dv = 0) and "a double integrator
   on the commanded attitude and the mean thrust" (dv = integral of (T b3(command) - g e_z), T =
   g / mean(cos roll cos pitch) over the training part).
 """
@@ -126,11 +128,12 @@ def identify_log(tab: FlightTable, holdout: float = 0.3, seed: int = 1) -> dict:
     tdw = mm.fit_thrust_drag_wind(t, d.v, d.nav, d.u, train, t0, rng)
     tr = np.concatenate(train)
     noise = mm.estimate_noise(t[tr], d.v[tr], tuple(a[tr] for a in d.nav), d.u[tr], tdw, t0)
+    wind = mm.fit_wind_change(tdw, t, d.v, d.nav, d.u, train, t0, rng)
 
     validation = {"holdout": holdout, "horizon_s": mm.HORIZON_S, "attitude": {}, "velocity_change": {}}
     series = {"time": np.concatenate([t[p] for p in test])}  # held out, for the figures
     _validate_attitude(d, attitude, test, validation, series)
-    _validate_velocity_change(d, attitude, tdw, t0, tr, test, validation, series)
+    _validate_velocity_change(d, attitude, tdw, wind, t0, tr, test, validation, series)
     return {
         "log": tab.path, "source": tab.source, "estimator": tab.estimator, "rates_hz": tab.rates,
         "airframe": tab.airframe,
@@ -141,7 +144,7 @@ def identify_log(tab: FlightTable, holdout: float = 0.3, seed: int = 1) -> dict:
         "training_s": float(sum(t[p[-1]] - t[p[0]] for p in train)),
         "held_out_s": float(sum(t[p[-1]] - t[p[0]] for p in test)),
         "attitude": {k: asdict(a) for k, a in attitude.items()},
-        "thrust_drag_wind": asdict(tdw), "estimate_noise": asdict(noise),
+        "thrust_drag_wind": asdict(tdw), "wind_change": wind, "estimate_noise": asdict(noise),
         "validation": validation, "warnings": held_out_warnings(validation), "_series": series,
     }
 
@@ -161,59 +164,76 @@ def _validate_attitude(d: _Logged, attitude: dict, test: list, validation: dict,
             "model": np.concatenate(pm), "unchanged": np.concatenate(pu), "command": np.concatenate(pc)})
 
 
-def _validate_velocity_change(d: _Logged, attitude: dict, tdw, t0: float, tr: np.ndarray, test: list,
-                              validation: dict, series: dict) -> None:
+def _validate_velocity_change(d: _Logged, attitude: dict, tdw, wind: dict, t0: float, tr: np.ndarray,
+                              test: list, validation: dict, series: dict) -> None:
     """The velocity change over the horizon in held-out windows: the model from the commands and
-    from the measured attitude, beside "unchanged" and a double integrator of the commands."""
-    nav, cmd = d.nav, d.cmd
-    thrust_mean = mm.GRAVITY / np.mean(np.cos(nav[0][tr]) * np.cos(nav[1][tr]))
-    dv, pm, pmm, pdi, all_windows, tw = [], [], [], [], 0, []
+    from the measured attitude (with the wind's change; and from the measured attitude without
+    it), beside "unchanged" and a double integrator of the commands."""
+    thrust_mean = mm.GRAVITY / np.mean(np.cos(d.nav[0][tr]) * np.cos(d.nav[1][tr]))
+    parts, all_windows = [], 0
     for p in test:
-        tp, vp, up = d.t[p], d.v[p], d.u[p]
-        s, e = mm.windows(tp, u=up)
-        all_windows += len(mm.windows(tp)[0])
-        if len(s) == 0:
-            continue
-        yawp = nav[2][p]
-
-        # the attitude the model predicts from the commands over the whole stretch, its
-        # offset from the measured one at a window's start (the disturbance that the attitude
-        # shows but the command does not) decaying over the window by its correlation time
-        free = [simulate_attitude(attitude[n], tp, cmd[n][p], tp, d.att[n][p][0]) for n in ("roll", "pitch")]
-        memory = [attitude[n].disturbance_time for n in ("roll", "pitch")]
-
-        def from_commands(a, b, p=p, free=free, tp=tp):
-            """Roll and pitch predicted from the commands, in the velocity's frames."""
-            w = [np.exp(-(tp[a:b + 1] - tp[a]) / m) if np.isfinite(m) else 1.0 for m in memory]
-            r, q = (free[k][a:b + 1] + w[k] * (nav[k][p][a] - free[k][a]) for k in (0, 1))
-            rz, qz = (free[k][a:b + 1] + w[k] * (nav[k + 3][p][a] - free[k][a]) for k in (0, 1))
-            return r, q, yawp[a:b + 1], rz, qz
-
-        measured = lambda a, b, p=p: tuple(x[p][a:b + 1] for x in nav)  # noqa: E731
-        dv.append(vp[e] - vp[s])
-        tw.append(tp[s])
-        pm.append(mm.predict_velocity_change(tdw, tp, vp, from_commands, up, t0, s, e))
-        pmm.append(mm.predict_velocity_change(tdw, tp, vp, measured, up, t0, s, e))
-        acc = thrust_mean * mm.body_z(cmd["roll"][p], cmd["pitch"][p], yawp) - np.array([0.0, 0.0, mm.GRAVITY])
-        cum = mm._cumulative(tp, acc)
-        pdi.append(cum[e] - cum[s])
-    dv, pm, pmm, pdi = (np.concatenate(x) for x in (dv, pm, pmm, pdi))
+        all_windows += len(mm.windows(d.t[p])[0])
+        found = _piece_predictions(d, p, attitude, tdw, wind, t0, thrust_mean)
+        if found is not None:
+            parts.append(found)
+    tw, dv, pm, pmm, pmc, pdi = (np.concatenate(x) for x in zip(*parts))
     validation["velocity_change_windows"] = len(dv)
     validation["velocity_change_windows_saturated"] = all_windows - len(dv)
-    series["window_time"] = np.concatenate(tw)
+    series["window_time"] = tw
     for i, axis in enumerate(AXES):
         series[f"dv{axis}"] = {"logged": dv[:, i], "model": pm[:, i], "model_measured_attitude": pmm[:, i],
                                "double_integrator": pdi[:, i]}
         validation["velocity_change"][axis] = score(dv[:, i], {
-            "model": pm[:, i], "model_measured_attitude": pmm[:, i], "unchanged": np.zeros(len(dv)),
+            "model": pm[:, i], "model_measured_attitude": pmm[:, i],
+            "model_measured_attitude_constant_wind": pmc[:, i], "unchanged": np.zeros(len(dv)),
             "double_integrator": pdi[:, i]})
+
+
+def _piece_predictions(d: _Logged, p, attitude: dict, tdw, wind: dict, t0: float, thrust_mean: float):
+    """(window start times, dv, the model's from the commands, from the measured attitude, from
+    the measured attitude with a constant wind, the double integrator's) over the windows of the
+    held-out piece ``p``, or None where it has none."""
+    nav, cmd = d.nav, d.cmd
+    tp, vp, up = d.t[p], d.v[p], d.u[p]
+    s, e = mm.windows(tp, u=up)
+    if len(s) == 0:
+        return None
+    yawp = nav[2][p]
+    # the attitude the model predicts from the commands over the whole stretch, its offset from
+    # the measured one at a window's start (the disturbance that the attitude shows but the
+    # command does not) decaying over the window by its correlation time
+    free = [simulate_attitude(attitude[n], tp, cmd[n][p], tp, d.att[n][p][0]) for n in ("roll", "pitch")]
+    memory = [attitude[n].disturbance_time for n in ("roll", "pitch")]
+
+    def from_commands(a, b):
+        """Roll and pitch predicted from the commands, in the velocity's frames."""
+        w = [np.exp(-(tp[a:b + 1] - tp[a]) / m) if np.isfinite(m) else 1.0 for m in memory]
+        r, q = (free[k][a:b + 1] + w[k] * (nav[k][p][a] - free[k][a]) for k in (0, 1))
+        rz, qz = (free[k][a:b + 1] + w[k] * (nav[k + 3][p][a] - free[k][a]) for k in (0, 1))
+        return r, q, yawp[a:b + 1], rz, qz
+
+    measured = lambda a, b: tuple(x[p][a:b + 1] for x in nav)  # noqa: E731
+    dv = vp[e] - vp[s]
+    pmc = mm.predict_velocity_change(tdw, tp, vp, measured, up, t0, s, e)
+    # the wind's change: the model's residual over the horizon before the window (the velocity
+    # measured up to the window's start), persisting by the factor fitted on training
+    j, ok = mm.preceding(tp, s, up)
+    before = mm.window_residuals(tdw, tp, vp, measured, up, t0, j, s)
+    change = np.nan_to_num(np.where(ok[:, None], np.asarray(wind["persistence"]) * before, 0.0))
+    pm = mm.predict_velocity_change(tdw, tp, vp, from_commands, up, t0, s, e) + change
+    acc = thrust_mean * mm.body_z(cmd["roll"][p], cmd["pitch"][p], yawp) - np.array([0.0, 0.0, mm.GRAVITY])
+    cum = mm._cumulative(tp, acc)
+    return tp[s], dv, pm, pmc + change, pmc, cum[e] - cum[s]
+
+
+BASELINES = {"attitude": ("unchanged", "command"), "velocity_change": ("unchanged", "double_integrator")}
 
 
 def held_out_warnings(validation: dict) -> list[str]:
     """One warning for each held-out signal on which the model does not beat a baseline."""
     warnings = []
-    for group, axes, baselines in (("attitude", ("roll", "pitch"), ("unchanged", "command")),
-                                   ("velocity_change", AXES, ("unchanged", "double_integrator"))):
+    for group, axes in (("attitude", ("roll", "pitch")), ("velocity_change", AXES)):
+        baselines = BASELINES[group]
         for a in axes:
             r = validation[group][a]
             beaten = [b for b in baselines if not r["model"]["vaf"] > r[b]["vaf"]]
@@ -362,7 +382,7 @@ def write_report(result: dict, tables: dict, out_dir, figure_paths) -> None:
     v = result["validation"]
     beaten = [f"{g.replace('_', ' ')} {a}" for g, axes in v.items() if g in ("attitude", "velocity_change")
               for a, r in axes.items()
-              if not all(r["model"]["vaf"] > r[b]["vaf"] for b in r if b not in ("model", "model_measured_attitude"))]
+              if not all(r["model"]["vaf"] > r[b]["vaf"] for b in BASELINES[g])]
     total = len(v["attitude"]) + len(v["velocity_change"])
     rep.paragraph(f"**Verdict:** on the held-out flight the model beats both baselines on "
                   f"{total - len(beaten)} of {total} signals"
@@ -383,15 +403,19 @@ def write_report(result: dict, tables: dict, out_dir, figure_paths) -> None:
         ("hover thrust", "hover_thrust"), ("battery thrust loss per minute", "thrust_loss_per_minute"),
         ("drag per unit mass (1/s)", "drag_per_mass"), ("wind x (m/s)", "wind_x"),
         ("wind y (m/s)", "wind_y")) if key in td and key + "_std" in td]
+                + [f"the wind's change: persistence over {result['wind_change']['horizon_s']:g} s (x, y, z) "
+                   + ", ".join(f"{m:.2f} +- {sd:.2f}" for m, sd in zip(result["wind_change"]["persistence"],
+                                                                    result["wind_change"]["persistence_std"]))]
                 + [f"estimate's velocity noise {result['estimate_noise']['velocity_noise']:.3g} m/s, "
                    f"bandwidth {result['estimate_noise']['bandwidth_hz']:.2g} Hz"])
     rep.heading("Held out: variance accounted for (VAF) beside the baselines")
-    columns = ("model", "model_measured_attitude", "unchanged", "command", "double_integrator")
+    columns = ("model", "model_measured_attitude", "model_measured_attitude_constant_wind", "unchanged",
+               "command", "double_integrator")
     rows = [[f"{group.replace('_', ' ')} {axis}"]
             + [f"{r[c]['vaf']:.2f}" if c in r else "-" for c in columns]
             for group in ("attitude", "velocity_change") for axis, r in v[group].items()]
     rep.table(["held-out signal", "model (from the commands)", "model (measured attitude)",
-               "unchanged", "the command", "double integrator"], rows)
+               "model (measured attitude, constant wind)", "unchanged", "the command", "double integrator"], rows)
     notes = list(result["warnings"]) + [f"{law} left out of the identified scenario: {why}"
                                         for law, why in result.get("refused_laws", {}).items()]
     if notes:

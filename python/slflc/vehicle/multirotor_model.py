@@ -20,6 +20,10 @@
   ``u`` the collective command, ``k = g / hover_thrust``, ``r`` the battery's thrust loss per
   minute, ``c`` the linear drag per unit mass and ``w`` a constant horizontal wind, so that the
   wind is not absorbed into drag: linear least squares in ``k, k r, c, c w_x, c w_y``.
+- **The wind that changes slowly** (:func:`fit_wind_change`): what thrust, drag and the constant
+  wind leave unexplained over a window persists into the next by a factor fitted on the
+  training part; a prediction adds it times the residual of the window before (the velocity
+  measured up to the window's start, as the velocity at its start is).
 - **The estimate's noise:** from Welch's spectrum of the velocity's one-sample residual from that
   model (:func:`estimate_noise`): its standard deviation, and its bandwidth where it is not
   white (an EKF's velocity noise is low-pass; a simulated vehicle's is white).
@@ -335,6 +339,49 @@ def predict_velocity_change(td, t, v, attitude_windows, u, t0, s, e):
             vel = vel + (t[kk + 1] - t[kk]) * acc
         out[n] = vel - v[a]
     return out
+
+
+def preceding(t, s, u=None, horizon=HORIZON_S):
+    """For each window start s[i]: the start of the stretch of ``horizon`` that ends there, and
+    whether there is one (within ``t``, its collective command below :data:`SATURATED`)."""
+    j = np.searchsorted(t, t[s] - horizon + 1e-6)
+    ok = (j < s) & (t[s] - t[j] >= 0.9 * horizon)
+    if u is not None:
+        sat = np.concatenate([[0], np.cumsum(np.asarray(u) >= SATURATED)])
+        ok &= sat[s + 1] - sat[j] == 0
+    return j, ok
+
+
+def fit_wind_change(td: ThrustDragWind, t, v, attitude, u, pieces, t0, rng) -> dict:
+    """The wind that changes slowly, as what the thrust, drag and constant wind leave
+    unexplained: the velocity change's residual (measured attitude) over the :data:`HORIZON_S`
+    before a window carries on over the window by the factor ``persistence`` per axis (a
+    Gauss-Markov disturbance; least squares of each window's residual on the one before it,
+    pooled over the training pieces; its block-bootstrap spread)."""
+    prev, nxt, blk = [], [], []
+    block, nb = _blocks(t, pieces)
+    per_piece = np.split(block, np.cumsum([len(p) for p in pieces])[:-1])
+    for p, pb in zip(pieces, per_piece):
+        s, e = windows(t[p], u=u[p])
+        measured = lambda a, b, p=p: tuple(x[p][a:b + 1] for x in attitude)  # noqa: E731
+        j, ok = preceding(t[p], s, u[p])
+        s, e, j = s[ok], e[ok], j[ok]
+        r = window_residuals(td, t[p], v[p], measured, u[p], t0, s, e)
+        r0 = window_residuals(td, t[p], v[p], measured, u[p], t0, j, s)
+        fine = np.all(np.isfinite(r), axis=1) & np.all(np.isfinite(r0), axis=1)
+        prev.append(r0[fine]), nxt.append(r[fine]), blk.append(pb[s[fine]])
+    prev, nxt, blk = (np.concatenate(x) for x in (prev, nxt, blk))
+    ab = np.stack([np.bincount(blk, prev[:, i] * nxt[:, i], minlength=nb) for i in range(3)], axis=1)
+    aa = np.stack([np.bincount(blk, prev[:, i] ** 2, minlength=nb) for i in range(3)], axis=1)
+    rho = lambda w: (w @ ab) / np.maximum(w @ aa, 1e-12)  # noqa: E731
+    boots = np.array([rho(np.bincount(rng.integers(0, nb, nb), minlength=nb).astype(float)) for _ in range(BOOTSTRAP)])
+    return {"persistence": [float(x) for x in rho(np.ones(nb))], "persistence_std": [float(x) for x in boots.std(axis=0)],
+            "horizon_s": HORIZON_S, "pairs": int(len(nxt))}
+
+
+def window_residuals(td, t, v, attitude_windows, u, t0, s, e):
+    """The velocity change over each window (s, e) less the model's (:func:`predict_velocity_change`)."""
+    return (v[e] - v[s]) - predict_velocity_change(td, t, v, attitude_windows, u, t0, s, e)
 
 
 NOISE_FLOOR_HZ = 0.5  # below it the residual is the model's error more than the estimate's noise
