@@ -37,11 +37,14 @@ FLIGHTS = ("09-10-2014_25.BIN", "10-11-2014_103.BIN", "14-11-2014_118.BIN", "15-
 #:   GPS's own at 0.61, 0.62 there and 0.34, -0.02 held out: no estimate in the log measures the
 #:   horizontal velocity change the model predicts.
 #: - 14-11 y: from the measured attitude VAF 0.83; from the commands -0.03 (NRMSE 1.03): the roll
-#:   predicted from DesRoll (held-out roll VAF 0.24, in loiter and RTL) is what misses; a roll
-#:   response fitted per mode (manual, automatic) reaches 0.26.
-#: - 6-11 pitch: in RTL (t = 213-227 s) DesPitch reaches -19 deg for 2 s while the pitch stays
-#:   within 8.4 deg, the motors unsaturated (RCOU 1460-1680): the logged set-point is not what
-#:   the attitude loop tracked there; the model (VAF -0.34) still beats "the command" (-1.92).
+#:   predicted from DesRoll is what misses, in RTL most (held out: roll VAF 0.19 in RTL, 21 s,
+#:   DesRoll - Roll 8.7 deg rms; 0.34 in loiter, 40 s, 4.4 deg); a roll response fitted per mode
+#:   (manual, automatic) reaches 0.26.
+#: - 6-11 pitch: in RTL (t = 213-227 s) DesPitch reaches -19 deg for 2 s while the pitch (ATT,
+#:   AHR2 and EKF1 alike, and the accelerometers' -0.5 to -0.9 m/s^2) stays within 8.4 deg, the
+#:   motors unsaturated (RCOU 1460-1680): the logged set-point is not what the attitude loop
+#:   tracked there (held out: pitch VAF -0.55 in RTL, 45 s, DesPitch - Pitch 5.1 deg rms; 0.60
+#:   in loiter, 2.0 deg); the model (VAF -0.34) still beats "the command" (-1.92).
 BEATS_BOTH_FAILS = {("09-10-2014_25.BIN", "x"), ("09-10-2014_25.BIN", "y"), ("14-11-2014_118.BIN", "y"),
                     ("6-11-2014_Loiter_RTL.bin", "pitch")}
 HORIZONTAL_FAILS = {("09-10-2014_25.BIN", "x"), ("09-10-2014_25.BIN", "y")}
