@@ -24,12 +24,30 @@ needs_logs = pytest.mark.skipif(not LOGS.is_dir(), reason=f"no real flight logs 
 FLIGHTS = ("09-10-2014_25.BIN", "10-11-2014_103.BIN", "14-11-2014_118.BIN", "15-12-2014_16.BIN",
            "6-11-2014_Loiter_RTL.bin")
 #: where the issue's bullets do not hold on these logs, as measured (strict: a change that makes
-#: one hold shows here). 09-10: its EKF1 diverged vertically (AHRS_EKF_USE = 0, not flown on) and
-#: its horizontal velocity agrees with neither the attitude nor GPS (correlation 0.26).
-BEATS_BOTH_FAILS = {("09-10-2014_25.BIN", "x"), ("09-10-2014_25.BIN", "y"), ("09-10-2014_25.BIN", "z"),
-                    ("14-11-2014_118.BIN", "y"), ("6-11-2014_Loiter_RTL.bin", "pitch"),
-                    ("15-12-2014_16.BIN", "z")}  # 15-12 z: VAF 0.07 > 0, but a held-out bias (NRMSE 1.36 > 1.01)
-HORIZONTAL_FAILS = {("09-10-2014_25.BIN", "x"), ("09-10-2014_25.BIN", "y"), ("15-12-2014_16.BIN", "y")}
+#: one hold shows here). Every log has AHRS_EKF_USE = 0: it flew on DCM attitude and the inertial
+#: nav (CTUN Alt, CRt: the table's z and vz, in DCM's frame: 09-10's z holds since the thrust is
+#: taken along DCM's attitude there, not EKF1's); EKF1's horizontal velocity was logged, not flown
+#: on (no log holds the inertial nav's horizontal velocity). 15-12's z and y hold with the wind's
+#: change (what thrust and drag leave unexplained persists over the next second). Measured
+#: against the velocity change that the IMU's accelerometers give over the same 1 s windows
+#: (rotated by ATT, integrated):
+#: - 09-10 x, y: GPS 5 satellites, no fix for 35 % of the airborne time (from t = 70 s), EKF1's
+#:   velocity running to 15 m/s without it; even in windows wholly inside a 3D fix its velocity
+#:   change correlates with the accelerometers' at -0.11 (x) and 0.25 (y) on the training part,
+#:   GPS's own at 0.61, 0.62 there and 0.34, -0.02 held out: no estimate in the log measures the
+#:   horizontal velocity change the model predicts.
+#: - 14-11 y: from the measured attitude VAF 0.83; from the commands -0.03 (NRMSE 1.03): the roll
+#:   predicted from DesRoll is what misses, in RTL most (held out: roll VAF 0.19 in RTL, 21 s,
+#:   DesRoll - Roll 8.7 deg rms; 0.34 in loiter, 40 s, 4.4 deg); a roll response fitted per mode
+#:   (manual, automatic) reaches 0.26.
+#: - 6-11 pitch: in RTL (t = 213-227 s) DesPitch reaches -19 deg for 2 s while the pitch (ATT,
+#:   AHR2 and EKF1 alike, and the accelerometers' -0.5 to -0.9 m/s^2) stays within 8.4 deg, the
+#:   motors unsaturated (RCOU 1460-1680): the logged set-point is not what the attitude loop
+#:   tracked there (held out: pitch VAF -0.55 in RTL, 45 s, DesPitch - Pitch 5.1 deg rms; 0.60
+#:   in loiter, 2.0 deg); the model (VAF -0.34) still beats "the command" (-1.92).
+BEATS_BOTH_FAILS = {("09-10-2014_25.BIN", "x"), ("09-10-2014_25.BIN", "y"), ("14-11-2014_118.BIN", "y"),
+                    ("6-11-2014_Loiter_RTL.bin", "pitch")}
+HORIZONTAL_FAILS = {("09-10-2014_25.BIN", "x"), ("09-10-2014_25.BIN", "y")}
 
 
 @lru_cache(maxsize=None)

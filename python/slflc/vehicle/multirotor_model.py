@@ -9,15 +9,24 @@
   between samples (first-order hold: no half-sample error at 10 Hz) on the log's time base and
   choosing ``d``, ``tau`` on a grid (5 ms, 10 ms) with ``K``, ``b`` by least squares at each.
   ``d + tau`` is the total lag from the command to the attitude (not relative to any simulator).
-- **Thrust, drag and wind:** Newton along the body z axis of the measured attitude, integrated
+  The disturbance, what the attitude shows but the command does not (gusts, the loop's own
+  corrections), is first-order Gauss-Markov with a correlation time fitted on the training
+  part's residuals (:func:`disturbance_time`): seen at a window's start, it decays over the
+  window by that time.
+- **Thrust, drag and wind:** Newton along the body z axis of the measured attitude (in each
+  velocity's estimator's frame: :func:`thrust_direction`), integrated
   over windows of :data:`HORIZON_S` (the EKF's velocity is low-pass, so differences of single
   samples are mostly noise): ``dv = integral of (k u (1 - r t) b3 - g e_z - c (v - w))`` with
   ``u`` the collective command, ``k = g / hover_thrust``, ``r`` the battery's thrust loss per
   minute, ``c`` the linear drag per unit mass and ``w`` a constant horizontal wind, so that the
   wind is not absorbed into drag: linear least squares in ``k, k r, c, c w_x, c w_y``.
+- **The wind that changes slowly** (:func:`fit_wind_change`): what thrust, drag and the constant
+  wind leave unexplained over a window persists into the next by a factor fitted on the
+  training part; a prediction adds it times the residual of the window before (the velocity
+  measured up to the window's start, as the velocity at its start is).
 - **The estimate's noise:** from Welch's spectrum of the velocity's one-sample residual from that
-  model (:func:`estimate_noise`): its standard deviation and bandwidth (an EKF's velocity
-  noise is low-pass, not white).
+  model (:func:`estimate_noise`): its standard deviation, and its bandwidth where it is not
+  white (an EKF's velocity noise is low-pass; a simulated vehicle's is white).
 - **Uncertainty:** a block bootstrap (10 s blocks) of every fit, reported as the standard
   deviation over :data:`BOOTSTRAP` resamples.
 
@@ -57,6 +66,9 @@ class AttitudeAxis:
     gain_std: float
     bias_std: float
     train_vaf: float
+    #: s: the correlation time of the attitude's disturbance (what the attitude shows but the
+    #: command does not), from the training part (:func:`disturbance_time`)
+    disturbance_time: float = math.nan
 
 
 @dataclass
@@ -160,17 +172,58 @@ def fit_attitude_axis(t, command, measured, pieces, rng) -> AttitudeAxis:
         bi, bj, bK, bb, *_ = best(w)
         boots.append((DELAYS[bi], LAGS[bj], bK, bb))
     boots = np.array(boots)
+    residual = [measured[p] - (K * respond(t[p], command[p], DELAYS[i], LAGS[j]) + b) for p in pieces]
     return AttitudeAxis(delay=float(DELAYS[i]), time_constant=float(LAGS[j]), gain=float(K), bias=float(b), total_lag=float(DELAYS[i] + LAGS[j]),
                         delay_std=float(boots[:, 0].std()), time_constant_std=float(boots[:, 1].std()),
                         total_lag_std=float((boots[:, 0] + boots[:, 1]).std()),
                         gain_std=float(boots[:, 2].std()), bias_std=float(boots[:, 3].std()),
-                        train_vaf=float(1.0 - sse / n / var_y) if var_y > 0 else math.nan)
+                        train_vaf=float(1.0 - sse / n / var_y) if var_y > 0 else math.nan,
+                        disturbance_time=disturbance_time([t[p] for p in pieces], residual))
+
+
+DISTURBANCE_LAGS_S = 2.0  # the autocorrelation fitted over lags up to it
+DISTURBANCE_TIMES = np.arange(0.02, 5.0, 0.01)
+
+
+def disturbance_time(times, residuals) -> float:
+    """The correlation time of the attitude's disturbance: exp(-lag / T) fitted (least squares,
+    lags up to :data:`DISTURBANCE_LAGS_S`) to the autocorrelation of the residuals of the
+    attitude model (after each piece's first :data:`SETTLE_S`), pooled over the pieces. The
+    disturbance as a first-order Gauss-Markov process: its conditional mean a time s after it
+    was seen is exp(-s / T) of it."""
+    parts = [r[(tt - tt[0]) >= SETTLE_S] for tt, r in zip(times, residuals)]
+    parts = [r for r in parts if len(r) > 2]
+    if not parts:
+        return math.nan
+    mean = np.concatenate(parts).mean()  # pooled: a piece's own mean would take its slow part
+    parts = [r - mean for r in parts]
+    h = float(np.median(np.concatenate([np.diff(tt) for tt in times])))
+    ks = np.arange(1, int(DISTURBANCE_LAGS_S / h) + 1)
+    variance = sum(np.sum(r * r) for r in parts) / sum(len(r) for r in parts)
+    if not variance > 0:
+        return math.nan
+    pairs = np.array([sum(len(r) - k for r in parts if len(r) > k) for k in ks])
+    rho = np.array([sum(np.sum(r[:-k] * r[k:]) for r in parts if len(r) > k) for k in ks]) / np.maximum(pairs, 1) / variance
+    err = ((rho[None, :] - np.exp(-ks[None, :] * h / DISTURBANCE_TIMES[:, None])) ** 2).sum(axis=1)
+    return float(DISTURBANCE_TIMES[int(np.argmin(err))])
 
 
 def body_z(roll, pitch, yaw):
     """World components of the body z axis for R = Rz(yaw) Ry(pitch) Rx(roll) (core frame)."""
     cr, sr, cp, sp, cy, sy = np.cos(roll), np.sin(roll), np.cos(pitch), np.sin(pitch), np.cos(yaw), np.sin(yaw)
     return np.stack([cy * sp * cr + sy * sr, sy * sp * cr - cy * sr, cp * cr], axis=-1)
+
+
+def thrust_direction(attitude):
+    """The thrust's axis (body z) in the velocity's frames, (N, 3): of (roll, pitch, yaw), the
+    attitude of the estimator that gave the horizontal velocity; where ``attitude`` also holds
+    (roll_z, pitch_z), the vertical component is that attitude's (the vertical velocity is
+    another estimator's, in its own frame: an ArduCopter 3.3 flown on its inertial nav)."""
+    b3 = body_z(*attitude[:3])
+    if len(attitude) == 5:
+        b3 = b3.copy()
+        b3[..., 2] = np.cos(attitude[3]) * np.cos(attitude[4])
+    return b3
 
 
 def _cumulative(t, x):
@@ -197,7 +250,7 @@ PARAMS = ("k", "k_r", "c_z", "k_h", "c", "c_wx", "c_wy", "k_0")
 
 def _thrust_rows(t, v, attitude, u, t0):
     """Per window: regressors (3 axes x PARAMS) and the right-hand side dv + g H e_z."""
-    b3 = body_z(*attitude)
+    b3 = thrust_direction(attitude)
     minutes = (t - t0) / 60.0
     I_ub3 = _cumulative(t, u[:, None] * b3)
     I_tub3 = _cumulative(t, (minutes * u)[:, None] * b3)
@@ -278,7 +331,7 @@ def predict_velocity_change(td, t, v, attitude_windows, u, t0, s, e):
     a function giving (roll, pitch, yaw) over samples k0..k1 inclusive."""
     out = np.zeros((len(s), 3))
     for n, (a, b) in enumerate(zip(s, e)):
-        b3 = body_z(*attitude_windows(a, b))
+        b3 = thrust_direction(attitude_windows(a, b))
         vel = v[a].copy()
         for i in range(b - a):
             kk = a + i
@@ -288,27 +341,88 @@ def predict_velocity_change(td, t, v, attitude_windows, u, t0, s, e):
     return out
 
 
+def preceding(t, s, u=None, horizon=HORIZON_S):
+    """For each window start s[i]: the start of the stretch of ``horizon`` that ends there, and
+    whether there is one (within ``t``, its collective command below :data:`SATURATED`)."""
+    j = np.searchsorted(t, t[s] - horizon + 1e-6)
+    ok = (j < s) & (t[s] - t[j] >= 0.9 * horizon)
+    if u is not None:
+        sat = np.concatenate([[0], np.cumsum(np.asarray(u) >= SATURATED)])
+        ok &= sat[s + 1] - sat[j] == 0
+    return j, ok
+
+
+def fit_wind_change(td: ThrustDragWind, t, v, attitude, u, pieces, t0, rng) -> dict:
+    """The wind that changes slowly, as what the thrust, drag and constant wind leave
+    unexplained: the velocity change's residual (measured attitude) over the :data:`HORIZON_S`
+    before a window carries on over the window by the factor ``persistence`` per axis (a
+    Gauss-Markov disturbance; least squares of each window's residual on the one before it,
+    pooled over the training pieces; its block-bootstrap spread)."""
+    prev, nxt, blk = [], [], []
+    block, nb = _blocks(t, pieces)
+    per_piece = np.split(block, np.cumsum([len(p) for p in pieces])[:-1])
+    for p, pb in zip(pieces, per_piece):
+        s, e = windows(t[p], u=u[p])
+        measured = lambda a, b, p=p: tuple(x[p][a:b + 1] for x in attitude)  # noqa: E731
+        j, ok = preceding(t[p], s, u[p])
+        s, e, j = s[ok], e[ok], j[ok]
+        r = window_residuals(td, t[p], v[p], measured, u[p], t0, s, e)
+        r0 = window_residuals(td, t[p], v[p], measured, u[p], t0, j, s)
+        fine = np.all(np.isfinite(r), axis=1) & np.all(np.isfinite(r0), axis=1)
+        prev.append(r0[fine]), nxt.append(r[fine]), blk.append(pb[s[fine]])
+    prev, nxt, blk = (np.concatenate(x) for x in (prev, nxt, blk))
+    ab = np.stack([np.bincount(blk, prev[:, i] * nxt[:, i], minlength=nb) for i in range(3)], axis=1)
+    aa = np.stack([np.bincount(blk, prev[:, i] ** 2, minlength=nb) for i in range(3)], axis=1)
+    rho = lambda w: (w @ ab) / np.maximum(w @ aa, 1e-12)  # noqa: E731
+    boots = np.array([rho(np.bincount(rng.integers(0, nb, nb), minlength=nb).astype(float)) for _ in range(BOOTSTRAP)])
+    return {"persistence": [float(x) for x in rho(np.ones(nb))], "persistence_std": [float(x) for x in boots.std(axis=0)],
+            "horizon_s": HORIZON_S, "pairs": int(len(nxt))}
+
+
+def window_residuals(td, t, v, attitude_windows, u, t0, s, e):
+    """The velocity change over each window (s, e) less the model's (:func:`predict_velocity_change`)."""
+    return (v[e] - v[s]) - predict_velocity_change(td, t, v, attitude_windows, u, t0, s, e)
+
+
 NOISE_FLOOR_HZ = 0.5  # below it the residual is the model's error more than the estimate's noise
+#: white noise n makes the one-sample residual's spectrum rise as sin^2(pi f h) to Nyquist
+#: (S_r = (2 sin(pi f h))^2 S_n); a low-pass noise's is flat or falls there. The noise is white
+#: where S_r's level over the top quarter of the band, against its level at 0.2-0.3 of Nyquist,
+#: is at least this part of white noise's ratio (6.4): 1.0 on slflc's simulated vehicle, 0.01-0.1
+#: on the EKF velocities of the ArduCopter logs
+WHITE_RATIO = 0.5
 
 
 def estimate_noise(t, v, attitude, u, model: ThrustDragWind, t0) -> EstimateNoise:
     """The estimate's velocity noise from the spectrum of the velocity's one-sample residual
     from the model, r[k] = n[k+1] - n[k] + (model error): the noise's spectrum is
     S_n(f) = S_r(f) / (2 sin(pi f h))^2 (Welch, averaged over the axes), integrated from
-    :data:`NOISE_FLOOR_HZ` to Nyquist; its bandwidth is where S_n falls to half of its level
-    at the floor (an EKF's velocity noise is low-pass: a bandwidth well below Nyquist)."""
+    :data:`NOISE_FLOOR_HZ` to Nyquist. Its bandwidth: Nyquist where the noise is white
+    (:data:`WHITE_RATIO`), else where S_n falls to half of its level at the floor (an EKF's
+    velocity noise is low-pass: a bandwidth well below Nyquist)."""
     h = float(np.median(np.diff(t)))
-    acc = acceleration(model, u, body_z(*attitude), v, (t - t0) / 60.0)
+    acc = acceleration(model, u, thrust_direction(attitude), v, (t - t0) / 60.0)
     resid = np.diff(v, axis=0) - h * acc[:-1]
     resid = resid[np.all(np.isfinite(resid), axis=1)]
     f, p = signal.welch(resid, fs=1.0 / h, axis=0, nperseg=min(512, len(resid)))
     p = p.mean(axis=1)
+    white = _looks_white(f, p, h)
     keep = f >= NOISE_FLOOR_HZ
     f, p = f[keep], p[keep] / (2.0 * np.sin(np.pi * f[keep] * h)) ** 2
     variance = float(integrate.trapezoid(p, f)) if len(f) > 1 else math.nan
     below = np.flatnonzero(p < 0.5 * p[0]) if len(p) else np.array([], int)
-    bandwidth = float(f[below[0]]) if below.size else float(0.5 / h)
+    bandwidth = float(f[below[0]]) if below.size and not white else float(0.5 / h)
     return EstimateNoise(float(np.sqrt(variance)), bandwidth, float(0.5 / h))
+
+
+def _looks_white(f, p_resid, h) -> bool:
+    """Whether the residual's spectrum ``p_resid`` rises to Nyquist as white noise's does."""
+    nyquist = 0.5 / h
+    top, mid = f >= 0.75 * nyquist, (f >= 0.2 * nyquist) & (f <= 0.3 * nyquist)
+    if not top.any() or not mid.any() or not np.mean(p_resid[mid]) > 0:
+        return False
+    rise = lambda m: np.mean(np.sin(np.pi * f[m] * h) ** 2)  # noqa: E731
+    return bool(np.mean(p_resid[top]) / np.mean(p_resid[mid]) >= WHITE_RATIO * rise(top) / rise(mid))
 
 
 def as_dict(x):
