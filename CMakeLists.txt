@@ -29,6 +29,12 @@ target_include_directories(slflc_sim INTERFACE
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/cpp/sim/include>)
 find_package(Threads REQUIRED)  # simulate_many()'s pool
 target_link_libraries(slflc_sim INTERFACE slflc_core Threads::Threads)
+# Flags that change no result: math functions set no errno (nothing reads it), no code sets or
+# tests floating-point traps, and no multiply-add is fused (the same numbers on every target;
+# never -ffast-math).
+if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+  target_compile_options(slflc_sim INTERFACE -fno-math-errno -fno-trapping-math -ffp-contract=off)
+endif()
 
 if(SLFLC_BUILD_PYTHON)
   find_package(Python 3.9 REQUIRED COMPONENTS Interpreter Development.Module)

@@ -29,15 +29,24 @@ public:
     // uniform in [0, 1)
     double uniform() noexcept { return static_cast<double>(next() >> 11) * 0x1.0p-53; }
 
+    // The fast path (a layer's rectangle) inline; the tail and the wedges, 1.2 % of draws, out
+    // of line, so that a draw costs a generator step, a multiply and a compare.
     double normal() noexcept {
-        const Ziggurat& z = ziggurat();
+        const std::uint64_t bits = next();
+        const int layer = static_cast<int>(bits & 127);
+        // a uniform in (-1, 1) from the upper 53 bits
+        const double u = 2.0 * (static_cast<double>(bits >> 11) * 0x1.0p-53) - 1.0;
+        if (std::fabs(u) < z_->ratio[layer]) return u * z_->x[layer];  // inside the rectangle
+        return normal_outside(u, layer);
+    }
+
+private:
+    // The rest of a draw that fell outside its layer's rectangle: the tail beyond r (layer 0) or
+    // the layer's wedge, accepted under the density; a rejected draw starts afresh.
+    [[gnu::noinline]] double normal_outside(double u, int layer) noexcept {
+        const Ziggurat& z = *z_;
         for (;;) {
-            const std::uint64_t bits = next();
-            const int layer = static_cast<int>(bits & 127);
-            // a uniform in (-1, 1) from the upper 53 bits
-            const double u = 2.0 * (static_cast<double>(bits >> 11) * 0x1.0p-53) - 1.0;
             const double x = u * z.x[layer];
-            if (std::fabs(u) < z.ratio[layer]) return x;  // inside the layer's rectangle
             if (layer == 0) {  // the tail beyond r
                 double a, b;
                 do {
@@ -49,10 +58,13 @@ public:
             // the wedge of layer i, heights f(x_i) to f(x_{i+1}): accept under the density
             const double y = z.f[layer] + uniform() * (z.f[layer + 1] - z.f[layer]);
             if (y < std::exp(-0.5 * x * x)) return x;
+            const std::uint64_t bits = next();
+            layer = static_cast<int>(bits & 127);
+            u = 2.0 * (static_cast<double>(bits >> 11) * 0x1.0p-53) - 1.0;
+            if (std::fabs(u) < z.ratio[layer]) return u * z.x[layer];
         }
     }
 
-private:
     // Boundaries x[1] = r > x[2] > ... > x[128] = 0; layer i >= 1 is the rectangle |x| < x[i],
     // heights f(x[i]) to f(x[i+1]), all of area v; layer 0 is the base strip (width x[0] = v / f(r))
     // with the tail. ratio[i] = x[i+1] / x[i] bounds the part wholly under the density.
@@ -86,6 +98,7 @@ private:
     }
 
     std::uint64_t s_[4];
+    const Ziggurat* z_ = &ziggurat();  // the shared table, looked up once per generator
 };
 
 }  // namespace slflc::sim

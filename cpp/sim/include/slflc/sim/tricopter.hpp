@@ -338,35 +338,22 @@ inline TricopterDerivative tricopter_derivative(const TricopterParams& p, const 
     }
 }
 
-// The state as plain numbers, for the integrator's arithmetic.
+// The state as plain numbers: every component a double.
 inline constexpr int state_size = 14 + max_rotors;
 static_assert(sizeof(TricopterState) == state_size * sizeof(double), "state must be plain doubles");
 
-template <int N>
-struct FlatState {
-    double y[N];
-};
-
-template <int N>
-inline FlatState<N> flatten(const TricopterState& s) noexcept {
-    FlatState<N> f;
-    std::memcpy(f.y, &s, sizeof f.y);
-    return f;
-}
-
-// The state of N doubles, the rest of the slots (rotors the airframe lacks) zero.
-template <int N>
-inline TricopterState unflatten(const FlatState<N>& f) noexcept {
-    TricopterState s;
-    std::memcpy(static_cast<void*>(&s), f.y, sizeof f.y);
-    return s;
-}
-
-// a + h b, componentwise
-template <int N>
-inline FlatState<N> axpy(const FlatState<N>& a, const FlatState<N>& b, double h) noexcept {
-    FlatState<N> r;
-    for (int i = 0; i < N; ++i) r.y[i] = a.y[i] + h * b.y[i];
+// The state whose every component is f of the same component of each of `s`, for airframe A
+// (the slots of rotors A lacks stay zero): the integrator's arithmetic, written on the fields
+// themselves so that no stage copies the state into an array and back.
+template <Airframe A, class F, class... S>
+inline TricopterState componentwise(F f, const S&... s) noexcept {
+    TricopterState r;
+    r.position = {f(s.position.x...), f(s.position.y...), f(s.position.z...)};
+    r.velocity = {f(s.velocity.x...), f(s.velocity.y...), f(s.velocity.z...)};
+    r.attitude = {f(s.attitude.w...), f(s.attitude.x...), f(s.attitude.y...), f(s.attitude.z...)};
+    r.rates = {f(s.rates.x...), f(s.rates.y...), f(s.rates.z...)};
+    r.tilt = f(s.tilt...);
+    for (int i = 0; i < rotors_of<A>; ++i) r.rotor_speed[i] = f(s.rotor_speed[i]...);
     return r;
 }
 
@@ -384,21 +371,23 @@ template <Airframe A>
 inline TricopterState airframe_rk4_step(const TricopterParams& p, const RotorGeometry& geometry,
                                         const TricopterState& s, const ActuatorCommand& command,
                                         const Environment& env, double h) noexcept {
-    constexpr int N = state_size_of<A>;
     const ActuatorCommand u = within_limits(p, command);
     const TiltGeometry g(s.tilt);
     const auto f = [&](const TricopterState& x) {
-        return flatten<N>(airframe_derivative<A>(p, geometry, x, u, env, g));
+        return airframe_derivative<A>(p, geometry, x, u, env, g);
     };
-    const FlatState<N> y = flatten<N>(s);
-    const FlatState<N> k1 = f(s);
-    const FlatState<N> k2 = f(unflatten(axpy(y, k1, h / 2)));
-    const FlatState<N> k3 = f(unflatten(axpy(y, k2, h / 2)));
-    const FlatState<N> k4 = f(unflatten(axpy(y, k3, h)));
-    FlatState<N> next;
-    for (int i = 0; i < N; ++i)
-        next.y[i] = y.y[i] + h / 6 * (k1.y[i] + 2 * (k2.y[i] + k3.y[i]) + k4.y[i]);
-    TricopterState n = unflatten(next);
+    const auto stage = [&](const TricopterState& k, double step) {  // s + step k
+        return componentwise<A>([step](double y, double d) { return y + step * d; }, s, k);
+    };
+    const TricopterState k1 = f(s);
+    const TricopterState k2 = f(stage(k1, h / 2));
+    const TricopterState k3 = f(stage(k2, h / 2));
+    const TricopterState k4 = f(stage(k3, h));
+    TricopterState n = componentwise<A>(
+        [h](double y, double a, double b, double c, double d) {
+            return y + h / 6 * (a + 2 * (b + c) + d);
+        },
+        s, k1, k2, k3, k4);
     n.attitude = normalized(n.attitude);
     return n;
 }
