@@ -139,7 +139,12 @@ struct RecordField {
 #define SLFLC_RECORD_MEMBER(NAME, UNIT, RECORDED, DESCRIPTION) double NAME = unset;
 #define SLFLC_RECORD_INFO(NAME, UNIT, RECORDED, DESCRIPTION) \
     RecordField{#NAME, UNIT, Recorded::RECORDED, DESCRIPTION},
-#define SLFLC_RECORD_VALUE(NAME, UNIT, RECORDED, DESCRIPTION) s.NAME,
+#define SLFLC_RECORD_INDEX(NAME, UNIT, RECORDED, DESCRIPTION) NAME,
+// the simulation's fields, each appended to its own column (the others, chosen at compile time,
+// cost nothing)
+#define SLFLC_RECORD_APPEND(NAME, UNIT, RECORDED, DESCRIPTION)      \
+    if constexpr (Recorded::RECORDED != Recorded::flight)          \
+        columns_[static_cast<int>(RecordIndex::NAME)].push_back(s.NAME);
 
 // One sample of the flight record (NaN: not recorded).
 struct FlightSample {
@@ -148,6 +153,8 @@ struct FlightSample {
 
 inline constexpr RecordField flight_record[] = {SLFLC_FLIGHT_RECORD(SLFLC_RECORD_INFO)};
 inline constexpr int flight_record_size = sizeof(flight_record) / sizeof(flight_record[0]);
+// Each field's place in flight_record.
+enum class RecordIndex : int { SLFLC_FLIGHT_RECORD(SLFLC_RECORD_INDEX) };
 
 // The record as columns: one vector per field that the simulation fills (others stay empty).
 class FlightRecorder {
@@ -156,11 +163,7 @@ public:
         for (int i = 0; i < flight_record_size; ++i)
             if (flight_record[i].recorded != Recorded::flight) columns_[i].reserve(rows);
     }
-    void record(const FlightSample& s) {
-        const double values[flight_record_size] = {SLFLC_FLIGHT_RECORD(SLFLC_RECORD_VALUE)};
-        for (int i = 0; i < flight_record_size; ++i)
-            if (flight_record[i].recorded != Recorded::flight) columns_[i].push_back(values[i]);
-    }
+    void record(const FlightSample& s) { SLFLC_FLIGHT_RECORD(SLFLC_RECORD_APPEND) }
     std::vector<double>& column(int i) noexcept { return columns_[i]; }
     const std::vector<double>& column(int i) const noexcept { return columns_[i]; }
     // The column of the field called `name` (an empty one for an unknown name).
