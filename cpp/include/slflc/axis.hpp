@@ -160,10 +160,9 @@ inline ConfigCheck require_bounds(const char* min_field, double min, const char*
 // Clamp to optional bounds; NaN bounds are ignored. Never returns NaN: a NaN value is taken as
 // 0 (and then clamped).
 inline double clamp_to(double value, double min, double max) noexcept {
-    if (std::isnan(value)) value = 0.0;
-    if (is_set(min) && value < min) value = min;
-    if (is_set(max) && value > max) value = max;
-    return value;
+    value = value == value ? value : 0.0;  // NaN is taken as 0
+    value = min > value ? min : value;     // false for an unset (NaN) bound: no test of its own
+    return max < value ? max : value;
 }
 
 // Settings every axis has: the command limits and the acceleration estimator.
@@ -301,22 +300,13 @@ inline bool finish_step(double feedback, const AxisLimits& limits, AxisOutput& o
     return out.saturated;
 }
 
-// The last check of every step: when the output is not finite or `state_ok` is false (a state
-// left its range), the step is rejected as an overflow. The caller restores its own state; this
-// restores the output, the acceleration estimate and the counters saved before the step.
-// Returns true when the step stands.
-inline bool accept_step(bool state_ok, const AxisOutput& saved_out,
-                        const AccelerationEstimator& saved_acceleration, AxisOutput& out,
-                        AccelerationEstimator& acceleration, AxisCounters& counters) noexcept {
-    if (state_ok && std::isfinite(out.command) && std::isfinite(out.feedback) &&
-        std::isfinite(out.feedforward) && std::isfinite(out.e2_dot))
-        return true;
-    if (out.saturated) --counters.saturated;
-    ++counters.rejected;
-    out = saved_out;
-    out.status = StepStatus::rejected_overflow;
-    acceleration = saved_acceleration;
-    return false;
+// The last check of every step: the output is finite and `state_ok` (no state left its range).
+// The law's own outputs are the feedback and the command; the feed-forward (r2') and e2' are
+// finite by construction (begin_step() forms them from screened inputs, dt >= dt_min, and the
+// estimator's low-pass keeps its value between finite ones). x - x is 0 for a finite x and NaN
+// otherwise: one compare for both.
+inline bool step_stands(bool state_ok, const AxisOutput& out) noexcept {
+    return state_ok && (out.command - out.command) + (out.feedback - out.feedback) == 0.0;
 }
 
 // True when moving an accumulated state by `delta` would push a saturated command further into
@@ -332,13 +322,16 @@ inline bool winds_up(const AxisOutput& out, double delta, double effect_sign) no
 // What the laws share, written once: configuration (the law's check; on failure the old
 // parameters stay), reset, and the frame of every step -- screen the inputs, form the errors and
 // the acceleration estimate, let the law compute its feedback and update what it learns, then
-// reject the step as an overflow (restoring everything) if any of it left its range.
+// reject the step as an overflow (restoring everything) if any of it left its range. The step's
+// output is built apart from the last one and replaces it only when the step stands, so that
+// standing steps copy no output; the rare overflow restores the state and the estimator.
 //
 // A law derives from AxisBase<Law, Params, State> (CRTP) and supplies
 //   static State initial_state(const Params&)   what reset() starts from;
-//   bool advance(const AxisMeasurement&, const AxisOutput& previous, double dt)
-//        the law's part of a step: call finish_step() with its feedback, update state_, and
-//        return false if the state left its range;
+//   bool advance(const AxisMeasurement&, const AxisOutput& previous, AxisOutput& out, double dt)
+//        the law's part of a step: call finish_step() on `out` with its feedback, update
+//        state_, and return false if the state left its range (`previous`: the last step's
+//        output);
 //   k1(), k2(), disturbance_estimate()          its gains and estimate as the paper names them.
 // A law's identity, declared once in its axis class (`static constexpr LawName law`): its key in
 // scenarios and on the command line, its label in tables and figures, whether it is flown with a
@@ -362,6 +355,7 @@ public:
         if (c) {
             params_ = params;
             acceleration_.set_time_constant(params.limits.acceleration_filter_tau);
+            static_cast<Law*>(this)->derive();
             reset();
         }
         return c;
@@ -376,14 +370,21 @@ public:
     }
 
     AxisOutput step(const AxisMeasurement& m, const AxisReference& r, double dt) noexcept {
-        const AxisOutput previous = out_;  // its saturation decides the anti-windup of a step
         const AccelerationEstimator saved_acceleration = acceleration_;
         const State saved_state = state_;
-        if (!begin_step(m, r, dt, acceleration_, out_, counters_)) return out_;
-        const bool state_ok = static_cast<Law*>(this)->advance(m, previous, dt);
-        if (!accept_step(state_ok, previous, saved_acceleration, out_, acceleration_, counters_))
-            state_ = saved_state;
-        return out_;
+        AxisOutput out;  // out_ is the last step's: its saturation decides the anti-windup
+        AxisOutput result;  // what the step returns, written from `out` (never read back)
+        if (!begin_step(m, r, dt, acceleration_, out, counters_)) {
+            out_.status = out.status;  // the last command held
+            result = out_;
+        } else if (step_stands(static_cast<Law*>(this)->advance(m, out_, out, dt), out)) {
+            out_ = out;
+            result = out;
+        } else {
+            reject_overflow(out, saved_acceleration, saved_state);
+            result = out_;
+        }
+        return result;
     }
 
     const Params& params() const noexcept { return params_; }
@@ -391,6 +392,21 @@ public:
 
 protected:
     AxisBase() noexcept : state_(Law::initial_state(params_)) {}
+
+    // What a law works out once from its parameters (none by default; a law's own derive()
+    // hides this one).
+    void derive() noexcept {}
+
+    // The rare path: the step's arithmetic left its range, so everything it changed goes back
+    // (the last output is held, marked rejected_overflow) and the step counts as rejected.
+    void reject_overflow(const AxisOutput& out, const AccelerationEstimator& acceleration,
+                                           const State& state) noexcept {
+        if (out.saturated) --counters_.saturated;
+        ++counters_.rejected;
+        out_.status = StepStatus::rejected_overflow;
+        acceleration_ = acceleration;
+        state_ = state;
+    }
 
     Params params_{};
     AccelerationEstimator acceleration_{};

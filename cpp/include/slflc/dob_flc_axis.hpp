@@ -55,7 +55,7 @@ public:
         return {0.0, p.disturbance_estimate_initial, false};
     }
 
-    bool advance(const AxisMeasurement& m, const AxisOutput&, double dt) noexcept {
+    bool advance(const AxisMeasurement& m, const AxisOutput&, AxisOutput& out, double dt) noexcept {
         DobFlcState& s = state_;
         const double L = params_.observer_gain;
         if (!s.started) {  // choose z so that the first estimate equals d_hat(0)
@@ -65,9 +65,9 @@ public:
         s.disturbance_estimate = clamp_to(observer_estimate(L, s.z, m.velocity),
                                           params_.disturbance_estimate_min,
                                           params_.disturbance_estimate_max);
-        finish_step(slflc_feedback(params_.k1, params_.k2, out_.e1, out_.e2, s.disturbance_estimate),
-                    params_.limits, out_, counters_);
-        s.z = observer_state_step(L, s.z, m.velocity, out_.command, dt);
+        finish_step(slflc_feedback(params_.k1, params_.k2, out.e1, out.e2, s.disturbance_estimate),
+                    params_.limits, out, counters_);
+        s.z = observer_state_step(L, s.z, m.velocity, out.command, dt);
         return in_state_range(s.z) && in_state_range(s.disturbance_estimate);
     }
 

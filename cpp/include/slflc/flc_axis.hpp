@@ -33,10 +33,10 @@ public:
 
     static FlcState initial_state(const FlcParams&) noexcept { return {}; }
 
-    bool advance(const AxisMeasurement&, const AxisOutput&, double) noexcept {
-        finish_step(flc_feedback(params_.k1, params_.k2, out_.e1, out_.e2) -
+    bool advance(const AxisMeasurement&, const AxisOutput&, AxisOutput& out, double) noexcept {
+        finish_step(flc_feedback(params_.k1, params_.k2, out.e1, out.e2) -
                         params_.disturbance_offset,
-                    params_.limits, out_, counters_);
+                    params_.limits, out, counters_);
         return true;
     }
 

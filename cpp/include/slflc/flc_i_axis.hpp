@@ -43,13 +43,13 @@ public:
 
     static FlcIState initial_state(const FlcIParams&) noexcept { return {}; }
 
-    bool advance(const AxisMeasurement&, const AxisOutput&, double dt) noexcept {
+    bool advance(const AxisMeasurement&, const AxisOutput&, AxisOutput& out, double dt) noexcept {
         double& integral = state_.integral;
-        finish_step(flc_i_feedback(params_.k1, params_.k2, params_.k_int, out_.e1, out_.e2,
+        finish_step(flc_i_feedback(params_.k1, params_.k2, params_.k_int, out.e1, out.e2,
                                    integral),
-                    params_.limits, out_, counters_);
-        const double delta = out_.e1 * dt;
-        if (!winds_up(out_, delta, +1.0)) {
+                    params_.limits, out, counters_);
+        const double delta = out.e1 * dt;
+        if (!winds_up(out, delta, +1.0)) {
             const double limit = params_.integral_limit;
             integral = is_set(limit) ? clamp_to(integral + delta, -limit, limit) : integral + delta;
         }

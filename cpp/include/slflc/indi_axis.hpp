@@ -60,12 +60,12 @@ public:
 
     static IndiState initial_state(const IndiParams&) noexcept { return {}; }
 
-    bool advance(const AxisMeasurement&, const AxisOutput& previous, double dt) noexcept {
+    bool advance(const AxisMeasurement&, const AxisOutput& previous, AxisOutput& out, double dt) noexcept {
         const IndiParams& p = params_;
         IndiState& s = state_;
-        const double baseline = flc_feedback(p.k1, p.k2, out_.e1, out_.e2);
+        const double baseline = flc_feedback(p.k1, p.k2, out.e1, out.e2);
         if (!acceleration_.valid()) {  // nothing measured yet: the FLC law
-            finish_step(baseline, p.limits, out_, counters_);
+            finish_step(baseline, p.limits, out, counters_);
             return true;
         }
         const double a_meas = acceleration_.value();
@@ -83,9 +83,9 @@ public:
             s.command_filtered =
                 low_pass_step(s.command_filtered, s.command_response, p.filter_bandwidth, dt);
         }
-        const double a_des = baseline + out_.feedforward;
+        const double a_des = baseline + out.feedforward;
         const double v = indi_command(s.command_filtered, a_des, s.acceleration_filtered);
-        finish_step(v - out_.feedforward, p.limits, out_, counters_);
+        finish_step(v - out.feedforward, p.limits, out, counters_);
         return in_state_range(s.acceleration_filtered) && in_state_range(s.command_filtered) &&
                in_state_range(s.command_response);
     }

@@ -140,7 +140,7 @@ public:
         return {0.0, p.disturbance_estimate_initial, p.disturbance_estimate_initial, 0.0, false};
     }
 
-    bool advance(const AxisMeasurement& m, const AxisOutput&, double dt) noexcept {
+    bool advance(const AxisMeasurement& m, const AxisOutput&, AxisOutput& out, double dt) noexcept {
         const L1Params& p = params_;
         L1State& s = state_;
         const double lo = p.disturbance_estimate_min, hi = p.disturbance_estimate_max;
@@ -161,9 +161,9 @@ public:
             s.compensation =
                 clamp_to(low_pass_step(s.compensation, s.sigma_hat, p.filter_bandwidth, dt), lo, hi);
         }
-        finish_step(flc_feedback(p.k1, p.k2, out_.e1, out_.e2) - s.compensation, p.limits, out_,
+        finish_step(flc_feedback(p.k1, p.k2, out.e1, out.e2) - s.compensation, p.limits, out,
                     counters_);
-        s.x2_hat = l1_predictor_step(s.x2_hat, m.velocity, out_.command, s.sigma_hat,
+        s.x2_hat = l1_predictor_step(s.x2_hat, m.velocity, out.command, s.sigma_hat,
                                      p.predictor_pole, dt);
         return in_state_range(s.x2_hat) && in_state_range(s.sigma_hat) &&
                in_state_range(s.compensation) && in_state_range(s.since_adaptation);

@@ -106,19 +106,19 @@ public:
         return {-p.disturbance_estimate_initial};
     }
 
-    bool advance(const AxisMeasurement&, const AxisOutput& previous, double dt) noexcept {
+    bool advance(const AxisMeasurement&, const AxisOutput& previous, AxisOutput& out, double dt) noexcept {
         const PidEquivalentParams& p = params_;
         double& q = state_.q;
         if (acceleration_.valid()) {
             const StabilityCoefficients b = pid_gains(p);
             const double delta = dt * pid_increment_rate(b.b1, b.b2, b.b3, p.k1_initial,
-                                                         p.k2_initial, out_.e1, out_.e2,
-                                                         out_.e2_dot);
+                                                         p.k2_initial, out.e1, out.e2,
+                                                         out.e2_dot);
             if (!winds_up(previous, delta, +1.0))
                 q = clamp_to(q + delta, negated(p.disturbance_estimate_max),
                              negated(p.disturbance_estimate_min));
         }
-        finish_step(pid_feedback(p.k1_initial, p.k2_initial, out_.e1, out_.e2, q), p.limits, out_,
+        finish_step(pid_feedback(p.k1_initial, p.k2_initial, out.e1, out.e2, q), p.limits, out,
                     counters_);
         return in_state_range(q);
     }

@@ -15,6 +15,8 @@
 // limit (conditional-integration anti-windup of the estimate).
 #pragma once
 
+#include <algorithm>
+
 #include "slflc/axis.hpp"
 #include "slflc/laws.hpp"
 #include "slflc/parameters.hpp"
@@ -155,14 +157,25 @@ public:
         return {p.k1_initial, p.k2_initial, p.disturbance_estimate_initial, 0.0};
     }
 
-    bool advance(const AxisMeasurement&, const AxisOutput& previous, double dt) noexcept {
+    bool advance(const AxisMeasurement&, const AxisOutput& previous, AxisOutput& out, double dt) noexcept {
         SlflcState& s = state_;
-        if (acceleration_.valid()) learn(previous, dt);
-        out_.c = s.c;
-        finish_step(slflc_feedback(s.k1, s.k2, out_.e1, out_.e2, s.disturbance_estimate),
-                    params_.limits, out_, counters_);
-        return in_state_range(s.k1) && in_state_range(s.k2) &&
-               in_state_range(s.disturbance_estimate) && std::isfinite(s.c);
+        if (acceleration_.valid()) learn(previous, out, dt);
+        out.c = s.c;
+        finish_step(slflc_feedback(s.k1, s.k2, out.e1, out.e2, s.disturbance_estimate),
+                    params_.limits, out, counters_);
+        // in_state_range() of the three at once: clamp_to() never leaves them NaN, so their
+        // largest magnitude bounds them all. c needs no test: it is finite by construction
+        // (eq. 12 of screened errors, a finite e2' and k_des <= gain_max).
+        const double largest =
+            std::max(std::max(std::fabs(s.k1), std::fabs(s.k2)), std::fabs(s.disturbance_estimate));
+        return in_state_range(largest);
+    }
+
+    // Work out once what the parameters decide about every step: whether any leakage acts
+    // on the gains (sigma-modification or e-modification), called by AxisBase::configure.
+    void derive() noexcept {
+        gains_leak_ = params_.gain_leakage > 0.0 || params_.e_modification > 0.0;
+        dead_zones_ = params_.dead_zone_e1 > 0.0 || params_.dead_zone_e2 > 0.0;
     }
 
     double k1() const noexcept { return state_.k1; }
@@ -187,17 +200,20 @@ private:
         const SlflcParams& p = params_;
         const double c = state_.c;
         double next = k + dt * projected_rate(gain_rate(alpha, c, e), k, lo, hi, layer(lo, hi));
-        const double sigma = p.gain_leakage + e_modification_sigma(p.e_modification, c);
-        if (sigma > 0.0) next = leakage_step(next, k_initial, sigma, dt);
+        if (gains_leak_) {  // without either, sigma is 0 (or NaN for a non-finite c): no step
+            const double sigma = p.gain_leakage + e_modification_sigma(p.e_modification, c);
+            if (sigma > 0.0) next = leakage_step(next, k_initial, sigma, dt);
+        }
         return clamp_to(next, lo, hi);
     }
 
-    void learn(const AxisOutput& previous, double dt) noexcept {
+    void learn(const AxisOutput& previous, const AxisOutput& out, double dt) noexcept {
         const SlflcParams& p = params_;
         SlflcState& s = state_;
-        s.c = closed_loop_error(out_.e2_dot, out_.e1, out_.e2, p.k1_des, p.k2_des);
-        const double e1 = outside_dead_zone(out_.e1, p.dead_zone_e1);
-        const double e2 = outside_dead_zone(out_.e2, p.dead_zone_e2);
+        s.c = closed_loop_error(out.e2_dot, out.e1, out.e2, p.k1_des, p.k2_des);
+        // no dead zone (both 0): |e| < 0 never holds, e drives its gain as it is
+        const double e1 = dead_zones_ ? outside_dead_zone(out.e1, p.dead_zone_e1) : out.e1;
+        const double e2 = dead_zones_ ? outside_dead_zone(out.e2, p.dead_zone_e2) : out.e2;
         s.k1 = learnt_gain(s.k1, p.alpha1, e1, p.k1_initial, p.k1_min, p.k1_max, dt);
         s.k2 = learnt_gain(s.k2, p.alpha2, e2, p.k2_initial, p.k2_min, p.k2_max, dt);
         const double lo = p.disturbance_estimate_min, hi = p.disturbance_estimate_max;
@@ -211,6 +227,8 @@ private:
                                               p.disturbance_estimate_min,
                                               p.disturbance_estimate_max);
     }
+
+    bool gains_leak_ = false, dead_zones_ = false;  // derive()'s (none by default)
 };
 
 }  // namespace slflc

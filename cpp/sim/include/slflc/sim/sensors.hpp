@@ -84,7 +84,7 @@ public:
                                 std::isfinite(m.position.z);
             if (finite) {
                 const double dt = m.time - last_time_;
-                velocity_.update(m.position, dt, low_pass_blend(dt, p_.velocity_filter_tau));
+                velocity_.update(m.position, dt, blend(dt));
                 last_time_ = m.time;
             }
             estimate_.position = m.position;
@@ -126,12 +126,23 @@ public:
 private:
     double noise(double sigma) noexcept { return sigma > 0 ? sigma * rng_.normal() : 0.0; }
 
+    // low_pass_blend(dt, velocity_filter_tau), worked out again only when dt changes (the
+    // frames come at a fixed rate: one exp per interval, not one per frame)
+    double blend(double dt) noexcept {
+        if (!(dt == blend_dt_)) {
+            blend_dt_ = dt;
+            blend_ = low_pass_blend(dt, p_.velocity_filter_tau);
+        }
+        return blend_;
+    }
+
     MotionCaptureParams p_;
     Random rng_;
     Random accelerometer_rng_;
     MocapSample buffer_[capacity];
     int head_ = 0, count_ = 0;
     double last_time_ = -1.0;                // of the last finite sample
+    double blend_dt_ = std::numeric_limits<double>::quiet_NaN(), blend_ = 1.0;
     FilteredDifference<Vec3> velocity_{};  // of the finite samples' positions
     MocapEstimate estimate_{};
     std::uint64_t faults_ = 0;
