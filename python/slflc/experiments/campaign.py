@@ -10,6 +10,7 @@ The campaign file and its flights are :mod:`slflc.experiments.campaign_spec`, on
 
 from __future__ import annotations
 
+import math
 import os
 import time
 import uuid
@@ -164,7 +165,7 @@ class Engine:
                 workerless_since = None
                 top_up()
                 continue
-            time.sleep(0.05)
+            time.sleep(0.01)  # a short poll: the last results are taken as soon as they land
             now = time.monotonic()
             if now - last_check >= 1.0:
                 last_check = now
@@ -253,7 +254,8 @@ def _run_locked(campaign, out_dir, scheduler, workers, progress, flush_rows, flu
         with tqdm(total=total, desc=f"slflc campaign {campaign.name}", unit="flight",
                   disable=not progress, leave=True) as run.bar:
             size = 1 if engine.client is None else campaign_flight.batch_size(total, engine.n_workers)
-            for rows in engine.map(campaign_flight.fly_batch, _chunks(run.todo(), size), series,
+            chunks = _chunks(run.todo(), size, total, engine.n_workers)
+            for rows in engine.map(campaign_flight.fly_batch, chunks, series,
                                    key=lambda t: f"flights-{t[0].hash[:16]}-{len(t)}-{uuid.uuid4().hex[:8]}"):
                 if not run.take(rows):
                     break  # a full disk or a read-only folder: stop flying into it
@@ -327,13 +329,18 @@ class _Run:
         raise type(problem)(f"{problem}{then}")
 
 
-def _chunks(items, size: int):
-    """``items`` (an iterator) as lists of ``size``."""
+def _chunks(items, size: int, remaining: int = 0, workers: int = 1):
+    """``items`` (an iterator) as lists of at most ``size``. Given how many items are still to
+    come (``remaining``) and the ``workers``, each list is at most a third of a worker's share of
+    what is left, so that the last tasks are single flights: no worker idles long while another
+    finishes a large last batch."""
     chunk = []
     for item in items:
         chunk.append(item)
-        if len(chunk) == size:
+        share = math.ceil(remaining / (3 * workers)) if remaining > 0 else size
+        if len(chunk) >= max(1, min(size, share)):
             yield chunk
+            remaining -= len(chunk)
             chunk = []
     if chunk:
         yield chunk

@@ -33,23 +33,36 @@ OTHER_AIRFRAMES = tuple(a for a in _core.airframes if a != "tricopter")
 
 # ---- work done in the pool (top-level so that it pickles) ------------------------------------
 
-def _fly_case(case: str, law: str):
-    scenario = case_studies.load_case(case)
-    return ("case", case, law, flight.simulate(scenario, law))
+def _case_scenario(kind: str, case: str, airframe: str | None = None):
+    """The scenario a section flies ``case`` on: as written ("case"), on the calibrated vehicle
+    (vehicle_model = "calibrated") or on another airframe (the scenario's own keys kept, the
+    rest its preset's)."""
+    if kind == "airframe":
+        return with_airframe(case_studies.load_case(case), airframe, case)
+    if kind == "calibrated":
+        data = case_studies.load_case(case).model_dump(exclude_unset=True)
+        data["vehicle_model"] = "calibrated"
+        return parse_scenario(data, case)
+    return case_studies.load_case(case)
 
 
-def _fly_case_on(case: str, airframe: str, law: str):
-    """A case flown on another airframe: the scenario's own keys kept, the rest its preset's."""
-    r = flight.simulate(with_airframe(case_studies.load_case(case), airframe, case), law)
-    return ("airframe", (airframe, case), law, {**flight.metrics(r), **r.info})
-
-
-def _fly_case_calibrated(case: str, law: str):
-    """A case flown on the calibrated vehicle (vehicle_model = "calibrated")."""
-    data = case_studies.load_case(case).model_dump(exclude_unset=True)
-    data["vehicle_model"] = "calibrated"
-
-    return ("calibrated", case, law, flight.simulate(parse_scenario(data, case), law))
+def _fly_batch(kind: str, jobs: list):
+    """A batch of one section's flights, ``(case, law)`` or ``(case, airframe, law)`` each,
+    flown in one call to the core; each flight's (key, law, result): its Response, or for
+    another airframe its metrics and counters."""
+    scenarios = {job[:-1]: _case_scenario(kind, *job[:-1]) for job in jobs}
+    flown = flight.simulate_many([(scenarios[job[:-1]], job[-1]) for job in jobs], threads=1)
+    results = []
+    for job, r in zip(jobs, flown):
+        if isinstance(r, Exception):
+            raise r  # as flying it alone would have
+        r.info.pop("wall_s", None)  # the flight's own time: no result of it
+        if kind == "airframe":
+            case, airframe, law = job
+            results.append(((airframe, case), law, {**flight.metrics(r), **r.info}))
+        else:
+            results.append((job[0], job[-1], r))
+    return ("batch", kind, None, results)
 
 
 def _fly_seeds(jobs: list):
@@ -69,10 +82,11 @@ def _statistics_row(study: str, row: dict) -> dict:
             "exit_status": row["exit_status"]}
 
 
-def _plot_case(case: str, flown: list, out_dir: Path, events: list[float]):
-    """The case's panels from its flights (the results of :func:`_fly_case`, in law order:
-    passed as futures, they stay on the workers instead of going through the client)."""
-    responses = {law: response for _, _, law, response in flown}
+def _plot_case(case: str, flown, out_dir: Path, events: list[float], laws: list[str]):
+    """The case's panels from its flights (the result of its :func:`_fly_batch`: passed as a
+    future, it stays on the workers instead of going through the client), in law order."""
+    by_law = {law: response for _, law, response in flown[3]}
+    responses = {law: by_law[law] for law in laws}
     plots.flight_panels(responses, out_dir, title=f"{case}: {case_studies.load_case(case).description}",
                         events=events)
     return ("figures", case, None, None)
@@ -121,8 +135,12 @@ class _Pool:
             return
         self.handled.add(future.key)
         kind, key, law, value = future.result()
-        self.bar.update(len(value) if kind == "seeds" else 1)
-        self.collectors[kind](key, law, value)
+        self.bar.update(len(value) if kind in ("seeds", "batch") else 1)
+        if kind == "batch":  # a batch of one section's flights (its kind in `key`)
+            for flight_key, flight_law, result in value:
+                self.collectors[key](flight_key, flight_law, result)
+        else:
+            self.collectors[kind](key, law, value)
 
 
 class _Section:
@@ -151,42 +169,38 @@ class _Single(_Section):
 
 
 class _Cases(_Section):
-    """Cases I-III flown by every law, each case's panels as soon as its flights are in."""
+    """Cases I-III flown by every law (a case's flights one batch), each case's panels as soon
+    as its flights are in."""
 
     kind, figures = "case", ()
 
     def __init__(self):
         self.responses = {case: {} for case in case_studies.CASES}
-        self.futures = {case: {} for case in case_studies.CASES}
+        self.futures = {}
 
     def jobs(self, laws):
         return len(case_studies.CASES) * (len(laws) + 1)
 
-    def fly(self, pool, case, law):
-        return pool.submit(_fly_case, case, law)
-
     def submit(self, pool):
         pool.collectors[self.kind] = lambda key, law, value: self.collect(pool, key, law, value)
         for case in case_studies.CASES:
-            for law in pool.laws:
-                self.futures[case][law] = self.fly(pool, case, law)
+            self.futures[case] = pool.submit(_fly_batch, self.kind, [(case, law) for law in pool.laws])
 
     def collect(self, pool, case, law, response):
         self.responses[case][law] = response
         if len(self.responses[case]) == len(pool.laws):
             self.responses[case] = {l: self.responses[case][l] for l in pool.laws}
             events = case_studies.load_case(case).disturbances.payload_drops.times
-            pool.submit(_plot_case, case, [self.futures[case][l] for l in pool.laws],
-                        pool.out_dir.joinpath("figures", *self.figures, case), events)
+            pool.submit(_plot_case, case, self.futures[case],
+                        pool.out_dir.joinpath("figures", *self.figures, case), events, pool.laws)
 
     def wait(self, pool):
         """The cases' flights are short: their panels start before the statistics fly."""
         from distributed import wait
 
-        for futures in self.futures.values():
-            wait(list(futures.values()))
-            for future in futures.values():
-                pool.handle(future)
+        wait(list(self.futures.values()))
+        for future in self.futures.values():
+            pool.handle(future)
 
     def write(self, pool):
         for case, responses in self.responses.items():
@@ -206,9 +220,6 @@ class _Calibrated(_Cases):
     def jobs(self, laws):
         return super().jobs(laws) + 2
 
-    def fly(self, pool, case, law):
-        return pool.submit(_fly_case_calibrated, case, law)
-
     def submit(self, pool):
         pool.collectors["remark12"] = lambda key, law, value: self.remark12.__setitem__(key, value)
         for model in ("ideal", "calibrated"):
@@ -224,7 +235,7 @@ class _Calibrated(_Cases):
 
 
 class _Airframes(_Section):
-    """The three cases on the other airframes."""
+    """The three cases on the other airframes, in batches of flights."""
 
     def __init__(self):
         self.jobs_ = [(case, a) for a in OTHER_AIRFRAMES for case in case_studies.CASES]
@@ -235,9 +246,10 @@ class _Airframes(_Section):
 
     def submit(self, pool):
         pool.collectors["airframe"] = lambda key, law, value: self.metrics[key[0]][key[1]].__setitem__(law, value)
-        for case, airframe in self.jobs_:
-            for law in pool.laws:
-                pool.submit(_fly_case_on, case, airframe, law)
+        flights = [(case, airframe, law) for case, airframe in self.jobs_ for law in pool.laws]
+        size = campaign_flight.batch_size(len(flights), pool.engine.n_workers, target=3)
+        for i in range(0, len(flights), size):
+            pool.submit(_fly_batch, "airframe", flights[i:i + size])
 
     def write(self, pool):
         pool.summary["airframes"] = {
