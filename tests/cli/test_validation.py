@@ -80,3 +80,17 @@ def test_study_configuration_errors_name_the_field():
 def test_cli_unknown_option_exits_2():
     result = CliRunner().invoke(main, ["reproduce", "--only", "nonsense"])
     assert result.exit_code == 2
+
+
+def test_a_law_not_flown_is_not_checked(tmp_path):
+    """SL-FLC's stability refusal guards SL-FLC: a file whose alpha_d SL-FLC could not fly still
+    flies FLC chosen with --controller (FLC has no alpha_d), and is refused for SL-FLC."""
+    path = tmp_path / "near.toml"
+    path.write_text('controllers = ["sl_flc", "flc"]\nduration = 2.0\n'
+                    "[controller]\ndisturbance_learning_rates = [2.1, 2.1, 2.1]\n")
+    flc = CliRunner().invoke(main, ["simulate", str(path), "--controller", "flc", "--out", str(tmp_path / "a")])
+    assert flc.exit_code == 0, flc.output
+    both = CliRunner().invoke(main, ["simulate", str(path), "--out", str(tmp_path / "b")])
+    assert both.exit_code == 2 and "disturbance_learning_rates (x, sl_flc)" in both.output
+    sl = CliRunner().invoke(main, ["simulate", str(path), "--controller", "sl_flc", "--out", str(tmp_path / "c")])
+    assert sl.exit_code == 2

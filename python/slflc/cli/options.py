@@ -111,13 +111,16 @@ def writable_file(ctx, param, value: Path) -> Path:
     return value
 
 
-def scenario_from(path: Path | None):
+def scenario_from(path: Path | None, laws=()):
     """The scenario of the file ``path``, or the default one (the 8-shape) for None.
 
     Parameters
     ----------
     path : pathlib.Path or None
         A scenario file (TOML).
+    laws : sequence of str
+        The laws the command flies instead of the scenario's controllers (``--controller``): the
+        file is then checked as those laws fly it, not as its own controllers would.
 
     Returns
     -------
@@ -127,7 +130,15 @@ def scenario_from(path: Path | None):
     from slflc.scenario.schema import Scenario
     from slflc.scenario.files import load_scenario
 
-    return load_scenario(path) if path else Scenario()
+    if not path:
+        return Scenario()
+    if not laws:
+        return load_scenario(path)
+    from slflc.scenario.files import parse_scenario
+
+    data = load_scenario(path, law_checks=False).model_dump(exclude_unset=True)
+    data["controllers"] = list(laws)
+    return parse_scenario(data, str(path))
 
 
 def scheduler_options(fn):

@@ -38,7 +38,7 @@ def simulate(scenario_file, laws, trajectory, airframe, duration, old_duration, 
     """
     from slflc.report import runs
 
-    scenario = with_overrides(scenario_from(scenario_file), str(scenario_file or "scenario"),
+    scenario = with_overrides(scenario_from(scenario_file, laws), str(scenario_file or "scenario"),
                               trajectory=trajectory, airframe=airframe, seed=seed,
                               duration=duration if duration is not None else old_duration)
     summary = runs.simulate_to(scenario, out_dir, laws or None)

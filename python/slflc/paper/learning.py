@@ -38,8 +38,8 @@ def _case(case: str, **controller):
 def alpha_d_sweep(values=ALPHA_D, seeds=SEEDS) -> list[dict]:
     """Case III flown with alpha_d = value on every axis (allow_unstable: nothing refused), on
     each of ``seeds`` (in one call to the core): per value, the mean error over the flights that
-    completed with its 95 % interval (over every flight where none completed), the largest error
-    of any, the status (how many ended early, and how) and on how many seeds the trajectory was
+    completed with its 95 % interval, the largest error among them (over every flight where none
+    completed), the status (how many ended early, and how) and on how many seeds the trajectory was
     lost (``lost``: on any)."""
     runs = [(parse_scenario(_case("case_III", disturbance_learning_rates=(a, a, a), allow_unstable=True)),
              "sl_flc", seed) for a in values for seed in seeds]
@@ -48,12 +48,13 @@ def alpha_d_sweep(values=ALPHA_D, seeds=SEEDS) -> list[dict]:
     for a in values:
         responses = [next(flown) for _ in seeds]
         m = [flight.metrics(r) for r in responses]
+        done_m = [x for r, x in zip(responses, m) if r.completed] or m  # a diverged flight has no error figure
         done = [x["mean_euclidean_error_m"] for r, x in zip(responses, m) if r.completed]
         ended = [r.status for r in responses if not r.completed]
         lost = sum((not r.completed) or x["max_euclidean_error_m"] > LOST for r, x in zip(responses, m))
         spread = statistics.interval(done or [x["mean_euclidean_error_m"] for x in m])
         rows.append({"alpha_d": a, "mean_euclidean_error_m": spread["mean"], "ci95": spread["ci95"],
-                     "max_euclidean_error_m": max(x["max_euclidean_error_m"] for x in m),
+                     "max_euclidean_error_m": max(x["max_euclidean_error_m"] for x in done_m),
                      "status": ("completed" if not ended else
                                 f"{ended[0]} ({len(ended)} of {len(seeds)})" if len(ended) < len(seeds)
                                 else ended[0]),

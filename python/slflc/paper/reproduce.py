@@ -682,7 +682,12 @@ def _report_learning(rep: Report, s: dict, out_dir: Path) -> None:
     rep.paragraph(prose.pid_equivalence_sentence())
     b = s["alpha_d_boundaries"]
     rep.paragraph(prose.alpha_d_sentence(s["alpha_d_sweep"], {**b, "paper_alpha_d": s.get("paper_alpha_d", 0.4)}))
-    rep.table(["alpha_d (all axes)", "mean Euclid (m)", "max Euclid (m)", "status", "trajectory lost"],
+    rep.paragraph("Each row: the flights that completed (a diverged or crashed flight has no error "
+                  "figure; where none completed, every flight), their mean Euclidean error with its "
+                  "95 % interval and their largest; how many flights ended early, and on how many "
+                  "seeds the trajectory was lost (more than 1 m off, or ended early).")
+    rep.table(["alpha_d (all axes)", "mean Euclid (m), completed", "max Euclid (m), completed", "status",
+               "trajectory lost"],
               [[row["alpha_d"], prose._interval({"mean": row["mean_euclidean_error_m"], "ci95": row.get("ci95")}),
                 row["max_euclidean_error_m"], row["status"],
                 f"{row.get('lost_seeds', int(row['lost']))} of {row.get('seeds', 1)}"]

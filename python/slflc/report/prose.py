@@ -235,8 +235,12 @@ def lowest_sentence(summary: Mapping, cases: Sequence[str], laws: Sequence[str],
         return f"No law completed every flight of any case, so none is ranked by its {measure}."
 
     def detail(case, b, name=""):
-        distinct = b[2] is None or not over_seeds(summary, case) or is_lower(summary, case, b[0], b[2], key)
+        seeded = b[2] is not None and over_seeds(summary, case)
+        distinct = not seeded or is_lower(summary, case, b[0], b[2], key)
         margin = _margin(*b, distinct=distinct)
+        if seeded and distinct and summary[case]["paired"][b[0]][b[2]][key]["intervals_overlap"]:
+            margin += ("; their own intervals overlap, the paired difference on the same seeds "
+                       "separates them")
         return f"{name}{b[1]:.4f} m in {case}" + (f" ({margin})" if margin else "")
 
     winners = {b[0] for b in best.values()}

@@ -256,8 +256,8 @@ def sampled_refusal(scenario: Scenario, law: str = "sl_flc") -> str | None:
         if near:
             bound = _params_boundary(p, dt, response)
             return (f"{key}: {given:g} is within {ALPHA_D_MARGIN - 1:.0%} of {bound:.3f}, where the "
-                    f"sampled loop with {vehicle} loses stability (flights lose the trajectory "
-                    f"from about 0.9 times it); {advice}")
+                    f"sampled loop with {vehicle} loses stability (flights of random variants of "
+                    f"Cases I-III lost the trajectory from 0.92 to 1.31 times it); {advice}")
     return None
 
 
