@@ -11,7 +11,7 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-from slflc.paper import baselines, calibration, seeds
+from slflc.paper import baselines, calibration, case_studies, seeds
 
 
 def test_one_law_tuned_on_one_case_writes_its_keys_and_the_same_budget(tmp_path):
@@ -66,3 +66,14 @@ def test_the_calibration_prunes_a_vehicle_on_which_the_papers_sl_flc_would_be_re
     assert calibration.refusal_of_the_papers_sl_flc({}) is None
     why = calibration.refusal_of_the_papers_sl_flc({"setpoint_delay": 0.15, "attitude_time_constant": 0.2})
     assert why is not None and "sl_flc" in why
+
+
+def test_tuned_keys_that_are_the_defaults_are_named_so(monkeypatch):
+    default = case_studies.load_case("case_I").controller
+    tuned = {"ideal": {"case_I": {
+        "dob_flc": {"objective_m": 0.01, "observer_gains": list(default.observer_gains)},
+        "l1": {"objective_m": 0.01, "observer_gains": [0.5, 0.6, 0.7]}}}}
+    monkeypatch.setattr(baselines, "shipped", lambda: tuned)
+    assert baselines.keeps_defaults("case_I", "ideal", "dob_flc")
+    assert not baselines.keeps_defaults("case_I", "ideal", "l1")
+    assert not baselines.keeps_defaults("case_I", "ideal", "indi")  # none shipped

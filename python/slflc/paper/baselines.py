@@ -143,3 +143,20 @@ def tuned_controller(case: str, model: str, law: str) -> dict | None:
     if entry is None or "failing" in entry:
         return None
     return {k: v for k, v in entry.items() if k != "objective_m"}
+
+
+def keeps_defaults(case: str, model: str, law: str) -> bool:
+    """Whether ``law``'s tuned keys on ``case`` and ``model`` are its default ones: no trial of
+    the tuning beat the first, the defaults."""
+    import numpy as np
+
+    tuned = tuned_controller(case, model, law)
+    if tuned is None:
+        return False
+    default = case_studies.load_case(case).controller
+    for key, value in tuned.items():
+        given = getattr(default, key)
+        if given is None or np.shape(given) != np.shape(value) or \
+                not np.allclose(np.asarray(value, float), np.asarray(given, float), rtol=1e-5, atol=1e-9):
+            return False
+    return True

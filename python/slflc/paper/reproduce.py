@@ -518,7 +518,8 @@ def _seed_table(rep: Report, by_case: dict, n: int, model: str, prefix: str, tab
         row = [LAW_LABELS[law] + (" (tuned)" if prefix else "")]
         for case in cases:
             st = by_case[case][f"{prefix}laws"][law]
-            row += [prose._interval(st["mean_euclidean_error_m"]), prose._interval(st["mean_abs_z_error_m"]),
+            kept = " (its defaults: no trial beat them)" if prefix and baselines.keeps_defaults(case, model, law) else ""
+            row += [prose._interval(st["mean_euclidean_error_m"]) + kept, prose._interval(st["mean_abs_z_error_m"]),
                     f"{st['failed']} of {st['seeds']}"]
         rows.append(row)
     if model == "calibrated":
