@@ -37,7 +37,7 @@ def reproduce(out_dir: Path, only: tuple[str, ...], workers: int | None, progres
         click.echo(second_order.format_table(summary["second_order"]))
     for case in ("case_I", "case_II", "case_III"):
         if case in summary:
-            click.echo(f"\n{case}:")
+            click.echo(f"\n{case} (seed 1's flights; the report compares the laws over seeds):")
             click.echo(runs.format_table(summary[case]))
     click.echo(f"\nfinished in {summary['elapsed_s']:.1f} s; wrote {out_dir / 'report.html'}, "
                f"{out_dir / 'report.md'}, {out_dir / 'summary.json'}")
