@@ -70,7 +70,7 @@ def test_the_seeds_summary_compares_every_law_with_sl_flc():
     s = seeds.summarize(flights, ["flc", "sl_flc"])
     case = s["ideal"]["case_I"]
     assert set(case["laws"]) == {"flc", "sl_flc"} and "calibrated" not in s
-    assert case["against_sl_flc"]["flc"]["mean_euclidean_error_m"]["verdict"] == "lower"
+    assert case["paired"]["sl_flc"]["flc"]["mean_euclidean_error_m"]["verdict"] == "lower"
 
 
 def test_a_certain_but_negligible_difference_is_the_same_not_lower():

@@ -538,7 +538,7 @@ def _seed_table(rep: Report, by_case: dict, n: int, model: str, prefix: str, tab
     bullets = [prose.failures_sentence(stats_by_case, list(REPORT_LAWS), n)]
     reference = seeds.REFERENCE
     for case in cases:
-        against = by_case[case].get(f"{prefix}against_{reference}", {})
+        against = by_case[case].get(f"{prefix}paired", {}).get(reference, {})
         stats = by_case[case][f"{prefix}laws"]
         for law in REPORT_LAWS:
             if law in against:

@@ -127,15 +127,14 @@ IMPROVEMENT_MEASURES = {"mean_euclidean_error": "mean_euclidean_error_m",
 
 def compare(flights: dict) -> dict:
     """law -> its flights (rows over the seeds) compared: ``laws`` (each law's statistics),
-    ``paired`` (a -> b -> measure -> the paired comparison of a against b, for every two laws),
-    ``against_sl_flc`` (law -> measure -> SL-FLC against it) and ``improvement_pct`` (measure
+    ``paired`` (a -> b -> measure -> the paired comparison of a against b, for every two laws;
+    ``paired["sl_flc"]``: SL-FLC against each law) and ``improvement_pct`` (measure
     -> the interval of SL-FLC's improvement over FLC, 100 (FLC - SL-FLC) / FLC, on the seeds
     both completed), those that can be formed."""
     paired = {a: {b: {m: statistics.paired_comparison(fa, fb, m) for m in statistics.MEASURES}
                   for b, fb in flights.items() if b != a} for a, fa in flights.items()}
     out = {"laws": {law: statistics.law_statistics(f) for law, f in flights.items()},
-           "paired": paired,
-           f"against_{REFERENCE}": paired.get(REFERENCE, {})}
+           "paired": paired}
     if REFERENCE in flights and "flc" in flights:
         out["improvement_pct"] = {name: statistics.paired_improvement(flights[REFERENCE], flights["flc"], m)
                                   for name, m in IMPROVEMENT_MEASURES.items()}
