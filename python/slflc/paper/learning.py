@@ -48,13 +48,13 @@ def alpha_d_sweep(values=ALPHA_D, seeds=SEEDS) -> list[dict]:
     for a in values:
         responses = [next(flown) for _ in seeds]
         m = [flight.metrics(r) for r in responses]
-        done_m = [x for r, x in zip(responses, m) if r.completed] or m  # a diverged flight has no error figure
-        done = [x["mean_euclidean_error_m"] for r, x in zip(responses, m) if r.completed]
+        completed = [x for r, x in zip(responses, m) if r.completed]
+        shown = completed or m  # a diverged flight has no error figure, unless none completed
         ended = [r.status for r in responses if not r.completed]
         lost = sum((not r.completed) or x["max_euclidean_error_m"] > LOST for r, x in zip(responses, m))
-        spread = statistics.interval(done or [x["mean_euclidean_error_m"] for x in m])
+        spread = statistics.interval([x["mean_euclidean_error_m"] for x in shown])
         rows.append({"alpha_d": a, "mean_euclidean_error_m": spread["mean"], "ci95": spread["ci95"],
-                     "max_euclidean_error_m": max(x["max_euclidean_error_m"] for x in done_m),
+                     "max_euclidean_error_m": max(x["max_euclidean_error_m"] for x in shown),
                      "status": ("completed" if not ended else
                                 f"{ended[0]} ({len(ended)} of {len(seeds)})" if len(ended) < len(seeds)
                                 else ended[0]),

@@ -689,7 +689,7 @@ def _report_learning(rep: Report, s: dict, out_dir: Path) -> None:
                   "seeds the trajectory was lost (more than 1 m off, or ended early).")
     rep.table(["alpha_d (all axes)", "mean Euclid (m), completed", "max Euclid (m), completed", "status",
                "trajectory lost"],
-              [[row["alpha_d"], prose._interval({"mean": row["mean_euclidean_error_m"], "ci95": row.get("ci95")}),
+              [[row["alpha_d"], prose.row_interval(row),
                 row["max_euclidean_error_m"], row["status"],
                 f"{row.get('lost_seeds', int(row['lost']))} of {row.get('seeds', 1)}"]
                for row in s["alpha_d_sweep"]])

@@ -67,7 +67,7 @@ def fly(case: str, vehicle_model: str, law: str, seed: int, gains: str = "defaul
 def fly_many(jobs) -> list[dict]:
     """:func:`fly` for each ``(case, vehicle_model, law, seed, gains, airframe)`` of ``jobs``,
     the flights in one call to the core (one thread: a pool's worker flies a batch)."""
-    jobs = [(*j, TRICOPTER) if len(j) == 5 else tuple(j) for j in jobs]
+    jobs = list(jobs)
     made = {}  # one scenario per (case, model, law, gains, airframe): the seeds share it
     for c, m, law, _, g, a in jobs:
         if (c, m, law, g, a) not in made:
@@ -119,12 +119,6 @@ def _by_case(rows: list[dict], laws) -> dict:
     return by_case
 
 
-#: the paper's improvement measures (:data:`slflc.paper.reproduce.REQUIRED_IMPROVEMENT`'s
-#: names) -> the flights' measures
-IMPROVEMENT_MEASURES = {"mean_euclidean_error": "mean_euclidean_error_m",
-                        "mean_abs_z_error": "mean_abs_z_error_m"}
-
-
 def compare(flights: dict) -> dict:
     """law -> its flights (rows over the seeds) compared: ``laws`` (each law's statistics),
     ``paired`` (a -> b -> measure -> the paired comparison of a against b, for every two laws;
@@ -136,8 +130,9 @@ def compare(flights: dict) -> dict:
     out = {"laws": {law: statistics.law_statistics(f) for law, f in flights.items()},
            "paired": paired}
     if REFERENCE in flights and "flc" in flights:
-        out["improvement_pct"] = {name: statistics.paired_improvement(flights[REFERENCE], flights["flc"], m)
-                                  for name, m in IMPROVEMENT_MEASURES.items()}
+        # named as slflc.report.runs.improvement names them: the measure without its unit
+        out["improvement_pct"] = {m[:-len("_m")]: statistics.paired_improvement(flights[REFERENCE], flights["flc"], m)
+                                  for m in statistics.MEASURES}
     return out
 
 

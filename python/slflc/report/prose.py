@@ -733,10 +733,9 @@ def alpha_d_sentence(sweep: Sequence[Mapping], bounds: Mapping) -> str:
     rate = bounds.get("paper_alpha_d", 0.4)
     paper = min(sweep, key=lambda row: abs(row["alpha_d"] - rate))
     lost = [row["alpha_d"] for row in sweep if row["lost"]]
-    shown = lambda row: _interval({"mean": row["mean_euclidean_error_m"], "ci95": row.get("ci95")})  # noqa: E731
     seeds = f" (means over {best['seeds']} seeds)" if best.get("seeds", 1) > 1 else ""
     text = (f"Of the rates that hold the trajectory, Case III flies best at alpha_d = "
-            f"{best['alpha_d']:g} on all axes{seeds}: {shown(best)} against {shown(paper)} at "
+            f"{best['alpha_d']:g} on all axes{seeds}: {row_interval(best)} against {row_interval(paper)} at "
             f"the paper's {paper['alpha_d']:g}, eq. 56. ")
     if lost:
         first = next(row for row in sweep if row["lost"])
@@ -766,13 +765,12 @@ def noise_sentence(rows: Sequence[Mapping]) -> str:
     """Gain growth against motion-capture noise, from the noise sweep."""
     first, last = rows[0], rows[-1]
     grow = lambda row: max(abs(row[k]) for k in row if k.startswith("growth_"))  # noqa: E731
-    shown = lambda row: _interval({"mean": row["mean_euclidean_error_m"], "ci95": row.get("ci95")})  # noqa: E731
     seeds = f" (means over {first['seeds']} seeds)" if first.get("seeds", 1) > 1 else ""
     return (f"Measurement noise moves the velocity gains{seeds}: in Case I the largest gain change "
             f"over the flight is {grow(first):.3f} with {1000 * first['position_noise_m']:.1f} mm of "
             f"motion-capture noise and {grow(last):.3f} with {1000 * last['position_noise_m']:.1f} mm "
             f"(the backward-difference e2' correlates with the current e2 sample), while the mean "
-            f"error goes from {shown(first)} to {shown(last)}.")
+            f"error goes from {row_interval(first)} to {row_interval(last)}.")
 
 
 def long_flight_sentence(flights: Mapping[str, Mapping]) -> str:
@@ -986,6 +984,11 @@ def _interval(stat: Mapping, digits: int = 4) -> str:
         return f"{stat['mean']:.{digits}f} m (one flight)"
     lo, hi = stat["ci95"]
     return f"{stat['mean']:.{digits}f} m [{lo:.{digits}f}, {hi:.{digits}f}]"
+
+
+def row_interval(row: Mapping) -> str:
+    """A sweep row's mean Euclidean error with its interval (``ci95``), as :func:`_interval`."""
+    return _interval({"mean": row["mean_euclidean_error_m"], "ci95": row.get("ci95")})
 
 
 def seed_comparison_sentence(case: str, reference: str, law: str, comparison: Mapping,

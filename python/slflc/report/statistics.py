@@ -55,15 +55,20 @@ def law_statistics(rows: Sequence[Mapping]) -> dict:
 RESOLUTION_M = 1e-4
 
 
+def _completed_pairs(a: Sequence[Mapping], b: Sequence[Mapping], measure: str) -> list[tuple]:
+    """(a's, b's) ``measure`` on each seed both completed, in a's order."""
+    by_seed = {r["seed"]: r for r in b if not _failed(r)}
+    return [(r[measure], by_seed[r["seed"]][measure]) for r in a
+            if not _failed(r) and r["seed"] in by_seed]
+
+
 def paired_comparison(a: Sequence[Mapping], b: Sequence[Mapping], measure: str = MEASURES[0]) -> dict:
     """Law a against law b on the seeds both completed: the mean and 95 % interval of a - b,
     whether a is ``lower``, ``higher``, ``indistinguishable`` (the interval includes zero),
     ``the_same`` (the whole interval within :data:`RESOLUTION_M` of zero: a difference too small
     to mean anything, however certain) or ``not_comparable`` (fewer than two such seeds), and
     whether the laws' own intervals overlap."""
-    by_seed = {r["seed"]: r for r in b if not _failed(r)}
-    pairs = [(r[measure], by_seed[r["seed"]][measure]) for r in a
-             if not _failed(r) and r["seed"] in by_seed]
+    pairs = _completed_pairs(a, b, measure)
     d = interval([x - y for x, y in pairs])
     lo_hi = d["ci95"]
     verdict = ("not_comparable" if lo_hi is None
@@ -80,10 +85,7 @@ def paired_comparison(a: Sequence[Mapping], b: Sequence[Mapping], measure: str =
 def paired_improvement(a: Sequence[Mapping], b: Sequence[Mapping], measure: str = MEASURES[0]) -> dict:
     """How much law a improves on law b, seed by seed, on the seeds both completed: the mean and
     95 % interval of 100 (b - a) / b (%), as :func:`interval` gives them."""
-    by_seed = {r["seed"]: r for r in b if not _failed(r)}
-    return interval([100.0 * (by_seed[r["seed"]][measure] - r[measure]) / by_seed[r["seed"]][measure]
-                     for r in a if not _failed(r) and r["seed"] in by_seed
-                     and by_seed[r["seed"]][measure]])
+    return interval([100.0 * (y - x) / y for x, y in _completed_pairs(a, b, measure) if y])
 
 
 def threshold_verdict(improvement: Mapping, need: float) -> str:
