@@ -60,3 +60,19 @@ def wait_for(condition, timeout=10.0, period=0.05):
             return value
         time.sleep(period)
     return condition()
+
+
+def check_failsafe(fly, log, cut: float) -> None:
+    """The runtime ``fly`` (a process) ended on the estimate failsafe within a quarter second of
+    the estimate's cut at wall time ``cut``: exit 1, one hand-back row in its log ``log``, the
+    estimate then at least 0.2 s old."""
+    from slflc.vehicle import flight_log
+
+    out, _ = fly.communicate(timeout=10)
+    assert fly.returncode == 1, out
+    assert "failsafe: no fresh estimate" in out, out
+    frame = flight_log.read_log(log)
+    handback = frame[frame["phase"].str.startswith("handback")]
+    assert len(handback) == 1
+    assert handback["wall_time"].iloc[0] - cut < 0.25
+    assert handback["estimate_age"].iloc[0] >= 0.2

@@ -18,7 +18,7 @@ from slflc.vehicle import modes
 from slflc.vehicle.link import MAV, Link
 from slflc.paper import case_studies as experiments
 
-from loopback import free_port, hover_scenario, slflc, start_pair
+from loopback import check_failsafe, free_port, hover_scenario, slflc, start_pair
 
 CASE_I = str(experiments.scenario_path("case_I"))
 
@@ -67,15 +67,7 @@ def test_cutting_the_link_triggers_the_failsafe_within_a_quarter_second(tmp_path
     sitl, fly, _ = start_pair(processes, hover_scenario(tmp_path), log)
     wait_for_offboard(log, 1.0)
     os.kill(sitl.pid, signal.SIGSTOP)  # the link goes silent
-    cut = time.time()
-    out, _ = fly.communicate(timeout=10)
-    assert fly.returncode == 1, out
-    assert "failsafe: no fresh estimate" in out
-    frame = flight_log.read_log(log)
-    handback = frame[frame["phase"].str.startswith("handback")]
-    assert len(handback) == 1
-    assert handback["wall_time"].iloc[0] - cut < 0.25
-    assert handback["estimate_age"].iloc[0] >= 0.2
+    check_failsafe(fly, log, time.time())
 
 
 def test_garbage_and_foreign_systems_are_ignored(tmp_path, processes):

@@ -24,7 +24,7 @@ from slflc.integrations.ros2 import environment
 from slflc.sim import flight
 from slflc.vehicle import flight_log
 
-from loopback import ends_with_the_tests, hover_scenario, wait_for
+from loopback import check_failsafe, ends_with_the_tests, hover_scenario, wait_for
 
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 # a domain of this test run's own, so that two runs on one machine never hear each other
@@ -109,17 +109,6 @@ def test_the_node_flies_the_eight_as_the_mavlink_runtime_does(tmp_path, processe
     print(f"mean tracking error: ROS 2 {errors[True]:.4f} m, MAVLink {errors[False]:.4f} m")
     assert errors[True] == pytest.approx(errors[False], rel=0.10), errors
     assert errors[True] < 0.2, errors
-
-
-def check_failsafe(fly, log, cut):
-    out, _ = fly.communicate(timeout=10)
-    assert fly.returncode == 1, out
-    assert "failsafe: no fresh estimate" in out, out
-    frame = flight_log.read_log(log)
-    handback = frame[frame["phase"].str.startswith("handback")]
-    assert len(handback) == 1
-    assert handback["wall_time"].iloc[0] - cut < 0.25
-    assert handback["estimate_age"].iloc[0] >= 0.2
 
 
 def test_the_failsafe_fires_within_a_quarter_second_on_a_stopped_vehicle(tmp_path, processes):
