@@ -90,7 +90,8 @@ def test_analyze_json_has_the_documented_shape_and_exports_python_control():
     out = subprocess.run([sys.executable, "-m", "slflc.cli", "analyze", CASE_III, "--json"],
                          capture_output=True, text=True, check=True).stdout
     result = json.loads(out)
-    assert set(result) == {"x", "y", "z", "every_axis"}
+    assert set(result) == {"x", "y", "z", "every_axis", "refusal"}
+    assert result["refusal"] is None  # Case III as shipped flies
     for axis in (result[a] for a in "xyz"):
         assert set(axis["pid"]) == {"kp", "ki", "kd"}
         assert {"stable", "margin"} <= set(axis["continuous"])
@@ -134,7 +135,9 @@ def test_analyze_analyses_what_would_not_fly(tmp_path):
     out = subprocess.run([sys.executable, "-m", "slflc.cli", "analyze", str(bad), "--json",
                           "--no-flights"], capture_output=True, text=True)
     assert out.returncode == 0, out.stderr
-    assert json.loads(out.stdout)["y"]["continuous"]["stable"] is False
+    result = json.loads(out.stdout)
+    assert result["y"]["continuous"]["stable"] is False
+    assert result["refusal"].startswith("controller.disturbance_learning_rates (")
 
 
 def test_pid_equivalent_is_refused_where_sl_flc_is():

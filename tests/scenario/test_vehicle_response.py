@@ -77,3 +77,41 @@ def test_the_predicted_boundary_is_within_a_quarter_of_the_flown_onset(name):
     predicted = min(stability.alpha_d_boundary(s, axis) for axis in range(3))
     flown = onset.flown_onset(s, None, start=predicted)
     assert predicted == pytest.approx(flown, rel=0.25)
+
+
+def _calibrated(name: str, rates=None):
+    from slflc.scenario.files import parse_scenario
+
+    s = load_scenario(SCENARIOS + name + ".toml", sampled_check=False)
+    data = s.model_dump(exclude_unset=True)
+    data["vehicle_model"] = "calibrated"
+    if rates is not None:
+        data.setdefault("controller", {})["disturbance_learning_rates"] = rates
+    return parse_scenario(data, name, sampled_check=False)
+
+
+def test_on_the_noisy_vehicle_the_refusal_flies_what_the_linear_loop_cannot_see():
+    """On the calibrated vehicle the sampled loop puts Case III's z boundary near 8, yet alpha_d
+    = 5 on z loses the trajectory on every noise seed (the learnt gains drift with the noise):
+    the refusal's flights refuse it, naming the key, while the paper's rates still fly."""
+    s = _calibrated("case_III_wind", [0.4, 0.4, 5.0])
+    assert stability.alpha_d_boundary(s, 2) > 6.0  # the linear loop alone would accept 5
+    flown = [onset.loses_the_trajectory(onset.with_alpha_d(s, 5.0, 2).model_copy(update={"seed": k}))
+             for k in (101, 102, 103)]
+    assert all(flown)  # on seeds the refusal does not fly, it is lost
+    reason = stability.sampled_refusal(s)
+    assert reason is not None and reason.startswith("controller.disturbance_learning_rates (sl_flc)")
+    assert "flown at 1.2 times" in reason and "lost the trajectory" in reason
+    assert stability.sampled_refusal(_calibrated("case_III_wind")) is None
+    # the idealised vehicle has no unmodelled noise: nothing is flown for it
+    assert not stability.has_unmodelled_noise(load_scenario(CASE_III, sampled_check=False))
+
+
+def test_on_the_noisy_vehicle_the_refusal_accepts_nothing_that_then_loses_the_trajectory():
+    """Eight random variants of the calibrated Case III, each axis' alpha_d 0.1-0.5 times its own
+    predicted boundary (z's boundary there is 2-3 times too high): none that the refusal accepts
+    loses the trajectory on noise seeds the refusal does not fly; some are accepted, some not."""
+    rows = onset.refusal_against_flights(_calibrated("case_III_wind"), 8, seed=4,
+                                         flight_seeds=(101, 102, 103), per_axis=True, factors=(0.1, 0.5))
+    assert all(not r["lost"] for r in rows if not r["refused"]), rows
+    assert any(r["refused"] for r in rows) and any(not r["refused"] for r in rows), rows

@@ -61,7 +61,9 @@ def analyze(scenario_file, as_json: bool, flights: bool) -> None:
     """SL-FLC's stability per axis: eq. 30, the equivalent PID, the sampled loop's poles with the
     vehicle's response identified on the simulated vehicle, the alpha_d at which that loop loses
     stability, and (with --flights) the alpha_d from which the flown scenario loses the
-    trajectory, per axis and on every axis at once.
+    trajectory, per axis and on every axis at once; then the pre-flight refusal's verdict (on a
+    vehicle with unmodelled noise, the calibrated one say, it also flies the scenario at 1.2 times
+    its rates on ten noise seeds: the linear loop cannot see the noise's effect).
 
     The scenario is analysed even when it would not fly (which `simulate` refuses).
     """
@@ -91,10 +93,12 @@ def analyze(scenario_file, as_json: bool, flights: bool) -> None:
             flown, not_flown = None, str(exc)
             every_axis["flown_onset_alpha_d"] = None
             every_axis["not_flown"] = not_flown
+    # what simulate and fly would say: the sampled loop, and on a noisy vehicle its flights
+    refusal = stability.sampled_refusal(scenario)
     if as_json:
         out = {axis: {**a.as_dict(), **({"flown_onset_alpha_d": flown[axis]} if flown else {})}
                for axis, a in result.items()}
-        click.echo(json.dumps({**out, "every_axis": every_axis}))
+        click.echo(json.dumps({**out, "every_axis": every_axis, "refusal": refusal}))
     else:
         click.echo(stability.format_analysis(result, flown))
         line = f"alpha_d on every axis: predicted boundary {_alpha(every_axis['predicted_alpha_d'])}"
@@ -103,6 +107,7 @@ def analyze(scenario_file, as_json: bool, flights: bool) -> None:
         elif flights:
             line += f", flown onset {_alpha(every_axis['flown_onset_alpha_d'])}"
         click.echo(line)
+        click.echo(f"refusal: {refusal if refusal else 'none, SL-FLC may fly it'}")
 
 
 def _alpha(value) -> str:

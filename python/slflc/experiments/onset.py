@@ -13,17 +13,17 @@ from slflc.scenario.files import parse_scenario
 from slflc.scenario.schema import Scenario
 from slflc.sim import flight
 
-#: a flight whose largest error exceeds this has lost the trajectory (m)
-LOST = 1.0
+LOST = stability.LOST  # a flight whose largest Euclidean error exceeds this has lost the trajectory (m)
 
 
-def with_alpha_d(scenario: Scenario, alpha_d: float, axis: int | None = None) -> Scenario:
-    """``scenario`` flown by SL-FLC alone with alpha_d on ``axis`` (None: every axis), nothing
-    refused (allow_unstable)."""
+def with_alpha_d(scenario: Scenario, alpha_d, axis: int | None = None) -> Scenario:
+    """``scenario`` flown by SL-FLC alone with alpha_d on ``axis`` (None: every axis; a triple:
+    each axis its own), nothing refused (allow_unstable)."""
     data = scenario.model_dump()
     rates = list(data["controller"]["disturbance_learning_rates"])
+    given = alpha_d if isinstance(alpha_d, (tuple, list)) else [alpha_d] * 3
     for i in range(3) if axis is None else (axis,):
-        rates[i] = float(alpha_d)
+        rates[i] = float(given[i])
     data["controller"].update(disturbance_learning_rates=tuple(rates), allow_unstable=True)
     data["controllers"] = ["sl_flc"]
     return parse_scenario(data, scenario.name)
@@ -67,12 +67,14 @@ def flown_onset(scenario: Scenario, axis: int | None = None, start: float | None
 
 
 def random_configurations(base: Scenario, count: int, seed: int, factors=(0.5, 1.5),
-                          gains=(0.8, 1.25), filter_tau=(0.03, 0.08)):
+                          gains=(0.8, 1.25), filter_tau=(0.03, 0.08), per_axis: bool = False):
     """``count`` random variants of ``base``: its desired and initial position gains scaled by
     one factor and its velocity gains by another (each log-uniform in ``gains``), the e2'
     filter's time constant uniform in ``filter_tau``, and alpha_d (every axis) a factor uniform
-    in ``factors`` of the boundary the analysis predicts for the variant. Yields (variant,
-    factor, predicted boundary)."""
+    in ``factors`` of the smallest boundary the analysis predicts for the variant, or with
+    ``per_axis`` each axis' alpha_d its own such factor of its own axis' boundary (at most 50).
+    Yields (variant, factor, predicted boundary): with ``per_axis``, the largest factor and its
+    axis' boundary."""
     rng = np.random.default_rng(seed)
     for _ in range(count):
         kp, kv = np.exp(rng.uniform(*np.log(gains), size=2))
@@ -84,25 +86,33 @@ def random_configurations(base: Scenario, count: int, seed: int, factors=(0.5, 1
         c["acceleration_filter_tau"] = float(rng.uniform(*filter_tau))
         c["allow_unstable"] = True
         variant = parse_scenario(data, base.name)
-        predicted = min(stability.alpha_d_boundary(variant, axis) for axis in range(3))
-        factor = float(rng.uniform(*factors))
-        yield with_alpha_d(variant, factor * predicted), factor, predicted
+        bounds = [min(stability.alpha_d_boundary(variant, axis), 50.0) for axis in range(3)]
+        if per_axis:
+            f = rng.uniform(*factors, size=3)
+            worst = int(np.argmax(f))
+            yield (with_alpha_d(variant, [float(fi * b) for fi, b in zip(f, bounds)]),
+                   float(f[worst]), bounds[worst])
+        else:
+            factor = float(rng.uniform(*factors))
+            yield with_alpha_d(variant, factor * min(bounds)), factor, min(bounds)
 
 
-def refusal_against_flights(base: Scenario, count: int, seed: int, **ranges) -> list[dict]:
+def refusal_against_flights(base: Scenario, count: int, seed: int, flight_seeds=(None,),
+                            **ranges) -> list[dict]:
     """For each of :func:`random_configurations`: whether the pre-flight check refuses it (the
-    sampled loop with the vehicle's identified response), and whether it then loses the
-    trajectory in flight."""
+    sampled loop with the vehicle's identified response, and on a noisy vehicle its flights:
+    :func:`slflc.scenario.stability.sampled_refusal`), and whether it then loses the trajectory
+    in flight on any of the noise seeds ``flight_seeds`` (None: the scenario's own)."""
     rows = []
     for variant, factor, predicted in random_configurations(base, count, seed, **ranges):
         c = variant.controller
         checked = variant.model_copy(update={"controller": c.model_copy(update={"allow_unstable": False})})
-        r = flight.simulate(variant, "sl_flc")
+        flown = flight.simulate_many([(variant, "sl_flc", k) for k in flight_seeds])
+        lost = [r for r in flown if (not r.completed) or flight.metrics(r)["max_euclidean_error_m"] > LOST]
         rows.append({"factor": factor, "predicted_alpha_d": predicted,
-                     "alpha_d": c.disturbance_learning_rates[0],
+                     "alpha_d": c.disturbance_learning_rates,
                      "acceleration_filter_tau": c.acceleration_filter_tau,
                      "position_gains_desired": c.position_gains_desired,
                      "refused": stability.sampled_refusal(checked) is not None,
-                     "lost": (not r.completed) or flight.metrics(r)["max_euclidean_error_m"] > LOST,
-                     "status": r.status})
+                     "lost": bool(lost), "status": (lost or flown)[0].status})
     return rows

@@ -23,15 +23,18 @@ Each axis' loop is also available as a python-control ``StateSpace`` (:func:`clo
 
 from __future__ import annotations
 
+import json
 import math
 from dataclasses import asdict, dataclass
+from functools import lru_cache
 
 import numpy as np
 
 from slflc import _core
 from slflc.scenario import configuration
 from slflc.scenario.schema import Scenario
-from slflc.scenario.vehicle_response import AccelerationResponse, acceleration_response
+from slflc.scenario.vehicle_response import (UNMODELLED_NOISE, AccelerationResponse,
+                                             acceleration_response)
 
 AXES = ("x", "y", "z")
 
@@ -232,11 +235,18 @@ ALPHA_D_MARGIN = 1.2
 def sampled_refusal(scenario: Scenario, law: str = "sl_flc") -> str | None:
     """Why the scenario's SL-FLC would not fly, naming the scenario key: its sampled loop with
     the vehicle's identified response is unstable on an axis, or loses stability below
-    ALPHA_D_MARGIN times its alpha_d; None when it would fly, or when the scenario sets
-    ``allow_unstable``. ``law``: the law named, SL-FLC or pid_equivalent (its frozen-gain PID,
-    the same sampled loop). (Whether it flies at all is the caller's: checks.check_law.)"""
+    ALPHA_D_MARGIN times its alpha_d, or (on a vehicle with unmodelled noise) flown at
+    ALPHA_D_MARGIN times its alpha_d it loses the trajectory (:func:`flown_refusal`); None when
+    it would fly, or when the scenario sets ``allow_unstable``. ``law``: the law named, SL-FLC
+    or pid_equivalent (its frozen-gain PID, the same sampled loop). (Whether it flies at all is
+    the caller's: checks.check_law.)"""
     if scenario.controller.allow_unstable:
         return None
+    reason = _linear_refusal(scenario, law)
+    return reason if reason is not None else flown_refusal(scenario, law)
+
+
+def _linear_refusal(scenario: Scenario, law: str) -> str | None:
     dt, axes = _axes(scenario)
     for axis, p, response in axes:
         key = f"controller.disturbance_learning_rates ({axis}, {law})"
@@ -258,6 +268,68 @@ def sampled_refusal(scenario: Scenario, law: str = "sl_flc") -> str | None:
             return (f"{key}: {given:g} is within {ALPHA_D_MARGIN - 1:.0%} of {bound:.3f}, where the "
                     f"sampled loop with {vehicle} loses stability (flights of random variants of "
                     f"Cases I-III lost the trajectory from 0.92 to 1.31 times it); {advice}")
+    return None
+
+
+#: a flight whose largest Euclidean error exceeds this has lost the trajectory (m)
+LOST = 1.0
+#: the noise seeds on which :func:`flown_refusal` flies the scenario, and the factor on its
+#: disturbance learning rates there
+FLOWN_SEEDS = tuple(range(1, 11))
+FLOWN_MARGIN = 1.2
+
+
+def has_unmodelled_noise(scenario: Scenario) -> bool:
+    """Whether the scenario's vehicle adds noise that the identified response leaves out
+    (:data:`slflc.scenario.vehicle_response.UNMODELLED_NOISE`: the calibrated vehicle, or one
+    identified from a log)."""
+    return any(getattr(scenario.unmodelled, key) > 0.0 for key in UNMODELLED_NOISE)
+
+
+def flown_refusal(scenario: Scenario, law: str = "sl_flc") -> str | None:
+    """Why ``law`` (SL-FLC or its PID) would not fly a vehicle with unmodelled noise: the
+    scenario flown with ALPHA_D_MARGIN times its disturbance learning rates on every axis, on
+    each of FLOWN_SEEDS, ends early or strays more than LOST from the trajectory; None when it
+    holds on every seed, or when the vehicle has no unmodelled noise.
+
+    The sampled loop is linear about a hover without noise. On a noisy vehicle the learnt gains
+    drift with the noise (eq. 17) and the noise meets the tilt and thrust limits, which it does
+    not see: on the calibrated vehicle's Case III it puts z's boundary at 8.08 while flights lose
+    the trajectory from 3.5 (3 of 10 seeds; 10 of 10 at 5.0). Short flights of the simulated
+    vehicle do see it; they cost about 10 ms each, and the verdict is cached per configuration."""
+    if not has_unmodelled_noise(scenario):
+        return None
+    key = scenario.model_dump(mode="json")
+    key.pop("seed")
+    return _flown_verdict(json.dumps(key, sort_keys=True), law)
+
+
+@lru_cache(maxsize=128)
+def _flown_verdict(key: str, law: str) -> str | None:
+    scenario = Scenario.model_validate(json.loads(key))
+    c = scenario.controller
+    raised = tuple(FLOWN_MARGIN * a for a in c.disturbance_learning_rates)
+    flown = scenario.model_copy(update={"controller": c.model_copy(
+        update={"disturbance_learning_rates": raised})})
+    configs = [configuration.flight_config(flown, law, seed) for seed in FLOWN_SEEDS]
+    for seed, run in zip(FLOWN_SEEDS, _core.simulate_many(configs, 0, True)):
+        columns = run["columns"]
+        error = np.vstack([columns[f"{a}_ref"] - columns[a] for a in AXES])
+        distance = np.sqrt((error ** 2).sum(axis=0))
+        if run["exit"] == _core.ExitStatus.completed and distance.max() <= LOST:
+            continue
+        if run["exit"] == _core.ExitStatus.invalid_configuration:
+            return f"controller: {run['exit_status']}"
+        if run["exit"] != _core.ExitStatus.completed:
+            what = run["exit_status"]
+        else:
+            i = int(np.argmax(distance > LOST))
+            what = (f"{distance.max():.2f} m from the trajectory, mostly on "
+                    f"{AXES[int(np.argmax(np.abs(error[:, i])))]}, from t = {columns['time'][i]:.1f} s")
+        return (f"controller.disturbance_learning_rates ({law}): flown at {FLOWN_MARGIN:g} times "
+                f"these rates on the simulated vehicle with its noise, seed {seed} lost the "
+                f"trajectory ({what}); lower the learning rates or gains, or set "
+                f"controller.allow_unstable = true")
     return None
 
 

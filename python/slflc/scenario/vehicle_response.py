@@ -34,6 +34,10 @@ STEP = 0.3
 DURATION = 2.0
 #: how far (m) the unexcited hover may stray in DURATION for the identification to stand
 HOVER_TOLERANCE = 0.5
+#: the [unmodelled] keys that add noise (the identification switches them off, and the sampled
+#: loop cannot see their effect: :func:`slflc.scenario.stability.flown_refusal` flies them)
+UNMODELLED_NOISE = ("velocity_noise", "gyro_vibration", "level_wander", "dropout_rate",
+                    "setpoint_jitter")
 #: the fit's bounds: delay (s), natural frequency (rad/s), damping, drag (1/s)
 BOUNDS = ((0.0, 1.0, 0.1, 1e-3), (0.3, 300.0, 5.0, 5.0))
 
@@ -142,8 +146,7 @@ def identification_scenario(scenario: Scenario) -> Scenario:
     d = scenario.model_dump()
     d["sensors"].update(position_noise=0.0, attitude_noise=0.0, gyro_noise=0.0,
                         fault_probability=0.0, accelerometer_noise=0.0)
-    d["unmodelled"].update(velocity_noise=0.0, gyro_vibration=0.0, level_wander=0.0,
-                           dropout_rate=0.0, setpoint_jitter=0.0)
+    d["unmodelled"].update(dict.fromkeys(UNMODELLED_NOISE, 0.0))
     d["disturbances"] = {}
     d["controllers"] = ["flc"]
     d["vehicle_model"] = "ideal"  # the [unmodelled] table above is complete
