@@ -101,7 +101,7 @@ def test_on_the_noisy_vehicle_the_refusal_flies_what_the_linear_loop_cannot_see(
     assert all(flown)  # on seeds the refusal does not fly, it is lost
     reason = stability.sampled_refusal(s)
     assert reason is not None and reason.startswith("controller.disturbance_learning_rates (sl_flc)")
-    assert "flown at 1.2 times" in reason and "lost the trajectory" in reason
+    assert "flown as given" in reason and "10 of 10 seeds lost the trajectory" in reason
     assert stability.sampled_refusal(_calibrated("case_III_wind")) is None
     # the idealised vehicle has no unmodelled noise: nothing is flown for it
     assert not stability.has_unmodelled_noise(load_scenario(CASE_III, sampled_check=False))

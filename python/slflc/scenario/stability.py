@@ -235,8 +235,8 @@ ALPHA_D_MARGIN = 1.2
 def sampled_refusal(scenario: Scenario, law: str = "sl_flc") -> str | None:
     """Why the scenario's SL-FLC would not fly, naming the scenario key: its sampled loop with
     the vehicle's identified response is unstable on an axis, or loses stability below
-    ALPHA_D_MARGIN times its alpha_d, or (on a vehicle with unmodelled noise) flown at
-    ALPHA_D_MARGIN times its alpha_d it loses the trajectory (:func:`flown_refusal`); None when
+    ALPHA_D_MARGIN times its alpha_d, or (on a vehicle with unmodelled noise) flown as given or
+    with an axis' alpha_d raised it loses the trajectory (:func:`flown_refusal`); None when
     it would fly, or when the scenario sets ``allow_unstable``. ``law``: the law named, SL-FLC
     or pid_equivalent (its frozen-gain PID, the same sampled loop). (Whether it flies at all is
     the caller's: checks.check_law.)"""
@@ -288,9 +288,10 @@ def has_unmodelled_noise(scenario: Scenario) -> bool:
 
 def flown_refusal(scenario: Scenario, law: str = "sl_flc") -> str | None:
     """Why ``law`` (SL-FLC or its PID) would not fly a vehicle with unmodelled noise: the
-    scenario flown with ALPHA_D_MARGIN times its disturbance learning rates on every axis, on
-    each of FLOWN_SEEDS, ends early or strays more than LOST from the trajectory; None when it
-    holds on every seed, or when the vehicle has no unmodelled noise.
+    scenario flown as given, or with FLOWN_MARGIN times its disturbance learning rate on one
+    axis (each axis in turn, the others as given), on each of FLOWN_SEEDS, ends early or strays
+    more than LOST from the trajectory; None when every flight holds, or when the vehicle has no
+    unmodelled noise.
 
     The sampled loop is linear about a hover without noise. On a noisy vehicle the learnt gains
     drift with the noise (eq. 17) and the noise meets the tilt and thrust limits, which it does
@@ -304,33 +305,56 @@ def flown_refusal(scenario: Scenario, law: str = "sl_flc") -> str | None:
     return _flown_verdict(json.dumps(key, sort_keys=True), law)
 
 
+def _raised(scenario: Scenario, axis: int) -> Scenario:
+    """``scenario`` with FLOWN_MARGIN times its disturbance learning rate on ``axis``."""
+    c = scenario.controller
+    rates = list(c.disturbance_learning_rates)
+    rates[axis] *= FLOWN_MARGIN
+    return scenario.model_copy(update={"controller": c.model_copy(
+        update={"disturbance_learning_rates": tuple(rates)})})
+
+
+def _how_lost(run: dict) -> str | None:
+    """How a flight of the core lost the trajectory (its exit status, or how far it strayed and
+    from when); None if it held."""
+    if run["exit"] != _core.ExitStatus.completed:
+        return run["exit_status"]
+    columns = run["columns"]
+    error = np.vstack([columns[f"{a}_ref"] - columns[a] for a in AXES])
+    distance = np.sqrt((error ** 2).sum(axis=0))
+    if distance.max() <= LOST:
+        return None
+    i = int(np.argmax(distance > LOST))
+    return f"{distance.max():.2f} m from the trajectory, {LOST:g} m from t = {columns['time'][i]:.1f} s"
+
+
 @lru_cache(maxsize=128)
 def _flown_verdict(key: str, law: str) -> str | None:
     scenario = Scenario.model_validate(json.loads(key))
-    c = scenario.controller
-    raised = tuple(FLOWN_MARGIN * a for a in c.disturbance_learning_rates)
-    flown = scenario.model_copy(update={"controller": c.model_copy(
-        update={"disturbance_learning_rates": raised})})
-    configs = [configuration.flight_config(flown, law, seed) for seed in FLOWN_SEEDS]
-    for seed, run in zip(FLOWN_SEEDS, _core.simulate_many(configs, 0, True)):
-        columns = run["columns"]
-        error = np.vstack([columns[f"{a}_ref"] - columns[a] for a in AXES])
-        distance = np.sqrt((error ** 2).sum(axis=0))
-        if run["exit"] == _core.ExitStatus.completed and distance.max() <= LOST:
-            continue
+    # as given (axis None), then each axis raised in turn
+    flights = [(axis, seed) for axis in (None, 0, 1, 2) for seed in FLOWN_SEEDS]
+    configs = [configuration.flight_config(scenario if axis is None else _raised(scenario, axis),
+                                           law, seed) for axis, seed in flights]
+    advice = "lower the learning rates or gains, or set controller.allow_unstable = true"
+    lost: dict = {}  # axis -> [(seed, how), ...]
+    for (axis, seed), run in zip(flights, _core.simulate_many(configs, 0, True)):
         if run["exit"] == _core.ExitStatus.invalid_configuration:
             return f"controller: {run['exit_status']}"
-        if run["exit"] != _core.ExitStatus.completed:
-            what = run["exit_status"]
-        else:
-            i = int(np.argmax(distance > LOST))
-            what = (f"{distance.max():.2f} m from the trajectory, mostly on "
-                    f"{AXES[int(np.argmax(np.abs(error[:, i])))]}, from t = {columns['time'][i]:.1f} s")
-        return (f"controller.disturbance_learning_rates ({law}): flown at {FLOWN_MARGIN:g} times "
-                f"these rates on the simulated vehicle with its noise, seed {seed} lost the "
-                f"trajectory ({what}); lower the learning rates or gains, or set "
-                f"controller.allow_unstable = true")
-    return None
+        what = _how_lost(run)
+        if what is not None:
+            lost.setdefault(axis, []).append((seed, what))
+    if not lost:
+        return None
+    # as given if that is lost, else the axis whose raise loses the most seeds
+    axis = None if None in lost else max((0, 1, 2), key=lambda a: len(lost.get(a, ())))
+    (seed, what), count = lost[axis][0], f"{len(lost[axis])} of {len(FLOWN_SEEDS)} seeds lost"
+    if axis is None:
+        return (f"controller.disturbance_learning_rates ({law}): flown as given on the simulated "
+                f"vehicle with its noise, {count} the trajectory (seed {seed}: {what}); {advice}")
+    given = scenario.controller.disturbance_learning_rates[axis]
+    return (f"controller.disturbance_learning_rates ({AXES[axis]}, {law}): flown at {FLOWN_MARGIN:g} "
+            f"times {given:g} on the simulated vehicle with its noise, {count} the trajectory "
+            f"(seed {seed}: {what}); {advice}")
 
 
 def format_analysis(result: dict[str, AxisAnalysis], flown: dict | None = None) -> str:
