@@ -162,6 +162,15 @@ def test_second_order_and_growth_sentences_follow_their_numbers():
     text = prose.growth_sentence(growth)
     assert text.startswith("Here SL-FLC's grows less than FLC's in wind but not in mass_drop: ")
     assert text.endswith("the least growth is FLC's in mass_drop and DOB-FLC's in wind.")
+    # with the bootstrap comparisons, "less" and "the least" only where their interval excludes 0
+    paired = {"mass_drop": {"sl_flc_vs_flc": {"verdict": "higher"},
+                            "least_vs_next": {"b": "sl_flc", "verdict": "lower"}},
+              "wind": {"sl_flc_vs_flc": {"verdict": "indistinguishable"},
+                       "least_vs_next": {"b": "sl_flc", "verdict": "indistinguishable"}}}
+    text = prose.growth_sentence(growth, paired)
+    assert text.startswith("Here SL-FLC's does not grow less than FLC's in any campaign (said where the 95 % bootstrap")
+    assert text.endswith("DOB-FLC's in wind, not distinguishable from the next least (SL-FLC's in "
+                         "wind) over these runs.")
 
 
 def test_words():

@@ -84,3 +84,31 @@ def test_a_certain_but_negligible_difference_is_the_same_not_lower():
     text = prose.seed_comparison_sentence("case_I", "sl_flc", "pid_equivalent",
                                           {statistics.MEASURES[0]: c}, law_stats)
     assert "the same" in text and " is higher" not in text
+
+
+def _campaign(low: dict, high: dict) -> dict:
+    return {"low": {law: list(v) for law, v in low.items()}, "high": {law: list(v) for law, v in high.items()}}
+
+
+def test_the_growth_s_bootstrap_interval_holds_the_rise_of_the_medians():
+    rng = np.random.default_rng(3)
+    g = _campaign({"flc": rng.normal(0.10, 0.01, 10)}, {"flc": rng.normal(0.30, 0.01, 10)})
+    out = statistics.growth_interval(g, "flc")
+    assert out["growth_m"] == pytest.approx(np.median(g["high"]["flc"]) - np.median(g["low"]["flc"]))
+    lo, hi = out["ci95"]
+    assert lo < out["growth_m"] < hi and 0.17 < lo and hi < 0.23
+    assert statistics.growth_interval(g, "flc") == out  # a fixed generator: the same report
+
+
+def test_a_growth_is_less_only_where_its_bootstrap_interval_excludes_zero():
+    rng = np.random.default_rng(4)
+    low = {law: rng.normal(0.05, 0.01, 10) for law in ("flc", "sl_flc", "indi")}
+    high = {"flc": rng.normal(0.25, 0.01, 10), "sl_flc": rng.normal(0.08, 0.01, 10),
+            "indi": rng.normal(0.08, 0.01, 10)}
+    g = _campaign(low, high)
+    assert statistics.growth_comparison(g, "sl_flc", "flc")["verdict"] == "lower"
+    assert statistics.growth_comparison(g, "flc", "sl_flc")["verdict"] == "higher"
+    # the same distribution: the interval of the difference straddles zero
+    assert statistics.growth_comparison(g, "indi", "sl_flc")["verdict"] == "indistinguishable"
+    same = _campaign({"a": low["flc"], "b": low["flc"]}, {"a": high["flc"], "b": high["flc"]})
+    assert statistics.growth_comparison(same, "a", "b")["verdict"] == "the_same"

@@ -16,6 +16,7 @@ from slflc.experiments.campaign_spec import STEADY_STATE_WINDOW_S
 from slflc.scenario.schema import Scenario
 from slflc.scenario.files import load_scenario, parse_scenario
 from slflc.core.errors import InputError
+from slflc.report.statistics import growth  # noqa: F401  (case_studies.growth: the statistics')
 
 CASES = {
     "case_I": "case_I_mass.toml",
@@ -218,21 +219,3 @@ def group_statistics(results: list[dict], levels: list[str], laws: list[str],
     for r in sorted(results, key=lambda r: r["run"]):
         grouped[r["level"]][r["law"]].append(r[key])
     return grouped
-
-
-def growth(grouped: dict, law: str) -> float:
-    """Rise of the median per-run error from the lowest to the highest level (m).
-
-    Parameters
-    ----------
-    grouped : dict
-        As returned by :func:`group_statistics`, levels from the lowest to the highest.
-    law : str
-
-    Returns
-    -------
-    float
-        The highest level's median minus the lowest's.
-    """
-    levels = list(grouped)
-    return float(np.median(grouped[levels[-1]][law]) - np.median(grouped[levels[0]][law]))

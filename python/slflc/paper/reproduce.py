@@ -18,6 +18,7 @@ from slflc.experiments import campaign, campaign_flight, campaign_spec
 from slflc.sim import flight
 from slflc.report import plots, prose, runs
 from slflc.report.flight_report import Report
+from slflc.report.statistics import growth_comparison, growth_interval
 from slflc.scenario.schema import LAWS, LAW_LABELS, vehicle_model_preset
 from slflc.paper import baselines, calibration, case_studies, learning, second_order, seeds
 from slflc.report.summary import machine, save_summary
@@ -380,7 +381,24 @@ def _statistics_summary(statistics, specs, laws, out_dir: Path) -> dict:
             "mass_drop": {law: case_studies.growth(mass, law) for law in laws},
             "wind": {law: case_studies.growth(wind, law) for law in laws},
         },
+        # each law's growth with its bootstrap interval, and the comparisons the prose words
+        "stats_growth": {study: {law: growth_interval(g, law) for law in laws}
+                         for study, g in (("mass_drop", mass), ("wind", wind))},
+        "stats_growth_paired": {study: _growth_comparisons(g, laws)
+                                for study, g in (("mass_drop", mass), ("wind", wind))},
     }
+
+
+def _growth_comparisons(grouped: dict, laws: list[str]) -> dict:
+    """SL-FLC's growth against FLC's (the paper's claim) and the least growth against the next
+    least: ``{"sl_flc_vs_flc": ..., "least_vs_next": ...}`` (:func:`growth_comparison`)."""
+    out = {}
+    if "sl_flc" in laws and "flc" in laws:
+        out["sl_flc_vs_flc"] = growth_comparison(grouped, "sl_flc", "flc")
+    ranked = sorted(laws, key=lambda law: case_studies.growth(grouped, law))
+    if len(ranked) > 1:
+        out["least_vs_next"] = growth_comparison(grouped, ranked[0], ranked[1])
+    return out
 
 
 # ---- the report ------------------------------------------------------------------------------
@@ -434,7 +452,7 @@ def write_report(summary: dict, out_dir: Path, sections=SECTIONS,
     if cases:
         _report_case_figures(rep, cases, out_dir)
     if "stats_mass_drop" in summary:
-        _report_statistics(rep, summary["stats_growth_m"], out_dir)
+        _report_statistics(rep, summary, out_dir)
     if "learning" in summary:
         _report_learning(rep, summary["learning"], out_dir)
     if "airframes" in summary:
@@ -665,16 +683,20 @@ def _report_case_figures(rep: Report, cases: list[str], out_dir: Path) -> None:
         rep.figures(sorted((out_dir / "figures" / case).glob("*.png")))
 
 
-def _report_statistics(rep: Report, growth: dict, out_dir: Path) -> None:
+def _report_statistics(rep: Report, summary: dict, out_dir: Path) -> None:
     rep.heading("Statistics (Figs. 8, 9 and 12)")
-    rows = [[study, LAW_LABELS[law], value] for study in ("mass_drop", "wind")
-            for law, value in growth[study].items()]
+    growth, intervals = summary["stats_growth_m"], summary.get("stats_growth")
+    rows = [[study, LAW_LABELS[law], value] + (["[{:.4f}, {:.4f}]".format(*intervals[study][law]["ci95"])]
+                                               if intervals else [])
+            for study in ("mass_drop", "wind") for law, value in growth[study].items()]
     rep.paragraph(
         "Rise of the median per-run mean Euclidean error from the lowest to the highest level "
-        "(m); the paper reports that SL-FLC's error grows much less than FLC's. "
-        + prose.growth_sentence(growth)
+        "(m), with its 95 % bootstrap interval over the runs; the paper reports that SL-FLC's "
+        "error grows much less than FLC's. "
+        + prose.growth_sentence(growth, summary.get("stats_growth_paired"))
     )
-    rep.table(["campaign", "controller", "growth (m)"], rows)
+    rep.table(["campaign", "controller", "growth (m)"] + (["95 % interval (m)"] if intervals else []),
+              rows)
     rep.figures(sorted((out_dir / "figures" / "statistics").glob("*.png")))
 
 

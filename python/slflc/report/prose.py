@@ -677,14 +677,19 @@ def second_order_sentence(second_order: Mapping, labels: Mapping[str, str]) -> s
             f"(RMS deviation {rms(laws[0]):.4f}{against}).")
 
 
-def growth_sentence(growth: Mapping[str, Mapping[str, float]], a: str = "sl_flc",
-                    b: str = "flc") -> str:
+def growth_sentence(growth: Mapping[str, Mapping[str, float]], paired: Mapping | None = None,
+                    a: str = "sl_flc", b: str = "flc") -> str:
     """The statistics: whether law ``a``'s error grows less than law ``b``'s, and whose least.
 
     Parameters
     ----------
     growth : mapping
         summary.json's ``stats_growth_m``: campaign -> law -> growth (m).
+    paired : mapping, optional
+        summary.json's ``stats_growth_paired``: campaign -> {"sl_flc_vs_flc", "least_vs_next"}
+        -> the bootstrap comparison (``slflc.report.statistics.growth_comparison``). With it
+        "grows less" and "the least" are said only where the comparison's interval excludes
+        zero; without it, from the medians alone.
     a, b : str
         The laws compared (SL-FLC and FLC, as in the paper).
 
@@ -693,7 +698,13 @@ def growth_sentence(growth: Mapping[str, Mapping[str, float]], a: str = "sl_flc"
     str
     """
     campaigns = list(growth)
-    less = [c for c in campaigns if growth[c][a] < growth[c][b]]
+
+    def verdict(c, key, fallback):
+        comparison = (paired or {}).get(c, {}).get(key)
+        return comparison["verdict"] if comparison else fallback
+
+    less = [c for c in campaigns
+            if verdict(c, "sl_flc_vs_flc", "lower" if growth[c][a] < growth[c][b] else "higher") == "lower"]
     numbers = listing([f"{growth[c][a]:.4f} m against {growth[c][b]:.4f} m ({c})" for c in campaigns])
     if len(less) == len(campaigns):
         first = f"Here {label(a)}'s grows less than {label(b)}'s in {every(len(campaigns), 'campaign')}"
@@ -702,11 +713,18 @@ def growth_sentence(growth: Mapping[str, Mapping[str, float]], a: str = "sl_flc"
     else:
         rest = [c for c in campaigns if c not in less]
         first = f"Here {label(a)}'s grows less than {label(b)}'s in {listing(less)} but not in {listing(rest)}"
+    if paired:
+        first += " (said where the 95 % bootstrap interval of the difference excludes zero)"
     least = {c: min(growth[c], key=growth[c].get) for c in campaigns}
     if len(set(least.values())) == 1:
         second = f"the least growth is {label(least[campaigns[0]])}'s in {every(len(campaigns), 'campaign')}"
     else:
         second = "the least growth is " + listing([f"{label(law)}'s in {c}" for c, law in least.items()])
+    unseparated = [c for c in campaigns if verdict(c, "least_vs_next", "lower") != "lower"]
+    if unseparated:
+        second += (", not distinguishable from the next least ("
+                   + listing([f"{label(paired[c]['least_vs_next']['b'])}'s in {c}" for c in unseparated])
+                   + ") over these runs")
     return f"{first}: {numbers}; {second}."
 
 

@@ -96,3 +96,62 @@ def threshold_verdict(improvement: Mapping, need: float) -> str:
     if ci is None:
         return "undecided"
     return "met" if ci[0] >= need else "not met" if ci[1] < need else "undecided"
+
+
+# ---- the statistics campaigns: growth of the error with the disturbance's level ------------------
+
+#: bootstrap resamples for the growth's intervals, and the generator's seed (a fixed one: the
+#: report is the same from the same flights)
+RESAMPLES = 4000
+BOOTSTRAP_SEED = 0
+
+
+def growth(grouped: Mapping, law: str) -> float:
+    """Rise of the median per-run error from the lowest to the highest level (m).
+
+    Parameters
+    ----------
+    grouped : mapping
+        level -> law -> per-run values (``slflc.paper.case_studies.group_statistics``), levels
+        from the lowest to the highest.
+    law : str
+    """
+    levels = list(grouped)
+    return float(np.median(grouped[levels[-1]][law]) - np.median(grouped[levels[0]][law]))
+
+
+def _resampled_growths(grouped: Mapping, laws: Sequence[str]) -> np.ndarray:
+    """Each law's growth on RESAMPLES bootstrap resamples of the runs, (resamples, laws): the
+    runs of the lowest and of the highest level are resampled apart (they fly other seeds), and
+    each resample takes the same runs for every law (at one level the laws fly the same seeds)."""
+    levels = list(grouped)
+    low, high = (np.asarray([grouped[level][law] for law in laws], dtype=float)
+                 for level in (levels[0], levels[-1]))
+    rng = np.random.default_rng(BOOTSTRAP_SEED)
+    pick_low = rng.integers(0, low.shape[1], size=(RESAMPLES, low.shape[1]))
+    pick_high = rng.integers(0, high.shape[1], size=(RESAMPLES, high.shape[1]))
+    return (np.median(high[:, pick_high], axis=2) - np.median(low[:, pick_low], axis=2)).T
+
+
+def growth_interval(grouped: Mapping, law: str, level: float = LEVEL) -> dict:
+    """``law``'s growth (:func:`growth`) and its percentile bootstrap interval at ``level``."""
+    g = _resampled_growths(grouped, [law])[:, 0]
+    q = 50.0 * (1.0 - level)
+    return {"growth_m": growth(grouped, law), "ci95": [float(np.percentile(g, q)),
+                                                       float(np.percentile(g, 100.0 - q))]}
+
+
+def growth_comparison(grouped: Mapping, a: str, b: str, level: float = LEVEL) -> dict:
+    """Law a's growth against law b's: the difference a - b, its percentile bootstrap interval
+    (runs resampled as :func:`_resampled_growths` says), and the verdict in
+    :func:`paired_comparison`'s words (``lower``, ``higher``, ``indistinguishable``,
+    ``the_same``)."""
+    g = _resampled_growths(grouped, [a, b])
+    d = g[:, 0] - g[:, 1]
+    q = 50.0 * (1.0 - level)
+    lo, hi = float(np.percentile(d, q)), float(np.percentile(d, 100.0 - q))
+    verdict = ("the_same" if -RESOLUTION_M < lo and hi < RESOLUTION_M
+               else "indistinguishable" if lo <= 0.0 <= hi
+               else "lower" if hi < 0.0 else "higher")
+    return {"a": a, "b": b, "difference": {"mean": growth(grouped, a) - growth(grouped, b),
+                                           "ci95": [lo, hi]}, "verdict": verdict}
