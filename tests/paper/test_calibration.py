@@ -220,3 +220,25 @@ def test_identify_refuses_what_is_not_a_log(tmp_path):
                        capture_output=True, text=True, timeout=60)
     assert r.returncode == 2 and "Traceback" not in r.stderr
     assert len(r.stderr.strip().splitlines()) == 1
+
+
+def test_remark_12_s_sweep_is_each_rate_s_mean_over_its_seeds():
+    """Each row is one rate's flights on every seed: its d_hat oscillation the mean of the
+    flights' own, its error the mean over the flights that completed, failures counted."""
+    preset = vehicle_model_preset("calibrated")
+    rows = calibration.remark12_sweep(preset, values=(0.4, 1.6), seeds=(1, 2, 3))
+    assert [r["alpha_d"] for r in rows] == [0.4, 1.6] and all(r["seeds"] == 3 for r in rows)
+    for row in rows:
+        data = calibration.case_with("case_III", preset, 1).model_dump()
+        data["controller"].update(disturbance_learning_rates=(row["alpha_d"],) * 3, allow_unstable=True)
+        s = parse_scenario(data, "case_III")
+        alone = [flight.simulate(s, "sl_flc", seed) for seed in (1, 2, 3)]
+        assert row["d_hat_oscillation"] == pytest.approx(
+            np.mean([calibration.d_hat_oscillation(r) for r in alone]))
+        assert row["failed"] == sum(not r.completed for r in alone)
+        done = [flight.metrics(r)["mean_euclidean_error_m"] for r in alone if r.completed]
+        assert row["mean_euclidean_error_m"] == pytest.approx(np.mean(done))
+        lo, hi = row["d_hat_oscillation_ci95"]
+        assert lo <= row["d_hat_oscillation"] <= hi
+    # Remark 12: the calibrated vehicle's d_hat oscillates more at the higher rate
+    assert rows[1]["d_hat_oscillation"] > 2 * rows[0]["d_hat_oscillation"]

@@ -35,6 +35,8 @@ from slflc.core.errors import InputError
 from slflc.scenario.files import parse_scenario, toml_value
 from slflc.scenario.schema import vehicle_model_file
 from slflc.paper import case_studies
+from slflc.paper.seeds import SEEDS
+from slflc.report import statistics
 from slflc.experiments.tune import open_study
 from slflc.report.plots import fit_texts
 from slflc.core.storage import save_figure, write_text
@@ -312,21 +314,33 @@ def d_hat_oscillation(r, window_s: float = 1.0) -> float:
 
 
 def remark12_sweep(unmodelled: dict, values: Sequence[float] = REMARK12_ALPHA_D,
-                   threads: int = 1) -> list[dict]:
-    """Case III's SL-FLC with alpha_d on every axis, on the vehicle with ``unmodelled``: the
-    mean error and the d_hat oscillation of each (the flights in one call to the core, on
-    ``threads`` threads: one in a pool's worker)."""
+                   threads: int = 1, seeds: Sequence[int] = SEEDS) -> list[dict]:
+    """Case III's SL-FLC with alpha_d on every axis, on the vehicle with ``unmodelled``, on each
+    of ``seeds``: per value, the mean error over the flights that completed and the d_hat
+    oscillation over every flight, each its mean with its 95 % interval, and how many flights
+    ended early (the flights in one call to the core, on ``threads`` threads: one in a pool's
+    worker)."""
     scenarios = []
     for a in values:
         data = case_with("case_III", unmodelled, 1).model_dump()
         data["controller"]["disturbance_learning_rates"] = (a, a, a)
         data["controller"]["allow_unstable"] = True
-        scenarios.append((parse_scenario(data, "case_III"), "sl_flc"))
+        s = parse_scenario(data, "case_III")
+        scenarios += [(s, "sl_flc", seed) for seed in seeds]
+    flown = iter(flight.simulate_many(scenarios, threads))
     rows = []
-    for a, r in zip(values, flight.simulate_many(scenarios, threads)):
-        if isinstance(r, Exception):
-            raise r
-        rows.append({"alpha_d": a, "status": r.status,
-                     "mean_euclidean_error_m": flight.metrics(r)["mean_euclidean_error_m"],
-                     "d_hat_oscillation": d_hat_oscillation(r)})
+    for a in values:
+        responses = [next(flown) for _ in seeds]
+        for r in responses:
+            if isinstance(r, Exception):
+                raise r
+        completed = [r for r in responses if r.completed]
+        error = statistics.interval([flight.metrics(r)["mean_euclidean_error_m"] for r in completed])
+        oscillation = statistics.interval([d_hat_oscillation(r) for r in responses])
+        rows.append({"alpha_d": a, "seeds": len(seeds), "failed": len(responses) - len(completed),
+                     "status": "completed" if len(completed) == len(responses) else
+                     f"{next(r.status for r in responses if not r.completed)} "
+                     f"({len(responses) - len(completed)} of {len(seeds)})",
+                     "mean_euclidean_error_m": error["mean"], "mean_euclidean_error_ci95": error["ci95"],
+                     "d_hat_oscillation": oscillation["mean"], "d_hat_oscillation_ci95": oscillation["ci95"]})
     return rows

@@ -790,10 +790,9 @@ def _report_calibrated(rep: Report, summary: dict, ideal: dict, out_dir: Path) -
     rep.bullets(prose.calibration_sentences(view, case_studies.PAPER, cases, REQUIRED_IMPROVEMENT))
     if cal.get("remark12"):
         rep.paragraph(prose.remark12_sentence(cal["remark12"]))
-        rep.table(["alpha_d", "idealised: mean Euclid (m)", "d_hat oscillation (m/s^2)",
-                   "calibrated: mean Euclid (m)", "d_hat oscillation (m/s^2)"],
-                  [[a["alpha_d"], a["mean_euclidean_error_m"], a["d_hat_oscillation"],
-                    b["mean_euclidean_error_m"], b["d_hat_oscillation"]]
+        rep.table(["alpha_d", "idealised: mean Euclid, completed", "d_hat oscillation (RMS)",
+                   "calibrated: mean Euclid, completed", "d_hat oscillation (RMS)"],
+                  [[a["alpha_d"], *prose.remark12_cells(a), *prose.remark12_cells(b)]
                    for a, b in zip(cal["remark12"]["ideal"], cal["remark12"]["calibrated"])])
     for case in cases:
         rep.heading(f"{case} on the calibrated vehicle: panels, gains and d_hat "

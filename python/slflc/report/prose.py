@@ -982,8 +982,10 @@ def remark12_sentence(sweeps: Mapping[str, Sequence[Mapping]], reference: float 
         parts.append(f"on the {model} vehicle " + (
             f"from alpha_d = {first:g}" if first is not None else
             f"nowhere up to alpha_d = {top['alpha_d']:g} ({top['d_hat_oscillation'] / base:.1f} times)"))
+    seeds = next((rows[0].get("seeds") for rows in sweeps.values() if rows), None)
+    over = f" (means over {seeds} seeds)" if seeds and seeds > 1 else ""
     sentence = ("Remark 12 (the paper saw d_hat oscillate at high frequency for alpha_d above 0.5): "
-                f"d_hat's high-frequency part reaches {factor:g} times its value at alpha_d = "
+                f"d_hat's high-frequency part{over} reaches {factor:g} times its value at alpha_d = "
                 f"{reference:g} {listing(parts)}.")
     bases = {model: next((r["d_hat_oscillation"] for r in rows if r["alpha_d"] == reference), None)
              for model, rows in sweeps.items()}
@@ -994,14 +996,24 @@ def remark12_sentence(sweeps: Mapping[str, Sequence[Mapping]], reference: float 
     return sentence
 
 
-def _interval(stat: Mapping, digits: int = 4) -> str:
+def _interval(stat: Mapping, digits: int = 4, unit: str = "m") -> str:
     """'0.0216 m [0.0211, 0.0221]' (or without the interval for fewer than two flights)."""
     if stat["mean"] is None:
         return "none completed"
     if stat.get("ci95") is None:
-        return f"{stat['mean']:.{digits}f} m (one flight)"
+        return f"{stat['mean']:.{digits}f} {unit} (one flight)"
     lo, hi = stat["ci95"]
-    return f"{stat['mean']:.{digits}f} m [{lo:.{digits}f}, {hi:.{digits}f}]"
+    return f"{stat['mean']:.{digits}f} {unit} [{lo:.{digits}f}, {hi:.{digits}f}]"
+
+
+def remark12_cells(row: Mapping) -> list[str]:
+    """A Remark 12 row's mean error (completed flights) and d_hat oscillation, each with its
+    interval over the seeds, as :func:`_interval`; the failures counted apart."""
+    error = _interval({"mean": row["mean_euclidean_error_m"], "ci95": row.get("mean_euclidean_error_ci95")})
+    if row.get("failed"):
+        error += f" ({row['failed']} of {row['seeds']} failed)"
+    return [error, _interval({"mean": row["d_hat_oscillation"], "ci95": row.get("d_hat_oscillation_ci95")},
+                             3, "m/s^2")]
 
 
 def row_interval(row: Mapping) -> str:
