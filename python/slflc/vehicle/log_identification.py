@@ -134,6 +134,7 @@ def identify_log(tab: FlightTable, holdout: float = 0.3, seed: int = 1) -> dict:
     series = {"time": np.concatenate([t[p] for p in test])}  # held out, for the figures
     _validate_attitude(d, attitude, test, validation, series)
     _validate_velocity_change(d, attitude, tdw, wind, t0, tr, test, validation, series)
+    validation["in_sample"] = _in_sample(d, attitude, tdw, wind, t0, tr, train)
     return {
         "log": tab.path, "source": tab.source, "estimator": tab.estimator, "rates_hz": tab.rates,
         "airframe": tab.airframe,
@@ -145,12 +146,14 @@ def identify_log(tab: FlightTable, holdout: float = 0.3, seed: int = 1) -> dict:
         "held_out_s": float(sum(t[p[-1]] - t[p[0]] for p in test)),
         "attitude": {k: asdict(a) for k, a in attitude.items()},
         "thrust_drag_wind": asdict(tdw), "wind_change": wind, "estimate_noise": asdict(noise),
-        "validation": validation, "warnings": held_out_warnings(validation), "_series": series,
+        "validation": validation, "warnings": held_out_warnings(validation, {k: asdict(a) for k, a in attitude.items()}),
+        "_series": series,
     }
 
 
 def _validate_attitude(d: _Logged, attitude: dict, test: list, validation: dict, series: dict) -> None:
-    """The attitude model over each held-out stretch, beside "unchanged" and "the command"."""
+    """The attitude model over each held-out stretch, beside "unchanged" and "the command"; and
+    the gain that the held-out stretch itself shows (:func:`held_out_gain`)."""
     for name in ("roll", "pitch"):
         y, pm, pu, pc = [], [], [], []
         for p in test:
@@ -162,6 +165,30 @@ def _validate_attitude(d: _Logged, attitude: dict, test: list, validation: dict,
         series[name] = {"logged": np.concatenate(y), "model": np.concatenate(pm), "command": np.concatenate(pc)}
         validation["attitude"][name] = score(np.concatenate(y), {
             "model": np.concatenate(pm), "unchanged": np.concatenate(pu), "command": np.concatenate(pc)})
+        validation.setdefault("held_out_gain", {})[name] = held_out_gain(attitude[name], d.t, d.cmd[name],
+                                                                          d.att[name], test)
+
+
+def held_out_gain(axis: mm.AttitudeAxis, t, command, measured, pieces) -> float:
+    """The gain K that the pieces themselves show for the fitted delay and lag (least squares of
+    the attitude on the lagged command with a bias, after each piece's first
+    :data:`multirotor_model.SETTLE_S`). A diagnostic, used by no prediction: held out, it says
+    whether the vehicle still followed its commands as it did in training."""
+    s, y = [], []
+    for p in pieces:
+        keep = (t[p] - t[p][0]) >= mm.SETTLE_S
+        s.append(mm.respond(t[p], command[p], axis.delay, axis.time_constant)[keep]), y.append(measured[p][keep])
+    s, y = np.concatenate(s), np.concatenate(y)
+    return float(np.polyfit(s, y, 1)[0]) if len(s) > 2 and np.var(s) > 0 else math.nan
+
+
+def _in_sample(d: _Logged, attitude: dict, tdw, wind: dict, t0: float, tr, train: list) -> dict:
+    """The velocity change on the training part itself, the model fed the measured attitude (its
+    VAF and NRMSE per axis): what thrust, drag and wind can explain of the log's velocity at all.
+    Where it is low even in sample, the log's velocity is not what its thrust and attitude drive."""
+    found = {"velocity_change": {}}
+    _validate_velocity_change(d, attitude, tdw, wind, t0, tr, train, found, {})
+    return {"velocity_change": {a: found["velocity_change"][a]["model_measured_attitude"] for a in AXES}}
 
 
 def _validate_velocity_change(d: _Logged, attitude: dict, tdw, wind: dict, t0: float, tr: np.ndarray,
@@ -227,10 +254,18 @@ def _piece_predictions(d: _Logged, p, attitude: dict, tdw, wind: dict, t0: float
 
 
 BASELINES = {"attitude": ("unchanged", "command"), "velocity_change": ("unchanged", "double_integrator")}
+#: below it (VAF, in sample) thrust, drag and wind do not explain the log's velocity change
+EXPLAINED = 0.5
+#: held-out gain over the fitted one below it: the vehicle followed its commands otherwise than
+#: in training (another mode, load or authority), which no fit on the training part can know
+GAIN_CHANGE = 0.6
 
 
-def held_out_warnings(validation: dict) -> list[str]:
-    """One warning for each held-out signal on which the model does not beat a baseline."""
+def held_out_warnings(validation: dict, attitude: dict | None = None) -> list[str]:
+    """One warning for each held-out signal on which the model does not beat a baseline; one
+    where even in sample the velocity change is not explained (:data:`EXPLAINED`); one where the
+    held-out attitude followed its command with a gain changed from the fitted one
+    (:data:`GAIN_CHANGE`)."""
     warnings = []
     for group, axes in (("attitude", ("roll", "pitch")), ("velocity_change", AXES)):
         baselines = BASELINES[group]
@@ -241,6 +276,20 @@ def held_out_warnings(validation: dict) -> list[str]:
                 warnings.append(f"held out: the model does not beat {' and '.join(beaten)} on {group} "
                                 f"{a} (VAF {r['model']['vaf']:.2f} against "
                                 + ", ".join(f"{r[b]['vaf']:.2f}" for b in beaten) + ")")
+    unexplained = {a: r["vaf"] for a, r in validation.get("in_sample", {}).get("velocity_change", {}).items()
+                   if not r["vaf"] >= EXPLAINED}
+    if unexplained:
+        warnings.append("in sample: thrust, drag and wind fed the measured attitude explain only VAF "
+                        + ", ".join(f"{v:.2f} ({a})" for a, v in unexplained.items())
+                        + " of the velocity change on the training part itself: the log's velocity "
+                        "there is not what its thrust and attitude drive (an estimate without its "
+                        "aiding, or in another frame than its attitude)")
+    for a, axis in (attitude or {}).items():
+        held = validation.get("held_out_gain", {}).get(a, math.nan)
+        if axis["gain"] > 0 and held < GAIN_CHANGE * axis["gain"]:
+            warnings.append(f"held out: {a} followed its command with gain {held:.2f} against the "
+                            f"{axis['gain']:.2f} fitted on training: the vehicle responded otherwise "
+                            "than in training (another mode, load or authority)")
     return warnings
 
 
