@@ -24,30 +24,29 @@ needs_logs = pytest.mark.skipif(not LOGS.is_dir(), reason=f"no real flight logs 
 FLIGHTS = ("09-10-2014_25.BIN", "10-11-2014_103.BIN", "14-11-2014_118.BIN", "15-12-2014_16.BIN",
            "6-11-2014_Loiter_RTL.bin")
 #: where the issue's bullets do not hold on these logs, as measured (strict: a change that makes
-#: one hold shows here). Every log has AHRS_EKF_USE = 0: it flew on DCM attitude and the inertial
-#: nav (CTUN Alt, CRt: the table's z and vz, in DCM's frame: 09-10's z holds since the thrust is
-#: taken along DCM's attitude there, not EKF1's); EKF1's horizontal velocity was logged, not flown
-#: on (no log holds the inertial nav's horizontal velocity). 15-12's z and y hold with the wind's
-#: change (what thrust and drag leave unexplained persists over the next second). Measured
-#: against the velocity change that the IMU's accelerometers give over the same 1 s windows
-#: (rotated by ATT, integrated):
-#: - 09-10 x, y: GPS 5 satellites, no fix for 35 % of the airborne time (from t = 70 s), EKF1's
-#:   velocity running to 15 m/s without it; even in windows wholly inside a 3D fix its velocity
-#:   change correlates with the accelerometers' at -0.11 (x) and 0.25 (y) on the training part,
-#:   GPS's own at 0.61, 0.62 there and 0.34, -0.02 held out: no estimate in the log measures the
-#:   horizontal velocity change the model predicts.
-#: - 14-11 y: from the measured attitude VAF 0.83; from the commands -0.03 (NRMSE 1.03): the roll
-#:   predicted from DesRoll is what misses, in RTL most (held out: roll VAF 0.19 in RTL, 21 s,
-#:   DesRoll - Roll 8.7 deg rms; 0.34 in loiter, 40 s, 4.4 deg); a roll response fitted per mode
-#:   (manual, automatic) reaches 0.26.
-#: - 6-11 pitch: in RTL (t = 213-227 s) DesPitch reaches -19 deg for 2 s while the pitch (ATT,
-#:   AHR2 and EKF1 alike, and the accelerometers' -0.5 to -0.9 m/s^2) stays within 8.4 deg, the
-#:   motors unsaturated (RCOU 1460-1680): the logged set-point is not what the attitude loop
-#:   tracked there (held out: pitch VAF -0.55 in RTL, 45 s, DesPitch - Pitch 5.1 deg rms; 0.60
-#:   in loiter, 2.0 deg); the model (VAF -0.34) still beats "the command" (-1.92).
-BEATS_BOTH_FAILS = {("09-10-2014_25.BIN", "x"), ("09-10-2014_25.BIN", "y"), ("14-11-2014_118.BIN", "y"),
-                    ("6-11-2014_Loiter_RTL.bin", "pitch")}
-HORIZONTAL_FAILS = {("09-10-2014_25.BIN", "x"), ("09-10-2014_25.BIN", "y")}
+#: one hold shows here), each with its reason; the tests below the bullets' measure each reason
+#: on the log itself. Every log has AHRS_EKF_USE = 0: it flew on DCM attitude and the inertial
+#: nav (CTUN Alt, CRt: the table's z and vz, in DCM's frame); EKF1's horizontal velocity was
+#: logged, not flown on (no log holds the inertial nav's horizontal velocity).
+UNEXPLAINED_09_10 = ("09-10's horizontal velocity (EKF1) is not what its thrust and attitude drive, not even "
+                     "in sample: the model fitted on the training part explains VAF 0.18 (x, y) of that very "
+                     "part (0.68-0.95 on the other flights); EKF1's velocity change against its "
+                     "accelerometers rotated by EKF1's attitude: r^2 0.06, 0.08 (0.57-0.99 elsewhere); GPS "
+                     "5 satellites, no 3D fix for 31 % of the airborne time from t = 70 s")
+GAIN_CHANGED = ("held out, the attitude followed its command with a gain changed from training's (the "
+                "test's cross-correlation slope: {}), which no fit on the training part can know")
+BEATS_BOTH_FAILS = {
+    ("09-10-2014_25.BIN", "x"): UNEXPLAINED_09_10, ("09-10-2014_25.BIN", "y"): UNEXPLAINED_09_10,
+    # from the measured attitude 14-11's dv y reaches VAF 0.83: the roll predicted from DesRoll is
+    # what misses, in loiter as in RTL, modes flown in both parts
+    ("14-11-2014_118.BIN", "y"): GAIN_CHANGED.format("roll 0.74 training, 0.43 held out"),
+    # the held-out part is 73 % RTL, the training part has none; loiter's gain is unchanged
+    ("6-11-2014_Loiter_RTL.bin", "pitch"): GAIN_CHANGED.format("pitch 0.74 training, 0.32 held out, "
+                                                               "0.31 in RTL"),
+}
+HORIZONTAL_FAILS = {("09-10-2014_25.BIN", "x"): UNEXPLAINED_09_10, ("09-10-2014_25.BIN", "y"): UNEXPLAINED_09_10}
+#: the attitude axes whose held-out gain changed (above), and the velocity change they drive
+GAIN_CHANGED_AXES = {("14-11-2014_118.BIN", "roll"), ("6-11-2014_Loiter_RTL.bin", "pitch")}
 
 
 @lru_cache(maxsize=None)
@@ -106,7 +105,7 @@ def cross_correlation_lag(table, pieces, axis):
 
 
 def _known(cases, name, axis):
-    return pytest.mark.xfail(strict=True, reason="measured: does not hold on this log") \
+    return pytest.mark.xfail(strict=True, reason=f"measured: {cases[(name, axis)]}") \
         if (name, axis) in cases else []
 
 
@@ -142,6 +141,109 @@ def test_thrust_and_drag_explain_horizontal_velocity_change(name, axis, request)
         request.applymarker(_known(HORIZONTAL_FAILS, name, axis))
     _, result, _, _ = identified(name)
     assert result["validation"]["velocity_change"][axis]["model_measured_attitude"]["vaf"] >= 0.5
+
+
+# --- the reasons of the strict xfails above, measured on the logs -------------------------------
+
+@needs_logs
+@pytest.mark.parametrize("name", FLIGHTS)
+@pytest.mark.parametrize("axis", ["x", "y"])
+def test_horizontal_velocity_change_is_explained_in_sample_but_where_the_log_is_at_fault(name, axis):
+    """Fitted on the training part and scored on that same part, the model fed the measured
+    attitude explains the horizontal velocity change of every flight but 09-10's; identify says so
+    in one warning there."""
+    _, result, _, _ = identified(name)
+    in_sample = result["validation"]["in_sample"]["velocity_change"][axis]["vaf"]
+    if (name, axis) in HORIZONTAL_FAILS:
+        assert in_sample < 0.3, in_sample
+        assert any(w.startswith("in sample:") and f"({axis})" in w for w in result["warnings"]), result["warnings"]
+    else:
+        assert in_sample >= 0.5, in_sample
+        assert not any(w.startswith("in sample:") for w in result["warnings"]), result["warnings"]
+
+
+def _dataflash(path, kinds):
+    """The messages of ``kinds`` in a DataFlash log, read by pymavlink alone (their fields and
+    their time stamp '_t')."""
+    from pymavlink import DFReader
+
+    out = {k: [] for k in kinds}
+    reader = DFReader.DFReader_binary(str(path), zero_time_base=False)
+    while (m := reader.recv_msg()) is not None:
+        if m.get_type() in out:
+            out[m.get_type()].append({**m.to_dict(), "_t": m._timestamp})
+    return out
+
+
+def accelerometers_against_velocity(name, pieces_of_table):
+    """r^2 per horizontal axis between EKF1's velocity change over 1 s windows (every 0.1 s of the
+    pieces) and the IMU's accelerometers (FRD) rotated to NED by EKF1's own attitude (ZYX Euler)
+    and integrated over the same windows: what the log's velocity owes to the accelerations
+    measured, whatever model of thrust and drag."""
+    table, pieces = pieces_of_table
+    m = _dataflash(LOGS / "ardupilot" / name, ("ATT", "EKF1", "IMU"))
+    col = lambda kind, f: np.array([float(r[f]) for r in m[kind]])  # noqa: E731
+    t0 = m["ATT"][0]["_t"]  # the table's time origin (ATT's first sample)
+    ti, te = col("IMU", "_t") - t0, col("EKF1", "_t") - t0
+    keep = np.concatenate([[True], np.diff(ti) > 0])
+    ti = ti[keep]
+    roll, pitch, yaw = (np.interp(ti, te, np.unwrap(np.radians(col("EKF1", k)))) for k in ("Roll", "Pitch", "Yaw"))
+    f = np.stack([col("IMU", k)[keep] for k in ("AccX", "AccY", "AccZ")])
+    cr, sr, cp, sp, cy, sy = np.cos(roll), np.sin(roll), np.cos(pitch), np.sin(pitch), np.cos(yaw), np.sin(yaw)
+    north = cy * cp * f[0] + (cy * sp * sr - sy * cr) * f[1] + (cy * sp * cr + sy * sr) * f[2]
+    east = sy * cp * f[0] + (sy * sp * sr + cy * cr) * f[1] + (sy * sp * cr - cy * sr) * f[2]
+    time = table.frame["time"].to_numpy()
+    s = np.concatenate([np.arange(time[p[0]], time[p[-1]] - 1.0, 0.1) for p in pieces])
+    out = []
+    for a, v in ((north, "VN"), (east, "VE")):
+        integral = np.concatenate([[0.0], np.cumsum(0.5 * np.diff(ti) * (a[1:] + a[:-1]))])
+        measured = np.interp(s + 1.0, ti, integral) - np.interp(s, ti, integral)
+        logged = np.interp(s + 1.0, te, col("EKF1", v)) - np.interp(s, te, col("EKF1", v))
+        out.append(float(np.corrcoef(measured, logged)[0, 1] ** 2))
+    return out  # x (north), y (west: the same r^2 as east)
+
+
+@needs_logs
+@pytest.mark.parametrize("name", FLIGHTS)
+def test_09_10s_velocity_change_is_not_its_accelerometers(name):
+    """Independently of the package: on the training part, EKF1's horizontal velocity change
+    follows the accelerometers in EKF1's own frame on every flight but 09-10 (r^2 0.57-0.99 against
+    0.06, 0.08). (Held out, 10-11's falls to 0.18, 0.47 while the model still reaches 0.68, 0.61
+    there: the accelerometers, 50 Hz samples of a vibrating airframe, are the weaker measurement.)"""
+    table, _, train, _ = identified(name)
+    r2 = accelerometers_against_velocity(name, (table, train))
+    if (name, "x") in HORIZONTAL_FAILS:
+        assert max(r2) < 0.2, r2
+    else:
+        assert min(r2) >= 0.5, r2
+
+
+def cross_correlation_gain(table, pieces, axis):
+    """The slope of the attitude on the command delayed by the cross-correlation lag
+    (:func:`cross_correlation_lag`): how far the attitude followed its command."""
+    f = table.frame
+    t, c, y = f["time"].to_numpy(), f[f"{axis}_cmd"].to_numpy(), f[axis].to_numpy()
+    lag = cross_correlation_lag(table, pieces, axis)
+    skip = lambda p: int(0.6 / np.median(np.diff(t[p])))  # noqa: E731
+    a = np.concatenate([np.interp(t[p] - lag, t[p], c[p])[skip(p):] for p in pieces])
+    b = np.concatenate([y[p][skip(p):] for p in pieces])
+    return float(np.polyfit(a, b, 1)[0])
+
+
+@needs_logs
+@pytest.mark.parametrize("name, axis", sorted(GAIN_CHANGED_AXES))
+def test_where_the_attitude_from_the_commands_misses_its_gain_changed(name, axis):
+    """14-11's roll (its dv y) and 6-11's pitch: held out, the attitude followed its command with
+    under two thirds of the training part's gain, by the test's own cross-correlation; identify
+    warns of it. 6-11's held-out part is mostly RTL, which its training part never flew."""
+    table, result, train, test = identified(name)
+    trained, held = cross_correlation_gain(table, train, axis), cross_correlation_gain(table, test, axis)
+    assert held < 2.0 / 3.0 * trained, (trained, held)
+    assert any(w.startswith(f"held out: {axis} followed its command with gain") for w in result["warnings"])
+    if name.startswith("6-11"):
+        mode = table.frame["mode"].to_numpy()
+        rtl = lambda pieces: np.mean(np.concatenate([mode[p] for p in pieces]) == "6")  # noqa: E731
+        assert rtl(train) == 0.0 and rtl(test) > 0.6, (rtl(train), rtl(test))
 
 
 @needs_logs
