@@ -19,6 +19,12 @@ per axis, as variance accounted for (VAF = 1 - var(y - y_hat) / var(y)) and NRMS
   it), beside "velocity unchanged" (dv = 0) and "a double integrator
   on the commanded attitude and the mean thrust" (dv = integral of (T b3(command) - g e_z), T =
   g / mean(cos roll cos pitch) over the training part).
+
+Two diagnostics say where a miss is the log's rather than the fit's, each with its warning:
+the velocity change scored on the training part itself (``validation.in_sample``: what thrust,
+drag and wind can explain of the log's velocity at all), and the gain the held-out attitude
+shows on its command (``validation.held_out_gain``: whether the vehicle still followed its
+commands as in training).
 """
 
 from __future__ import annotations
