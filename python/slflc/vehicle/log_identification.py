@@ -171,8 +171,8 @@ def _validate_attitude(d: _Logged, attitude: dict, test: list, validation: dict,
         series[name] = {"logged": np.concatenate(y), "model": np.concatenate(pm), "command": np.concatenate(pc)}
         validation["attitude"][name] = score(np.concatenate(y), {
             "model": np.concatenate(pm), "unchanged": np.concatenate(pu), "command": np.concatenate(pc)})
-        validation.setdefault("held_out_gain", {})[name] = held_out_gain(attitude[name], d.t, d.cmd[name],
-                                                                          d.att[name], test)
+        gain = held_out_gain(attitude[name], d.t, d.cmd[name], d.att[name], test)
+        validation.setdefault("held_out_gain", {})[name] = gain if math.isfinite(gain) else None  # JSON: no NaN
 
 
 def held_out_gain(axis: mm.AttitudeAxis, t, command, measured, pieces) -> float:
@@ -291,8 +291,8 @@ def held_out_warnings(validation: dict, attitude: dict | None = None) -> list[st
                         "there is not what its thrust and attitude drive (an estimate without its "
                         "aiding, or in another frame than its attitude)")
     for a, axis in (attitude or {}).items():
-        held = validation.get("held_out_gain", {}).get(a, math.nan)
-        if axis["gain"] > 0 and held < GAIN_CHANGE * axis["gain"]:
+        held = validation.get("held_out_gain", {}).get(a)
+        if held is not None and axis["gain"] > 0 and held < GAIN_CHANGE * axis["gain"]:
             warnings.append(f"held out: {a} followed its command with gain {held:.2f} against the "
                             f"{axis['gain']:.2f} fitted on training: the vehicle responded otherwise "
                             "than in training (another mode, load or authority)")
