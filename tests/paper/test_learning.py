@@ -20,7 +20,10 @@ def flown(case: str, learning: str, duration: float | None = None, noise: float 
     if duration is not None:
         data["duration"] = duration
     if noise is not None:
+        # the study flies what the pre-flight refusal would refuse: with 5 mm of noise the
+        # paper's learning drifts off the trajectory over the hour (which is the point)
         data["sensors"]["position_noise"] = noise
+        data["controller"]["allow_unstable"] = True
     s = parse_scenario(data)
     return s, flight.simulate(s, "sl_flc")
 

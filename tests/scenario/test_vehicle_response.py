@@ -13,6 +13,7 @@ import pytest
 from slflc.experiments import onset
 from slflc.scenario import stability, vehicle_response
 from slflc.scenario.files import load_scenario
+from slflc.sim import flight
 
 SCENARIOS = "python/slflc/scenarios/"
 CASE_III = SCENARIOS + "case_III_wind.toml"
@@ -100,11 +101,37 @@ def test_on_the_noisy_vehicle_the_refusal_flies_what_the_linear_loop_cannot_see(
              for k in (101, 102, 103)]
     assert all(flown)  # on seeds the refusal does not fly, it is lost
     reason = stability.sampled_refusal(s)
-    assert reason is not None and reason.startswith("controller.disturbance_learning_rates (sl_flc)")
-    assert "flown as given" in reason and "10 of 10 seeds lost the trajectory" in reason
+    assert reason is not None and reason.startswith("controller (sl_flc): flown as given")
+    assert "10 of 10 seeds strayed more than 0.5 m from the trajectory" in reason
     assert stability.sampled_refusal(_calibrated("case_III_wind")) is None
-    # the idealised vehicle has no unmodelled noise: nothing is flown for it
+    # the idealised vehicle adds no noise: nothing is flown for it
     assert not stability.has_unmodelled_noise(load_scenario(CASE_III, sampled_check=False))
+
+
+def test_the_flights_guard_the_gain_learning_rates_and_sensor_noise_too():
+    """Eq. 17's learning rates five times the paper's stray on the calibrated vehicle (the gains
+    drift with the noise), and so does the idealised vehicle with 5 cm of motion-capture noise:
+    both are flown and refused, each naming what it blames."""
+    from slflc.scenario.files import parse_scenario
+
+    s = _calibrated("case_III_wind")
+    c = s.controller
+    fast = s.model_copy(update={"controller": c.model_copy(update={
+        key: tuple(5 * a for a in getattr(c, key))
+        for key in ("position_learning_rates", "velocity_learning_rates")})})
+    flown = flight.simulate_many([(onset.with_alpha_d(fast, list(c.disturbance_learning_rates)),
+                                   "sl_flc", k) for k in range(101, 141)])
+    # on seeds the refusal does not fly, some lose the trajectory (a few in a hundred)
+    assert any(flight.metrics(r)["max_euclidean_error_m"] > onset.LOST for r in flown)
+    reason = stability.sampled_refusal(fast)
+    assert reason is not None and reason.startswith("controller (sl_flc): flown as given")
+    assert "position_, velocity_learning_rates" in reason
+    data = load_scenario(CASE_III, sampled_check=False).model_dump(exclude_unset=True)
+    data.setdefault("sensors", {})["position_noise"] = 0.05
+    noisy = parse_scenario(data, "noisy", sampled_check=False)
+    assert stability.has_unmodelled_noise(noisy)
+    assert onset.loses_the_trajectory(onset.with_alpha_d(noisy, list(noisy.controller.disturbance_learning_rates)))
+    assert stability.sampled_refusal(noisy) is not None
 
 
 def test_on_the_noisy_vehicle_the_refusal_accepts_nothing_that_then_loses_the_trajectory():

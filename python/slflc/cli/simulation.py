@@ -62,9 +62,9 @@ def analyze(scenario_file, as_json: bool, flights: bool) -> None:
     vehicle's response identified on the simulated vehicle, the alpha_d at which that loop loses
     stability, and (with --flights) the alpha_d from which the flown scenario loses the
     trajectory, per axis and on every axis at once; then the pre-flight refusal's verdict (on a
-    vehicle with unmodelled noise, the calibrated one say, it also flies the scenario on ten
-    noise seeds, as given and with each axis' alpha_d raised 1.2 times: the linear loop cannot
-    see the noise's effect).
+    vehicle noisier than the idealised one, the calibrated one say, it also flies the scenario
+    on ten noise seeds, as given and with its learning rates raised 1.2 times: the linear loop
+    cannot see the noise's effect).
 
     The scenario is analysed even when it would not fly (which `simulate` refuses).
     """

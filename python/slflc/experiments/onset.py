@@ -67,12 +67,15 @@ def flown_onset(scenario: Scenario, axis: int | None = None, start: float | None
 
 
 def random_configurations(base: Scenario, count: int, seed: int, factors=(0.5, 1.5),
-                          gains=(0.8, 1.25), filter_tau=(0.03, 0.08), per_axis: bool = False):
+                          gains=(0.8, 1.25), filter_tau=(0.03, 0.08), per_axis: bool = False,
+                          learning=(1.0, 1.0)):
     """``count`` random variants of ``base``: its desired and initial position gains scaled by
     one factor and its velocity gains by another (each log-uniform in ``gains``), the e2'
     filter's time constant uniform in ``filter_tau``, and alpha_d (every axis) a factor uniform
     in ``factors`` of the smallest boundary the analysis predicts for the variant, or with
-    ``per_axis`` each axis' alpha_d its own such factor of its own axis' boundary (at most 50).
+    ``per_axis`` each axis' alpha_d its own such factor of its own axis' boundary (at most 50);
+    the gain learning rates (position and velocity, eq. 17) scaled by a factor log-uniform in
+    ``learning`` (drawn only when it is not (1, 1), so that other draws stay as they were).
     Yields (variant, factor, predicted boundary): with ``per_axis``, the largest factor and its
     axis' boundary."""
     rng = np.random.default_rng(seed)
@@ -84,6 +87,10 @@ def random_configurations(base: Scenario, count: int, seed: int, factors=(0.5, 1
                        ("velocity_gains_desired", kv), ("velocity_gains_initial", kv)):
             c[key] = tuple(float(k * g) for g in c[key])
         c["acceleration_filter_tau"] = float(rng.uniform(*filter_tau))
+        if tuple(learning) != (1.0, 1.0):
+            k = float(np.exp(rng.uniform(*np.log(learning))))
+            for key in ("position_learning_rates", "velocity_learning_rates"):
+                c[key] = tuple(float(k * a) for a in c[key])
         c["allow_unstable"] = True
         variant = parse_scenario(data, base.name)
         bounds = [min(stability.alpha_d_boundary(variant, axis), 50.0) for axis in range(3)]
@@ -113,6 +120,7 @@ def refusal_against_flights(base: Scenario, count: int, seed: int, flight_seeds=
                      "alpha_d": c.disturbance_learning_rates,
                      "acceleration_filter_tau": c.acceleration_filter_tau,
                      "position_gains_desired": c.position_gains_desired,
+                     "position_learning_rates": c.position_learning_rates,
                      "refused": stability.sampled_refusal(checked) is not None,
                      "lost": bool(lost), "status": (lost or flown)[0].status})
     return rows

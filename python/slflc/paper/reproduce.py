@@ -689,10 +689,13 @@ def _report_statistics(rep: Report, summary: dict, out_dir: Path) -> None:
     rows = [[study, LAW_LABELS[law], value] + (["[{:.4f}, {:.4f}]".format(*intervals[study][law]["ci95"])]
                                                if intervals else [])
             for study in ("mass_drop", "wind") for law, value in growth[study].items()]
+    runs = {len(values) for study in ("stats_mass_drop", "stats_wind")
+            for level in summary.get(study, {}).values() for values in level.values()}
+    per_level = f" ({'/'.join(str(n) for n in sorted(runs))} runs a level)" if runs else ""
     rep.paragraph(
         "Rise of the median per-run mean Euclidean error from the lowest to the highest level "
-        "(m), with its 95 % bootstrap interval over the runs; the paper reports that SL-FLC's "
-        "error grows much less than FLC's. "
+        f"(m), with its 95 % bootstrap interval over the runs{per_level}; the paper reports that "
+        "SL-FLC's error grows much less than FLC's. "
         + prose.growth_sentence(growth, summary.get("stats_growth_paired"))
     )
     rep.table(["campaign", "controller", "growth (m)"] + (["95 % interval (m)"] if intervals else []),

@@ -42,7 +42,7 @@ def _one_line(exc: ValidationError) -> str:
         message += f" (got {_printable(repr(err['input']))[:40]})"
     allowed = err.get("ctx") or {}
     hint = ""
-    if "expected" in allowed:
+    if "expected" in allowed and str(allowed["expected"]) not in message:  # pydantic may say it already
         hint = f" (allowed: {allowed['expected']})"
     extra = f" ({len(exc.errors()) - 1} more)" if len(exc.errors()) > 1 else ""
     return f"{location}: {message}{hint}{extra}"

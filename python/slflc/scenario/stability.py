@@ -32,8 +32,8 @@ import numpy as np
 
 from slflc import _core
 from slflc.scenario import configuration
-from slflc.scenario.schema import Scenario
-from slflc.scenario.vehicle_response import (UNMODELLED_NOISE, AccelerationResponse,
+from slflc.scenario.schema import Scenario, Sensors
+from slflc.scenario.vehicle_response import (SENSOR_NOISE, UNMODELLED_NOISE, AccelerationResponse,
                                              acceleration_response)
 
 AXES = ("x", "y", "z")
@@ -273,31 +273,39 @@ def _linear_refusal(scenario: Scenario, law: str) -> str | None:
 
 #: a flight whose largest Euclidean error exceeds this has lost the trajectory (m)
 LOST = 1.0
-#: the noise seeds on which :func:`flown_refusal` flies the scenario, and the factor on its
-#: disturbance learning rates there
+#: the noise seeds on which :func:`flown_refusal` flies the scenario, the factor on the learning
+#: rates there, and how far from the trajectory its flights may stray (m): half of LOST, a margin
+#: against the rarer seeds that lose it (near the onset a loss is a rare event of the noise)
 FLOWN_SEEDS = tuple(range(1, 11))
 FLOWN_MARGIN = 1.2
+FLOWN_HOLD = 0.5 * LOST
+_IDEAL_SENSORS = Sensors()
 
 
 def has_unmodelled_noise(scenario: Scenario) -> bool:
-    """Whether the scenario's vehicle adds noise that the identified response leaves out
+    """Whether the scenario's vehicle is noisier than the idealised one in what the identified
+    response leaves out: an [unmodelled] noise key above 0
     (:data:`slflc.scenario.vehicle_response.UNMODELLED_NOISE`: the calibrated vehicle, or one
-    identified from a log)."""
-    return any(getattr(scenario.unmodelled, key) > 0.0 for key in UNMODELLED_NOISE)
+    identified from a log), or a [sensors] noise key above its default (``SENSOR_NOISE``)."""
+    return (any(getattr(scenario.unmodelled, key) > 0.0 for key in UNMODELLED_NOISE) or
+            any(getattr(scenario.sensors, key) > getattr(_IDEAL_SENSORS, key) for key in SENSOR_NOISE))
 
 
 def flown_refusal(scenario: Scenario, law: str = "sl_flc") -> str | None:
-    """Why ``law`` (SL-FLC or its PID) would not fly a vehicle with unmodelled noise: the
-    scenario flown as given, or with FLOWN_MARGIN times its disturbance learning rate on one
-    axis (each axis in turn, the others as given), on each of FLOWN_SEEDS, ends early or strays
-    more than LOST from the trajectory; None when every flight holds, or when the vehicle has no
-    unmodelled noise.
+    """Why ``law`` (SL-FLC or its PID) would not fly a vehicle noisier than the idealised one
+    (:func:`has_unmodelled_noise`): flown on each of FLOWN_SEEDS as given, with FLOWN_MARGIN
+    times one axis' disturbance learning rate (each axis in turn), or with FLOWN_MARGIN times
+    its gain learning rates (eq. 17's, position and velocity, every axis), a flight ends early
+    or strays more than FLOWN_HOLD from the trajectory; None when every flight holds, or when
+    the vehicle is not noisier.
 
     The sampled loop is linear about a hover without noise. On a noisy vehicle the learnt gains
     drift with the noise (eq. 17) and the noise meets the tilt and thrust limits, which it does
     not see: on the calibrated vehicle's Case III it puts z's boundary at 8.08 while flights lose
     the trajectory from 3.5 (3 of 10 seeds; 10 of 10 at 5.0). Short flights of the simulated
-    vehicle do see it; they cost about 10 ms each, and the verdict is cached per configuration."""
+    vehicle do see it; they cost about 10 ms each, and the verdict is cached per configuration.
+    A flight check is a sample: a configuration it accepts can still lose the trajectory on a
+    rare seed, which the margins (on the rates and on the distance) make rarer."""
     if not has_unmodelled_noise(scenario):
         return None
     key = scenario.model_dump(mode="json")
@@ -305,56 +313,67 @@ def flown_refusal(scenario: Scenario, law: str = "sl_flc") -> str | None:
     return _flown_verdict(json.dumps(key, sort_keys=True), law)
 
 
-def _raised(scenario: Scenario, axis: int) -> Scenario:
-    """``scenario`` with FLOWN_MARGIN times its disturbance learning rate on ``axis``."""
+def _raised(scenario: Scenario, what: int | str | None) -> Scenario:
+    """``scenario`` as given (None), with FLOWN_MARGIN times its disturbance learning rate on
+    axis ``what``, or (``"gains"``) times its position and velocity learning rates."""
+    if what is None:
+        return scenario
     c = scenario.controller
-    rates = list(c.disturbance_learning_rates)
-    rates[axis] *= FLOWN_MARGIN
-    return scenario.model_copy(update={"controller": c.model_copy(
-        update={"disturbance_learning_rates": tuple(rates)})})
+    if what == "gains":
+        update = {key: tuple(FLOWN_MARGIN * a for a in getattr(c, key))
+                  for key in ("position_learning_rates", "velocity_learning_rates")}
+    else:
+        rates = list(c.disturbance_learning_rates)
+        rates[what] *= FLOWN_MARGIN
+        update = {"disturbance_learning_rates": tuple(rates)}
+    return scenario.model_copy(update={"controller": c.model_copy(update=update)})
 
 
 def _how_lost(run: dict) -> str | None:
-    """How a flight of the core lost the trajectory (its exit status, or how far it strayed and
-    from when); None if it held."""
+    """How a flight of the core left FLOWN_HOLD of the trajectory (its exit status, or how far
+    it strayed and from when); None if it held."""
     if run["exit"] != _core.ExitStatus.completed:
         return run["exit_status"]
     columns = run["columns"]
     error = np.vstack([columns[f"{a}_ref"] - columns[a] for a in AXES])
     distance = np.sqrt((error ** 2).sum(axis=0))
-    if distance.max() <= LOST:
+    if distance.max() <= FLOWN_HOLD:
         return None
-    i = int(np.argmax(distance > LOST))
-    return f"{distance.max():.2f} m from the trajectory, {LOST:g} m from t = {columns['time'][i]:.1f} s"
+    i = int(np.argmax(distance > FLOWN_HOLD))
+    return f"{distance.max():.2f} m from the trajectory, {FLOWN_HOLD:g} m from t = {columns['time'][i]:.1f} s"
+
+
+#: what each set of flights raised: the key a refusal names, and how it says what was flown
+_RAISED = {None: ("controller ({law})", "flown as given"),
+           0: ("controller.disturbance_learning_rates (x, {law})", "flown with {m:g} times x's"),
+           1: ("controller.disturbance_learning_rates (y, {law})", "flown with {m:g} times y's"),
+           2: ("controller.disturbance_learning_rates (z, {law})", "flown with {m:g} times z's"),
+           "gains": ("controller.position_learning_rates and velocity_learning_rates ({law})",
+                     "flown with {m:g} times them")}
 
 
 @lru_cache(maxsize=128)
 def _flown_verdict(key: str, law: str) -> str | None:
     scenario = Scenario.model_validate(json.loads(key))
-    # as given (axis None), then each axis raised in turn
-    flights = [(axis, seed) for axis in (None, 0, 1, 2) for seed in FLOWN_SEEDS]
-    configs = [configuration.flight_config(scenario if axis is None else _raised(scenario, axis),
-                                           law, seed) for axis, seed in flights]
-    advice = "lower the learning rates or gains, or set controller.allow_unstable = true"
-    lost: dict = {}  # axis -> [(seed, how), ...]
-    for (axis, seed), run in zip(flights, _core.simulate_many(configs, 0, True)):
+    flights = [(what, seed) for what in _RAISED for seed in FLOWN_SEEDS]
+    configs = [configuration.flight_config(_raised(scenario, what), law, seed) for what, seed in flights]
+    lost: dict = {}  # what was raised -> [(seed, how), ...]
+    for (what, seed), run in zip(flights, _core.simulate_many(configs, 0, True)):
         if run["exit"] == _core.ExitStatus.invalid_configuration:
             return f"controller: {run['exit_status']}"
-        what = _how_lost(run)
-        if what is not None:
-            lost.setdefault(axis, []).append((seed, what))
+        how = _how_lost(run)
+        if how is not None:
+            lost.setdefault(what, []).append((seed, how))
     if not lost:
         return None
-    # as given if that is lost, else the axis whose raise loses the most seeds
-    axis = None if None in lost else max((0, 1, 2), key=lambda a: len(lost.get(a, ())))
-    (seed, what), count = lost[axis][0], f"{len(lost[axis])} of {len(FLOWN_SEEDS)} seeds lost"
-    if axis is None:
-        return (f"controller.disturbance_learning_rates ({law}): flown as given on the simulated "
-                f"vehicle with its noise, {count} the trajectory (seed {seed}: {what}); {advice}")
-    given = scenario.controller.disturbance_learning_rates[axis]
-    return (f"controller.disturbance_learning_rates ({AXES[axis]}, {law}): flown at {FLOWN_MARGIN:g} "
-            f"times {given:g} on the simulated vehicle with its noise, {count} the trajectory "
-            f"(seed {seed}: {what}); {advice}")
+    # as given if that strays, else the raise that strays on the most seeds
+    what = None if None in lost else max(lost, key=lambda w: len(lost[w]))
+    (seed, how), count = lost[what][0], f"{len(lost[what])} of {len(FLOWN_SEEDS)} seeds"
+    named, flown = (t.format(law=law, m=FLOWN_MARGIN) for t in _RAISED[what])
+    return (f"{named}: {flown} on the simulated vehicle with its noise, {count} strayed more than "
+            f"{FLOWN_HOLD:g} m from the trajectory (seed {seed}: {how}); lower the learning rates "
+            f"(disturbance_, position_, velocity_learning_rates) or gains, or set "
+            f"controller.allow_unstable = true")
 
 
 def format_analysis(result: dict[str, AxisAnalysis], flown: dict | None = None) -> str:

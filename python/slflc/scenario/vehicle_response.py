@@ -38,6 +38,9 @@ HOVER_TOLERANCE = 0.5
 #: loop cannot see their effect: :func:`slflc.scenario.stability.flown_refusal` flies them)
 UNMODELLED_NOISE = ("velocity_noise", "gyro_vibration", "level_wander", "dropout_rate",
                     "setpoint_jitter")
+#: the [sensors] keys that add noise (the identification switches them off too)
+SENSOR_NOISE = ("position_noise", "attitude_noise", "gyro_noise", "fault_probability",
+                "accelerometer_noise")
 #: the fit's bounds: delay (s), natural frequency (rad/s), damping, drag (1/s)
 BOUNDS = ((0.0, 1.0, 0.1, 1e-3), (0.3, 300.0, 5.0, 5.0))
 
@@ -144,8 +147,7 @@ def identification_scenario(scenario: Scenario) -> Scenario:
     """The scenario's vehicle as the identification flies it: without noise, disturbances or
     sensor faults, hovering at the trajectory's centre, trimmed by FLC's offsets d_hat(0)."""
     d = scenario.model_dump()
-    d["sensors"].update(position_noise=0.0, attitude_noise=0.0, gyro_noise=0.0,
-                        fault_probability=0.0, accelerometer_noise=0.0)
+    d["sensors"].update(dict.fromkeys(SENSOR_NOISE, 0.0))
     d["unmodelled"].update(dict.fromkeys(UNMODELLED_NOISE, 0.0))
     d["disturbances"] = {}
     d["controllers"] = ["flc"]
