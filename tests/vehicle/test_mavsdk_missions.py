@@ -46,6 +46,9 @@ class Session:
         self.telemetry, self.action = Telemetry(self.system), Action(self.system)
         self.mission, self.offboard = Mission(self.system), Offboard(self.system)
         assert wait_for(lambda: self.telemetry.health().is_armable, timeout=20.0)
+        # MAVSDK's position is NaN until the first GLOBAL_POSITION_INT arrives (on a busy host
+        # that can be after the vehicle reports itself armable)
+        assert wait_for(lambda: math.isfinite(self.telemetry.position().latitude_deg), timeout=20.0)
         self.home = self.telemetry.position()
         self.track: list[tuple] = []  # (north, east, down, tilt deg) sampled at 20 Hz
         self._sampling = True
