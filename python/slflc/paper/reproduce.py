@@ -16,6 +16,7 @@ from tqdm import tqdm
 from slflc import _core
 from slflc.experiments import campaign, campaign_flight, campaign_spec
 from slflc.sim import flight
+from slflc.sim.status import FAILED, flight_exit_code
 from slflc.report import plots, prose, runs
 from slflc.report.flight_report import Report
 from slflc.report.statistics import growth_comparison, growth_interval
@@ -386,6 +387,10 @@ def _statistics_summary(statistics, specs, laws, out_dir: Path) -> dict:
                          for study, g in (("mass_drop", mass), ("wind", wind))},
         "stats_growth_paired": {study: _growth_comparisons(g, laws)
                                 for study, g in (("mass_drop", mass), ("wind", wind))},
+        # the runs that ended early (crashed, diverged), per campaign and law
+        "stats_failed": {study: {law: sum(1 for r in statistics[study] if r["law"] == law
+                                          and flight_exit_code(r["exit_status"]) == FAILED)
+                                 for law in laws} for study in ("mass_drop", "wind")},
     }
 
 
@@ -691,7 +696,12 @@ def _report_statistics(rep: Report, summary: dict, out_dir: Path) -> None:
             for study in ("mass_drop", "wind") for law, value in growth[study].items()]
     runs = {len(values) for study in ("stats_mass_drop", "stats_wind")
             for level in summary.get(study, {}).values() for values in level.values()}
-    per_level = f" ({'/'.join(str(n) for n in sorted(runs))} runs a level)" if runs else ""
+    failed = {(study, law): n for study, by_law in summary.get("stats_failed", {}).items()
+              for law, n in by_law.items() if n}
+    per_level = (f" ({'/'.join(str(n) for n in sorted(runs))} runs a level; "
+                 + ("ended early: " + ", ".join(f"{LAW_LABELS[law]} {n} in {study}"
+                                                for (study, law), n in failed.items())
+                    if failed else "none ended early") + ")") if runs else ""
     rep.paragraph(
         "Rise of the median per-run mean Euclidean error from the lowest to the highest level "
         f"(m), with its 95 % bootstrap interval over the runs{per_level}; the paper reports that "

@@ -978,10 +978,19 @@ def remark12_sentence(sweeps: Mapping[str, Sequence[Mapping]], reference: float 
             continue
         first = next((r["alpha_d"] for r in rows
                       if r["alpha_d"] > reference and r["d_hat_oscillation"] >= factor * base), None)
+        # over seeds, a rate's interval may straddle the line: say where it first clears it
+        cleared = next((r["alpha_d"] for r in rows if r["alpha_d"] > reference and
+                        (r.get("d_hat_oscillation_ci95") or [r["d_hat_oscillation"]])[0] >= factor * base), None)
+        straddles = [r["alpha_d"] for r in rows if r["alpha_d"] > reference and r.get("d_hat_oscillation_ci95")
+                     and r["d_hat_oscillation_ci95"][0] < factor * base <= r["d_hat_oscillation_ci95"][1]]
         top = rows[-1]
-        parts.append(f"on the {model} vehicle " + (
-            f"from alpha_d = {first:g}" if first is not None else
-            f"nowhere up to alpha_d = {top['alpha_d']:g} ({top['d_hat_oscillation'] / base:.1f} times)"))
+        text = (f"from alpha_d = {first:g}" if first is not None else
+                f"nowhere up to alpha_d = {top['alpha_d']:g} ({top['d_hat_oscillation'] / base:.1f} times)")
+        if cleared is not None and cleared != first:
+            text += f" (its interval clears it from {cleared:g})"
+        if straddles:
+            text += f" (at {listing([f'{a:g}' for a in straddles])} the interval straddles it)"
+        parts.append(f"on the {model} vehicle " + text)
     seeds = next((rows[0].get("seeds") for rows in sweeps.values() if rows), None)
     over = f" (means over {seeds} seeds)" if seeds and seeds > 1 else ""
     sentence = ("Remark 12 (the paper saw d_hat oscillate at high frequency for alpha_d above 0.5): "

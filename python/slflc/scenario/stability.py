@@ -349,7 +349,7 @@ _RAISED = {None: ("controller ({law})", "flown as given"),
            1: ("controller.disturbance_learning_rates (y, {law})", "flown with {m:g} times y's"),
            2: ("controller.disturbance_learning_rates (z, {law})", "flown with {m:g} times z's"),
            "gains": ("controller.position_learning_rates and velocity_learning_rates ({law})",
-                     "flown with {m:g} times them")}
+                     "flown with {m:g} times the gain learning rates")}
 
 
 @lru_cache(maxsize=128)
@@ -366,13 +366,16 @@ def _flown_verdict(key: str, law: str) -> str | None:
             lost.setdefault(what, []).append((seed, how))
     if not lost:
         return None
-    # as given if that strays, else the raise that strays on the most seeds
+    # as given if that strays, else the raise that strays on the most seeds, the others beside it
     what = None if None in lost else max(lost, key=lambda w: len(lost[w]))
     (seed, how), count = lost[what][0], f"{len(lost[what])} of {len(FLOWN_SEEDS)} seeds"
     named, flown = (t.format(law=law, m=FLOWN_MARGIN) for t in _RAISED[what])
+    others = [f"{_RAISED[w][1].format(m=FLOWN_MARGIN).removeprefix('flown ')} on {len(lost[w])}"
+              for w in _RAISED if w in lost and w != what and w is not None]
+    also = f"; it strayed also {', '.join(others)}" if what is not None and others else ""
     return (f"{named}: {flown} on the simulated vehicle with its noise, {count} strayed more than "
-            f"{FLOWN_HOLD:g} m from the trajectory (seed {seed}: {how}); lower the learning rates "
-            f"(disturbance_, position_, velocity_learning_rates) or gains, or set "
+            f"{FLOWN_HOLD:g} m from the trajectory (seed {seed}: {how}{also}); lower the learning "
+            f"rates (disturbance_, position_, velocity_learning_rates) or gains, or set "
             f"controller.allow_unstable = true")
 
 
