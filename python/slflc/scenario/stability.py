@@ -16,7 +16,9 @@ For each axis of a scenario this reports
 - ``predicted_alpha_d``: the disturbance learning rate at which that loop loses stability.
 
 A scenario whose loop with the identified response is unstable on an axis is refused
-(:func:`sampled_refusal`).
+(:func:`sampled_refusal`); on a vehicle noisier than the idealised one, whose noise that linear
+loop cannot see, so is one whose short flights of the simulated vehicle stray
+(:func:`flown_refusal`).
 
 Each axis' loop is also available as a python-control ``StateSpace`` (:func:`closed_loop`).
 """
@@ -235,8 +237,8 @@ ALPHA_D_MARGIN = 1.2
 def sampled_refusal(scenario: Scenario, law: str = "sl_flc") -> str | None:
     """Why the scenario's SL-FLC would not fly, naming the scenario key: its sampled loop with
     the vehicle's identified response is unstable on an axis, or loses stability below
-    ALPHA_D_MARGIN times its alpha_d, or (on a vehicle with unmodelled noise) flown as given or
-    with an axis' alpha_d raised it loses the trajectory (:func:`flown_refusal`); None when
+    ALPHA_D_MARGIN times its alpha_d, or (on a vehicle noisier than the idealised one) its
+    flights, as given or with its learning rates raised, stray (:func:`flown_refusal`); None when
     it would fly, or when the scenario sets ``allow_unstable``. ``law``: the law named, SL-FLC
     or pid_equivalent (its frozen-gain PID, the same sampled loop). (Whether it flies at all is
     the caller's: checks.check_law.)"""
