@@ -105,7 +105,7 @@ def test_on_the_noisy_vehicle_the_refusal_flies_what_the_linear_loop_cannot_see(
     assert "10 of 10 seeds strayed more than 0.5 m from the trajectory" in reason
     assert stability.sampled_refusal(_calibrated("case_III_wind")) is None
     # the idealised vehicle adds no noise: nothing is flown for it
-    assert not stability.has_unmodelled_noise(load_scenario(CASE_III, sampled_check=False))
+    assert not stability.noisier_than_idealised(load_scenario(CASE_III, sampled_check=False))
 
 
 def test_the_flights_guard_the_gain_learning_rates_and_sensor_noise_too():
@@ -129,7 +129,7 @@ def test_the_flights_guard_the_gain_learning_rates_and_sensor_noise_too():
     data = load_scenario(CASE_III, sampled_check=False).model_dump(exclude_unset=True)
     data.setdefault("sensors", {})["position_noise"] = 0.05
     noisy = parse_scenario(data, "noisy", sampled_check=False)
-    assert stability.has_unmodelled_noise(noisy)
+    assert stability.noisier_than_idealised(noisy)
     assert onset.loses_the_trajectory(onset.with_alpha_d(noisy, list(noisy.controller.disturbance_learning_rates)))
     assert stability.sampled_refusal(noisy) is not None
 

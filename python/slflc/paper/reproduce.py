@@ -374,17 +374,16 @@ def _statistics_summary(statistics, specs, laws, out_dir: Path) -> dict:
                    "steady-state mean Euclidean error (m)")
     plots.box_plot(wind, figures / "fig12_wind.png",
                    "Fig. 12: mean Euclidean error, three fan speeds x 10 runs")
+    # each law's growth with its bootstrap interval, and the comparisons the prose words
+    growth = {study: {law: growth_interval(g, law) for law in laws}
+              for study, g in (("mass_drop", mass), ("wind", wind))}
     return {
         "stats_mass_drop": mass,
         "stats_mass_drop_steady_state": mass_ss,
         "stats_wind": wind,
-        "stats_growth_m": {
-            "mass_drop": {law: case_studies.growth(mass, law) for law in laws},
-            "wind": {law: case_studies.growth(wind, law) for law in laws},
-        },
-        # each law's growth with its bootstrap interval, and the comparisons the prose words
-        "stats_growth": {study: {law: growth_interval(g, law) for law in laws}
-                         for study, g in (("mass_drop", mass), ("wind", wind))},
+        "stats_growth_m": {study: {law: g["growth_m"] for law, g in by_law.items()}
+                           for study, by_law in growth.items()},
+        "stats_growth": growth,
         "stats_growth_paired": {study: _growth_comparisons(g, laws)
                                 for study, g in (("mass_drop", mass), ("wind", wind))},
         # the runs that ended early (crashed, diverged), per campaign and law

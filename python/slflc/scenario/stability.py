@@ -284,7 +284,7 @@ FLOWN_HOLD = 0.5 * LOST
 _IDEAL_SENSORS = Sensors()
 
 
-def has_unmodelled_noise(scenario: Scenario) -> bool:
+def noisier_than_idealised(scenario: Scenario) -> bool:
     """Whether the scenario's vehicle is noisier than the idealised one in what the identified
     response leaves out: an [unmodelled] noise key above 0
     (:data:`slflc.scenario.vehicle_response.UNMODELLED_NOISE`: the calibrated vehicle, or one
@@ -295,7 +295,7 @@ def has_unmodelled_noise(scenario: Scenario) -> bool:
 
 def flown_refusal(scenario: Scenario, law: str = "sl_flc") -> str | None:
     """Why ``law`` (SL-FLC or its PID) would not fly a vehicle noisier than the idealised one
-    (:func:`has_unmodelled_noise`): flown on each of FLOWN_SEEDS as given, with FLOWN_MARGIN
+    (:func:`noisier_than_idealised`): flown on each of FLOWN_SEEDS as given, with FLOWN_MARGIN
     times one axis' disturbance learning rate (each axis in turn), or with FLOWN_MARGIN times
     its gain learning rates (eq. 17's, position and velocity, every axis), a flight ends early
     or strays more than FLOWN_HOLD from the trajectory; None when every flight holds, or when
@@ -308,7 +308,7 @@ def flown_refusal(scenario: Scenario, law: str = "sl_flc") -> str | None:
     vehicle do see it; they cost about 10 ms each, and the verdict is cached per configuration.
     A flight check is a sample: a configuration it accepts can still lose the trajectory on a
     rare seed, which the margins (on the rates and on the distance) make rarer."""
-    if not has_unmodelled_noise(scenario):
+    if not noisier_than_idealised(scenario):
         return None
     key = scenario.model_dump(mode="json")
     key.pop("seed")
