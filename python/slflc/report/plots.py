@@ -36,12 +36,22 @@ def _color(name: str) -> str | None:
     return COLORS.get(name)
 
 
+def tight_layout(fig) -> None:
+    """``fig.tight_layout()``, then without the placeholder layout engine it leaves behind: with
+    one, savefig lays the finished figure out again in a draw of its own (a third of its time)."""
+    from matplotlib.layout_engine import PlaceHolderLayoutEngine
+
+    fig.tight_layout()
+    if isinstance(fig.get_layout_engine(), PlaceHolderLayoutEngine):
+        fig._layout_engine = None  # no public way back to "none" once an engine was set
+
+
 def fit_texts(fig) -> None:
     """Lay ``fig`` out tightly with every title and label inside the canvas: a title (the
     figure's, or an axes') wider than the room it has is wrapped onto more lines, and the layout is
     done again (a first tight layout can leave an axis label off the edge: the ticks it measured
     change once the axes have moved)."""
-    fig.tight_layout()
+    tight_layout(fig)
     renderer = fig.canvas.get_renderer()
     suptitle = getattr(fig, "_suptitle", None)
     titles = [(suptitle, 0.96 * fig.bbox.width)] if suptitle is not None and suptitle.get_text() else []
@@ -52,7 +62,7 @@ def fit_texts(fig) -> None:
         while text.get_window_extent(renderer).width > room and width > 12:
             width = int(width * 0.85)
             text.set_text(textwrap.fill(original, width))
-    fig.tight_layout()
+    tight_layout(fig)
 
 
 class _PanelFiles:
