@@ -433,14 +433,33 @@ void bind_configuration(nb::module_& m) {
           "config"_a, "None if the core accepts `config`, else its one-line reason.");
 }
 
-// A flight's log as Python sees it: {'columns': {name: array} (empty without `columns`),
+// The fields a caller asks for: True (all of the simulation's), False (none: summary-only) or
+// a sequence of field names (each one of the simulation's, else a ValueError naming it).
+RecordSelection record_selection(const nb::object& columns) {
+    if (nb::isinstance<nb::bool_>(columns))
+        return nb::cast<bool>(columns) ? RecordSelection::every() : RecordSelection::none();
+    if (nb::isinstance<nb::str>(columns) || !nb::isinstance<nb::sequence>(columns))
+        throw nb::value_error("columns: must be True, False or a sequence of field names");
+    RecordSelection selection;
+    for (nb::handle name : columns) {
+        if (!nb::isinstance<nb::str>(name))
+            throw nb::value_error("columns: must be True, False or a sequence of field names");
+        const std::string text = nb::cast<std::string>(name);
+        const int i = simulated_field(text.c_str());
+        if (i < 0)
+            throw nb::value_error(("columns: " + text + " is not a field the simulation records "
+                                   "(flight_record() lists them)").c_str());
+        selection.keep[i] = true;
+    }
+    return selection;
+}
+
+// A flight's log as Python sees it: {'columns': {name: array} (the fields `columns` keeps),
 // 'exit', 'exit_status' and the counters}.
-nb::dict flight_dict(FlightLog&& log, bool columns) {
+nb::dict flight_dict(FlightLog&& log, const RecordSelection& columns) {
     nb::dict record;
-    if (columns)
-        for (int i = 0; i < flight_record_size; ++i)
-            if (flight_record[i].recorded != Recorded::flight)
-                record[flight_record[i].name] = to_numpy(std::move(log.record.column(i)));
+    for (int i = 0; i < flight_record_size; ++i)
+        if (columns.keep[i]) record[flight_record[i].name] = to_numpy(std::move(log.record.column(i)));
     nb::dict d;
     d["columns"] = record;
     d["exit"] = log.status;
@@ -482,22 +501,23 @@ void bind_simulation(nb::module_& m) {
             }
             if (log.status == ExitStatus::invalid_configuration)
                 throw nb::value_error(log.exit_status.c_str());
-            return flight_dict(std::move(log), true);
+            return flight_dict(std::move(log), RecordSelection::every());
         },
         "config"_a, "Fly the closed loop; returns {'columns': {name: array}, 'exit_status': ...}.");
     m.def(
         "simulate_many",
-        [](const std::vector<FlightConfig>& configs, int threads, bool columns) {
+        [](const std::vector<FlightConfig>& configs, int threads, const nb::object& columns) {
             if (threads < 0 || threads > 1024)
                 throw nb::value_error("threads: must be in [0, 1024] (0: every core)");
+            const RecordSelection selection = record_selection(columns);
             std::vector<BatchFlight> flights;
             {
                 nb::gil_scoped_release release;
-                flights = simulate_many(configs, threads, columns);
+                flights = simulate_many(configs, threads, selection);
             }
             nb::list runs;
             for (BatchFlight& f : flights) {
-                nb::dict d = flight_dict(std::move(f.log), columns);
+                nb::dict d = flight_dict(std::move(f.log), selection);
                 d["wall_s"] = f.wall_s;
                 runs.append(d);
             }
@@ -505,9 +525,10 @@ void bind_simulation(nb::module_& m) {
         },
         "configs"_a, "threads"_a = 0, "columns"_a = true,
         "Fly each config on `threads` threads (0: every core) without the GIL; a list of "
-        "simulate_flight()'s dicts in order, with each flight's 'wall_s' (columns=False: "
-        "summary-only flights, the record neither filled nor returned). A config the core refuses is a run whose 'exit' is "
-        "invalid_configuration and whose 'exit_status' says why.");
+        "simulate_flight()'s dicts in order, with each flight's 'wall_s'. `columns`: the fields "
+        "recorded and returned, True (all), False (summary-only flights, the record neither "
+        "filled nor returned) or a sequence of names. A config the core refuses is a run whose "
+        "'exit' is invalid_configuration and whose 'exit_status' says why.");
 }
 
 }  // namespace

@@ -85,6 +85,29 @@ TEST(SimulateMany, ASummaryOnlyFlightHasTheSameOutcomeAndNoRecord) {
     }
 }
 
+TEST(SimulateMany, ASelectionRecordsOnlyItsFieldsAndTheSameValues) {
+    std::vector<FlightConfig> configs = seeded_flights(2);
+    configs[1].unmodelled.velocity_noise = 0.02;  // noise drawn in flight: the streams must agree
+    RecordSelection some;
+    for (const char* name : {"time", "x", "roll", "tilt_cmd", "thrust"}) some.keep[simulated_field(name)] = true;
+    const std::vector<BatchFlight> full = simulate_many(configs, 2);
+    const std::vector<BatchFlight> part = simulate_many(configs, 2, some);
+    for (std::size_t f = 0; f < configs.size(); ++f) {
+        EXPECT_EQ(part[f].log.status, full[f].log.status);
+        EXPECT_EQ(part[f].log.physics_steps, full[f].log.physics_steps);
+        for (int i = 0; i < flight_record_size; ++i) {
+            if (some.keep[i])
+                EXPECT_EQ(part[f].log.record.column(i), full[f].log.record.column(i)) << flight_record[i].name;
+            else
+                EXPECT_TRUE(part[f].log.record.column(i).empty()) << flight_record[i].name;
+        }
+    }
+    EXPECT_LT(simulated_field("loop_jitter"), 0);  // the runtime's own field
+    EXPECT_LT(simulated_field("no_such_field"), 0);
+    EXPECT_FALSE(RecordSelection::none().any());
+    EXPECT_TRUE(RecordSelection::every().keep[simulated_field("rotor6")]);
+}
+
 TEST(SimulateMany, AnEmptyBatchAndMoreThreadsThanFlights) {
     EXPECT_TRUE(simulate_many({}, 4).empty());
     EXPECT_EQ(batch_threads(8, 3), 3);

@@ -110,6 +110,20 @@ def test_two_worker_cluster_and_an_existing_scheduler_give_the_same_rows_as_seri
     assert (pivot["sl_flc"] < pivot["flc"]).all()
 
 
+def test_the_rows_are_the_same_whether_the_flights_keep_their_time_series(tmp_path):
+    """Without time series a flight records only what its row's metrics read
+    (campaign_flight.METRIC_COLUMNS): the rows are the whole record's, to the bit."""
+    campaign = campaign_spec.load_campaign(write(tmp_path, SMALL))
+    kept = campaign_spec.load_campaign(write(tmp_path, SMALL + "[output]\ntime_series = true\n",
+                                             "kept.toml"))
+    lean = campaigns.run_campaign(campaign, tmp_path / "lean", "serial", progress=False)
+    full = campaigns.run_campaign(kept, tmp_path / "full", "serial", progress=False)
+    assert len(list((tmp_path / "full").rglob("*.parquet"))) > len(list((tmp_path / "lean").rglob("*.parquet")))
+    a, b = ([rows.drop(columns=["flight_s", "hash"]).sort_values("index").reset_index(drop=True)
+             for rows in (lean.rows, full.rows)])
+    pd.testing.assert_frame_equal(a, b, check_exact=True)
+
+
 KILLER = """
 import os, signal, sys
 from slflc.experiments import campaign as campaigns, campaign_spec

@@ -55,3 +55,29 @@ def test_the_core_refuses_a_bad_config_in_its_run_without_raising():
     assert summary["columns"] == {} and summary["physics_steps"] == runs[0]["physics_steps"]
     with pytest.raises(ValueError, match="threads"):
         _core.simulate_many([good], threads=-1)
+
+
+def test_a_flight_records_only_the_columns_asked_for_with_the_same_values():
+    """The campaign's and the seed study's flights record what their metrics read: the values
+    are the whole record's, and the metrics the same to the bit."""
+    scenario = _scenario()
+    full, part = (flight.simulate_many([(scenario, "sl_flc", 2)], threads=1, columns=c)[0]
+                  for c in (True, flight.METRIC_COLUMNS))
+    assert part.state_names == ("x", "y", "z") and part.gain_names == ()
+    assert set(part.signals) == set()
+    assert flight.metrics(part) == flight.metrics(full)
+    for name in flight.METRIC_COLUMNS[1:]:
+        np.testing.assert_array_equal(part.signal(name), full.signal(name))
+
+
+@pytest.mark.parametrize("columns", [False, ["x", "y"], "time", [1, 2], None])
+def test_columns_that_are_not_a_list_of_fields_with_time_are_refused(columns):
+    with pytest.raises(InputError, match="columns"):
+        flight.simulate_many([(_scenario(), "flc")], threads=1, columns=columns)
+
+
+def test_the_core_names_a_column_it_does_not_record():
+    good = flight_config(_scenario(), "flc")
+    for bad in (["time", "loop_jitter"], ["time", "no_such_field"]):
+        with pytest.raises(ValueError, match=f"columns: {bad[1]}"):
+            _core.simulate_many([good], threads=1, columns=bad)

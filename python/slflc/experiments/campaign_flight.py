@@ -26,6 +26,12 @@ METRICS = ("mean_euclidean_error_m", "mean_abs_z_error_m", "max_euclidean_error_
            "final_d_hat_w")
 
 
+#: the record's fields :func:`flight_metrics` reads: a batch whose flights keep no time series
+#: records only these
+METRIC_COLUMNS = (*flight.METRIC_COLUMNS, "a_cmd_x", "a_cmd_y", "a_cmd_z", "tilt_cmd", "tilt_limited",
+                  "thrust_limited", *flight.GAIN_NAMES, *flight.DISTURBANCE_NAMES)
+
+
 def flight_metrics(response, duration: float) -> dict:
     """A flight's row metrics: the paper's errors and the counters (see :data:`METRICS`)."""
     e = flight.euclidean_error(response)
@@ -78,7 +84,8 @@ def fly_batch(batch: list[Flight], series_dir: str | None = None, threads: int =
     started = time.perf_counter()
     scenarios = [_parsed(f) for f in batch]
     runs = [(s, f.law) for s, f in zip(scenarios, batch) if not isinstance(s, Exception)]
-    flown = iter(flight.simulate_many(runs, threads))
+    series = series_dir is not None and any(f.time_series for f in batch)
+    flown = iter(flight.simulate_many(runs, threads, True if series else list(METRIC_COLUMNS)))
     rows = [_row(f, s if isinstance(s, Exception) else next(flown), s, series_dir)
             for f, s in zip(batch, scenarios)]
     around = (time.perf_counter() - started - sum(r["flight_s"] for r in rows)) / max(len(rows), 1)

@@ -73,7 +73,7 @@ def fly_many(jobs) -> list[dict]:
         if (c, m, law, g, a) not in made:
             made[c, m, law, g, a] = scenario(c, m, law, g, a)
     flown = flight.simulate_many([(made[c, m, law, g, a], law, seed) for c, m, law, seed, g, a in jobs],
-                                 threads=1)
+                                 threads=1, columns=flight.METRIC_COLUMNS)
     rows = []
     for (case, vehicle_model, law, seed, gains, airframe), r in zip(jobs, flown):
         if isinstance(r, Exception):

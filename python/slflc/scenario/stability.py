@@ -244,6 +244,20 @@ def sampled_refusal(scenario: Scenario, law: str = "sl_flc") -> str | None:
     the caller's: checks.check_law.)"""
     if scenario.controller.allow_unstable:
         return None
+    return _sampled_verdict(_configuration_key(scenario), law)
+
+
+def _configuration_key(scenario: Scenario) -> str:
+    """The scenario as JSON without its seed: what the checks' verdicts depend on (a study
+    over seeds checks one configuration once)."""
+    key = scenario.model_dump(mode="json")
+    key.pop("seed")
+    return json.dumps(key, sort_keys=True)
+
+
+@lru_cache(maxsize=256)
+def _sampled_verdict(key: str, law: str) -> str | None:
+    scenario = Scenario.model_validate(json.loads(key))
     reason = _linear_refusal(scenario, law)
     return reason if reason is not None else flown_refusal(scenario, law)
 
@@ -310,9 +324,7 @@ def flown_refusal(scenario: Scenario, law: str = "sl_flc") -> str | None:
     rare seed, which the margins (on the rates and on the distance) make rarer."""
     if not noisier_than_idealised(scenario):
         return None
-    key = scenario.model_dump(mode="json")
-    key.pop("seed")
-    return _flown_verdict(json.dumps(key, sort_keys=True), law)
+    return _flown_verdict(_configuration_key(scenario), law)
 
 
 def _raised(scenario: Scenario, what: int | str | None) -> Scenario:
@@ -329,6 +341,10 @@ def _raised(scenario: Scenario, what: int | str | None) -> Scenario:
         rates[what] *= FLOWN_MARGIN
         update = {"disturbance_learning_rates": tuple(rates)}
     return scenario.model_copy(update={"controller": c.model_copy(update=update)})
+
+
+#: what _how_lost reads of a flight's record (the flights record nothing else)
+_HOLD_COLUMNS = ["time", *AXES, *(f"{a}_ref" for a in AXES)]
 
 
 def _how_lost(run: dict) -> str | None:
@@ -360,7 +376,7 @@ def _flown_verdict(key: str, law: str) -> str | None:
     flights = [(what, seed) for what in _RAISED for seed in FLOWN_SEEDS]
     configs = [configuration.flight_config(_raised(scenario, what), law, seed) for what, seed in flights]
     lost: dict = {}  # what was raised -> [(seed, how), ...]
-    for (what, seed), run in zip(flights, _core.simulate_many(configs, 0, True)):
+    for (what, seed), run in zip(flights, _core.simulate_many(configs, 0, _HOLD_COLUMNS)):
         if run["exit"] == _core.ExitStatus.invalid_configuration:
             return f"controller: {run['exit_status']}"
         how = _how_lost(run)

@@ -33,24 +33,36 @@ def response_from_columns(label: str, columns: dict, exit_status: str, status: s
     """A Response from flight-record columns (simulation and real flights alike).
 
     ``status`` is the core's ExitStatus name; by default it is read from ``exit_status``'s first
-    word (for logs of real flights, which end in words)."""
+    word (for logs of real flights, which end in words). A block holds the signals of its names
+    that ``columns`` has (a flight that recorded only some fields: :func:`simulate_many`'s
+    ``columns``)."""
     grouped = set(STATE_NAMES) | set(INPUT_NAMES) | set(GAIN_NAMES) | set(DISTURBANCE_NAMES)
     grouped |= set(REFERENCE_NAMES) | {"time"}
     if status is None:
         status = "completed" if exit_status.startswith("completed") else "failed"
+    samples = len(columns["time"])
+
+    def block(names):
+        present = tuple(n for n in names if n in columns)
+        rows = np.vstack([columns[n] for n in present]) if present else np.empty((0, samples))
+        return rows, present
+
+    (states, state_names), (inputs, input_names) = block(STATE_NAMES), block(INPUT_NAMES)
+    (gains, gain_names), (disturbance, disturbance_names) = block(GAIN_NAMES), block(DISTURBANCE_NAMES)
+    reference, reference_names = block(REFERENCE_NAMES)
     return Response(
         label=label,
         time=columns["time"],
-        states=np.vstack([columns[n] for n in STATE_NAMES]),
-        state_names=STATE_NAMES,
-        inputs=np.vstack([columns[n] for n in INPUT_NAMES]),
-        input_names=INPUT_NAMES,
-        gains=np.vstack([columns[n] for n in GAIN_NAMES]),
-        gain_names=GAIN_NAMES,
-        disturbance_estimate=np.vstack([columns[n] for n in DISTURBANCE_NAMES]),
-        disturbance_names=DISTURBANCE_NAMES,
-        reference=np.vstack([columns[n] for n in REFERENCE_NAMES]),
-        reference_names=REFERENCE_NAMES,
+        states=states,
+        state_names=state_names,
+        inputs=inputs,
+        input_names=input_names,
+        gains=gains,
+        gain_names=gain_names,
+        disturbance_estimate=disturbance,
+        disturbance_names=disturbance_names,
+        reference=reference,
+        reference_names=reference_names,
         signals={k: np.asarray(v) for k, v in columns.items() if k not in grouped},
         status=status,
         exit_status=exit_status,
@@ -102,13 +114,27 @@ def _response(law: str, run: dict) -> Response:
     )
 
 
-def simulate_many(runs, threads: int = 0) -> list:
+#: the fields :func:`metrics` reads: a flight flown for its metrics alone records only these
+METRIC_COLUMNS = ("time", *POSITION, *REFERENCE_NAMES)
+
+
+def simulate_many(runs, threads: int = 0, columns=True) -> list:
     """Fly each ``(scenario, law)`` or ``(scenario, law, seed)`` of ``runs`` in one call to the
     core, on ``threads`` threads (0: every core) without the GIL.
+
+    ``columns``: the record's fields each flight records, True for all of them or a sequence of
+    names (``time`` among them; e.g. :data:`METRIC_COLUMNS`). Writing the whole record is about
+    a fifth of a flight's time; the flights themselves are the same either way.
 
     Returns, in order, for each run its :class:`Response` (``info['wall_s']``: the flight's own
     time) or the exception that refused it (an :class:`InputError`, or the ValueError of a
     configuration the core refuses), as :func:`simulate` would have raised it."""
+    if columns is not True:
+        names = tuple(columns) if isinstance(columns, (list, tuple)) else ()
+        if "time" not in names or not all(isinstance(n, str) for n in names):
+            raise InputError(f"columns: must be True or a list of field names with time among "
+                             f"them (got {columns!r})")
+        columns = names
     results, configs, laws = [], [], []
     for run in runs:
         scenario, law, seed = (*run, None)[:3]
@@ -118,7 +144,7 @@ def simulate_many(runs, threads: int = 0) -> list:
             results.append(None)
         except InputError as exc:
             results.append(exc)
-    flown = iter(zip(laws, _core.simulate_many(configs, threads)))
+    flown = iter(zip(laws, _core.simulate_many(configs, threads, columns)))
     for i, result in enumerate(results):
         if result is None:
             law, run = next(flown)

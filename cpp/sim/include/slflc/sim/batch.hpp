@@ -26,15 +26,15 @@ struct BatchFlight {
     double wall_s = 0.0;
 };
 
-// The flight of `cfg`, or the reason check() refuses it.
-inline FlightLog checked_flight(const FlightConfig& cfg, bool record = true) {
+// The flight of `cfg` recording the fields `columns` keeps, or the reason check() refuses it.
+inline FlightLog checked_flight(const FlightConfig& cfg, const RecordSelection& columns = RecordSelection::every()) {
     if (const ConfigCheck c = check(cfg); !c) {
         FlightLog log;
         log.status = ExitStatus::invalid_configuration;
         log.exit_status = c.message;
         return log;
     }
-    return simulate_flight(cfg, record);
+    return simulate_flight(cfg, columns);
 }
 
 // The threads to use for `flights` flights when `threads` are asked for (0: every core).
@@ -44,9 +44,9 @@ inline int batch_threads(int threads, std::size_t flights) noexcept {
     return static_cast<int>(std::min<std::size_t>(static_cast<std::size_t>(n), std::max<std::size_t>(flights, 1)));
 }
 
-// `record` false: summary-only flights (simulate_flight()'s).
-inline std::vector<BatchFlight> simulate_many(const std::vector<FlightConfig>& configs, int threads = 0,
-                                              bool record = true) {
+// Each flight records the fields `columns` keeps (none: summary-only flights).
+inline std::vector<BatchFlight> simulate_many(const std::vector<FlightConfig>& configs, int threads,
+                                              const RecordSelection& columns) {
     std::vector<BatchFlight> flights(configs.size());
     std::atomic<std::size_t> next{0};
     std::exception_ptr failure;
@@ -55,7 +55,7 @@ inline std::vector<BatchFlight> simulate_many(const std::vector<FlightConfig>& c
         for (std::size_t i; (i = next.fetch_add(1)) < configs.size();) {
             try {
                 const auto start = std::chrono::steady_clock::now();
-                flights[i].log = checked_flight(configs[i], record);
+                flights[i].log = checked_flight(configs[i], columns);
                 flights[i].wall_s =
                     std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
             } catch (...) {
@@ -81,6 +81,12 @@ inline std::vector<BatchFlight> simulate_many(const std::vector<FlightConfig>& c
     }
     if (failure) std::rethrow_exception(failure);
     return flights;
+}
+
+// `record` false: summary-only flights (simulate_flight()'s).
+inline std::vector<BatchFlight> simulate_many(const std::vector<FlightConfig>& configs, int threads = 0,
+                                              bool record = true) {
+    return simulate_many(configs, threads, record ? RecordSelection::every() : RecordSelection::none());
 }
 
 }  // namespace slflc::sim

@@ -140,11 +140,12 @@ struct RecordField {
 #define SLFLC_RECORD_INFO(NAME, UNIT, RECORDED, DESCRIPTION) \
     RecordField{#NAME, UNIT, Recorded::RECORDED, DESCRIPTION},
 #define SLFLC_RECORD_INDEX(NAME, UNIT, RECORDED, DESCRIPTION) NAME,
-// the simulation's fields, each appended to its own column (the others, chosen at compile time,
-// cost nothing)
-#define SLFLC_RECORD_APPEND(NAME, UNIT, RECORDED, DESCRIPTION)      \
-    if constexpr (Recorded::RECORDED != Recorded::flight)          \
-        columns_[static_cast<int>(RecordIndex::NAME)].push_back(s.NAME);
+// the simulation's fields that the selection keeps, each appended to its own column (the
+// runtime's fields, excluded at compile time, cost nothing)
+#define SLFLC_RECORD_APPEND(NAME, UNIT, RECORDED, DESCRIPTION)                             \
+    if constexpr (Recorded::RECORDED != Recorded::flight)                                 \
+        if (selection_.keep[static_cast<int>(RecordIndex::NAME)])                         \
+            columns_[static_cast<int>(RecordIndex::NAME)].push_back(s.NAME);
 
 // One sample of the flight record (NaN: not recorded).
 struct FlightSample {
@@ -156,14 +157,45 @@ inline constexpr int flight_record_size = sizeof(flight_record) / sizeof(flight_
 // Each field's place in flight_record.
 enum class RecordIndex : int { SLFLC_FLIGHT_RECORD(SLFLC_RECORD_INDEX) };
 
-// The record as columns: one vector per field that the simulation fills (others stay empty).
+// Which of the simulation's fields a flight records (the record written only where a caller
+// reads it: a campaign's metrics need a third of the fields, and writing all of them is a fifth
+// of a flight's time). every(): all of them; none(): a summary-only flight.
+struct RecordSelection {
+    bool keep[flight_record_size] = {};
+
+    static RecordSelection every() noexcept {
+        RecordSelection r;
+        for (int i = 0; i < flight_record_size; ++i) r.keep[i] = flight_record[i].recorded != Recorded::flight;
+        return r;
+    }
+    static RecordSelection none() noexcept { return {}; }
+    bool any() const noexcept {
+        for (bool k : keep)
+            if (k) return true;
+        return false;
+    }
+};
+
+// The index in flight_record of the simulation's field called `name`; -1 for any other name
+// (unknown, or a field only the flight runtime fills).
+inline int simulated_field(const char* name) noexcept {
+    for (int i = 0; i < flight_record_size; ++i)
+        if (std::strcmp(flight_record[i].name, name) == 0)
+            return flight_record[i].recorded == Recorded::flight ? -1 : i;
+    return -1;
+}
+
+// The record as columns: one vector per field that the simulation fills and the selection
+// keeps (others stay empty).
 class FlightRecorder {
 public:
-    void reserve(std::size_t rows) {
+    void reserve(std::size_t rows, const RecordSelection& selection = RecordSelection::every()) {
+        selection_ = selection;
         for (int i = 0; i < flight_record_size; ++i)
-            if (flight_record[i].recorded != Recorded::flight) columns_[i].reserve(rows);
+            if (selection_.keep[i]) columns_[i].reserve(rows);
     }
     void record(const FlightSample& s) { SLFLC_FLIGHT_RECORD(SLFLC_RECORD_APPEND) }
+    bool keeps(RecordIndex field) const noexcept { return selection_.keep[static_cast<int>(field)]; }
     std::vector<double>& column(int i) noexcept { return columns_[i]; }
     const std::vector<double>& column(int i) const noexcept { return columns_[i]; }
     // The column of the field called `name` (an empty one for an unknown name).
@@ -174,6 +206,7 @@ public:
     }
 
 private:
+    RecordSelection selection_ = RecordSelection::every();
     std::vector<double> columns_[flight_record_size];
     std::vector<double> none_;
 };
@@ -603,7 +636,10 @@ inline void record_sample(FlightRecorder& record, double t, const SimulatedVehic
                           const VehicleEstimate& est, const AttitudeThrustCommand& command) {
     const TricopterState& s = vehicle.state();
     const Environment& env = vehicle.environment();
-    const Euler att = to_euler(s.attitude);
+    // the fields with trigonometry of their own, worked out only where the record keeps them
+    const bool attitude = record.keeps(RecordIndex::roll) || record.keeps(RecordIndex::pitch) ||
+                          record.keeps(RecordIndex::yaw);
+    const Euler att = attitude ? to_euler(s.attitude) : Euler{};
     const Vec3 position = s.position, velocity = s.velocity;
     FlightSample r;
     r.time = t;
@@ -614,10 +650,10 @@ inline void record_sample(FlightRecorder& record, double t, const SimulatedVehic
     r.vx_est = est.velocity[0], r.vy_est = est.velocity[1], r.vz_est = est.velocity[2];
     r.roll_cmd = command.roll, r.pitch_cmd = command.pitch, r.yaw_cmd = command.yaw;
     r.thrust_cmd = command.thrust;
-    r.tilt_cmd = total_tilt(command.roll, command.pitch);
+    if (record.keeps(RecordIndex::tilt_cmd)) r.tilt_cmd = total_tilt(command.roll, command.pitch);
     r.tilt_limited = command.tilt_limited, r.thrust_limited = command.thrust_limited;
     r.roll = att.roll, r.pitch = att.pitch, r.yaw = att.yaw;
-    r.thrust = collective_thrust(vehicle.truth(), s);
+    if (record.keeps(RecordIndex::thrust)) r.thrust = collective_thrust(vehicle.truth(), s);
     r.k_x = controller.axis(0).k1(), r.k_y = controller.axis(1).k1();
     r.k_z = controller.axis(2).k1();
     r.k_u = controller.axis(0).k2(), r.k_v = controller.axis(1).k2();
@@ -643,9 +679,10 @@ inline void record_sample(FlightRecorder& record, double t, const SimulatedVehic
     record.record(r);
 }
 
-// The closed loop of `cfg`; `record` false keeps only the outcome and the counters (the record
-// is neither filled nor allocated: a summary-only flight).
-inline FlightLog simulate_flight(const FlightConfig& cfg, bool record = true) {
+// The closed loop of `cfg`, recording the fields `columns` keeps; with none, only the outcome
+// and the counters (the record is neither filled nor allocated: a summary-only flight).
+inline FlightLog simulate_flight(const FlightConfig& cfg, const RecordSelection& columns) {
+    const bool record = columns.any();
     FlightLog log;
     PositionController controller;
     if (auto c = controller.configure(cfg.position, cfg.axes[0], cfg.axes[1], cfg.axes[2]); !c) {
@@ -654,7 +691,7 @@ inline FlightLog simulate_flight(const FlightConfig& cfg, bool record = true) {
         return log;
     }
     const long steps = std::lround(cfg.duration * cfg.physics_hz);
-    if (record) log.record.reserve(static_cast<std::size_t>(cfg.duration * cfg.position_hz) + 2);
+    if (record) log.record.reserve(static_cast<std::size_t>(cfg.duration * cfg.position_hz) + 2, columns);
 
     SimulatedVehicle vehicle(cfg);
     ReferenceGenerator reference(cfg.trajectory, cfg.reference);
@@ -690,6 +727,11 @@ inline FlightLog simulate_flight(const FlightConfig& cfg, bool record = true) {
     log.mixer_saturations = vehicle.mixer_saturations();
     log.physics_steps = vehicle.physics_steps();
     return log;
+}
+
+// The whole record (`record` true) or a summary-only flight.
+inline FlightLog simulate_flight(const FlightConfig& cfg, bool record = true) {
+    return simulate_flight(cfg, record ? RecordSelection::every() : RecordSelection::none());
 }
 
 
