@@ -14,6 +14,7 @@ from slflc.paper import reproduce, second_order
 from slflc.scenario.configuration import flight_config
 from slflc.scenario.files import parse_scenario
 from slflc.experiments import campaign as campaigns, campaign_spec
+from slflc.experiments.campaign_flight import METRIC_COLUMNS
 
 
 def best_of(repeats: int, fn) -> float:
@@ -127,8 +128,11 @@ def slflc_batch(flights: int | None = None, repeats: int = 2) -> dict:
     scenario = parse_scenario({"duration": 60.0})
     configs = [flight_config(scenario, "sl_flc", seed) for seed in range(1, flights + 1)]
     wall = best_of(repeats, lambda: _core.simulate_many(configs, threads=0))
+    metrics = best_of(repeats, lambda: _core.simulate_many(configs, threads=0,
+                                                           columns=list(METRIC_COLUMNS)))
     summary = best_of(repeats, lambda: _core.simulate_many(configs, threads=0, columns=False))
     return {"slflc_batch_drone_s_per_s": flights * 60.0 / wall,
+            "slflc_batch_metric_columns_drone_s_per_s": flights * 60.0 / metrics,
             "slflc_batch_summary_drone_s_per_s": flights * 60.0 / summary,
             "slflc_batch_threads": threads, "slflc_batch_flights": flights}
 
@@ -234,6 +238,7 @@ def peers(quick: bool = False) -> dict:
 PEER_ROWS = {
     "slflc_flight_realtime_factor": "slflc: simulated s per wall s, one 60 s 8-shape SL-FLC flight, one core",
     "slflc_batch_drone_s_per_s": "slflc: drone-seconds per wall s, `simulate_many` on every core, with the records",
+    "slflc_batch_metric_columns_drone_s_per_s": "the same batch recording what a campaign row's metrics read (`columns=campaign_flight.METRIC_COLUMNS`)",
     "slflc_batch_summary_drone_s_per_s": "the same batch, summary-only (`columns=False`: no record)",
     "rotorpy_realtime_factor": "RotorPy: Multirotor (Crazyflie) + SE3Control at 100 Hz, one drone",
     "crazyflow_1_worlds_drone_s_per_s": "crazyflow 0.4 (JAX + MuJoCo, CPU): 1 world, state controller, 600 Hz physics",

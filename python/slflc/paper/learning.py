@@ -105,13 +105,24 @@ def noise_sweep(levels=NOISE, seeds=SEEDS) -> list[dict]:
     return rows
 
 
+#: what the hour-long flights record: the metrics' fields and the gains (the whole record of an
+#: hour is 150 MB a flight)
+LONG_FLIGHT_COLUMNS = (*flight.METRIC_COLUMNS, *flight.GAIN_NAMES)
+
+
 def long_flights(duration: float = LONG_FLIGHT_S) -> dict:
-    """Case III for ``duration`` s with the paper's learning and with the robust preset."""
-    out = {}
+    """Case III for ``duration`` s with the paper's learning and with the robust preset (both in
+    one call to the core; each records LONG_FLIGHT_COLUMNS)."""
+    names, runs = [], []
     for name, robust in (("paper", False), ("robust", True)):
         data = _case("case_III", robust_learning=robust)
         data["duration"] = duration
-        r = flight.simulate(parse_scenario(data), "sl_flc")
+        names.append(name)
+        runs.append((parse_scenario(data), "sl_flc"))
+    out = {}
+    for name, r in zip(names, flight.simulate_many(runs, threads=1, columns=LONG_FLIGHT_COLUMNS)):
+        if isinstance(r, Exception):
+            raise r  # as flying it alone would have
         out[name] = r
     return out
 
