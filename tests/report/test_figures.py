@@ -63,3 +63,31 @@ def test_the_check_sees_a_title_that_runs_off_the_canvas(tmp_path, outside):
     fig.savefig(tmp_path / "clipped.png")
     plt.close(fig)
     assert outside and outside[0][1] == LONG
+
+
+def test_a_laid_out_figure_is_saved_without_a_second_layout(tmp_path):
+    """fit_texts leaves no layout engine on the figure: with one, savefig lays the figure out
+    again in a draw of its own (a third of a panel's time); the pixels are the same."""
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    def drawn(finish):
+        fig, ax = plt.subplots(figsize=(5, 3))
+        ax.plot(np.sin(np.linspace(0, 9, 500)))
+        ax.set_title("a title")
+        ax.set_ylabel("y (m)")
+        finish(fig)
+        fig.canvas.draw()
+        pixels = np.asarray(fig.canvas.buffer_rgba()).copy()
+        engine = fig.get_layout_engine()
+        plt.close(fig)
+        return pixels, engine
+
+    def tight_twice(fig):
+        fig.tight_layout()
+        fig.tight_layout()
+
+    ours, engine = drawn(plots.fit_texts)
+    theirs, _ = drawn(tight_twice)
+    assert engine is None
+    assert np.array_equal(ours, theirs)

@@ -62,6 +62,24 @@ def test_the_response_is_identified_once_per_vehicle():
     assert vehicle_response.acceleration_response(heavier)[0].drag > first[0].drag
 
 
+def test_a_study_over_seeds_checks_its_configuration_once(monkeypatch):
+    """The refusal's verdict is the configuration's: every seed of a study gets the first seed's,
+    and the sampled loop is analysed once (the seed study and campaigns check thousands)."""
+    analysed = []
+    linear = stability._linear_refusal
+    monkeypatch.setattr(stability, "_linear_refusal", lambda s, law: analysed.append(s.seed) or linear(s, law))
+    stability._sampled_verdict.cache_clear()
+    s = load_scenario(CASE_III)
+    faster = s.model_copy(update={"controller": s.controller.model_copy(
+        update={"disturbance_learning_rates": (3.0, 3.0, 3.0)})})
+    first = stability.sampled_refusal(faster)
+    once = len(analysed)  # the configuration, and what identifying its vehicle flew
+    verdicts = {stability.sampled_refusal(faster.model_copy(update={"seed": seed})) for seed in range(2, 7)}
+    assert first is not None and verdicts == {first}
+    assert len(analysed) == once
+    assert stability.sampled_refusal(s) is None  # another configuration, its own verdict
+
+
 def test_the_refusal_accepts_nothing_that_then_loses_the_trajectory():
     """Six random variants of Case III (gains x0.8-1.25, e2' filter 0.03-0.08 s, alpha_d
     0.5-1.5 times the predicted boundary): none that the refusal accepts loses the trajectory,
