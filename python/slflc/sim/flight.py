@@ -124,7 +124,7 @@ def simulate_many(runs, threads: int = 0, columns=True) -> list:
 
     ``columns``: the record's fields each flight records, True for all of them or a sequence of
     names (``time`` among them; e.g. :data:`METRIC_COLUMNS`). Writing the whole record is about
-    a fifth of a flight's time; the flights themselves are the same either way.
+    15 % of a flight's time; the flights themselves are the same either way.
 
     Returns, in order, for each run its :class:`Response` (``info['wall_s']``: the flight's own
     time) or the exception that refused it (an :class:`InputError`, or the ValueError of a

@@ -158,8 +158,8 @@ inline constexpr int flight_record_size = sizeof(flight_record) / sizeof(flight_
 enum class RecordIndex : int { SLFLC_FLIGHT_RECORD(SLFLC_RECORD_INDEX) };
 
 // Which of the simulation's fields a flight records (the record written only where a caller
-// reads it: a campaign's metrics need a third of the fields, and writing all of them is a fifth
-// of a flight's time). every(): all of them; none(): a summary-only flight.
+// reads it: a campaign row's metrics need 22 of the 55 fields, and writing all of them is about
+// 15 % of a flight's time). every(): all of them; none(): a summary-only flight.
 struct RecordSelection {
     bool keep[flight_record_size] = {};
 
