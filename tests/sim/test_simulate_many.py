@@ -70,14 +70,28 @@ def test_a_flight_records_only_the_columns_asked_for_with_the_same_values():
         np.testing.assert_array_equal(part.signal(name), full.signal(name))
 
 
-@pytest.mark.parametrize("columns", [False, ["x", "y"], "time", [1, 2], None])
+def test_a_summary_only_flight_keeps_its_outcome_and_counters():
+    scenario = _scenario()
+    full, summary = (flight.simulate_many([(scenario, "sl_flc", 2)], threads=1, columns=c)[0]
+                     for c in (True, False))
+    assert summary.time.size == 0 and summary.states.shape == (0, 0)
+    assert summary.exit_status == full.exit_status and summary.status == full.status
+    assert summary.info["mixer_saturations"] == full.info["mixer_saturations"]
+    names = np.array(flight.METRIC_COLUMNS)  # any sequence of names, a NumPy array too
+    assert flight.metrics(flight.simulate_many([(scenario, "sl_flc", 2)], 1, names)[0]) == flight.metrics(full)
+
+
+@pytest.mark.parametrize("columns", [["x", "y"], [], "time", [1, 2], None, 3])
 def test_columns_that_are_not_a_list_of_fields_with_time_are_refused(columns):
     with pytest.raises(InputError, match="columns"):
         flight.simulate_many([(_scenario(), "flc")], threads=1, columns=columns)
 
 
-def test_the_core_names_a_column_it_does_not_record():
+@pytest.mark.parametrize("bad, says", [("loop_jitter", "only by the flight runtime"),
+                                       ("no_such_field", "not a field of the flight record")])
+def test_the_core_names_a_column_it_does_not_record(bad, says):
     good = flight_config(_scenario(), "flc")
-    for bad in (["time", "loop_jitter"], ["time", "no_such_field"]):
-        with pytest.raises(ValueError, match=f"columns: {bad[1]}"):
-            _core.simulate_many([good], threads=1, columns=bad)
+    with pytest.raises(ValueError, match=f"columns: {bad} .*{says}"):
+        _core.simulate_many([good], threads=1, columns=["time", bad])
+    with pytest.raises(ValueError, match=f"columns: {bad}"):
+        flight.simulate_many([(_scenario(), "flc")], threads=1, columns=["time", bad])

@@ -96,7 +96,10 @@ def campaign_throughput(flights: int = 256, duration: float = 60.0, workers: int
 
 
 def run(quick: bool = False) -> dict:
+    import os
+
     figures = {
+        "load_average_before": os.getloadavg()[0],
         "axis_step_ns": min(_core.time_slflc_axis_step(200_000 if quick else 2_000_000) for _ in range(3)),
         "python_step_us": python_step_us(20_000 if quick else 100_000),
         "second_order_study_s": second_order_study_s(),
@@ -108,6 +111,7 @@ def run(quick: bool = False) -> dict:
     }
     if not quick:
         figures["reproduce_s"] = reproduce_s()
+    figures["load_average_after"] = os.getloadavg()[0]
     return figures
 
 

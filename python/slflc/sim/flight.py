@@ -40,6 +40,7 @@ def response_from_columns(label: str, columns: dict, exit_status: str, status: s
     grouped |= set(REFERENCE_NAMES) | {"time"}
     if status is None:
         status = "completed" if exit_status.startswith("completed") else "failed"
+    columns = columns if "time" in columns else {"time": np.empty(0), **columns}  # summary-only
     samples = len(columns["time"])
 
     def block(names):
@@ -122,19 +123,24 @@ def simulate_many(runs, threads: int = 0, columns=True) -> list:
     """Fly each ``(scenario, law)`` or ``(scenario, law, seed)`` of ``runs`` in one call to the
     core, on ``threads`` threads (0: every core) without the GIL.
 
-    ``columns``: the record's fields each flight records, True for all of them or a sequence of
-    names (``time`` among them; e.g. :data:`METRIC_COLUMNS`). Writing the whole record is about
-    15 % of a flight's time; the flights themselves are the same either way.
+    ``columns``: the record's fields each flight records: True for all of them, a sequence of
+    names with ``time`` among them (e.g. :data:`METRIC_COLUMNS`; a block of the response holds
+    the signals asked for), or False for summary-only flights (each response's outcome and
+    counters, its time and signals empty). Writing the whole record is about 15 % of a flight's
+    time; the flights themselves are the same either way.
 
     Returns, in order, for each run its :class:`Response` (``info['wall_s']``: the flight's own
     time) or the exception that refused it (an :class:`InputError`, or the ValueError of a
     configuration the core refuses), as :func:`simulate` would have raised it."""
-    if columns is not True:
-        names = tuple(columns) if isinstance(columns, (list, tuple)) else ()
+    if columns is not True and columns is not False:
+        try:
+            names = () if isinstance(columns, (str, bytes)) else tuple(columns)
+        except TypeError:
+            names = ()
         if "time" not in names or not all(isinstance(n, str) for n in names):
-            raise InputError(f"columns: must be True or a list of field names with time among "
-                             f"them (got {columns!r})")
-        columns = names
+            raise InputError(f"columns: must be True, False or a list of field names with time "
+                             f"among them (got {columns!r})")
+        columns = list(names)
     results, configs, laws = [], [], []
     for run in runs:
         scenario, law, seed = (*run, None)[:3]
@@ -144,7 +150,10 @@ def simulate_many(runs, threads: int = 0, columns=True) -> list:
             results.append(None)
         except InputError as exc:
             results.append(exc)
-    flown = iter(zip(laws, _core.simulate_many(configs, threads, columns)))
+    try:
+        flown = iter(zip(laws, _core.simulate_many(configs, threads, columns)))
+    except ValueError as exc:  # the core's word on threads or a column it does not record
+        raise InputError(str(exc)) from None
     for i, result in enumerate(results):
         if result is None:
             law, run = next(flown)
