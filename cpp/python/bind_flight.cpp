@@ -446,15 +446,13 @@ RecordSelection record_selection(const nb::object& columns) {
             throw nb::value_error("columns: must be True, False or a sequence of field names");
         const std::string text = nb::cast<std::string>(name);
         const int i = simulated_field(text.c_str());
-        if (i < 0) {
-            bool runtime = false;
-            for (const RecordField& f : flight_record) runtime = runtime || text == f.name;
+        if (i < 0)
             throw nb::value_error(("columns: " + text +
-                                   (runtime ? " is recorded only by the flight runtime (slflc fly), "
-                                              "not in simulation"
-                                            : " is not a field of the flight record "
-                                              "(flight_record() lists them)")).c_str());
-        }
+                                   (record_field(text.c_str()) >= 0
+                                        ? " is recorded only by the flight runtime (slflc fly), "
+                                          "not in simulation"
+                                        : " is not a field of the flight record "
+                                          "(flight_record() lists them)")).c_str());
         selection.keep[i] = true;
     }
     return selection;

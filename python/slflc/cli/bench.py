@@ -132,8 +132,7 @@ def slflc_batch(flights: int | None = None, repeats: int = 2) -> dict:
     scenario = parse_scenario({"duration": 60.0})
     configs = [flight_config(scenario, "sl_flc", seed) for seed in range(1, flights + 1)]
     wall = best_of(repeats, lambda: _core.simulate_many(configs, threads=0))
-    metrics = best_of(repeats, lambda: _core.simulate_many(configs, threads=0,
-                                                           columns=list(METRIC_COLUMNS)))
+    metrics = best_of(repeats, lambda: _core.simulate_many(configs, threads=0, columns=METRIC_COLUMNS))
     summary = best_of(repeats, lambda: _core.simulate_many(configs, threads=0, columns=False))
     return {"slflc_batch_drone_s_per_s": flights * 60.0 / wall,
             "slflc_batch_metric_columns_drone_s_per_s": flights * 60.0 / metrics,

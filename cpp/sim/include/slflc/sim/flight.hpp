@@ -176,13 +176,18 @@ struct RecordSelection {
     }
 };
 
+// The index in flight_record of the field called `name`; -1 for an unknown name.
+inline int record_field(const char* name) noexcept {
+    for (int i = 0; i < flight_record_size; ++i)
+        if (std::strcmp(flight_record[i].name, name) == 0) return i;
+    return -1;
+}
+
 // The index in flight_record of the simulation's field called `name`; -1 for any other name
 // (unknown, or a field only the flight runtime fills).
 inline int simulated_field(const char* name) noexcept {
-    for (int i = 0; i < flight_record_size; ++i)
-        if (std::strcmp(flight_record[i].name, name) == 0)
-            return flight_record[i].recorded == Recorded::flight ? -1 : i;
-    return -1;
+    const int i = record_field(name);
+    return i >= 0 && flight_record[i].recorded != Recorded::flight ? i : -1;
 }
 
 // The record as columns: one vector per field that the simulation fills and the selection
@@ -200,9 +205,8 @@ public:
     const std::vector<double>& column(int i) const noexcept { return columns_[i]; }
     // The column of the field called `name` (an empty one for an unknown name).
     const std::vector<double>& column(const char* name) const noexcept {
-        for (int i = 0; i < flight_record_size; ++i)
-            if (std::strcmp(flight_record[i].name, name) == 0) return columns_[i];
-        return none_;
+        const int i = record_field(name);
+        return i >= 0 ? columns_[i] : none_;
     }
 
 private:
