@@ -19,11 +19,13 @@ LONG = ("case_I: the 8-shape (2.6 m x 1.3 m at 1.5 m, 14 s a lap) with four bloc
 
 @pytest.fixture
 def outside(monkeypatch):
-    """The texts found outside their figure's canvas, checked as each figure is saved."""
+    """The texts found outside their figure's canvas in each file saved (checked on the figure as
+    it was drawn into the file)."""
     found = []
     save = Figure.savefig
 
     def checked(fig, *args, **kwargs):
+        result = save(fig, *args, **kwargs)
         renderer = fig.canvas.get_renderer()
         canvas = fig.bbox
         texts = [fig._suptitle] if fig._suptitle is not None else []
@@ -35,7 +37,7 @@ def outside(monkeypatch):
                 if box.x0 < canvas.x0 - 0.5 or box.x1 > canvas.x1 + 0.5 or box.y0 < canvas.y0 - 0.5 \
                         or box.y1 > canvas.y1 + 0.5:
                     found.append((str(args[0]), text.get_text()))
-        return save(fig, *args, **kwargs)
+        return result
 
     monkeypatch.setattr(Figure, "savefig", checked)
     return found
@@ -83,11 +85,24 @@ def test_a_laid_out_figure_is_saved_without_a_second_layout(tmp_path):
         plt.close(fig)
         return pixels, engine
 
-    def tight_twice(fig):
-        fig.tight_layout()
-        fig.tight_layout()
-
     ours, engine = drawn(plots.fit_texts)
-    theirs, _ = drawn(tight_twice)
+    theirs, _ = drawn(lambda fig: fig.tight_layout())
     assert engine is None
     assert np.array_equal(ours, theirs)
+
+
+def test_a_label_left_off_the_canvas_is_laid_out_and_saved_again(tmp_path, monkeypatch, outside):
+    """save_fitted checks the figure it saved: an axis label off the edge (here no layout was
+    done at all, and the label sits left of the canvas) makes it lay out and save once more."""
+    import matplotlib.pyplot as plt
+
+    monkeypatch.setattr(plots, "fit_texts", lambda fig: None)
+    fig, ax = plt.subplots(figsize=(3, 2))
+    ax.plot([0, 1], [0, 1e7])
+    ax.ticklabel_format(style="plain")
+    ax.set_ylabel("a label (m)")
+    plots.save_fitted(fig, tmp_path / "label.png")
+    assert [text for _, text in outside] == ["a label (m)"]  # the first save only
+    assert plots.texts_outside(fig) == []
+    plt.close(fig)
+    assert (tmp_path / "label.png").stat().st_size > 0

@@ -31,8 +31,8 @@ from slflc.core.laws import LAWS
 from slflc.experiments import campaign_flight, campaign_spec
 from slflc.scenario.schema import ScenarioError
 from slflc.scenario.files import parse_scenario, scenario_toml
-from slflc.report.plots import fit_texts
-from slflc.core.storage import replacing, save_figure, write_text
+from slflc.report.plots import save_fitted
+from slflc.core.storage import replacing, write_text
 
 AXES = ("x", "y", "z")
 LAW = "sl_flc"
@@ -412,8 +412,7 @@ def _plot_history(study, complete, figures: Path) -> None:
     ax.set_ylabel("mean Euclidean error (m)")
     ax.set_title("Optimisation history", fontsize=10)
     ax.legend(loc="best", fontsize=7)
-    fit_texts(fig)
-    save_figure(fig, figures / "history.png", dpi=110)
+    save_fitted(fig, figures / "history.png", dpi=110)
     plt.close(fig)
 
 
@@ -430,8 +429,7 @@ def _plot_pareto(study, complete, figures: Path, second: str) -> None:
     ax.set_ylabel(SECOND_OBJECTIVES[second])
     ax.set_title("Pareto front", fontsize=10)
     ax.legend(loc="best", fontsize=7)
-    fit_texts(fig)
-    save_figure(fig, figures / "pareto.png", dpi=110)
+    save_fitted(fig, figures / "pareto.png", dpi=110)
     plt.close(fig)
 
 
@@ -455,6 +453,5 @@ def _plot_importances(study, figures: Path) -> None:
         ax.barh(names, [importances[n] for n in names])
         ax.set_xlabel("importance for the mean Euclidean error (PED-ANOVA)")
         ax.set_title("Parameter importances", fontsize=10)
-        fit_texts(fig)
-        save_figure(fig, figures / "importances.png", dpi=110)
+        save_fitted(fig, figures / "importances.png", dpi=110)
         plt.close(fig)

@@ -38,8 +38,8 @@ from slflc.paper import case_studies
 from slflc.paper.seeds import SEEDS
 from slflc.report import statistics
 from slflc.experiments.tune import open_study
-from slflc.report.plots import fit_texts
-from slflc.core.storage import save_figure, write_text
+from slflc.report.plots import save_fitted
+from slflc.core.storage import write_text
 
 #: The keys fitted and their search ranges (within the declared ones); log: searched in log scale.
 FITTED = {
@@ -276,8 +276,7 @@ def _plot(study, result: Calibration, figures: Path) -> None:
     ax.set_yscale("log")
     ax.legend(loc="best")
     ax.set_title("slflc calibrate: FLC against the paper")
-    fit_texts(fig)
-    save_figure(fig, figures / "calibration_history.png", dpi=120)
+    save_fitted(fig, figures / "calibration_history.png", dpi=120)
     plt.close(fig)
 
     keys = list(TARGETS)
@@ -289,8 +288,7 @@ def _plot(study, result: Calibration, figures: Path) -> None:
     ax.set_xticks(x, [f"{c}\n{'Euclid' if 'euclid' in m else '|z|'}" for c, m in keys])
     ax.set_ylabel("FLC mean error (m)")
     ax.legend(loc="best")
-    fit_texts(fig)
-    save_figure(fig, figures / "calibration_flc.png", dpi=120)
+    save_fitted(fig, figures / "calibration_flc.png", dpi=120)
     plt.close(fig)
 
 

@@ -17,8 +17,7 @@ import numpy as np
 
 from slflc.report.flight_report import Report
 from slflc.scenario.schema import LAW_LABELS
-from slflc.report.plots import fit_texts
-from slflc.core.storage import save_figure
+from slflc.report.plots import save_fitted
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -95,9 +94,8 @@ def _heat_map(table: pd.DataFrame, title: str, xlabel: str, ylabel: str, path: P
                     color="black" if diverging else "white")
     fig.colorbar(image, ax=ax, label=unit)
     ax.set_title(title, fontsize=9)
-    fit_texts(fig)
     path.parent.mkdir(parents=True, exist_ok=True)
-    save_figure(fig, path, dpi=110)
+    save_fitted(fig, path, dpi=110)
     plt.close(fig)
     return path
 

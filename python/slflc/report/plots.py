@@ -46,23 +46,63 @@ def tight_layout(fig) -> None:
         fig._layout_engine = None  # no public way back to "none" once an engine was set
 
 
+def _wrap_to(text, room: float, renderer) -> bool:
+    """Wrap ``text`` onto more lines until it is at most ``room`` pixels wide; whether it was."""
+    original = text.get_text()
+    width, wrapped = len(original), False
+    while text.get_window_extent(renderer).width > room and width > 12:
+        width = int(width * 0.85)
+        text.set_text(textwrap.fill(original, width))
+        wrapped = True
+    return wrapped
+
+
 def fit_texts(fig) -> None:
-    """Lay ``fig`` out tightly with every title and label inside the canvas: a title (the
-    figure's, or an axes') wider than the room it has is wrapped onto more lines, and the layout is
-    done again (a first tight layout can leave an axis label off the edge: the ticks it measured
-    change once the axes have moved)."""
-    tight_layout(fig)
+    """Lay ``fig`` out tightly with every title inside the canvas: a title wider than the room it
+    has is wrapped onto more lines (the figure's before the layout, its room the canvas; an
+    axes' after it, and the layout is then done again). :func:`save_fitted` also sees to the
+    axis labels."""
     renderer = fig.canvas.get_renderer()
     suptitle = getattr(fig, "_suptitle", None)
-    titles = [(suptitle, 0.96 * fig.bbox.width)] if suptitle is not None and suptitle.get_text() else []
-    titles += [(ax.title, ax.get_window_extent(renderer).width) for ax in fig.axes if ax.title.get_text()]
-    for text, room in titles:
-        original = text.get_text()
-        width = len(original)
-        while text.get_window_extent(renderer).width > room and width > 12:
-            width = int(width * 0.85)
-            text.set_text(textwrap.fill(original, width))
+    if suptitle is not None and suptitle.get_text():
+        _wrap_to(suptitle, 0.96 * fig.bbox.width, renderer)
     tight_layout(fig)
+    wrapped = False
+    for ax in fig.axes:
+        if ax.title.get_text():
+            wrapped |= _wrap_to(ax.title, ax.get_window_extent(renderer).width, renderer)
+    if wrapped:
+        tight_layout(fig)
+
+
+def texts_outside(fig) -> list[str]:
+    """The titles and axis labels of ``fig`` that run off its canvas, as last drawn."""
+    renderer = fig.canvas.get_renderer()
+    canvas = fig.bbox
+    texts = [fig._suptitle] if getattr(fig, "_suptitle", None) is not None else []
+    for ax in fig.axes:
+        texts += [ax.title, ax.xaxis.label, ax.yaxis.label]
+    outside = []
+    for text in texts:
+        if text.get_text() and text.get_visible():
+            box = text.get_window_extent(renderer)
+            if box.x0 < canvas.x0 - 0.5 or box.x1 > canvas.x1 + 0.5 or box.y0 < canvas.y0 - 0.5 \
+                    or box.y1 > canvas.y1 + 0.5:
+                outside.append(text.get_text())
+    return outside
+
+
+def save_fitted(fig, path, dpi: int = 100) -> Path:
+    """Save ``fig`` as ``path`` (at ``dpi``) laid out by :func:`fit_texts`, with every title and
+    axis label inside the canvas: where the saved figure has one off the edge (the ticks the
+    layout measured changed once the axes moved), it is laid out and saved again."""
+    fig.set_dpi(dpi)  # laid out, drawn and checked at the resolution it is saved at
+    fit_texts(fig)
+    save_figure(fig, path, dpi="figure")
+    if texts_outside(fig):
+        tight_layout(fig)
+        save_figure(fig, path, dpi="figure")
+    return Path(path)
 
 
 class _PanelFiles:
@@ -83,9 +123,7 @@ class _PanelFiles:
             ax.grid(True, alpha=0.3)
         if self.title:
             fig.suptitle(self.title, fontsize=10)
-        fit_texts(fig)
-        path = self.out_dir / f"{self.prefix}{name}"
-        save_figure(fig, path, dpi=self.dpi)
+        path = save_fitted(fig, self.out_dir / f"{self.prefix}{name}", self.dpi)
         self.plt.close(fig)
         self.paths.append(path)
 
@@ -369,10 +407,9 @@ def box_plot(
     ax.set_title(title, fontsize=10)
     ax.grid(True, axis="y", alpha=0.3)
     ax.legend(loc="best", fontsize=8)
-    fit_texts(fig)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    save_figure(fig, path, dpi=100)
+    save_fitted(fig, path, dpi=100)
     plt.close(fig)
     return path
 
@@ -380,8 +417,7 @@ def box_plot(
 def _save(plt, fig, path: str | Path) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fit_texts(fig)
-    save_figure(fig, path, dpi=100)
+    save_fitted(fig, path, dpi=100)
     plt.close(fig)
     return path
 
