@@ -50,6 +50,20 @@ def test_grid_expands_every_combination_for_every_law(tmp_path):
     assert all(f.scenario["duration"] == 5.0 for f in flights)
 
 
+def test_each_flight_sets_its_own_scenario_and_leaves_the_base_as_it_was(tmp_path):
+    """The flights share the base scenario's tables until a factor sets one (set_path copies
+    what it changes): setting the fans' speed of one flight changes no other flight, nor the
+    base."""
+    campaign = campaign_spec.load_campaign(write(tmp_path, SMALL))
+    base = json.dumps(campaign.base, sort_keys=True)
+    flights = campaign_spec.expand(campaign)
+    assert json.dumps(campaign.base, sort_keys=True) == base
+    for f in flights:
+        fans = f.scenario["disturbances"]["wind"]["fans"]
+        assert {fan["speed_at_origin"] for fan in fans} == {f.factors["disturbances.wind.fans.speed_at_origin"]}
+        assert f.scenario["seed"] == f.factors["seed"]
+
+
 def test_latin_hypercube_puts_one_point_in_each_stratum(tmp_path):
     path = write(tmp_path, """
         scenario = "case_III_wind.toml"

@@ -140,9 +140,9 @@ class Engine:
         exhausted = False
         last_check, workerless_since = time.monotonic(), None
 
-        def top_up():
+        def top_up(up_to=limit):
             nonlocal exhausted
-            while not exhausted and pending.count() < limit:
+            while not exhausted and pending.count() < up_to:
                 item = next(source, None)
                 if item is None:
                     exhausted = True
@@ -150,7 +150,9 @@ class Engine:
                 pending.add(self.client.submit(fn, item, *args, pure=False,
                                                key=None if key is None else key(item)))
 
-        top_up()
+        # a task a worker first: they start on it while the rest are made and submitted (this
+        # thread, making them, would otherwise hold the GIL that sends the first ones out)
+        top_up(min(limit, self.n_workers))
         while not pending.is_empty():
             ready = pending.next_batch(block=False)
             for future in ready:
@@ -166,6 +168,7 @@ class Engine:
                 top_up()
                 continue
             time.sleep(0.01)  # a short poll: the last results are taken as soon as they land
+            top_up()
             now = time.monotonic()
             if now - last_check >= 1.0:
                 last_check = now
@@ -182,7 +185,11 @@ class Engine:
 def _warm_up() -> str:
     """Run on every worker as the engine starts: Dask sends a function of an importable module by
     reference, so unpickling this one imports this module and, through its imports at the top,
-    the flights' module and the simulator (no import inside the function needed)."""
+    the flights' module and the simulator. The one import inside is the stability check's fit of
+    the vehicle's response (SciPy's optimisers, half a second), which a worker would otherwise
+    make in its first flight."""
+    import scipy.optimize  # noqa: F401
+
     return campaign_flight.__name__
 
 

@@ -36,7 +36,6 @@ records) identifies it, so that a rerun skips the flights already in DIR
 
 from __future__ import annotations
 
-import copy
 import hashlib
 import itertools
 import json
@@ -83,7 +82,9 @@ def _segments(path: str) -> list[tuple[str, int | None]]:
 
 def set_path(data: dict, path: str, value) -> None:
     """Set the scenario key ``path`` (dotted, with optional ``[i]``) in ``data``, a scenario as
-    :meth:`Scenario.model_dump` gives it (every key present), in place.
+    :meth:`Scenario.model_dump` gives it (every key present), in place. The tables and lists on
+    the path are replaced by copies before they change: what ``data`` shares with another
+    scenario (a shallow copy's tables) is left as it was.
 
     Raises
     ------
@@ -120,14 +121,18 @@ def set_path(data: dict, path: str, value) -> None:
                 if index is not None:
                     if index >= len(current):
                         raise InputError(f"{where}: index out of range ({len(current)} entries)")
+                    target[key] = current = list(current)
+                    current[index] = dict(current[index])
                     next_targets.append(current[index])
                 elif not current:
                     raise InputError(f"{where}: the base scenario has none to set")
                 else:
+                    target[key] = current = [dict(table) for table in current]
                     next_targets.extend(current)
             elif index is not None:
                 raise InputError(f"{where}: not a list")
             else:
+                target[key] = current = dict(current) if isinstance(current, dict) else current
                 next_targets.append(current)
         targets = next_targets
 
@@ -361,7 +366,7 @@ def _parse_factors(data: dict, base: dict, kind: str, source: str) -> list:
     for f in factors:
         probes = f.values if f.values is not None else [f._cast(f.low), f._cast(f.high)]
         for value in probes:
-            trial = copy.deepcopy(base)
+            trial = dict(base)
             try:
                 set_path(trial, f.path, value)
             except InputError as exc:
@@ -525,7 +530,7 @@ def iter_flights(campaign: Campaign):
     index = 0
     for number, point in enumerate(iter_design_points(campaign)):
         tags = {tag: values[number] for tag, values in campaign.tags.items()}
-        data = copy.deepcopy(campaign.base)
+        data = dict(campaign.base)  # set_path copies what it changes
         for path, value in point.items():
             set_path(data, path, value)
         try:
