@@ -7,6 +7,7 @@ engine's); the statistics (Figs. 8, 9 and 12) are the campaign files shipped in
 
 from __future__ import annotations
 
+import itertools
 import shutil
 import time
 from pathlib import Path
@@ -119,16 +120,28 @@ class _Pool:
         self.handled: set[str] = set()
         self.collectors: dict = {"figures": lambda key, law, value: None}
         self.summary: dict = {}
+        self.results_due: set[str] = set()  # the jobs whose results a section writes
 
-    def submit(self, fn, *args):
+    def submit(self, fn, *args, figures: bool = False):
+        """Submit ``fn(*args)``; ``figures``: a job that writes figures only (no section waits
+        for it)."""
         future = self.engine.client.submit(fn, *args, pure=False)
         self.pending.add(future)
+        if not figures:
+            self.results_due.add(future.key)
         return future
+
+    def handle_ready(self) -> None:
+        """Handle the jobs done so far, without waiting (a case's panels start as soon as its
+        flights are in, even while the statistics fly)."""
+        for future in self.pending.next_batch(block=False):
+            self.handle(future)
 
     def handle(self, future) -> None:
         if future.key in self.handled:
             return
         self.handled.add(future.key)
+        self.results_due.discard(future.key)
         kind, key, law, value = future.result()
         self.bar.update(len(value) if kind in ("seeds", "airframe_seeds", "batch") else 1)
         if kind == "batch":  # a batch of one section's flights (its kind in `key`)
@@ -187,7 +200,8 @@ class _Cases(_Section):
             self.responses[case] = {l: self.responses[case][l] for l in pool.laws}
             events = case_studies.load_case(case).disturbances.payload_drops.times
             pool.submit(_plot_case, case, self.futures[case],
-                        pool.out_dir.joinpath("figures", *self.figures, case), events, pool.laws)
+                        pool.out_dir.joinpath("figures", *self.figures, case), events, pool.laws,
+                        figures=True)
 
     def wait(self, pool):
         """The cases' flights are short: their panels start before the statistics fly."""
@@ -272,7 +286,8 @@ class _Statistics(_Section):
             campaign.run_campaign(
                 spec, data, engine=pool.engine, progress=False,
                 on_row=lambda row, writer, study=study: (
-                    self.rows[study].append(_statistics_row(study, row)), pool.bar.update(1)))
+                    self.rows[study].append(_statistics_row(study, row)), pool.bar.update(1),
+                    pool.handle_ready()))
 
     def write(self, pool):
         pool.summary.update(_statistics_summary(self.rows, self.specs, pool.laws, pool.out_dir))
@@ -326,21 +341,28 @@ def reproduce(out_dir: Path, sections=SECTIONS, workers: int | None = None,
             parts["cases"].wait(pool)
         if "statistics" in parts:
             parts["statistics"].fly(pool)
-        for future in pool.pending:
-            pool.handle(future)
-    for name in ("cases", "statistics", "airframes", "calibrated", "seeds"):
-        if name in parts:
-            parts[name].write(pool)
+        # the sections write once their results are in, while the last panels are drawn
+        written = False
+        for future in itertools.chain([None], pool.pending):
+            if future is not None:
+                pool.handle(future)
+            if not written and not pool.results_due:
+                _write_sections(parts, pool)
+                written = True
     summary = pool.summary
-    for key, value in summary.items():
-        save_summary(out_dir, key, value)
-    summary["elapsed_s"] = elapsed = time.perf_counter() - started
-    save_summary(out_dir, "elapsed_s", elapsed)
+    summary["elapsed_s"] = time.perf_counter() - started
+    save_summary(out_dir, summary)
     learning = ({case: _learning(case, responses["sl_flc"])
                  for case, responses in parts["cases"].responses.items() if "sl_flc" in responses}
                 if "cases" in parts else None)
     write_report(summary, out_dir, sections, learning)
     return summary
+
+
+def _write_sections(parts: dict, pool: _Pool) -> None:
+    for name in ("cases", "statistics", "airframes", "calibrated", "seeds"):
+        if name in parts:
+            parts[name].write(pool)
 
 
 def _learning(case: str, response) -> dict:

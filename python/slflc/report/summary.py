@@ -9,12 +9,12 @@ from pathlib import Path
 from slflc.core.storage import write_text
 
 
-def save_summary(out_dir: str | Path, section: str, value: dict) -> Path:
-    """Merge ``section`` into DIR/summary.json (creating it)."""
+def save_summary(out_dir: str | Path, sections: dict) -> Path:
+    """Merge ``sections`` (name -> value) into DIR/summary.json (creating it), in one write."""
     path = Path(out_dir) / "summary.json"
     path.parent.mkdir(parents=True, exist_ok=True)
     data = json.loads(path.read_text()) if path.exists() else {}
-    data[section] = value
+    data.update(sections)
     write_text(path, json.dumps(data, indent=2))
     return path
 
