@@ -138,7 +138,7 @@ class Engine:
         source = iter(items)
         pending = as_completed()
         exhausted = False
-        last_check, workerless_since = time.monotonic(), None
+        watch = _Workerless(self, pending)
 
         def top_up(up_to=limit):
             nonlocal exhausted
@@ -150,8 +150,8 @@ class Engine:
                 pending.add(self.client.submit(fn, item, *args, pure=False,
                                                key=None if key is None else key(item)))
 
-        # a task a worker first: they start on it while the rest are made and submitted (this
-        # thread, making them, would otherwise hold the GIL that sends the first ones out)
+        # a task a worker first, the rest once these are on their way: the workers start while
+        # this thread makes them (on 256 flights, about a point less of overhead, measured)
         top_up(min(limit, self.n_workers))
         while not pending.is_empty():
             ready = pending.next_batch(block=False)
@@ -164,22 +164,36 @@ class Engine:
                 future.release()
                 yield result
             if ready:
-                workerless_since = None
+                watch.since = None
                 top_up()
                 continue
             time.sleep(0.01)  # a short poll: the last results are taken as soon as they land
             top_up()
-            now = time.monotonic()
-            if now - last_check >= 1.0:
-                last_check = now
-                if self.client.nthreads():
-                    workerless_since = None
-                elif workerless_since is None:
-                    workerless_since = now
-                elif now - workerless_since >= self.no_workers_s:
-                    raise ClusterLost(f"{self.where}: no workers for {self.no_workers_s:g} s "
-                                      f"({pending.count()} task(s) waiting); start workers (or "
-                                      "fly on the embedded LocalCluster) and rerun")
+            watch.check()
+
+
+class _Workerless:
+    """How long an engine's cluster has had no worker, looked at once a second while its map
+    waits; ClusterLost after the engine's ``no_workers_s``."""
+
+    def __init__(self, engine: Engine, pending):
+        self.engine, self.pending = engine, pending
+        self.last_check, self.since = time.monotonic(), None
+
+    def check(self) -> None:
+        now = time.monotonic()
+        if now - self.last_check < 1.0:
+            return
+        self.last_check = now
+        e = self.engine
+        if e.client.nthreads():
+            self.since = None
+        elif self.since is None:
+            self.since = now
+        elif now - self.since >= e.no_workers_s:
+            raise ClusterLost(f"{e.where}: no workers for {e.no_workers_s:g} s "
+                              f"({self.pending.count()} task(s) waiting); start workers (or "
+                              "fly on the embedded LocalCluster) and rerun")
 
 
 def _warm_up() -> str:
