@@ -106,3 +106,25 @@ def test_a_label_left_off_the_canvas_is_laid_out_and_saved_again(tmp_path, monke
     assert plots.texts_outside(fig) == []
     plt.close(fig)
     assert (tmp_path / "label.png").stat().st_size > 0
+
+
+@pytest.mark.parametrize("dpi", [100, 110, 120])
+def test_a_figure_is_saved_at_its_dpi_with_its_labels_inside_the_file(tmp_path, dpi):
+    """What is in the PNG: figsize x dpi pixels, and a frame of background round the edge (a
+    label laid out at one resolution and drawn at another runs over it). The long labels are a
+    campaign map's and tune's importances'."""
+    import matplotlib.pyplot as plt
+    import numpy as np
+    from matplotlib.image import imread
+
+    fig, ax = plt.subplots(figsize=(3.0, 2.6))
+    ax.imshow(np.arange(4.0).reshape(2, 2))
+    ax.set_xlabel("importance for the mean Euclidean error (PED-ANOVA)")
+    ax.set_ylabel("controller.position_learning_rates[1]")
+    ax.set_title("mean Euclidean error, SL-FLC", fontsize=9)
+    path = plots.save_fitted(fig, tmp_path / "map.png", dpi=dpi)
+    plt.close(fig)
+    image = imread(path)
+    assert image.shape[:2] == (round(2.6 * dpi), round(3.0 * dpi))
+    frame = np.concatenate([image[0], image[-1], image[:, 0], image[:, -1]])[:, :3]
+    assert frame.min() > 0.99  # white: nothing drawn over the edge

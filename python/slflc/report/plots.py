@@ -3,6 +3,7 @@ per law; Fig. 2 of the second-order example; the statistics' box plots."""
 
 from __future__ import annotations
 
+import re
 import textwrap
 from pathlib import Path
 from typing import Mapping, Sequence
@@ -46,31 +47,58 @@ def tight_layout(fig) -> None:
         fig._layout_engine = None  # no public way back to "none" once an engine was set
 
 
-def _wrap_to(text, room: float, renderer) -> bool:
-    """Wrap ``text`` onto more lines until it is at most ``room`` pixels wide; whether it was."""
+def _lines(text: str, width: int) -> str:
+    """``text`` on lines of about ``width`` characters: at spaces, or (a scenario key such as
+    controller.position_learning_rates[1], which has none) after its dots."""
+    if " " in text or "." not in text:
+        return textwrap.fill(text, width)
+    lines = [""]
+    for part in re.split(r"(?<=\.)", text):
+        if lines[-1] and len(lines[-1]) + len(part) > width:
+            lines.append("")
+        lines[-1] += part
+    return "\n".join(lines)
+
+
+def _wrap_to(text, room: float, renderer, along: str = "width") -> bool:
+    """Wrap ``text`` onto more lines until its extent ``along`` ("width", or "height" for a
+    vertical axis label) is at most ``room`` pixels; whether it was wrapped."""
     original = text.get_text()
     width, wrapped = len(original), False
-    while text.get_window_extent(renderer).width > room and width > 12:
+    while getattr(text.get_window_extent(renderer), along) > room and width > 12:
         width = int(width * 0.85)
-        text.set_text(textwrap.fill(original, width))
+        text.set_text(_lines(original, width))
         wrapped = True
     return wrapped
 
 
 def fit_texts(fig) -> None:
-    """Lay ``fig`` out tightly with every title inside the canvas: a title wider than the room it
-    has is wrapped onto more lines (the figure's before the layout, its room the canvas; an
-    axes' after it, and the layout is then done again). :func:`save_fitted` also sees to the
-    axis labels."""
+    """Lay ``fig`` out tightly with every title and axis label inside the canvas: a text longer
+    than the room it has is wrapped onto more lines. The figure's title and the axis labels
+    first, against the canvas; after the layout, an axes' title against the axes and its labels
+    against the room either side of the axes' middle (where they are centred), and where one
+    was wrapped the layout is done again. :func:`save_fitted` checks the result."""
     renderer = fig.canvas.get_renderer()
+    canvas = fig.bbox
     suptitle = getattr(fig, "_suptitle", None)
     if suptitle is not None and suptitle.get_text():
-        _wrap_to(suptitle, 0.96 * fig.bbox.width, renderer)
+        _wrap_to(suptitle, 0.96 * canvas.width, renderer)
+    for ax in fig.axes:
+        for label, room, along in ((ax.xaxis.label, canvas.width, "width"),
+                                   (ax.yaxis.label, canvas.height, "height")):
+            if label.get_text():
+                _wrap_to(label, 0.96 * room, renderer, along)
     tight_layout(fig)
     wrapped = False
     for ax in fig.axes:
-        if ax.title.get_text():
-            wrapped |= _wrap_to(ax.title, ax.get_window_extent(renderer).width, renderer)
+        box = ax.get_window_extent(renderer)
+        middle_x, middle_y = (box.x0 + box.x1) / 2, (box.y0 + box.y1) / 2
+        for text, room, along in (
+                (ax.title, box.width, "width"),
+                (ax.xaxis.label, 2 * min(middle_x - canvas.x0, canvas.x1 - middle_x), "width"),
+                (ax.yaxis.label, 2 * min(middle_y - canvas.y0, canvas.y1 - middle_y), "height")):
+            if text.get_text():
+                wrapped |= _wrap_to(text, 0.96 * room, renderer, along)
     if wrapped:
         tight_layout(fig)
 
@@ -98,10 +126,10 @@ def save_fitted(fig, path, dpi: int = 100) -> Path:
     layout measured changed once the axes moved), it is laid out and saved again."""
     fig.set_dpi(dpi)  # laid out, drawn and checked at the resolution it is saved at
     fit_texts(fig)
-    save_figure(fig, path, dpi="figure")
+    save_figure(fig, path, dpi=dpi)  # (not dpi="figure": that is the dpi the figure was made at)
     if texts_outside(fig):
         tight_layout(fig)
-        save_figure(fig, path, dpi="figure")
+        save_figure(fig, path, dpi=dpi)
     return Path(path)
 
 
