@@ -64,6 +64,20 @@ def test_each_flight_sets_its_own_scenario_and_leaves_the_base_as_it_was(tmp_pat
         assert f.scenario["seed"] == f.factors["seed"]
 
 
+def test_factors_on_different_entries_of_one_list_fly_together(tmp_path):
+    """rates[0] and rates[2] (or fans[0] and fans[1]) set different values: both are kept."""
+    path = write(tmp_path, """
+        scenario = "case_III_wind.toml"
+        controllers = ["sl_flc"]
+        [factors."controller.position_learning_rates[0]"]
+        values = [0.05]
+        [factors."controller.position_learning_rates[2]"]
+        values = [0.07]
+    """)
+    (flight,) = campaign_spec.expand(campaign_spec.load_campaign(path))
+    assert flight.scenario["controller"]["position_learning_rates"] == [0.05, 0.02, 0.07]
+
+
 def test_latin_hypercube_puts_one_point_in_each_stratum(tmp_path):
     path = write(tmp_path, """
         scenario = "case_III_wind.toml"
@@ -216,6 +230,17 @@ def run_cli(*args):
      "factors.controller.position_learning_rates: controller.position_learning_rates.0: Input should be less than or equal to 1000"),
     ('[factors."vehicle.mass"]\nlow = 2.0\nhigh = 1.0', "factors.vehicle.mass.high: must exceed low"),
     ('[design]\nkind = "sobol"', "design.kind: must be one of grid, random, lhs, zip"),
+    # two factors on one value: the row would name one and the flight fly the other
+    ('[factors."disturbances.wind.fans[0].speed_at_origin"]\nvalues = [1.0]\n'
+     '[factors."disturbances.wind.fans.speed_at_origin"]\nvalues = [5.0]',
+     "factors.disturbances.wind.fans.speed_at_origin: sets what "
+     "factors.disturbances.wind.fans[0].speed_at_origin sets too"),
+    ('[factors."controller.position_learning_rates[1]"]\nvalues = [0.05]\n'
+     '[factors."controller.position_learning_rates"]\nvalues = [0.04]',
+     "factors.controller.position_learning_rates: sets what "
+     "factors.controller.position_learning_rates[1] sets too"),
+    ('[factors."controller.position_learning_rates[1].x"]\nvalues = [0.05]',
+     "factors.controller.position_learning_rates[1]: a number, with no key under it"),
 ])
 def test_a_bad_campaign_is_one_line_naming_the_field(tmp_path, factor, expected):
     path = write(tmp_path, f'scenario = "case_III_wind.toml"\n{factor}\n', "bad.toml")

@@ -129,6 +129,8 @@ def set_path(data: dict, path: str, value) -> None:
                 else:
                     target[key] = current = [dict(table) for table in current]
                     next_targets.extend(current)
+            elif index is not None and isinstance(current, (list, tuple)):
+                raise InputError(f"{where}: a number, with no key under it")
             elif index is not None:
                 raise InputError(f"{where}: not a list")
             else:
@@ -363,6 +365,11 @@ def _parse_factors(data: dict, base: dict, kind: str, source: str) -> list:
             raise _err(source, f"factors.{f.path}", "a zip design needs values")
     if kind == "zip" and len({len(f.values) for f in factors}) > 1:
         raise _err(source, "factors", "a zip design needs as many values in every factor")
+    for i, f in enumerate(factors):
+        for g in factors[:i]:
+            if _overlap(g.path, f.path):
+                raise _err(source, f"factors.{f.path}", f"sets what factors.{g.path} sets too "
+                           "(a row would name one value and the flight fly the other): keep one")
     for f in factors:
         probes = f.values if f.values is not None else [f._cast(f.low), f._cast(f.high)]
         for value in probes:
@@ -376,6 +383,14 @@ def _parse_factors(data: dict, base: dict, kind: str, source: str) -> list:
             except ScenarioError as exc:
                 raise InputError(f"{source}: factors.{f.path}: {str(exc).split(': ', 1)[1]}") from None
     return factors
+
+
+def _overlap(a: str, b: str) -> bool:
+    """Whether scenario keys ``a`` and ``b`` set some value in common: one's segments begin the
+    other's, each index the same or absent (fans.speed and fans[0].speed; rates and rates[1])."""
+    sa, sb = _segments(a), _segments(b)
+    return all(ka == kb and (ia is None or ib is None or ia == ib)
+               for (ka, ia), (kb, ib) in zip(sa, sb))
 
 
 def _parse_tags(data: dict, factors: list, kind: str, source: str) -> dict:
