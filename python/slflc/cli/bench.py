@@ -48,6 +48,11 @@ def flight_realtime_factor(repeats: int = 5, airframe: str = "tricopter") -> flo
     """Simulated seconds per wall second: a 60 s 8-shape flight with SL-FLC on one core."""
     scenario = parse_scenario({"duration": 60.0, "vehicle": {"airframe": airframe}})
     config = flight_config(scenario, "sl_flc")
+    # flights for half a second first: on a virtual machine a fresh process's first few run at
+    # half speed, and the quick bench times only two
+    warm_until = time.perf_counter() + 0.5
+    while time.perf_counter() < warm_until:
+        _core.simulate_flight(config)
     return 60.0 / best_of(repeats, lambda: _core.simulate_flight(config))
 
 
