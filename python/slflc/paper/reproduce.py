@@ -204,11 +204,13 @@ class _Cases(_Section):
                         figures=True)
 
     def wait(self, pool):
-        """The cases' flights are short: their panels start before the statistics fly."""
-        from distributed import wait
-
-        wait(list(self.futures.values()))
-        for future in self.futures.values():
+        """The cases' flights are short: their panels start before the statistics fly. The jobs
+        that finish meanwhile are taken as they come (the bar moves from the first batch)."""
+        futures = list(self.futures.values())
+        while not all(future.done() for future in futures):
+            pool.handle_ready()
+            time.sleep(0.05)
+        for future in futures:
             pool.handle(future)
 
     def write(self, pool):
