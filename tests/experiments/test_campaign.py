@@ -241,6 +241,9 @@ def run_cli(*args):
      "factors.controller.position_learning_rates[1] sets too"),
     ('[factors."controller.position_learning_rates[1].x"]\nvalues = [0.05]',
      "factors.controller.position_learning_rates[1]: a number, with no key under it"),
+    ('[factors."controller.mass.x"]\nvalues = [0.05]', "factors.controller.mass: a number, with no key under it"),
+    ('[factors."controller.position_learning_rates.x"]\nvalues = [0.05]',
+     "factors.controller.position_learning_rates: a list of numbers, with no key under it"),
 ])
 def test_a_bad_campaign_is_one_line_naming_the_field(tmp_path, factor, expected):
     path = write(tmp_path, f'scenario = "case_III_wind.toml"\n{factor}\n', "bad.toml")

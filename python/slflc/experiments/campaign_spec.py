@@ -50,7 +50,7 @@ import numpy as np
 
 from slflc.core.errors import InputError
 from slflc.scenario.schema import LAWS, ScenarioError
-from slflc.scenario.files import load_scenario, parse_scenario
+from slflc.scenario.files import load_scenario, packaged_scenario, parse_scenario
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -80,6 +80,25 @@ def _segments(path: str) -> list[tuple[str, int | None]]:
     return out
 
 
+def _set_value(target: dict, key: str, index: int | None, value, where: str) -> None:
+    """``target[key]`` (its entry ``index``) set to ``value``: a list replaced by a copy, one
+    number given for a per-axis list set on every axis."""
+    current = target[key]
+    if index is not None:
+        if not isinstance(current, (list, tuple)) or index >= len(current):
+            raise InputError(f"{where}: index out of range (the key has "
+                             f"{len(current) if isinstance(current, (list, tuple)) else 'no'} "
+                             "entries)")
+        items = list(current)
+        items[index] = value
+        target[key] = items
+    elif (isinstance(current, (list, tuple)) and current
+          and not isinstance(current[0], dict) and not isinstance(value, (list, tuple))):
+        target[key] = [value] * len(current)  # one number for every axis
+    else:
+        target[key] = value
+
+
 def set_path(data: dict, path: str, value) -> None:
     """Set the scenario key ``path`` (dotted, with optional ``[i]``) in ``data``, a scenario as
     :meth:`Scenario.model_dump` gives it (every key present), in place. The tables and lists on
@@ -103,19 +122,7 @@ def set_path(data: dict, path: str, value) -> None:
                 raise InputError(f"{where}: unknown key")
             current = target[key]
             if last:
-                if index is not None:
-                    if not isinstance(current, (list, tuple)) or index >= len(current):
-                        raise InputError(f"{where}: index out of range (the key has "
-                                         f"{len(current) if isinstance(current, (list, tuple)) else 'no'} "
-                                         "entries)")
-                    items = list(current)
-                    items[index] = value
-                    target[key] = items
-                elif (isinstance(current, (list, tuple)) and current
-                      and not isinstance(current[0], dict) and not isinstance(value, (list, tuple))):
-                    target[key] = [value] * len(current)  # one number for every axis
-                else:
-                    target[key] = value
+                _set_value(target, key, index, value, where)
                 continue
             if isinstance(current, list) and (not current or isinstance(current[0], dict)):
                 if index is not None:
@@ -133,9 +140,13 @@ def set_path(data: dict, path: str, value) -> None:
                 raise InputError(f"{where}: a number, with no key under it")
             elif index is not None:
                 raise InputError(f"{where}: not a list")
-            else:
-                target[key] = current = dict(current) if isinstance(current, dict) else current
+            elif isinstance(current, dict):
+                target[key] = current = dict(current)
                 next_targets.append(current)
+            else:
+                what = ("a list of numbers" if isinstance(current, (list, tuple)) else
+                        "a number" if isinstance(current, (int, float)) else "a value")
+                raise InputError(f"{where}: {what}, with no key under it")
         targets = next_targets
 
 
@@ -218,10 +229,9 @@ def _resolve_scenario(value, campaign_path: Path | None, source: str) -> Path:
         beside = (campaign_path.parent / value)
         if beside.is_file():
             return beside
-    packaged = resources.files("slflc") / "scenarios" / value
-    if packaged.is_file():
-        with resources.as_file(packaged) as p:
-            return Path(p)
+    packaged = packaged_scenario(value)
+    if packaged is not None:
+        return packaged
     if Path(value).is_file():
         return Path(value)
     raise _err(source, "scenario", f"no such file {value!r} (beside the campaign file or "

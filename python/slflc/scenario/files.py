@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import math
 import sys
+from importlib import resources
 from pathlib import Path
 
 from pydantic import ValidationError
@@ -87,13 +88,31 @@ def parse_scenario(data: dict, source: str = "scenario", sampled_check: bool = T
     return scenario
 
 
+def packaged_scenario(name: str) -> Path | None:
+    """The scenario file shipped in the package under the bare file name ``name`` (such as
+    ``case_III_wind.toml``), or None."""
+    if not name or Path(name).name != name:
+        return None
+    packaged = resources.files("slflc") / "scenarios" / name
+    if not packaged.is_file():
+        return None
+    with resources.as_file(packaged) as file:
+        return Path(file)
+
+
 def load_scenario(path: str | Path, sampled_check: bool = True, law_checks: bool = True) -> Scenario:
-    """The scenario of the TOML file ``path`` (see :func:`parse_scenario`)."""
+    """The scenario of the TOML file ``path`` (see :func:`parse_scenario`); a bare file name that
+    is no file here names a packaged scenario (:func:`packaged_scenario`)."""
     path = Path(path)
+    if not path.exists():
+        path = packaged_scenario(str(path)) or path
     try:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
-        raise _error(f"{path}: cannot read ({exc.strerror})") from None
+        shipped = sorted(f.name for f in (resources.files("slflc") / "scenarios").iterdir()
+                         if f.name.endswith(".toml"))
+        also = f"; the packaged scenarios: {', '.join(shipped)}" if not path.exists() else ""
+        raise _error(f"{path}: cannot read ({exc.strerror}{also})") from None
     except UnicodeDecodeError as exc:
         raise _error(f"{path}: not UTF-8 text ({exc.reason} at byte {exc.start})") from None
     try:
