@@ -64,20 +64,6 @@ def test_each_flight_sets_its_own_scenario_and_leaves_the_base_as_it_was(tmp_pat
         assert f.scenario["seed"] == f.factors["seed"]
 
 
-def test_factors_on_different_entries_of_one_list_fly_together(tmp_path):
-    """rates[0] and rates[2] (or fans[0] and fans[1]) set different values: both are kept."""
-    path = write(tmp_path, """
-        scenario = "case_III_wind.toml"
-        controllers = ["sl_flc"]
-        [factors."controller.position_learning_rates[0]"]
-        values = [0.05]
-        [factors."controller.position_learning_rates[2]"]
-        values = [0.07]
-    """)
-    (flight,) = campaign_spec.expand(campaign_spec.load_campaign(path))
-    assert flight.scenario["controller"]["position_learning_rates"] == [0.05, 0.02, 0.07]
-
-
 def test_latin_hypercube_puts_one_point_in_each_stratum(tmp_path):
     path = write(tmp_path, """
         scenario = "case_III_wind.toml"
@@ -101,15 +87,16 @@ def test_latin_hypercube_puts_one_point_in_each_stratum(tmp_path):
         assert strata == list(range(7))
 
 
-def test_per_axis_index_sets_one_axis_only(tmp_path):
-    path = write(tmp_path, """
-        scenario = "case_III_wind.toml"
-        controllers = ["sl_flc"]
-        [factors."controller.position_learning_rates[1]"]
-        values = [0.05]
-    """)
+@pytest.mark.parametrize("factors, expected", [
+    ({1: 0.05}, [0.02, 0.05, 0.03]),              # an index sets one axis only
+    ({0: 0.05, 2: 0.07}, [0.05, 0.02, 0.07]),     # two entries of one list: both are kept
+])
+def test_per_axis_index_sets_one_axis_only(tmp_path, factors, expected):
+    tables = "".join(f'[factors."controller.position_learning_rates[{i}]"]\nvalues = [{v}]\n'
+                     for i, v in factors.items())
+    path = write(tmp_path, f'scenario = "case_III_wind.toml"\ncontrollers = ["sl_flc"]\n{tables}')
     (flight,) = campaign_spec.expand(campaign_spec.load_campaign(path))
-    assert flight.scenario["controller"]["position_learning_rates"] == [0.02, 0.05, 0.03]
+    assert flight.scenario["controller"]["position_learning_rates"] == expected
 
 
 @pytest.mark.slow
