@@ -14,7 +14,7 @@ import numpy as np
 from slflc.sim import flight
 from slflc.experiments.campaign_spec import STEADY_STATE_WINDOW_S
 from slflc.scenario.schema import Scenario
-from slflc.scenario.files import load_scenario, parse_scenario
+from slflc.scenario.files import PACKAGED_SCENARIOS, load_scenario, parse_scenario
 from slflc.core.errors import InputError
 from slflc.report.statistics import growth  # noqa: F401  (case_studies.growth: the statistics')
 
@@ -48,7 +48,7 @@ def scenario_path(case: str):
     KeyError
         For any other case (:func:`load_case` says which are known).
     """
-    return resources.files("slflc") / "scenarios" / CASES[case]
+    return PACKAGED_SCENARIOS / CASES[case]
 
 
 def load_case(case: str) -> Scenario:

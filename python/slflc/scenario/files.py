@@ -88,12 +88,16 @@ def parse_scenario(data: dict, source: str = "scenario", sampled_check: bool = T
     return scenario
 
 
+#: where the package's own scenario files are
+PACKAGED_SCENARIOS = resources.files("slflc") / "scenarios"
+
+
 def packaged_scenario(name: str) -> Path | None:
     """The scenario file shipped in the package under the bare file name ``name`` (such as
     ``case_III_wind.toml``), or None."""
     if not name or Path(name).name != name:
         return None
-    packaged = resources.files("slflc") / "scenarios" / name
+    packaged = PACKAGED_SCENARIOS / name
     if not packaged.is_file():
         return None
     with resources.as_file(packaged) as file:
@@ -109,7 +113,7 @@ def load_scenario(path: str | Path, sampled_check: bool = True, law_checks: bool
     try:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
-        shipped = sorted(f.name for f in (resources.files("slflc") / "scenarios").iterdir()
+        shipped = sorted(f.name for f in PACKAGED_SCENARIOS.iterdir()
                          if f.name.endswith(".toml"))
         also = f"; the packaged scenarios: {', '.join(shipped)}" if not path.exists() else ""
         raise _error(f"{path}: cannot read ({exc.strerror}{also})") from None
